@@ -1,0 +1,170 @@
+"""Object contours with sub-pixel positions, normals and curvature.
+
+Conventions: points are (u, v) in full-resolution pixels, resampled every
+:data:`SPACING_PX` of arc length. Outer contours run with positive shoelace area in (u, v)
+and hole contours with negative area, so that for every contour the material lies on the
+side of ``normal = (-t_v, t_u)`` (t the unit tangent): normals point into the material, as a
+finger's force does. Curvature is signed, in 1/px, positive where the material is convex.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+
+from grasp_vision.segmentation import Segmentation, to_float_channels
+
+SPACING_PX = 1.0
+POSITION_SIGMA_PX = 1.5
+_REFINE_REACH_PX = 5.0
+_REFINE_STEP_PX = 0.5
+_BORDER_PX = 1.5
+
+
+@dataclass
+class Contour:
+    """One closed contour of an object; arrays are indexed by arc-length sample."""
+
+    kind: str  # 'outer' or 'hole'
+    points: np.ndarray  # (N, 2) sub-pixel boundary points (u, v), px
+    normals: np.ndarray  # (N, 2) unit normals into the material
+    curvature: np.ndarray  # (N,) signed curvature, 1/px
+    on_border: np.ndarray  # (N,) True where the contour follows the image border
+
+    @property
+    def length_px(self) -> float:
+        return len(self.points) * SPACING_PX
+
+
+def signed_area(points: np.ndarray) -> float:
+    """Shoelace area of a closed polygon (N, 2) in (u, v) coordinates."""
+    u, v = points[:, 0], points[:, 1]
+    return 0.5 * float(np.dot(u, np.roll(v, -1)) - np.dot(np.roll(u, -1), v))
+
+
+def resample_closed(points: np.ndarray, spacing: float = SPACING_PX) -> np.ndarray:
+    """Resample a closed polyline (N, 2) at equal arc-length steps of about ``spacing``."""
+    closed = np.vstack([points, points[:1]])
+    steps = np.hypot(*np.diff(closed, axis=0).T)
+    arc = np.concatenate([[0.0], np.cumsum(steps)])
+    count = max(8, int(round(arc[-1] / spacing)))
+    targets = np.linspace(0.0, arc[-1], count, endpoint=False)
+    return np.column_stack([np.interp(targets, arc, closed[:, 0]),
+                            np.interp(targets, arc, closed[:, 1])])
+
+
+def differential_geometry(points: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray]:
+    """Normals (N, 2) and signed curvature (N,) of a closed, evenly sampled contour.
+
+    Derivatives are Gaussian derivatives at scale ``sigma`` samples (wrap-around), which
+    suppresses the pixel staircase while keeping features larger than the scale.
+    """
+    du = gaussian_filter1d(points[:, 0], sigma, order=1, mode='wrap')
+    dv = gaussian_filter1d(points[:, 1], sigma, order=1, mode='wrap')
+    ddu = gaussian_filter1d(points[:, 0], sigma, order=2, mode='wrap')
+    ddv = gaussian_filter1d(points[:, 1], sigma, order=2, mode='wrap')
+    speed = np.maximum(np.hypot(du, dv), 1e-9)
+    normals = np.column_stack([-dv, du]) / speed[:, None]
+    curvature = (du * ddv - dv * ddu) / speed ** 3
+    return normals, curvature
+
+
+def bilinear(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """Sample an (H, W, C) image at points (..., 2) by bilinear interpolation -> (..., C)."""
+    height, width = image.shape[:2]
+    u = np.clip(uv[..., 0], 0.0, width - 1.001)
+    v = np.clip(uv[..., 1], 0.0, height - 1.001)
+    u0, v0 = np.floor(u).astype(np.intp), np.floor(v).astype(np.intp)
+    fu, fv = (u - u0)[..., None], (v - v0)[..., None]
+    top = image[v0, u0] * (1 - fu) + image[v0, u0 + 1] * fu
+    bottom = image[v0 + 1, u0] * (1 - fu) + image[v0 + 1, u0 + 1] * fu
+    return top * (1 - fv) + bottom * fv
+
+
+def refine_subpixel(points: np.ndarray, normals: np.ndarray, segmentation: Segmentation,
+                    object_index: int) -> np.ndarray:
+    """Move each point along its normal to where the pixel is half table, half object.
+
+    Along each normal the coverage ``alpha`` of a pixel is the projection of its colour
+    between the table colour just outside (measured locally, so a shadow at the edge does not
+    bias it) and the object's colour (its median from the segmentation, under the table's
+    illumination). The boundary is the ``alpha = 0.5`` crossing nearest to the initial point
+    within +-_REFINE_REACH_PX; points without a crossing stay put.
+    """
+    offsets = np.arange(-_REFINE_REACH_PX, _REFINE_REACH_PX + 1e-9, _REFINE_STEP_PX)
+    samples = points[:, None, :] + offsets[None, :, None] * normals[:, None, :]
+    colour = to_float_channels(bilinear(segmentation.blurred, samples))
+    table_log = segmentation.table.log_at(points)
+    material = np.exp(table_log + segmentation.object_log_ratio[object_index]) - 1.0
+    outside = colour[:, :2].mean(axis=1)
+    contrast = (material - outside)[:, None, :]
+    alpha = ((colour - outside[:, None, :]) * contrast).sum(axis=-1) / np.maximum(
+        (contrast * contrast).sum(axis=-1), 1e-6)
+    above = alpha >= 0.5
+    crossing = above[:, 1:] & ~above[:, :-1]
+    distance = np.where(crossing, np.abs(offsets[:-1] + _REFINE_STEP_PX / 2), np.inf)
+    best = np.argmin(distance, axis=1)
+    rows = np.arange(len(points))
+    found = np.isfinite(distance[rows, best])
+    a0, a1 = alpha[rows, best], alpha[rows, best + 1]
+    fraction = np.clip((0.5 - a0) / np.where(np.abs(a1 - a0) > 1e-9, a1 - a0, 1.0), 0.0, 1.0)
+    shift = offsets[best] + fraction * _REFINE_STEP_PX
+    return points + np.where(found, shift, 0.0)[:, None] * normals
+
+
+def _grow(flags: np.ndarray, reach: int) -> np.ndarray:
+    """Circularly dilate a boolean array by ``reach`` samples."""
+    if reach <= 0 or not flags.any():
+        return flags
+    kernel = np.ones(2 * reach + 1)
+    padded = np.concatenate([flags[-reach:], flags, flags[:reach]]).astype(float)
+    return np.convolve(padded, kernel, mode='valid') > 0
+
+
+def build_contour(raw: np.ndarray, kind: str, segmentation: Segmentation, object_index: int,
+                  sigma_px: float) -> Contour | None:
+    """Orient, resample, refine and differentiate one raw contour (full-res px)."""
+    if len(raw) < 4:
+        return None
+    area = signed_area(raw)
+    if (kind == 'outer') != (area > 0):
+        raw = raw[::-1]
+    points = resample_closed(raw)
+    if len(points) < 4 * sigma_px:
+        return None
+    normals, _ = differential_geometry(points, sigma_px)
+    points = refine_subpixel(points, normals, segmentation, object_index)
+    points = resample_closed(points)
+    points = np.column_stack([
+        gaussian_filter1d(points[:, 0], POSITION_SIGMA_PX, mode='wrap'),
+        gaussian_filter1d(points[:, 1], POSITION_SIGMA_PX, mode='wrap')])
+    normals, curvature = differential_geometry(points, sigma_px)
+    height, width = segmentation.blurred.shape[:2]
+    u, v = points[:, 0], points[:, 1]
+    border = ((u < _BORDER_PX) | (v < _BORDER_PX) | (u > width - 1 - _BORDER_PX)
+              | (v > height - 1 - _BORDER_PX))
+    return Contour(kind, points, normals, curvature, _grow(border, int(np.ceil(2 * sigma_px))))
+
+
+def object_contours(segmentation: Segmentation, object_index: int, sigma_px: float,
+                    min_hole_area_px: float) -> list[Contour]:
+    """Outer contour first, then holes of at least ``min_hole_area_px``, for object k-1."""
+    mask = (segmentation.labels == object_index + 1).astype(np.uint8)
+    found, hierarchy = cv2.findContours(mask, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+    if hierarchy is None:
+        return []
+    scale = segmentation.scale
+    result: list[Contour] = []
+    order = sorted(range(len(found)), key=lambda i: hierarchy[0][i][3] != -1)
+    for index in order:
+        kind = 'outer' if hierarchy[0][index][3] == -1 else 'hole'
+        raw = found[index].reshape(-1, 2).astype(np.float64)
+        if kind == 'hole' and abs(signed_area(raw)) * scale * scale < min_hole_area_px:
+            continue
+        raw = (raw + 0.5) * scale - 0.5
+        contour = build_contour(raw, kind, segmentation, object_index, sigma_px)
+        if contour is not None:
+            result.append(contour)
+    return result

@@ -1,0 +1,170 @@
+"""Segmentation of unknown objects against the table in colour or grey images.
+
+Model: the table is smooth in log intensity (a quadratic surface per channel absorbs the
+illumination gradient), fitted robustly to the pixels that look like table. A pixel belongs
+to an object when its log-ratio to the table model ``r = log(I) - log(T)`` is far from the
+*shadow segment* {s (1, ..., 1) : log(1 - shadow_max_darkening) <= s <= 0}: a uniform
+darkening of the table up to that fraction is shadow; anything brighter, darker or of another
+colour is material. Texture and noise are averaged out by a Gaussian pre-blur.
+
+Segmentation runs on a working image at most :data:`WORK_SIZE_PX` pixels wide (area
+averaging); contours are brought back to full resolution and refined there to sub-pixel
+accuracy by :mod:`grasp_vision.contours`. Images are (H, W, C) colour in any channel order or
+(H, W) grey, uint8 or uint16.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+PRE_BLUR_SIGMA_PX = 1.2
+WORK_SIZE_PX = 320
+_FIT_SIZE_PX = 64
+_LOG_OFFSET = 1.0
+
+
+@dataclass(frozen=True)
+class TableModel:
+    """Quadratic log-intensity table model; coordinates normalised by the full image size."""
+
+    coefficients: np.ndarray  # (6, C)
+    width: int
+    height: int
+
+    def log_at(self, uv: np.ndarray) -> np.ndarray:
+        """Table log intensity at full-resolution points (..., 2) -> (..., C)."""
+        uv = np.asarray(uv, dtype=np.float64)
+        u = (uv[..., 0] + 0.5) / self.width - 0.5
+        v = (uv[..., 1] + 0.5) / self.height - 0.5
+        return _design(u, v) @ self.coefficients
+
+
+@dataclass
+class Segmentation:
+    """Labelled objects of one image.
+
+    ``labels`` is int32 on the working grid (0 = table, k = object k, 1-based) and
+    ``scale`` the full-resolution pixels per working pixel. ``blurred`` is the pre-blurred
+    full-resolution (H, W, C) image (input dtype) used for sub-pixel refinement; ``object_log_ratio``
+    holds each object's median log-ratio to the table, ``areas_px`` its full-resolution area.
+    """
+
+    labels: np.ndarray
+    scale: float
+    blurred: np.ndarray
+    table: TableModel
+    object_log_ratio: list[np.ndarray]
+    areas_px: list[float]
+
+    @property
+    def count(self) -> int:
+        return len(self.areas_px)
+
+
+def _native_channels(image: np.ndarray) -> np.ndarray:
+    """(H, W) or (H, W, C) image as (H, W, C) with at most 3 channels, dtype unchanged."""
+    array = np.asarray(image)
+    if array.ndim == 2:
+        array = array[..., None]
+    if array.ndim != 3 or array.shape[2] not in (1, 3, 4):
+        raise ValueError(f'expected a (H, W), (H, W, 3) or (H, W, 4) image, got {array.shape}')
+    if array.dtype not in (np.uint8, np.uint16):
+        raise ValueError(f'expected a uint8 or uint16 image, got {array.dtype}')
+    return np.ascontiguousarray(array[..., :3]) if array.shape[2] == 4 else array
+
+
+def to_float_channels(array: np.ndarray) -> np.ndarray:
+    """A (..., C) uint8/uint16 array to float32 on a 0..255 scale."""
+    if array.dtype == np.uint16:
+        return array.astype(np.float32) * np.float32(255.0 / 65535.0)
+    return array.astype(np.float32)
+
+
+def _design(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    return np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], axis=-1)
+
+
+def _as_channels(image: np.ndarray, channels: int) -> np.ndarray:
+    return image.reshape(image.shape[0], image.shape[1], channels)
+
+
+def fit_table(log_image: np.ndarray, full_size: tuple[int, int],
+              iterations: int = 4) -> TableModel:
+    """Robust quadratic table model of a (h, w, C) log image of a full_size=(W, H) frame."""
+    height, width, channels = log_image.shape
+    factor = _FIT_SIZE_PX / max(height, width)
+    sw, sh = max(4, round(width * factor)), max(4, round(height * factor))
+    small = _as_channels(cv2.resize(log_image, (sw, sh), interpolation=cv2.INTER_AREA),
+                         channels).reshape(-1, channels).astype(np.float64)
+    vv, uu = np.mgrid[0:sh, 0:sw]
+    design = _design((uu.ravel() + 0.5) / sw - 0.5, (vv.ravel() + 0.5) / sh - 0.5)
+    distance = np.abs(small - np.median(small, axis=0)).max(axis=1)
+    inliers = distance <= max(np.quantile(distance, 0.5), 1e-3)
+    coefficients = np.zeros((design.shape[1], channels))
+    for _ in range(iterations):
+        coefficients = np.linalg.lstsq(design[inliers], small[inliers], rcond=None)[0]
+        residual = np.abs(small - design @ coefficients).max(axis=1)
+        spread = 1.4826 * np.median(residual[inliers]) + 1e-3
+        updated = residual < max(3.0 * spread, 0.05)
+        if updated.sum() < design.shape[1] * 4:
+            break
+        inliers = updated
+    return TableModel(coefficients, full_size[0], full_size[1])
+
+
+def _table_image(table: TableModel, width: int, height: int) -> np.ndarray:
+    """The table model sampled at the centres of a (height, width) grid over the frame."""
+    c = table.coefficients.astype(np.float32)
+    u = ((np.arange(width, dtype=np.float32) + 0.5) / width - 0.5)[:, None]
+    v = ((np.arange(height, dtype=np.float32) + 0.5) / height - 0.5)[:, None, None]
+    along_u = c[0] + c[1] * u + c[3] * u * u
+    slope_v = c[2] + c[4] * u
+    return along_u[None] + v * slope_v[None] + v * v * c[5]
+
+
+def object_distance(log_ratio: np.ndarray, shadow_max_darkening: float) -> np.ndarray:
+    """Squared distance (h, w) of each log-ratio vector from the shadow segment, per channel."""
+    channels = log_ratio.shape[2]
+    mean = np.full((1, channels), 1.0 / channels, np.float32)
+    brightness = cv2.transform(log_ratio, mean)
+    mean_square = cv2.transform(log_ratio * log_ratio, mean)
+    chroma_sq = mean_square - brightness * brightness
+    floor = np.float32(np.log(max(1.0 - shadow_max_darkening, 1e-6)))
+    excess = np.maximum(np.maximum(brightness, floor - brightness), 0.0)
+    return (chroma_sq + excess * excess).reshape(log_ratio.shape[:2])
+
+
+def segment(image: np.ndarray, contrast_threshold: float, shadow_max_darkening: float,
+            min_area_px: float) -> Segmentation:
+    """Label the objects of an image (see the module docstring for the model)."""
+    native = _native_channels(image)
+    height, width, count = native.shape
+    blurred = _as_channels(cv2.GaussianBlur(native, (0, 0), PRE_BLUR_SIGMA_PX), count)
+    scale = max(1.0, max(width, height) / WORK_SIZE_PX)
+    ww, wh = max(8, round(width / scale)), max(8, round(height / scale))
+    work = _as_channels(cv2.resize(blurred, (ww, wh), interpolation=cv2.INTER_AREA), count)
+    log_work = np.log(to_float_channels(work) + np.float32(_LOG_OFFSET))
+    table = fit_table(log_work, (width, height))
+    log_ratio = log_work - _table_image(table, ww, wh)
+    distance = object_distance(log_ratio, shadow_max_darkening)
+    mask = (distance > np.float32(contrast_threshold ** 2)).astype(np.uint8)
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+    mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
+    mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)
+    found, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    area_scale = (width / ww) * (height / wh)
+    keep = [k for k in range(1, found) if stats[k, cv2.CC_STAT_AREA] * area_scale >= min_area_px]
+    relabel = np.zeros(found, np.int32)
+    relabel[keep] = np.arange(1, len(keep) + 1)
+    labels = relabel[labels]
+    object_log_ratio, areas = [], []
+    for new_id, old_id in enumerate(keep, start=1):
+        x, y, w, h = stats[old_id, :4]
+        crop = (labels[y:y + h, x:x + w] == new_id).astype(np.uint8)
+        inner = cv2.erode(crop, kernel, iterations=2).astype(bool)
+        inside = inner if inner.any() else crop.astype(bool)
+        object_log_ratio.append(np.median(log_ratio[y:y + h, x:x + w][inside], axis=0))
+        areas.append(float(stats[old_id, cv2.CC_STAT_AREA] * area_scale))
+    return Segmentation(labels, width / ww, blurred, table, object_log_ratio, areas)

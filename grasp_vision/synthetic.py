@@ -1,0 +1,178 @@
+"""Synthetic top-view scenes of planar objects on a table, with exact ground truth.
+
+Used by the demo, the tests and the benchmark. Shapes are polygons in pixel coordinates
+(u, v); circles are fine polygons. Rendering is anti-aliased by 4x supersampling, then the
+table texture, an illumination gradient, soft shadows, blur and sensor noise are applied.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+SUPERSAMPLE = 4
+_SHIFT_BITS = 4
+
+
+@dataclass
+class Shape:
+    """A planar object: outer polygon and hole polygons, each (N, 2) in pixels (u, v)."""
+
+    name: str
+    outer: np.ndarray
+    holes: list[np.ndarray] = field(default_factory=list)
+
+    def moved(self, offset: np.ndarray, angle: float = 0.0) -> Shape:
+        """Rotate by ``angle`` (rad) about the origin, then translate by ``offset`` (px)."""
+        rotation = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+
+        def move(points: np.ndarray) -> np.ndarray:
+            return points @ rotation.T + offset
+
+        return Shape(self.name, move(self.outer), [move(hole) for hole in self.holes])
+
+
+def circle(radius: float, centre=(0.0, 0.0), vertices: int = 256) -> np.ndarray:
+    angles = np.linspace(0.0, 2.0 * np.pi, vertices, endpoint=False)
+    return np.column_stack([centre[0] + radius * np.cos(angles),
+                            centre[1] + radius * np.sin(angles)])
+
+
+def rectangle(width: float, height: float, centre=(0.0, 0.0)) -> np.ndarray:
+    cx, cy = centre
+    w, h = width / 2.0, height / 2.0
+    return np.array([[cx - w, cy - h], [cx + w, cy - h], [cx + w, cy + h], [cx - w, cy + h]])
+
+
+def shape_library() -> dict[str, Shape]:
+    """Named shapes centred on the origin, sized for a 600 px focal length at 0.5 m."""
+    letter_t = np.array([[-60, -55], [60, -55], [60, -15], [20, -15], [20, 65], [-20, 65],
+                         [-20, -15], [-60, -15]], dtype=float)
+    letter_l = np.array([[-50, -70], [-10, -70], [-10, 30], [60, 30], [60, 70], [-50, 70]],
+                        dtype=float)
+    hexagon = circle(70.0, vertices=6)
+    return {
+        'rectangle': Shape('rectangle', rectangle(170.0, 100.0)),
+        'square': Shape('square', rectangle(110.0, 110.0)),
+        'disk_small': Shape('disk_small', circle(30.0)),
+        'disk_large': Shape('disk_large', circle(80.0)),
+        'ring': Shape('ring', circle(110.0), [circle(70.0)]),
+        'frame': Shape('frame', rectangle(200.0, 160.0), [rectangle(120.0, 90.0)]),
+        'plate_offset_hole': Shape('plate_offset_hole', rectangle(210.0, 150.0),
+                                   [rectangle(80.0, 80.0, centre=(45.0, 5.0))]),
+        'letter_t': Shape('letter_t', letter_t),
+        'letter_l': Shape('letter_l', letter_l),
+        'hexagon': Shape('hexagon', hexagon),
+        'ellipse': Shape('ellipse', circle(1.0) * np.array([110.0, 65.0])),
+        'triangle': Shape('triangle', circle(80.0, vertices=3)),
+    }
+
+
+@dataclass(frozen=True)
+class Appearance:
+    """Photometric conditions of a scene (intensities on a 0..255 scale)."""
+
+    table_rgb: tuple[float, float, float] = (70.0, 85.0, 60.0)
+    object_rgb: tuple[float, float, float] = (215.0, 205.0, 190.0)
+    gradient: float = 0.35
+    texture: float = 8.0
+    shadow: float = 0.3
+    shadow_offset: tuple[float, float] = (8.0, 10.0)
+    blur_sigma: float = 1.0
+    noise_sigma: float = 4.0
+
+
+def random_appearance(rng: np.random.Generator) -> Appearance:
+    """Light-on-dark or dark-on-light with random gradient, texture, shadow, blur and noise."""
+    dark = rng.uniform(30.0, 100.0, 3)
+    light = rng.uniform(160.0, 235.0, 3)
+    table, obj = (dark, light) if rng.random() < 0.5 else (light, dark)
+    angle = rng.uniform(0.0, 2.0 * np.pi)
+    return Appearance(tuple(table), tuple(obj), gradient=rng.uniform(0.1, 0.45),
+                      texture=rng.uniform(2.0, 10.0), shadow=rng.uniform(0.15, 0.35),
+                      shadow_offset=(8.0 * np.cos(angle), 8.0 * np.sin(angle)),
+                      blur_sigma=rng.uniform(0.6, 1.5), noise_sigma=rng.uniform(2.0, 6.0))
+
+
+def coverage(shapes: list[Shape], width: int, height: int) -> np.ndarray:
+    """Fraction of each pixel covered by material, float32 (H, W) in [0, 1]."""
+    scale = SUPERSAMPLE
+    canvas = np.zeros((height * scale, width * scale), np.uint8)
+    for shape in shapes:
+        polygons = [shape.outer] + list(shape.holes)
+        fixed = [np.round(((p + 0.5) * scale - 0.5) * (1 << _SHIFT_BITS)).astype(np.int32)
+                 for p in polygons]
+        canvas_shape = np.zeros_like(canvas)
+        cv2.fillPoly(canvas_shape, fixed[:1], 255, cv2.LINE_8, _SHIFT_BITS)
+        if len(fixed) > 1:
+            cv2.fillPoly(canvas_shape, fixed[1:], 0, cv2.LINE_8, _SHIFT_BITS)
+        canvas = np.maximum(canvas, canvas_shape)
+    small = cv2.resize(canvas, (width, height), interpolation=cv2.INTER_AREA)
+    return small.astype(np.float32) / 255.0
+
+
+def render(shapes: list[Shape], width: int = 640, height: int = 480,
+           look: Appearance | None = None, seed: int = 0) -> np.ndarray:
+    """Render shapes on a table; returns an RGB uint8 image (H, W, 3)."""
+    look = look or Appearance()
+    rng = np.random.default_rng(seed)
+    alpha = coverage(shapes, width, height)[..., None]
+    vv, uu = np.mgrid[0:height, 0:width].astype(np.float32)
+    direction = rng.uniform(0.0, 2.0 * np.pi)
+    ramp = ((uu - width / 2) * np.cos(direction) + (vv - height / 2) * np.sin(direction))
+    ramp /= max(width, height)
+    illumination = (1.0 + look.gradient * ramp)[..., None]
+    texture = cv2.GaussianBlur(rng.normal(0.0, 1.0, (height, width)).astype(np.float32),
+                               (0, 0), 3.0)
+    texture *= look.texture / max(float(texture.std()), 1e-6)
+    table = np.asarray(look.table_rgb, np.float32) + texture[..., None]
+    shadow_mask = np.roll(alpha[..., 0], (int(round(look.shadow_offset[1])),
+                                          int(round(look.shadow_offset[0]))), axis=(0, 1))
+    shadow_mask = cv2.GaussianBlur(shadow_mask, (0, 0), 6.0)[..., None]
+    table = table * (1.0 - look.shadow * shadow_mask)
+    colour = (1.0 - alpha) * table + alpha * np.asarray(look.object_rgb, np.float32)
+    colour *= illumination
+    if look.blur_sigma > 0:
+        colour = cv2.GaussianBlur(colour, (0, 0), look.blur_sigma)
+    colour += rng.normal(0.0, look.noise_sigma, colour.shape).astype(np.float32)
+    return np.clip(colour, 0, 255).astype(np.uint8)
+
+
+def random_scene(rng: np.random.Generator, width: int = 640, height: int = 480,
+                 max_objects: int = 2) -> tuple[np.ndarray, list[Shape]]:
+    """A random scene of 1..max_objects non-overlapping library shapes; image and truth."""
+    library = list(shape_library().values())
+    count = int(rng.integers(1, max_objects + 1))
+    placed: list[Shape] = []
+    occupied = np.zeros((height, width), bool)
+    for _ in range(count * 20):
+        if len(placed) == count:
+            break
+        base = library[int(rng.integers(len(library)))]
+        shape = base.moved(np.array([rng.uniform(120, width - 120),
+                                     rng.uniform(120, height - 120)]),
+                           rng.uniform(0.0, 2.0 * np.pi))
+        footprint = coverage([shape], width, height) > 0
+        grown = cv2.dilate(footprint.astype(np.uint8), np.ones((31, 31), np.uint8)) > 0
+        if (grown & occupied).any() or not _inside(shape, width, height, 4.0):
+            continue
+        occupied |= grown
+        placed.append(shape)
+    image = render(placed, width, height, random_appearance(rng), int(rng.integers(1 << 30)))
+    return image, placed
+
+
+def _inside(shape: Shape, width: int, height: int, margin: float) -> bool:
+    u, v = shape.outer[:, 0], shape.outer[:, 1]
+    return bool(u.min() > margin and v.min() > margin and u.max() < width - 1 - margin
+                and v.max() < height - 1 - margin)
+
+
+def demo_scene() -> tuple[np.ndarray, list[Shape]]:
+    """The built-in demo: a plate with an off-centre hole, a ring and a letter T."""
+    library = shape_library()
+    shapes = [library['plate_offset_hole'].moved(np.array([170.0, 140.0]), 0.2),
+              library['ring'].moved(np.array([470.0, 300.0])),
+              library['letter_t'].moved(np.array([190.0, 360.0]), -0.3)]
+    return render(shapes, look=Appearance(), seed=7), shapes
