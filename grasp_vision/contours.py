@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from grasp_vision.segmentation import Segmentation, to_float_channels
 
@@ -55,16 +54,33 @@ def resample_closed(points: np.ndarray, spacing: float = SPACING_PX) -> np.ndarr
                             np.interp(targets, arc, closed[:, 1])])
 
 
+def smooth_closed(values: np.ndarray, sigma: float) -> tuple[np.ndarray, ...]:
+    """Gaussian smoothing of a periodic signal (N, D) and its first two derivatives.
+
+    Done exactly in the Fourier domain (no kernel truncation, so a constant offset leaks
+    nothing into the derivatives). Derivatives are per sample.
+    """
+    count = len(values)
+    spectrum = np.fft.rfft(values, axis=0)
+    omega = 2.0 * np.pi * np.fft.rfftfreq(count)[:, None]
+    gain = np.exp(-0.5 * (sigma * omega) ** 2)
+    first = 1j * omega * gain
+    if count % 2 == 0:
+        first[-1] = 0.0
+    return (np.fft.irfft(spectrum * gain, count, axis=0),
+            np.fft.irfft(spectrum * first, count, axis=0),
+            np.fft.irfft(spectrum * (-omega * omega * gain), count, axis=0))
+
+
 def differential_geometry(points: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray]:
     """Normals (N, 2) and signed curvature (N,) of a closed, evenly sampled contour.
 
     Derivatives are Gaussian derivatives at scale ``sigma`` samples (wrap-around), which
     suppresses the pixel staircase while keeping features larger than the scale.
     """
-    du = gaussian_filter1d(points[:, 0], sigma, order=1, mode='wrap')
-    dv = gaussian_filter1d(points[:, 1], sigma, order=1, mode='wrap')
-    ddu = gaussian_filter1d(points[:, 0], sigma, order=2, mode='wrap')
-    ddv = gaussian_filter1d(points[:, 1], sigma, order=2, mode='wrap')
+    _, first, second = smooth_closed(points, sigma)
+    du, dv = first[:, 0], first[:, 1]
+    ddu, ddv = second[:, 0], second[:, 1]
     speed = np.maximum(np.hypot(du, dv), 1e-9)
     normals = np.column_stack([-dv, du]) / speed[:, None]
     curvature = (du * ddv - dv * ddu) / speed ** 3
@@ -72,15 +88,14 @@ def differential_geometry(points: np.ndarray, sigma: float) -> tuple[np.ndarray,
 
 
 def bilinear(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    """Sample an (H, W, C) image at points (..., 2) by bilinear interpolation -> (..., C)."""
-    height, width = image.shape[:2]
-    u = np.clip(uv[..., 0], 0.0, width - 1.001)
-    v = np.clip(uv[..., 1], 0.0, height - 1.001)
-    u0, v0 = np.floor(u).astype(np.intp), np.floor(v).astype(np.intp)
-    fu, fv = (u - u0)[..., None], (v - v0)[..., None]
-    top = image[v0, u0] * (1 - fu) + image[v0, u0 + 1] * fu
-    bottom = image[v0 + 1, u0] * (1 - fu) + image[v0 + 1, u0 + 1] * fu
-    return top * (1 - fv) + bottom * fv
+    """Sample an (H, W, C) image at points (N, K, 2) by bilinear interpolation -> (N, K, C).
+
+    The result keeps the image's dtype (uint8 samples are rounded to whole levels).
+    """
+    maps = uv.astype(np.float32)
+    sampled = cv2.remap(image, maps[..., 0], maps[..., 1], cv2.INTER_LINEAR,
+                        borderMode=cv2.BORDER_REPLICATE)
+    return sampled.reshape(uv.shape[:-1] + (image.shape[2],))
 
 
 def refine_subpixel(points: np.ndarray, normals: np.ndarray, segmentation: Segmentation,
@@ -137,9 +152,7 @@ def build_contour(raw: np.ndarray, kind: str, segmentation: Segmentation, object
     normals, _ = differential_geometry(points, sigma_px)
     points = refine_subpixel(points, normals, segmentation, object_index)
     points = resample_closed(points)
-    points = np.column_stack([
-        gaussian_filter1d(points[:, 0], POSITION_SIGMA_PX, mode='wrap'),
-        gaussian_filter1d(points[:, 1], POSITION_SIGMA_PX, mode='wrap')])
+    points = smooth_closed(points, POSITION_SIGMA_PX)[0]
     normals, curvature = differential_geometry(points, sigma_px)
     height, width = segmentation.blurred.shape[:2]
     u, v = points[:, 0], points[:, 1]

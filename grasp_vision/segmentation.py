@@ -47,8 +47,8 @@ class Segmentation:
 
     ``labels`` is int32 on the working grid (0 = table, k = object k, 1-based) and
     ``scale`` the full-resolution pixels per working pixel. ``blurred`` is the pre-blurred
-    full-resolution (H, W, C) image (input dtype) used for sub-pixel refinement; ``object_log_ratio``
-    holds each object's median log-ratio to the table, ``areas_px`` its full-resolution area.
+    full-resolution (H, W, C) image (input dtype) used for sub-pixel refinement;
+    ``object_log_ratio`` holds each object's median log-ratio to the table, ``areas_px`` its full-resolution area.
     """
 
     labels: np.ndarray

@@ -1,0 +1,82 @@
+"""Exact force-closure test for planar point contacts with Coulomb friction (SPEC 3.2).
+
+A contact i at p_i pushing along the unit direction d_i (into the material) with friction
+coefficient mu can apply any force in the cone of half-angle atan(mu) about d_i. The grasp is
+force-closure iff the edge wrenches (f_x, f_y, (p - o) x f / L) of all cones positively span
+R^3. Positive spanning is tested exactly: the vectors fail to span iff some closed half-space
+through the origin holds them all, and such a half-space can always be bounded by a plane
+through two of them, so every pair's cross product is tried as the half-space normal.
+
+All functions are vectorised over leading batch dimensions.
+"""
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+_TOLERANCE = 1e-9
+
+
+def rotate(vectors: np.ndarray, angle: float | np.ndarray) -> np.ndarray:
+    """Rotate (..., 2) vectors by ``angle`` (rad, positive from +u towards +v)."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.stack([c * vectors[..., 0] - s * vectors[..., 1],
+                     s * vectors[..., 0] + c * vectors[..., 1]], axis=-1)
+
+
+def cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """z-component of the cross product of (..., 2) vectors."""
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def edge_wrenches(points: np.ndarray, directions: np.ndarray, mu: float | np.ndarray
+                  ) -> np.ndarray:
+    """Wrenches of the friction-cone edges: (..., K, 2) contacts -> (..., 2K, 3).
+
+    Torques are about the contacts' centroid and divided by their RMS distance from it, which
+    leaves positive spanning unchanged and keeps the three components comparable.
+    """
+    points = np.asarray(points, dtype=float)
+    directions = np.asarray(directions, dtype=float)
+    directions = directions / np.linalg.norm(directions, axis=-1, keepdims=True)
+    half_angle = np.arctan(np.asarray(mu, dtype=float))[..., None]
+    centred = points - points.mean(axis=-2, keepdims=True)
+    length = np.sqrt((centred ** 2).sum(axis=-1).mean(axis=-1))[..., None]
+    length = np.where(length > 0, length, 1.0)
+    wrenches = []
+    for sign in (1.0, -1.0):
+        force = rotate(directions, sign * half_angle)
+        torque = cross2(centred, force) / length
+        wrenches.append(np.concatenate([force, torque[..., None]], axis=-1))
+    return np.concatenate(wrenches, axis=-2)
+
+
+def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+
+
+def positively_spans(vectors: np.ndarray) -> np.ndarray:
+    """Whether the (..., n, 3) vectors positively span R^3 (bool array of shape (...))."""
+    vectors = np.asarray(vectors, dtype=float)
+    vectors = vectors / np.maximum(np.linalg.norm(vectors, axis=-1, keepdims=True), 1e-300)
+    count = vectors.shape[-2]
+    spans = np.ones(vectors.shape[:-2], dtype=bool)
+    for a, b in itertools.combinations(range(count), 2):
+        normal = _cross3(vectors[..., a, :], vectors[..., b, :])
+        size = np.linalg.norm(normal, axis=-1)
+        valid = size > 1e-12
+        normal = normal / np.where(valid, size, 1.0)[..., None]
+        dots = np.einsum('...nk,...k->...n', vectors, normal)
+        one_side = (dots >= -_TOLERANCE).all(axis=-1) | (dots <= _TOLERANCE).all(axis=-1)
+        spans &= ~(valid & one_side)
+    rank3 = np.linalg.matrix_rank(vectors, tol=1e-9) == 3 if count >= 3 else False
+    return spans & rank3
+
+
+def is_force_closure(points: np.ndarray, directions: np.ndarray, mu: float | np.ndarray
+                     ) -> np.ndarray:
+    """Force closure of contacts (..., K, 2) with directions (..., K, 2) at friction mu."""
+    return positively_spans(edge_wrenches(points, directions, mu))
