@@ -127,6 +127,30 @@ def _contacts(windows: region_ops.Windows, contours: list[contour_ops.Contour],
                    region=np.stack([contour.points[start], contour.points[end]]))
 
 
+def _object_grasps(obj: DetectedObject, config: DetectorConfig, min_length_px: float,
+                   finger_px: float) -> list[Grasp]:
+    """Ranked grasps of one object, searched with two window lengths.
+
+    Windows of the full minimal region length (finger plus tolerance on both sides) first;
+    if that gives no grasp, or no expanding grasp on an object with holes, windows of one
+    finger width (plus a pixel) are tried too and the best of both are kept.
+    """
+    radius = max(np.sqrt(obj.area_px / np.pi), 1.0)
+    has_hole = any(c.kind == 'hole' for c in obj.contours)
+    grasps: list[Grasp] = []
+    for window_px in (min_length_px, 1.05 * finger_px + 1.0):
+        windows = region_ops.build_windows(obj.contours, obj.regions, window_px)
+        for triplet in triplet_ops.search(windows, config.friction_coefficient,
+                                          config.normal_margin_rad, obj.centroid, radius,
+                                          min_length_px, config.max_grasps):
+            grasps.append(Grasp(obj.object_id, triplet.kind, triplet.mu_min, triplet.score,
+                                triplet.focus,
+                                [_contacts(windows, obj.contours, w) for w in triplet.windows]))
+        if grasps and (not has_hole or any(g.kind == 'expand' for g in grasps)):
+            break
+    return triplet_ops.select(grasps, config.max_grasps)
+
+
 def detect(image: np.ndarray, camera: PinholeCamera, config: DetectorConfig) -> Detection:
     """Run the whole detector on one image (see the module docstring)."""
     started = time.perf_counter()
@@ -153,17 +177,9 @@ def detect(image: np.ndarray, camera: PinholeCamera, config: DetectorConfig) -> 
         obj = DetectedObject(len(detection.objects), area, centroid, contours, regions,
                              bool(contours[0].on_border.any()))
         detection.objects.append(obj)
-        windows = region_ops.build_windows(contours, regions, min_length_px)
         searching = time.perf_counter()
-        found = triplet_ops.search(windows, config.friction_coefficient,
-                                   config.normal_margin_rad, centroid,
-                                   max(np.sqrt(area / np.pi), 1.0), min_length_px,
-                                   config.max_grasps)
+        detection.grasps.extend(_object_grasps(obj, config, min_length_px, finger_px))
         search_s += time.perf_counter() - searching
-        for triplet in found:
-            detection.grasps.append(Grasp(
-                obj.object_id, triplet.kind, triplet.mu_min, triplet.score, triplet.focus,
-                [_contacts(windows, contours, w) for w in triplet.windows]))
     detection.grasps.sort(key=lambda g: -g.score)
     finished = time.perf_counter()
     detection.timing_ms = {

@@ -1,26 +1,35 @@
 """Robust three-finger force-closure triplets of grasp windows (SPEC 3.2).
 
-For a triplet of windows (regions) and a focus point x, with s_i = +1 when finger i's force
-points from its contact towards x and -1 when away, the triplet is accepted when
+Robust test. A triplet of windows is accepted when *every combination* of contact points
+taken from the windows' samples (5 per window, start to end: 125 combinations) is
+force-closure at the friction half-angle ``atan(mu) - normal_margin`` (the margin absorbs the
+error of the estimated normals). Three planar contacts are force-closure when their lines of
+action meet at a focus x from which every force lies strictly inside its friction cone and
+the forces balance: with s_i = +1 when finger i's force points from its contact towards x
+and -1 when away, the barycentric coordinates of x in the contact triangle have the signs
+of s or of -s. For each combination the focus minimising the largest cone angle is found by
+evaluating thirteen candidate foci and refining the best by a pattern search; ``mu_min`` is
+``tan(worst combination's angle + normal_margin)``. The start/middle/end combinations are
+finally re-checked with the exact wrench test of :mod:`grasp_vision.force_closure`.
 
-1. *cones*: for every sample p of window i, s_i (x - p) lies inside the friction cone of
-   half-angle atan(mu) about that sample's normal, less the normal's turning between samples
-   and the ``normal_margin`` -- the smallest such mu over x is reported as ``mu_min``;
-2. *balance*: x is the affine combination of the contacts with weights of signs +-s, i.e. the
-   barycentric coordinates of x in the contact triangle have the signs of s (all positive:
-   x strictly inside the triangle) or of -s (mixed grasps only), for every combination of the
-   windows' start, middle and end points. Each barycentric coordinate is bilinear in the
-   two contacts it depends on, so on straight windows the endpoints bound it.
+(A single focus shared by all combinations, the Ponce-Faverjon style certificate, would be
+a sufficient test too, but on rectangles and squares at mu = 0.4 with finger-sized windows it
+rejects every triplet, so the per-combination test is used.)
 
-All s_i = +1 is a squeezing grasp, all -1 an expanding one, anything else mixed. The search
-culls triplets whose normals cannot positively span the plane, evaluates both conditions
-on the windows' middle samples for thirteen candidate foci per triplet at once (numpy),
-shortlists the best triplets of each kind, refines their foci by a pattern search and finally checks every start/middle/end combination with the exact wrench
-test of :mod:`grasp_vision.force_closure`, at ``mu`` and at ``mu_min``.
+Kinds follow the signs at the middle combination: all s_i = +1 is a squeezing grasp, all -1
+an expanding one, anything else mixed (e.g. a pinch of a ring's wall). When the forces are
+nearly parallel (two fingers against one across a rectangle, whose lines meet far away) the
+signs say whether each force points towards the contacts' centroid (see
+:func:`parallel_signs`).
+
+Speed: triplets whose normals cannot positively span the plane are culled, then the eight
+end-sample combinations and the middle one of every triplet are evaluated on the candidate
+foci at once (numpy); only the best triplets of each kind get the full 125-combination test.
 
 Score (higher is better, in [0, 1]): ``0.6 (1 - mu_min / mu) + 0.25 focus + 0.15 length``,
-with ``focus = max(0, 1 - |x - centroid| / r)`` (r = sqrt(area / pi)) and ``length`` the
-shortest window over twice the minimal region length, capped at 1.
+with ``focus = max(0, 1 - |x - centroid| / r)`` (x the middle combination's focus,
+r = sqrt(area / pi)) and ``length`` the shortest window over twice the minimal region length,
+capped at 1.
 """
 from __future__ import annotations
 
@@ -34,13 +43,16 @@ from grasp_vision.force_closure import cross2, is_force_closure
 from grasp_vision.regions import SAMPLES_PER_WINDOW as SAMPLES
 from grasp_vision.regions import Windows
 
-MAX_WINDOWS = 30
+MAX_WINDOWS = 27
 BALANCE_MARGIN = 0.02
+_FAR_FOCUS = 12.0
 _REFINE_ITERATIONS = 10
 _DIRECTIONS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1],
                         [0.7071, 0.7071], [-0.7071, 0.7071], [0.7071, -0.7071],
                         [-0.7071, -0.7071]])
-_FAR_FOCUS = 12.0
+_MIDDLE = SAMPLES // 2
+PARALLEL_FOCUS = 4.0
+_REFINED_COMBINATIONS = 6
 
 
 @dataclass(frozen=True)
@@ -55,16 +67,31 @@ class Triplet:
 
     @property
     def kind(self) -> str:
-        if all(s > 0 for s in self.signs):
-            return 'squeeze'
-        if all(s < 0 for s in self.signs):
-            return 'expand'
-        return 'mixed'
+        return _KIND_NAMES[_kind_codes(np.asarray(self.signs))]
+
+
+_KIND_NAMES = ('squeeze', 'expand', 'mixed')
+
+
+def _kind_codes(signs: np.ndarray) -> np.ndarray:
+    """0 = squeeze, 1 = expand, 2 = mixed, from signs (..., 3)."""
+    negative = (np.asarray(signs) < 0).sum(axis=-1)
+    return np.where(negative == 0, 0, np.where(negative == 3, 1, 2))
 
 
 @functools.lru_cache(maxsize=8)
 def _combinations(count: int) -> np.ndarray:
     return np.array(list(itertools.combinations(range(count), 3)), dtype=np.intp).reshape(-1, 3)
+
+
+def _sample_choices(picks: tuple[int, ...]) -> np.ndarray:
+    """All (len(picks)^3, 3) choices of one sample index per window."""
+    return np.array(list(itertools.product(picks, repeat=3)), dtype=np.intp)
+
+
+ALL_CHOICES = _sample_choices(tuple(range(SAMPLES)))
+EDGE_CHOICES = _sample_choices((0, _MIDDLE, SAMPLES - 1))
+COARSE_CHOICES = np.vstack([np.full((1, 3), _MIDDLE), _sample_choices((0, SAMPLES - 1))])
 
 
 def compatible_pairs(windows: Windows) -> np.ndarray:
@@ -86,122 +113,148 @@ def spanning_candidates(angles: np.ndarray, half_widths: np.ndarray) -> np.ndarr
     return (gaps - slack < np.pi).all(axis=1)
 
 
-def cone_angles(points: np.ndarray, normals: np.ndarray, slack: np.ndarray,
-                focus: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Friction half-angle each window needs for a focus, and the force signs.
-
-    points/normals (..., 3, S, 2), slack (..., 3) added to every window's need (rad),
-    focus (..., 2) -> needed (..., 3) in rad (>= pi/2 when the samples of a window disagree
-    on the side of the focus) and signs (..., 3) taken at the middle sample.
-    """
-    offset = focus[..., None, None, :] - points
-    along = (offset * normals).sum(axis=-1)
-    across = np.abs(cross2(normals, offset))
-    signs = np.where(along[..., points.shape[-2] // 2] >= 0.0, 1.0, -1.0)
-    angles = np.arctan2(across, along * signs[..., None])
-    return angles.max(axis=-1) + slack, signs
-
-
-def between_sample_slack(turning: np.ndarray) -> np.ndarray:
-    """Half the normal turning between two adjacent samples of a window (rad)."""
-    return turning / (2.0 * (SAMPLES - 1))
-
-
-def balance_coefficients(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Affine barycentric coordinates for every start/middle/end choice of three windows.
-
-    points (T, 3, S, 2) -> edge components ``eu``, ``ev`` and ``offsets``, each (T, 27, 3),
-    such that the barycentric coordinates of a focus x in the contact triangle are
-    ``offsets + eu x_v - ev x_u``; NaN for degenerate (collinear) triangles.
-    """
-    picks = np.array([0, SAMPLES // 2, SAMPLES - 1])
-    choices = np.array(list(itertools.product(range(3), repeat=3)))
-    a = points[:, 0, picks[choices[:, 0]]]
-    b = points[:, 1, picks[choices[:, 1]]]
-    c = points[:, 2, picks[choices[:, 2]]]
-    area = cross2(b - a, c - a)
-    inverse = np.where(np.abs(area) > 1e-9, 1.0 / np.where(area == 0, 1.0, area), np.nan)
-    edges = np.stack([c - b, a - c, b - a], axis=-2) * inverse[..., None, None]
-    offsets = np.stack([cross2(b, c), cross2(c, a), cross2(a, b)], axis=-1) * inverse[..., None]
-    return np.ascontiguousarray(edges[..., 0]), np.ascontiguousarray(edges[..., 1]), offsets
-
-
-def balanced(coefficients: tuple[np.ndarray, ...], focus: np.ndarray,
-             signs: np.ndarray) -> np.ndarray:
-    """Condition 2 for every start/middle/end combination.
-
-    coefficients from :func:`balance_coefficients` (broadcast against focus (..., 2) and
-    signs (..., 3)) -> bool (...).
-    """
-    eu, ev, offsets = coefficients
-    xu, xv = focus[..., 0, None, None], focus[..., 1, None, None]
-    weights = offsets + eu * xv - ev * xu
-    signed = weights * signs[..., None, :]
-    flat = signed.reshape(signed.shape[:-2] + (signed.shape[-2] * signed.shape[-1],))
-    return (flat > BALANCE_MARGIN).all(axis=-1) | (flat < -BALANCE_MARGIN).all(axis=-1)
-
-
 def candidate_foci(points: np.ndarray, normals: np.ndarray) -> np.ndarray:
-    """Candidate foci per triplet (T, 13, 2) from the windows' middle samples.
+    """Thirteen candidate foci (N, 13, 2) for contact triplets (N, 3, 2).
 
-    The centroid of the contacts, the three pairwise crossings of their normal lines, the
-    three pairwise midpoints (standing in for the crossing of near-parallel normals) and six
-    far points along +-each normal from the centroid: nearly parallel forces meet far away.
+    The centroid of the contacts, the pairwise crossings of their normal lines, the pairwise
+    midpoints (standing in for the crossing of near-parallel normals) and six far points
+    along +-each normal from the centroid: nearly parallel forces meet far away.
     """
-    mids, dirs = points[:, :, SAMPLES // 2], normals[:, :, SAMPLES // 2]
-    centre = mids.mean(axis=1)
+    centre = points.mean(axis=1)
     candidates = [centre]
     for i, j in ((0, 1), (1, 2), (0, 2)):
-        denominator = cross2(dirs[:, i], dirs[:, j])
+        denominator = cross2(normals[:, i], normals[:, j])
         parallel = np.abs(denominator) < 0.05
-        t = cross2(mids[:, j] - mids[:, i], dirs[:, j]) / np.where(parallel, 1.0, denominator)
-        midpoint = 0.5 * (mids[:, i] + mids[:, j])
-        crossing = mids[:, i] + t[:, None] * dirs[:, i]
+        t = cross2(points[:, j] - points[:, i], normals[:, j]) / np.where(parallel, 1.0,
+                                                                          denominator)
+        midpoint = 0.5 * (points[:, i] + points[:, j])
+        crossing = points[:, i] + t[:, None] * normals[:, i]
         candidates.append(np.where(parallel[:, None], midpoint, crossing))
         candidates.append(midpoint)
-    reach = _FAR_FOCUS * np.linalg.norm(mids - centre[:, None], axis=-1).max(axis=1)
+    reach = _FAR_FOCUS * np.linalg.norm(points - centre[:, None], axis=-1).max(axis=1)
     for k in range(3):
         for sign in (1.0, -1.0):
-            candidates.append(centre + sign * reach[:, None] * dirs[:, k])
+            candidates.append(centre + sign * reach[:, None] * normals[:, k])
     return np.stack(candidates, axis=1)
 
 
-def _evaluate(points, normals, slack, coefficients, focus):
-    """Worst needed half-angle over the three windows (inf when unbalanced), and signs."""
-    needed, signs = cone_angles(points, normals, slack, focus)
-    ok = balanced(coefficients, focus, signs)
-    return np.where(ok, needed.max(axis=-1), np.inf), signs
+def focus_need(points: np.ndarray, normals: np.ndarray, focus: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Tangent of the largest cone angle the contacts need for a focus, and the force signs.
+
+    points/normals (N, 3, 2) broadcast against focus (N, K, 2) as (N, 1, 3, 2); returns
+    need (N, K) as a tangent, inf where the forces cannot balance at that focus, and
+    signs (N, K, 3).
+    """
+    p, n = points[:, None], normals[:, None]
+    offset = focus[..., None, :] - p
+    along = (offset * n).sum(axis=-1)
+    across = np.abs(cross2(n, offset))
+    signs = np.where(along >= 0.0, 1.0, -1.0)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        need = (across / np.abs(along)).max(axis=-1)
+        a, b, c = p[..., 0, :], p[..., 1, :], p[..., 2, :]
+        area = cross2(b - a, c - a)
+        weights = np.stack([cross2(b - focus, c - focus), cross2(c - focus, a - focus),
+                            cross2(a - focus, b - focus)], axis=-1)
+        weights = weights * (signs / area[..., None])
+    ok = (weights > BALANCE_MARGIN).all(axis=-1) | (weights < -BALANCE_MARGIN).all(axis=-1)
+    return np.where(ok & np.isfinite(need), need, np.inf), signs
 
 
-def refine_foci(points, normals, slack, coefficients, focus, worst):
-    """Pattern search on the focus of each triplet to lower the needed half-angle."""
-    middle = points[:, :, SAMPLES // 2]
-    spread = np.linalg.norm(middle - middle.mean(axis=1, keepdims=True), axis=-1).mean(axis=1)
-    step = 0.1 * np.maximum(spread, 1.0)
+def best_foci(points: np.ndarray, normals: np.ndarray, refine: bool
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Focus minimising the needed cone angle for each contact triplet (N, 3, 2).
+
+    Returns need (N,) in rad (inf when no candidate balances), focus (N, 2), signs (N, 3).
+    With ``refine`` the best candidate is improved by a pattern search.
+    """
+    foci = candidate_foci(points, normals)
+    need, signs = focus_need(points, normals, foci)
     rows = np.arange(len(points))
-    expand = (slice(None), None)
-    wide = tuple(array[expand] for array in coefficients)
+    best = np.argmin(need, axis=1)
+    focus, worst, sign = foci[rows, best], need[rows, best], signs[rows, best]
+    if not refine:
+        return np.arctan(worst), focus, sign
+    spread = np.linalg.norm(points - points.mean(axis=1, keepdims=True), axis=-1).mean(axis=1)
+    step = 0.1 * np.maximum(spread, 1.0) * np.maximum(
+        1.0, np.linalg.norm(focus - points.mean(axis=1), axis=-1) / np.maximum(spread, 1.0)
+        / _FAR_FOCUS * 4.0)
     for _ in range(_REFINE_ITERATIONS):
         trial = focus[:, None, :] + step[:, None, None] * _DIRECTIONS[None]
-        value, _ = _evaluate(points[expand], normals[expand], slack[expand], wide, trial)
-        best = np.argmin(value, axis=1)
-        better = value[rows, best] < worst
-        focus = np.where(better[:, None], trial[rows, best], focus)
-        worst = np.where(better, value[rows, best], worst)
+        value, trial_signs = focus_need(points, normals, trial)
+        pick = np.argmin(value, axis=1)
+        better = value[rows, pick] < worst
+        focus = np.where(better[:, None], trial[rows, pick], focus)
+        sign = np.where(better[:, None], trial_signs[rows, pick], sign)
+        worst = np.where(better, value[rows, pick], worst)
         step = np.where(better, step, step * 0.5)
-    return focus, worst
+    return np.arctan(worst), focus, sign
 
 
-def verify(points: np.ndarray, normals: np.ndarray, mu: np.ndarray | float) -> np.ndarray:
+def combination_needs(points: np.ndarray, normals: np.ndarray, choices: np.ndarray,
+                      refine: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Needed cone angle of sample combinations of window triplets (T, 3, S, 2).
+
+    ``choices`` (C, 3) holds one sample index per window for each combination. Returns
+    need (T, C), focus (T, C, 2) and signs (T, C, 3).
+    """
+    fingers = np.arange(3)
+    contact_points = points[:, fingers, choices].reshape(-1, 3, 2)
+    contact_normals = normals[:, fingers, choices].reshape(-1, 3, 2)
+    need, focus, signs = best_foci(contact_points, contact_normals, refine)
+    count = len(choices)
+    return (need.reshape(-1, count), focus.reshape(-1, count, 2),
+            signs.reshape(-1, count, 3))
+
+
+def verify(points: np.ndarray, normals: np.ndarray, mu: float) -> np.ndarray:
     """Exact wrench test on every start/middle/end combination: (T, 3, S, 2) -> bool (T,)."""
-    picks = (0, SAMPLES // 2, SAMPLES - 1)
-    choices = np.array(list(itertools.product(picks, repeat=3)))
-    windows = np.arange(3)
-    contacts = points[:, windows, choices]
-    directions = normals[:, windows, choices]
-    mu = np.broadcast_to(np.asarray(mu, dtype=float), (len(points),))[:, None]
-    ok = is_force_closure(contacts, directions, np.broadcast_to(mu, contacts.shape[:2]))
+    fingers = np.arange(3)
+    ok = is_force_closure(points[:, fingers, EDGE_CHOICES], normals[:, fingers, EDGE_CHOICES],
+                          mu)
     return ok.all(axis=1)
+
+
+def parallel_signs(points: np.ndarray, normals: np.ndarray, focus: np.ndarray,
+                   signs: np.ndarray) -> np.ndarray:
+    """Force signs (T, 3) of the middle combination, made meaningful for parallel forces.
+
+    When the focus is more than :data:`PARALLEL_FOCUS` contact spreads away the lines of
+    action are nearly parallel and which side of infinity the focus lies on is arbitrary;
+    then s_i = +1 when force i points towards the contacts' centroid (pushing inwards, as in
+    a squeeze) and -1 when it points away (as in an expanding grasp).
+    """
+    contacts, directions = points[:, :, _MIDDLE], normals[:, :, _MIDDLE]
+    centre = contacts.mean(axis=1)
+    spread = np.linalg.norm(contacts - centre[:, None], axis=-1).max(axis=1)
+    far = np.linalg.norm(focus - centre, axis=-1) > PARALLEL_FOCUS * spread
+    inward = np.where(((centre[:, None] - contacts) * directions).sum(axis=-1) >= 0, 1.0, -1.0)
+    return np.where(far[:, None], inward, signs)
+
+
+def _robust_needs(points: np.ndarray, normals: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Needs (T, C), foci and signs of all 125 sample combinations of each triplet.
+
+    Every combination is evaluated on the candidate foci (an upper bound of its need); the
+    :data:`_REFINED_COMBINATIONS` worst of each triplet, and the middle one, are refined.
+    """
+    need, focus, signs = combination_needs(points, normals, ALL_CHOICES, False)
+    rows = np.arange(len(points))[:, None]
+    worst = np.argsort(-need, axis=1)[:, :_REFINED_COMBINATIONS]
+    middle = int(np.flatnonzero((ALL_CHOICES == _MIDDLE).all(axis=1))[0])
+    picks = np.concatenate([worst, np.full((len(points), 1), middle)], axis=1)
+    fingers = np.arange(3)
+    choice = ALL_CHOICES[picks]  # (T, k, 3)
+    contact_points = points[rows[..., None], fingers, choice].reshape(-1, 3, 2)
+    contact_normals = normals[rows[..., None], fingers, choice].reshape(-1, 3, 2)
+    refined, refined_focus, refined_signs = best_foci(contact_points, contact_normals, True)
+    shape = picks.shape
+    need[rows, picks] = np.minimum(need[rows, picks], refined.reshape(shape))
+    focus[rows, picks] = refined_focus.reshape(shape + (2,))
+    signs[rows, picks] = refined_signs.reshape(shape + (3,))
+    return need, focus, signs
 
 
 def _triplet_pool(windows: Windows, limit: float) -> np.ndarray:
@@ -213,53 +266,36 @@ def _triplet_pool(windows: Windows, limit: float) -> np.ndarray:
     compatible = compatible_pairs(windows)
     i, j, k = combos.T
     combos = combos[compatible[i, j] & compatible[i, k] & compatible[j, k]]
-    angles = np.arctan2(windows.normals[:, SAMPLES // 2, 1], windows.normals[:, SAMPLES // 2, 0])
+    angles = np.arctan2(windows.normals[:, _MIDDLE, 1], windows.normals[:, _MIDDLE, 0])
     half = limit + windows.turning / 2.0
     return combos[spanning_candidates(angles[combos], half[combos])]
 
 
-def _kind_codes(signs: np.ndarray) -> np.ndarray:
-    """0 = squeeze, 1 = expand, 2 = mixed, from signs (..., 3)."""
-    negative = (signs < 0).sum(axis=-1)
-    return np.where(negative == 0, 0, np.where(negative == 3, 1, 2))
-
-
-def _coarse_shortlist(points, normals, slack, limit, per_kind):
-    """Cheap first pass over all triplets and candidate foci.
-
-    Checks the cones at the windows' end samples and the balance at their middle samples
-    (both necessary for the full test) and returns (triplet index, focus) pairs: for each
-    kind the ``per_kind`` triplets whose best candidate focus needs the least friction.
-    """
-    foci = candidate_foci(points, normals)
-    ends = points[:, None, :, ::SAMPLES - 1]
-    dirs = normals[:, None, :, ::SAMPLES - 1]
-    offset = foci[:, :, None, None, :] - ends
-    along = (offset * dirs).sum(axis=-1)
-    across = np.abs(cross2(dirs, offset))
-    same_side = (along[..., 0] * along[..., 1]) > 0
-    need = np.arctan2(across, np.abs(along)).max(axis=-1) + slack[:, None, :]
-    worst = np.where(same_side.all(axis=-1), need.max(axis=-1), np.inf)
-    signs = np.where(along[..., 0] >= 0, 1.0, -1.0)
-    a, b, c = (points[:, None, k, SAMPLES // 2] for k in range(3))
-    area = cross2(b - a, c - a)
-    weights = np.stack([cross2(b - foci, c - foci), cross2(c - foci, a - foci),
-                        cross2(a - foci, b - foci)], axis=-1)
-    weights = weights * signs / np.where(np.abs(area) > 1e-9, area, np.nan)[..., None]
-    worst[~((weights > 0).all(axis=-1) | (weights < 0).all(axis=-1))] = np.inf
-    kinds = _kind_codes(signs)
-    rows, cols = [], []
+def _best_of_each_kind(need: np.ndarray, kinds: np.ndarray, limit: float, per_kind: int
+                       ) -> np.ndarray:
+    """Indices of the ``per_kind`` lowest needs below ``limit`` of each kind."""
+    chosen = []
     for kind in range(3):
-        value = np.where((kinds == kind) & (worst < limit), worst, np.inf)
-        best = np.argmin(value, axis=1)
-        best_value = value[np.arange(len(points)), best]
-        candidates = np.flatnonzero(np.isfinite(best_value))
+        candidates = np.flatnonzero((kinds == kind) & (need < limit))
         if len(candidates) > per_kind:
-            candidates = candidates[np.argpartition(best_value[candidates], per_kind)[:per_kind]]
-        rows.append(candidates)
-        cols.append(best[candidates])
-    rows, cols = np.concatenate(rows), np.concatenate(cols)
-    return rows, foci[rows, cols]
+            candidates = candidates[np.argpartition(need[candidates], per_kind)[:per_kind]]
+        chosen.append(candidates)
+    return np.concatenate(chosen)
+
+
+def _shortlist(points: np.ndarray, normals: np.ndarray, limit: float, per_kind: int
+               ) -> np.ndarray:
+    """Indices of the most promising ``per_kind`` triplets of each kind.
+
+    First every triplet's middle combination, then for the best ``8 per_kind`` of each kind
+    the worst of the middle and the eight end-sample combinations (no refinement). The kind
+    is that of the middle combination.
+    """
+    need, focus, signs = combination_needs(points, normals, COARSE_CHOICES[:1], False)
+    kinds = _kind_codes(parallel_signs(points, normals, focus[:, 0], signs[:, 0]))
+    first = _best_of_each_kind(need[:, 0], kinds, limit, 8 * per_kind)
+    need, _, _ = combination_needs(points[first], normals[first], COARSE_CHOICES, False)
+    return first[_best_of_each_kind(need.max(axis=1), kinds[first], limit, per_kind)]
 
 
 def search(windows: Windows, mu: float, normal_margin: float, centroid: np.ndarray,
@@ -276,34 +312,37 @@ def search(windows: Windows, mu: float, normal_margin: float, centroid: np.ndarr
     if len(combos) == 0:
         return []
     points, normals = windows.points[combos], windows.normals[combos]
-    slack = between_sample_slack(windows.turning[combos])
-    rows, focus = _coarse_shortlist(points, normals, slack, limit, 2 * max_grasps + 4)
-    points, normals, slack, combos = points[rows], normals[rows], slack[rows], combos[rows]
-    coefficients = balance_coefficients(points)
-    need, _ = _evaluate(points, normals, slack, coefficients, focus)
-    focus, need = refine_foci(points, normals, slack, coefficients, focus, need)
-    keep = np.flatnonzero(need < limit)
+    keep = _shortlist(points, normals, limit, max_grasps + 4)
     if len(keep) == 0:
         return []
-    points, normals, slack, combos = points[keep], normals[keep], slack[keep], combos[keep]
-    focus, need = focus[keep], need[keep]
-    mu_min = np.tan(need + normal_margin)
-    passed = verify(points, normals, mu) & verify(points, normals, mu_min * 1.0001)
-    _, signs = cone_angles(points, normals, slack, focus)
+    points, normals, combos = points[keep], normals[keep], combos[keep]
+    need, focus, signs = _robust_needs(points, normals)
+    worst = need.max(axis=1)
+    middle = int(np.flatnonzero((ALL_CHOICES == _MIDDLE).all(axis=1))[0])
+    mu_min = np.tan(worst + normal_margin)
+    accepted = np.flatnonzero(worst < limit)
+    if len(accepted) == 0:
+        return []
+    passed = verify(points[accepted], normals[accepted], float(np.tan(limit)))
+    accepted = accepted[passed]
+    focus, signs = focus[:, middle], parallel_signs(points, normals, focus[:, middle],
+                                                    signs[:, middle])
     length = windows.length[combos].min(axis=1) / (2.0 * min_length_px)
     focus_term = np.clip(1.0 - np.linalg.norm(focus - centroid, axis=1) / radius, 0.0, 1.0)
     score = 0.6 * (1.0 - mu_min / mu) + 0.25 * focus_term + 0.15 * np.minimum(length, 1.0)
     found = [Triplet(tuple(int(w) for w in combos[i]), tuple(int(s) for s in signs[i]),
-                     focus[i], float(mu_min[i]), float(score[i]))
-             for i in range(len(combos)) if passed[i] and mu_min[i] <= mu]
+                     focus[i], float(mu_min[i]), float(score[i])) for i in accepted]
     return select(found, max_grasps)
 
 
-def select(found: list[Triplet], max_grasps: int) -> list[Triplet]:
-    """Best of each kind first, then by score; returned best score first."""
+def select(found: list, max_grasps: int) -> list:
+    """Best of each kind first, then by score; returned best score first.
+
+    Works on anything with ``kind`` and ``score`` attributes (triplets, grasps).
+    """
     ranked = sorted(found, key=lambda t: -t.score)
-    picked: list[Triplet] = []
-    for kind in ('squeeze', 'expand', 'mixed'):
+    picked: list = []
+    for kind in _KIND_NAMES:
         best = next((t for t in ranked if t.kind == kind), None)
         if best is not None:
             picked.append(best)
