@@ -53,10 +53,10 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec('smoothing_fraction', 0.25,
                   'Gaussian smoothing scale along the contour for curvature and normals, as a '
                   'fraction of the finger width.', 0.05, 2.0),
-    ParameterSpec('contrast_threshold', 0.3,
+    ParameterSpec('contrast_threshold', 0.2,
                   'Segmentation threshold: colour distance from the table model in log-ratio '
                   'units, after discounting shadow-like darkening.', 0.02, 5.0),
-    ParameterSpec('shadow_max_darkening', 0.45,
+    ParameterSpec('shadow_max_darkening', 0.3,
                   'Largest uniform darkening of the table (fraction of its brightness) that is '
                   'treated as shadow, not object.', 0.0, 0.95),
 )
@@ -77,8 +77,8 @@ class DetectorConfig:
     min_object_area_px: int = 400
     normal_margin_rad: float = 0.035
     smoothing_fraction: float = 0.25
-    contrast_threshold: float = 0.3
-    shadow_max_darkening: float = 0.45
+    contrast_threshold: float = 0.2
+    shadow_max_darkening: float = 0.3
 
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):

@@ -111,8 +111,7 @@ def refine_subpixel(points: np.ndarray, normals: np.ndarray, segmentation: Segme
     offsets = np.arange(-_REFINE_REACH_PX, _REFINE_REACH_PX + 1e-9, _REFINE_STEP_PX)
     samples = points[:, None, :] + offsets[None, :, None] * normals[:, None, :]
     colour = to_float_channels(bilinear(segmentation.blurred, samples))
-    table_log = segmentation.table.log_at(points)
-    material = np.exp(table_log + segmentation.object_log_ratio[object_index]) - 1.0
+    material = segmentation.table.intensity_at(points, segmentation.object_log_ratio[object_index])
     outside = colour[:, :2].mean(axis=1)
     contrast = (material - outside)[:, None, :]
     alpha = ((colour - outside[:, None, :]) * contrast).sum(axis=-1) / np.maximum(

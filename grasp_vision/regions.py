@@ -2,9 +2,9 @@
 
 A grasp region is a stretch of contour whose curvature magnitude stays below the threshold
 and that is at least one finger width plus the positioning tolerance on both sides long, and
-that does not follow the image border. Long regions are cut into *windows* of exactly that
-minimal length that tile the region (the last one flush with its end): a window is what one finger is given, and the triplet
-search (:mod:`grasp_vision.triplets`) combines windows.
+that does not follow the image border. Long regions are cut into *windows* (see
+:func:`window_starts`): a window is the stretch one finger is given, and the triplet search
+(:mod:`grasp_vision.triplets`) combines windows.
 """
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ import numpy as np
 
 from grasp_vision.contours import Contour
 
-SAMPLES_PER_WINDOW = 5
+SAMPLES_PER_WINDOW = 3
 
 
 @dataclass(frozen=True)
@@ -62,42 +62,62 @@ def find_regions(contour: Contour, contour_index: int, curvature_limit_px: float
     edges = np.diff(np.concatenate([[0], rolled.astype(np.int8), [0]]))
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
     return [Region(contour_index, int((s + first_bad) % count), int(e - s))
-            for s, e in zip(starts, ends) if e - s >= min_length_px]
+            for s, e in zip(starts, ends, strict=True) if e - s >= min_length_px]
 
 
 def window_starts(region: Region, window: int, closed_loop: bool) -> list[int]:
-    """Start offsets of windows tiling a region, the last one flush with the region's end."""
-    stride = window
+    """Start offsets of windows inside a region.
+
+    Windows tile the region symmetrically about its centre, one of them centred on it (the
+    spot symmetric objects are best grasped at); two more sit flush with the region's ends
+    when the tiling leaves room there. A closed loop is tiled all round.
+    """
     if closed_loop:
-        return list(range(0, region.length - window // 2, stride))
-    last = region.length - window
-    offsets = list(range(0, last + 1, stride))
-    if offsets[-1] != last:
-        offsets.append(last)
-    return offsets
+        return list(range(0, region.length - window // 2, window))
+    middle = (region.length - window) // 2
+    reach = middle // window
+    offsets = [middle + k * window for k in range(-reach, reach + 1)]
+    for end in (0, region.length - window):
+        if all(abs(end - offset) >= window // 2 for offset in offsets):
+            offsets.append(end)
+    return sorted(offsets)
+
+
+def _turning_ranges(contour: Contour, window: int) -> np.ndarray:
+    """Range of normal angles (rad) inside the window starting at every contour index."""
+    angles = np.unwrap(np.arctan2(contour.normals[:, 1], contour.normals[:, 0]))
+    step_back_to_start = np.angle(np.exp(1j * (angles[0] - angles[-1])))
+    one_turn = angles[-1] + step_back_to_start - angles[0]
+    extended = np.concatenate([angles, angles[:window] + one_turn])
+    views = np.lib.stride_tricks.sliding_window_view(extended, window)[:len(angles)]
+    return views.max(axis=1) - views.min(axis=1)
 
 
 def build_windows(contours: list[Contour], regions: list[Region], window_px: float) -> Windows:
     """Cut regions into windows of ``window_px`` samples and sample each window."""
     window = max(2, int(np.ceil(window_px)))
-    points, normals, turning, owner, starts = [], [], [], [], []
+    picks = np.linspace(0, window - 1, SAMPLES_PER_WINDOW).round().astype(int)
+    ranges = {}
+    indices, owner = [], []
     for region in regions:
         contour = contours[region.contour]
         count = len(contour.points)
-        closed_loop = region.length == count
-        for offset in window_starts(region, window, closed_loop):
-            index = (region.start + offset + np.arange(window)) % count
-            picks = index[np.linspace(0, window - 1, SAMPLES_PER_WINDOW).round().astype(int)]
-            angles = np.unwrap(np.arctan2(contour.normals[index, 1], contour.normals[index, 0]))
-            points.append(contour.points[picks])
-            normals.append(contour.normals[picks])
-            turning.append(float(angles.max() - angles.min()))
+        if region.contour not in ranges:
+            ranges[region.contour] = _turning_ranges(contour, window)
+        for offset in window_starts(region, window, region.length == count):
+            indices.append((region.start + offset + picks) % count)
             owner.append(region.contour)
-            starts.append(int(index[0]))
-    count = len(turning)
-    return Windows(
-        points=np.asarray(points, float).reshape(count, SAMPLES_PER_WINDOW, 2),
-        normals=np.asarray(normals, float).reshape(count, SAMPLES_PER_WINDOW, 2),
-        turning=np.asarray(turning, float), contour=np.asarray(owner, int),
-        start=np.asarray(starts, int), length=np.full(count, window, int),
-        contour_lengths=np.asarray([len(c.points) for c in contours], int))
+    count = len(indices)
+    indices = np.asarray(indices, int).reshape(count, SAMPLES_PER_WINDOW)
+    owner = np.asarray(owner, int)
+    points = np.zeros((count, SAMPLES_PER_WINDOW, 2))
+    normals = np.zeros((count, SAMPLES_PER_WINDOW, 2))
+    turning = np.zeros(count)
+    for index in np.unique(owner):
+        rows = owner == index
+        points[rows] = contours[index].points[indices[rows]]
+        normals[rows] = contours[index].normals[indices[rows]]
+        turning[rows] = ranges[index][indices[rows, 0]]
+    return Windows(points=points, normals=normals, turning=turning, contour=owner,
+                   start=indices[:, 0].copy(), length=np.full(count, window, int),
+                   contour_lengths=np.asarray([len(c.points) for c in contours], int))

@@ -5,7 +5,9 @@ illumination gradient), fitted robustly to the pixels that look like table. A pi
 to an object when its log-ratio to the table model ``r = log(I) - log(T)`` is far from the
 *shadow segment* {s (1, ..., 1) : log(1 - shadow_max_darkening) <= s <= 0}: a uniform
 darkening of the table up to that fraction is shadow; anything brighter, darker or of another
-colour is material. Texture and noise are averaged out by a Gaussian pre-blur.
+colour is material. Texture and noise are averaged out by a Gaussian pre-blur, a log offset keeps
+dark-channel noise from dominating, and the threshold rises above the contrast parameter on
+tables whose own texture reaches further (see :func:`table_spread`).
 
 Segmentation runs on a working image at most :data:`WORK_SIZE_PX` pixels wide (area
 averaging); contours are brought back to full resolution and refined there to sub-pixel
@@ -19,10 +21,10 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-PRE_BLUR_SIGMA_PX = 1.2
+PRE_BLUR_SIGMA_PX = 1.0
 WORK_SIZE_PX = 320
-_FIT_SIZE_PX = 64
-_LOG_OFFSET = 1.0
+_FIT_SIZE_PX = 40
+LOG_OFFSET = 8.0
 
 
 @dataclass(frozen=True)
@@ -40,6 +42,10 @@ class TableModel:
         v = (uv[..., 1] + 0.5) / self.height - 0.5
         return _design(u, v) @ self.coefficients
 
+    def intensity_at(self, uv: np.ndarray, log_ratio: np.ndarray | float = 0.0) -> np.ndarray:
+        """Intensity (0..255 scale) of a surface with ``log_ratio`` to the table at uv."""
+        return np.exp(self.log_at(uv) + log_ratio) - LOG_OFFSET
+
 
 @dataclass
 class Segmentation:
@@ -48,7 +54,8 @@ class Segmentation:
     ``labels`` is int32 on the working grid (0 = table, k = object k, 1-based) and
     ``scale`` the full-resolution pixels per working pixel. ``blurred`` is the pre-blurred
     full-resolution (H, W, C) image (input dtype) used for sub-pixel refinement;
-    ``object_log_ratio`` holds each object's median log-ratio to the table, ``areas_px`` its full-resolution area.
+    ``object_log_ratio`` holds each object's median log-ratio to the table and
+    ``areas_px`` its full-resolution area.
     """
 
     labels: np.ndarray
@@ -92,7 +99,11 @@ def _as_channels(image: np.ndarray, channels: int) -> np.ndarray:
 
 def fit_table(log_image: np.ndarray, full_size: tuple[int, int],
               iterations: int = 4) -> TableModel:
-    """Robust quadratic table model of a (h, w, C) log image of a full_size=(W, H) frame."""
+    """Robust quadratic table model of a (h, w, C) log image of a full_size=(W, H) frame.
+
+    Fitted on a coarse grid: starting from the pixels near the median colour, each round
+    refits by least squares to the pixels within 3 robust sigmas of the current model.
+    """
     height, width, channels = log_image.shape
     factor = _FIT_SIZE_PX / max(height, width)
     sw, sh = max(4, round(width * factor)), max(4, round(height * factor))
@@ -101,10 +112,12 @@ def fit_table(log_image: np.ndarray, full_size: tuple[int, int],
     vv, uu = np.mgrid[0:sh, 0:sw]
     design = _design((uu.ravel() + 0.5) / sw - 0.5, (vv.ravel() + 0.5) / sh - 0.5)
     distance = np.abs(small - np.median(small, axis=0)).max(axis=1)
-    inliers = distance <= max(np.quantile(distance, 0.5), 1e-3)
+    inliers = distance <= max(np.median(distance), 1e-3)
     coefficients = np.zeros((design.shape[1], channels))
     for _ in range(iterations):
-        coefficients = np.linalg.lstsq(design[inliers], small[inliers], rcond=None)[0]
+        chosen = design[inliers]
+        coefficients = np.linalg.solve(chosen.T @ chosen + 1e-9 * np.eye(design.shape[1]),
+                                       chosen.T @ small[inliers])
         residual = np.abs(small - design @ coefficients).max(axis=1)
         spread = 1.4826 * np.median(residual[inliers]) + 1e-3
         updated = residual < max(3.0 * spread, 0.05)
@@ -115,13 +128,21 @@ def fit_table(log_image: np.ndarray, full_size: tuple[int, int],
 
 
 def _table_image(table: TableModel, width: int, height: int) -> np.ndarray:
-    """The table model sampled at the centres of a (height, width) grid over the frame."""
+    """The table model over a (height, width) grid covering the frame, float32 (h, w, C).
+
+    Evaluated on a grid of at most :data:`_FIT_SIZE_PX` * 2 and resized (the model is a
+    smooth quadratic, so bilinear interpolation loses nothing that matters).
+    """
+    scale = min(1.0, 2 * _FIT_SIZE_PX / max(width, height))
+    gw, gh = max(2, round(width * scale)), max(2, round(height * scale))
     c = table.coefficients.astype(np.float32)
-    u = ((np.arange(width, dtype=np.float32) + 0.5) / width - 0.5)[:, None]
-    v = ((np.arange(height, dtype=np.float32) + 0.5) / height - 0.5)[:, None, None]
-    along_u = c[0] + c[1] * u + c[3] * u * u
-    slope_v = c[2] + c[4] * u
-    return along_u[None] + v * slope_v[None] + v * v * c[5]
+    u = ((np.arange(gw, dtype=np.float32) + 0.5) / gw - 0.5)[:, None]
+    v = ((np.arange(gh, dtype=np.float32) + 0.5) / gh - 0.5)[:, None, None]
+    grid = (c[0] + c[1] * u + c[3] * u * u)[None] + v * (c[2] + c[4] * u)[None] + v * v * c[5]
+    if (gw, gh) == (width, height):
+        return grid
+    return _as_channels(cv2.resize(grid, (width, height), interpolation=cv2.INTER_LINEAR),
+                        c.shape[1])
 
 
 def object_distance(log_ratio: np.ndarray, shadow_max_darkening: float) -> np.ndarray:
@@ -133,7 +154,17 @@ def object_distance(log_ratio: np.ndarray, shadow_max_darkening: float) -> np.nd
     chroma_sq = mean_square - brightness * brightness
     floor = np.float32(np.log(max(1.0 - shadow_max_darkening, 1e-6)))
     excess = np.maximum(np.maximum(brightness, floor - brightness), 0.0)
-    return (chroma_sq + excess * excess).reshape(log_ratio.shape[:2])
+    return np.maximum(chroma_sq + excess * excess, 0.0).reshape(log_ratio.shape[:2])
+
+
+def table_spread(distance: np.ndarray) -> float:
+    """Distance below which textured or noisy table pixels stay: median + 8 robust sigmas.
+
+    ``distance`` holds squared distances; most pixels are assumed to be table.
+    """
+    sample = np.sqrt(distance[::3, ::3].ravel())
+    median = float(np.median(sample))
+    return median + 8.0 * 1.4826 * float(np.median(np.abs(sample - median)))
 
 
 def segment(image: np.ndarray, contrast_threshold: float, shadow_max_darkening: float,
@@ -141,15 +172,16 @@ def segment(image: np.ndarray, contrast_threshold: float, shadow_max_darkening: 
     """Label the objects of an image (see the module docstring for the model)."""
     native = _native_channels(image)
     height, width, count = native.shape
-    blurred = _as_channels(cv2.GaussianBlur(native, (0, 0), PRE_BLUR_SIGMA_PX), count)
+    blurred = _as_channels(cv2.GaussianBlur(native, (5, 5), PRE_BLUR_SIGMA_PX), count)
     scale = max(1.0, max(width, height) / WORK_SIZE_PX)
     ww, wh = max(8, round(width / scale)), max(8, round(height / scale))
     work = _as_channels(cv2.resize(blurred, (ww, wh), interpolation=cv2.INTER_AREA), count)
-    log_work = np.log(to_float_channels(work) + np.float32(_LOG_OFFSET))
+    log_work = np.log(to_float_channels(work) + np.float32(LOG_OFFSET))
     table = fit_table(log_work, (width, height))
     log_ratio = log_work - _table_image(table, ww, wh)
     distance = object_distance(log_ratio, shadow_max_darkening)
-    mask = (distance > np.float32(contrast_threshold ** 2)).astype(np.uint8)
+    threshold = max(contrast_threshold, table_spread(distance))
+    mask = (distance > np.float32(threshold ** 2)).astype(np.uint8)
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
     mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
     mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)

@@ -1,14 +1,14 @@
 """Robust three-finger force-closure triplets of grasp windows (SPEC 3.2).
 
 Robust test. A triplet of windows is accepted when *every combination* of contact points
-taken from the windows' samples (5 per window, start to end: 125 combinations) is
+taken from the windows' start, middle and end points (27 combinations) is
 force-closure at the friction half-angle ``atan(mu) - normal_margin`` (the margin absorbs the
 error of the estimated normals). Three planar contacts are force-closure when their lines of
 action meet at a focus x from which every force lies strictly inside its friction cone and
 the forces balance: with s_i = +1 when finger i's force points from its contact towards x
 and -1 when away, the barycentric coordinates of x in the contact triangle have the signs
 of s or of -s. For each combination the focus minimising the largest cone angle is found by
-evaluating thirteen candidate foci and refining the best by a pattern search; ``mu_min`` is
+evaluating ten candidate foci and refining the best by a pattern search; ``mu_min`` is
 ``tan(worst combination's angle + normal_margin)``. The start/middle/end combinations are
 finally re-checked with the exact wrench test of :mod:`grasp_vision.force_closure`.
 
@@ -24,7 +24,7 @@ signs say whether each force points towards the contacts' centroid (see
 
 Speed: triplets whose normals cannot positively span the plane are culled, then the eight
 end-sample combinations and the middle one of every triplet are evaluated on the candidate
-foci at once (numpy); only the best triplets of each kind get the full 125-combination test.
+foci at once (numpy); only the best triplets of each kind get the full 27-combination test.
 
 Score (higher is better, in [0, 1]): ``0.6 (1 - mu_min / mu) + 0.25 focus + 0.15 length``,
 with ``focus = max(0, 1 - |x - centroid| / r)`` (x the middle combination's focus,
@@ -113,12 +113,13 @@ def spanning_candidates(angles: np.ndarray, half_widths: np.ndarray) -> np.ndarr
     return (gaps - slack < np.pi).all(axis=1)
 
 
-def candidate_foci(points: np.ndarray, normals: np.ndarray) -> np.ndarray:
-    """Thirteen candidate foci (N, 13, 2) for contact triplets (N, 3, 2).
+def candidate_foci(points: np.ndarray, normals: np.ndarray, far_normals: int = 3
+                   ) -> np.ndarray:
+    """Candidate foci (N, 4 + 2 far_normals, 2) for contact triplets (N, 3, 2).
 
-    The centroid of the contacts, the pairwise crossings of their normal lines, the pairwise
-    midpoints (standing in for the crossing of near-parallel normals) and six far points
-    along +-each normal from the centroid: nearly parallel forces meet far away.
+    The centroid of the contacts, the pairwise crossings of their normal lines (the pair's
+    midpoint when the normals are near-parallel) and far points along +-the first
+    ``far_normals`` normals from the centroid: nearly parallel forces meet far away.
     """
     centre = points.mean(axis=1)
     candidates = [centre]
@@ -130,9 +131,8 @@ def candidate_foci(points: np.ndarray, normals: np.ndarray) -> np.ndarray:
         midpoint = 0.5 * (points[:, i] + points[:, j])
         crossing = points[:, i] + t[:, None] * normals[:, i]
         candidates.append(np.where(parallel[:, None], midpoint, crossing))
-        candidates.append(midpoint)
     reach = _FAR_FOCUS * np.linalg.norm(points - centre[:, None], axis=-1).max(axis=1)
-    for k in range(3):
+    for k in range(far_normals):
         for sign in (1.0, -1.0):
             candidates.append(centre + sign * reach[:, None] * normals[:, k])
     return np.stack(candidates, axis=1)
@@ -142,24 +142,31 @@ def focus_need(points: np.ndarray, normals: np.ndarray, focus: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray]:
     """Tangent of the largest cone angle the contacts need for a focus, and the force signs.
 
-    points/normals (N, 3, 2) broadcast against focus (N, K, 2) as (N, 1, 3, 2); returns
-    need (N, K) as a tangent, inf where the forces cannot balance at that focus, and
-    signs (N, K, 3).
+    points/normals (N, 3, 2) against foci (N, K, 2); returns need (N, K) as a tangent, inf
+    where the forces cannot balance at that focus, and signs (N, K, 3). Written out per
+    coordinate: this is the innermost loop of the search.
     """
-    p, n = points[:, None], normals[:, None]
-    offset = focus[..., None, :] - p
-    along = (offset * n).sum(axis=-1)
-    across = np.abs(cross2(n, offset))
+    pu, pv = points[:, None, :, 0], points[:, None, :, 1]
+    nu, nv = normals[:, None, :, 0], normals[:, None, :, 1]
+    fu, fv = focus[..., 0], focus[..., 1]
+    ou, ov = fu[..., None] - pu, fv[..., None] - pv
+    along = ou * nu + ov * nv
+    across = np.abs(nu * ov - nv * ou)
     signs = np.where(along >= 0.0, 1.0, -1.0)
+    # Twice the signed areas of the sub-triangles (x, b, c), (x, c, a), (x, a, b).
+    w0 = ou[..., 1] * ov[..., 2] - ov[..., 1] * ou[..., 2]
+    w1 = ou[..., 2] * ov[..., 0] - ov[..., 2] * ou[..., 0]
+    w2 = ou[..., 0] * ov[..., 1] - ov[..., 0] * ou[..., 1]
+    area = w0 + w1 + w2
     with np.errstate(divide='ignore', invalid='ignore'):
         need = (across / np.abs(along)).max(axis=-1)
-        a, b, c = p[..., 0, :], p[..., 1, :], p[..., 2, :]
-        area = cross2(b - a, c - a)
-        weights = np.stack([cross2(b - focus, c - focus), cross2(c - focus, a - focus),
-                            cross2(a - focus, b - focus)], axis=-1)
-        weights = weights * (signs / area[..., None])
-    ok = (weights > BALANCE_MARGIN).all(axis=-1) | (weights < -BALANCE_MARGIN).all(axis=-1)
-    return np.where(ok & np.isfinite(need), need, np.inf), signs
+        inverse = 1.0 / area
+        w0, w1, w2 = w0 * inverse * signs[..., 0], w1 * inverse * signs[..., 1], \
+            w2 * inverse * signs[..., 2]
+    low = np.minimum(np.minimum(w0, w1), w2)
+    high = np.maximum(np.maximum(w0, w1), w2)
+    ok = ((low > BALANCE_MARGIN) | (high < -BALANCE_MARGIN)) & np.isfinite(need)
+    return np.where(ok, need, np.inf), signs
 
 
 def best_foci(points: np.ndarray, normals: np.ndarray, refine: bool
@@ -167,9 +174,10 @@ def best_foci(points: np.ndarray, normals: np.ndarray, refine: bool
     """Focus minimising the needed cone angle for each contact triplet (N, 3, 2).
 
     Returns need (N,) in rad (inf when no candidate balances), focus (N, 2), signs (N, 3).
-    With ``refine`` the best candidate is improved by a pattern search.
+    With ``refine`` all ten candidates are tried and the best is improved by a pattern
+    search; without, six (far points along the first normal only) are tried.
     """
-    foci = candidate_foci(points, normals)
+    foci = candidate_foci(points, normals, 3 if refine else 1)
     need, signs = focus_need(points, normals, foci)
     rows = np.arange(len(points))
     best = np.argmin(need, axis=1)
@@ -235,7 +243,7 @@ def parallel_signs(points: np.ndarray, normals: np.ndarray, focus: np.ndarray,
 
 def _robust_needs(points: np.ndarray, normals: np.ndarray
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Needs (T, C), foci and signs of all 125 sample combinations of each triplet.
+    """Needs (T, C), foci and signs of all sample combinations of each triplet.
 
     Every combination is evaluated on the candidate foci (an upper bound of its need); the
     :data:`_REFINED_COMBINATIONS` worst of each triplet, and the middle one, are refined.
@@ -287,13 +295,13 @@ def _shortlist(points: np.ndarray, normals: np.ndarray, limit: float, per_kind: 
                ) -> np.ndarray:
     """Indices of the most promising ``per_kind`` triplets of each kind.
 
-    First every triplet's middle combination, then for the best ``8 per_kind`` of each kind
+    First every triplet's middle combination, then for the best ``4 per_kind`` of each kind
     the worst of the middle and the eight end-sample combinations (no refinement). The kind
     is that of the middle combination.
     """
     need, focus, signs = combination_needs(points, normals, COARSE_CHOICES[:1], False)
     kinds = _kind_codes(parallel_signs(points, normals, focus[:, 0], signs[:, 0]))
-    first = _best_of_each_kind(need[:, 0], kinds, limit, 8 * per_kind)
+    first = _best_of_each_kind(need[:, 0], kinds, limit, 4 * per_kind)
     need, _, _ = combination_needs(points[first], normals[first], COARSE_CHOICES, False)
     return first[_best_of_each_kind(need.max(axis=1), kinds[first], limit, per_kind)]
 
@@ -312,7 +320,7 @@ def search(windows: Windows, mu: float, normal_margin: float, centroid: np.ndarr
     if len(combos) == 0:
         return []
     points, normals = windows.points[combos], windows.normals[combos]
-    keep = _shortlist(points, normals, limit, max_grasps + 4)
+    keep = _shortlist(points, normals, limit, max(4, max_grasps // 2 + 2))
     if len(keep) == 0:
         return []
     points, normals, combos = points[keep], normals[keep], combos[keep]
