@@ -28,7 +28,7 @@ test: install lint
 	$(PY) -m pytest -q test
 
 demo: install
-	$(VENV)/bin/detect_image --demo --out out
+	$(PY) -m grasp_vision.cli --demo --out out
 
 bench: install
 	$(PY) bench/detector_bench.py

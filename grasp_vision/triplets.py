@@ -8,7 +8,7 @@ action meet at a focus x from which every force lies strictly inside its frictio
 the forces balance: with s_i = +1 when finger i's force points from its contact towards x
 and -1 when away, the barycentric coordinates of x in the contact triangle have the signs
 of s or of -s. For each combination the focus minimising the largest cone angle is found by
-evaluating ten candidate foci and refining the best by a pattern search; ``mu_min`` is
+evaluating sixteen candidate foci and refining the best by a pattern search; ``mu_min`` is
 ``tan(worst combination's angle + normal_margin)``. The start/middle/end combinations are
 finally re-checked with the exact wrench test of :mod:`grasp_vision.force_closure`.
 
@@ -45,7 +45,7 @@ from grasp_vision.regions import Windows
 
 MAX_WINDOWS = 27
 BALANCE_MARGIN = 0.02
-_FAR_FOCUS = 12.0
+_FAR_FOCI = (12.0, 300.0)
 _REFINE_ITERATIONS = 10
 _DIRECTIONS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1],
                         [0.7071, 0.7071], [-0.7071, 0.7071], [0.7071, -0.7071],
@@ -113,13 +113,14 @@ def spanning_candidates(angles: np.ndarray, half_widths: np.ndarray) -> np.ndarr
     return (gaps - slack < np.pi).all(axis=1)
 
 
-def candidate_foci(points: np.ndarray, normals: np.ndarray, far_normals: int = 3
-                   ) -> np.ndarray:
-    """Candidate foci (N, 4 + 2 far_normals, 2) for contact triplets (N, 3, 2).
+def candidate_foci(points: np.ndarray, normals: np.ndarray, far_normals: int = 3,
+                   reaches: tuple[float, ...] = _FAR_FOCI) -> np.ndarray:
+    """Candidate foci (N, 4 + 2 far_normals len(reaches), 2) for contact triplets (N, 3, 2).
 
     The centroid of the contacts, the pairwise crossings of their normal lines (the pair's
     midpoint when the normals are near-parallel) and far points along +-the first
-    ``far_normals`` normals from the centroid: nearly parallel forces meet far away.
+    ``far_normals`` normals from the centroid, at ``reaches`` times the contacts' spread:
+    nearly parallel forces meet far away, parallel ones at infinity.
     """
     centre = points.mean(axis=1)
     candidates = [centre]
@@ -131,10 +132,11 @@ def candidate_foci(points: np.ndarray, normals: np.ndarray, far_normals: int = 3
         midpoint = 0.5 * (points[:, i] + points[:, j])
         crossing = points[:, i] + t[:, None] * normals[:, i]
         candidates.append(np.where(parallel[:, None], midpoint, crossing))
-    reach = _FAR_FOCUS * np.linalg.norm(points - centre[:, None], axis=-1).max(axis=1)
-    for k in range(far_normals):
-        for sign in (1.0, -1.0):
-            candidates.append(centre + sign * reach[:, None] * normals[:, k])
+    spread = np.linalg.norm(points - centre[:, None], axis=-1).max(axis=1)
+    for reach in reaches:
+        for k in range(far_normals):
+            for sign in (1.0, -1.0):
+                candidates.append(centre + (sign * reach) * spread[:, None] * normals[:, k])
     return np.stack(candidates, axis=1)
 
 
@@ -169,25 +171,26 @@ def focus_need(points: np.ndarray, normals: np.ndarray, focus: np.ndarray
     return np.where(ok, need, np.inf), signs
 
 
-def best_foci(points: np.ndarray, normals: np.ndarray, refine: bool
+def best_foci(points: np.ndarray, normals: np.ndarray, thorough: bool, refine: bool
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Focus minimising the needed cone angle for each contact triplet (N, 3, 2).
 
     Returns need (N,) in rad (inf when no candidate balances), focus (N, 2), signs (N, 3).
-    With ``refine`` all ten candidates are tried and the best is improved by a pattern
-    search; without, six (far points along the first normal only) are tried.
+    ``thorough`` tries all candidates (else only the nearer far points along the first
+    normal); ``refine`` improves the best candidate by a pattern search.
     """
-    foci = candidate_foci(points, normals, 3 if refine else 1)
+    foci = (candidate_foci(points, normals) if thorough
+            else candidate_foci(points, normals, 1, _FAR_FOCI[:1]))
     need, signs = focus_need(points, normals, foci)
     rows = np.arange(len(points))
     best = np.argmin(need, axis=1)
     focus, worst, sign = foci[rows, best], need[rows, best], signs[rows, best]
     if not refine:
         return np.arctan(worst), focus, sign
-    spread = np.linalg.norm(points - points.mean(axis=1, keepdims=True), axis=-1).mean(axis=1)
-    step = 0.1 * np.maximum(spread, 1.0) * np.maximum(
-        1.0, np.linalg.norm(focus - points.mean(axis=1), axis=-1) / np.maximum(spread, 1.0)
-        / _FAR_FOCUS * 4.0)
+    centre = points.mean(axis=1)
+    spread = np.linalg.norm(points - centre[:, None], axis=-1).mean(axis=1)
+    step = np.maximum(0.1 * np.maximum(spread, 1.0),
+                      0.2 * np.linalg.norm(focus - centre, axis=-1))
     for _ in range(_REFINE_ITERATIONS):
         trial = focus[:, None, :] + step[:, None, None] * _DIRECTIONS[None]
         value, trial_signs = focus_need(points, normals, trial)
@@ -201,7 +204,7 @@ def best_foci(points: np.ndarray, normals: np.ndarray, refine: bool
 
 
 def combination_needs(points: np.ndarray, normals: np.ndarray, choices: np.ndarray,
-                      refine: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                      thorough: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Needed cone angle of sample combinations of window triplets (T, 3, S, 2).
 
     ``choices`` (C, 3) holds one sample index per window for each combination. Returns
@@ -210,7 +213,7 @@ def combination_needs(points: np.ndarray, normals: np.ndarray, choices: np.ndarr
     fingers = np.arange(3)
     contact_points = points[:, fingers, choices].reshape(-1, 3, 2)
     contact_normals = normals[:, fingers, choices].reshape(-1, 3, 2)
-    need, focus, signs = best_foci(contact_points, contact_normals, refine)
+    need, focus, signs = best_foci(contact_points, contact_normals, thorough, False)
     count = len(choices)
     return (need.reshape(-1, count), focus.reshape(-1, count, 2),
             signs.reshape(-1, count, 3))
@@ -245,10 +248,10 @@ def _robust_needs(points: np.ndarray, normals: np.ndarray
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Needs (T, C), foci and signs of all sample combinations of each triplet.
 
-    Every combination is evaluated on the candidate foci (an upper bound of its need); the
+    Every combination is evaluated on all candidate foci (an upper bound of its need); the
     :data:`_REFINED_COMBINATIONS` worst of each triplet, and the middle one, are refined.
     """
-    need, focus, signs = combination_needs(points, normals, ALL_CHOICES, False)
+    need, focus, signs = combination_needs(points, normals, ALL_CHOICES, True)
     rows = np.arange(len(points))[:, None]
     worst = np.argsort(-need, axis=1)[:, :_REFINED_COMBINATIONS]
     middle = int(np.flatnonzero((ALL_CHOICES == _MIDDLE).all(axis=1))[0])
@@ -257,7 +260,8 @@ def _robust_needs(points: np.ndarray, normals: np.ndarray
     choice = ALL_CHOICES[picks]  # (T, k, 3)
     contact_points = points[rows[..., None], fingers, choice].reshape(-1, 3, 2)
     contact_normals = normals[rows[..., None], fingers, choice].reshape(-1, 3, 2)
-    refined, refined_focus, refined_signs = best_foci(contact_points, contact_normals, True)
+    refined, refined_focus, refined_signs = best_foci(contact_points, contact_normals, True,
+                                                      True)
     shape = picks.shape
     need[rows, picks] = np.minimum(need[rows, picks], refined.reshape(shape))
     focus[rows, picks] = refined_focus.reshape(shape + (2,))

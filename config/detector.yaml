@@ -1,0 +1,27 @@
+# Default parameters of the grasp_vision detector node (ros2 run grasp_vision detector
+#   --ros-args --params-file config/detector.yaml). detect_image --params-file reads the
+# same file. Units: metres, radians, 1/m for curvature, pixels where stated.
+/**:
+  ros__parameters:
+    # Conservative lower bound on the finger-object Coulomb friction coefficient; only triplets with mu_min <= this value are published. Range [0.01, 2.0].
+    friction_coefficient: 0.4
+    # Width of a fingertip along the contour (m). Range [0.001, 0.2].
+    finger_width_m: 0.02
+    # Finger positioning error to tolerate on each side of a contact (m). Range [0.0, 0.05].
+    position_tolerance_m: 0.004
+    # Finger adaptation criterion: largest contour curvature magnitude inside a grasp region (1/m). Range [0.1, 10000.0].
+    curvature_threshold: 25.0
+    # Distance from the camera to the object plane along the optical axis (m). Range [0.01, 20.0].
+    object_plane_depth_m: 0.5
+    # Largest number of grasp triplets published per object, best first. Range [1, 200].
+    max_grasps: 10
+    # Smallest segmented blob (px^2) treated as an object. Range [16, 100000000].
+    min_object_area_px: 400
+    # Angular safety margin subtracted from every friction cone half-angle for the error of the estimated contour normals (rad). Range [0.0, 0.5].
+    normal_margin_rad: 0.035
+    # Gaussian smoothing scale along the contour for curvature and normals, as a fraction of the finger width. Range [0.05, 2.0].
+    smoothing_fraction: 0.25
+    # Segmentation threshold: colour distance from the table model in log-ratio units, after discounting shadow-like darkening. Range [0.02, 5.0].
+    contrast_threshold: 0.2
+    # Largest uniform darkening of the table (fraction of its brightness) that is treated as shadow, not object. Range [0.0, 0.95].
+    shadow_max_darkening: 0.3

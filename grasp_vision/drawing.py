@@ -1,0 +1,70 @@
+"""Annotated debug image of a detection (what the node publishes on ``debug_image``).
+
+Colours are given as RGB and the input image is assumed RGB (grey is expanded). Drawn:
+object contours (outer green, holes cyan), grasp regions by the finger adaptation criterion
+(yellow), and the best grasp of each object: its three regions (magenta), contact points
+with force directions (white arrows) and the focus of the forces (red), labelled with kind
+and mu_min.
+"""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from grasp_vision.detector import Detection
+
+_OUTER, _HOLE, _REGION = (40, 220, 40), (40, 200, 230), (250, 220, 0)
+_GRASP, _CONTACT, _FOCUS = (230, 0, 230), (255, 255, 255), (255, 40, 40)
+_SHIFT = 4
+
+
+def _fixed(points: np.ndarray) -> np.ndarray:
+    return np.round(np.asarray(points) * (1 << _SHIFT)).astype(np.int32).reshape(-1, 1, 2)
+
+
+def _to_rgb8(image: np.ndarray) -> np.ndarray:
+    canvas = np.asarray(image)
+    if canvas.dtype == np.uint16:
+        canvas = (canvas >> 8).astype(np.uint8)
+    if canvas.ndim == 2 or canvas.shape[2] == 1:
+        canvas = cv2.cvtColor(canvas.reshape(canvas.shape[:2]), cv2.COLOR_GRAY2RGB)
+    return np.ascontiguousarray(canvas[..., :3]).copy()
+
+
+def annotate(image: np.ndarray, detection: Detection) -> np.ndarray:
+    """An RGB uint8 copy of ``image`` with the detection drawn on it."""
+    canvas = _to_rgb8(image)
+    for obj in detection.objects:
+        for contour in obj.contours:
+            colour = _OUTER if contour.kind == 'outer' else _HOLE
+            cv2.polylines(canvas, [_fixed(contour.points)], True, colour, 1, cv2.LINE_AA,
+                          _SHIFT)
+        for region in obj.regions:
+            contour = obj.contours[region.contour]
+            index = (region.start + np.arange(region.length)) % len(contour.points)
+            cv2.polylines(canvas, [_fixed(contour.points[index])], False, _REGION, 2,
+                          cv2.LINE_AA, _SHIFT)
+    drawn = set()
+    for rank, grasp in enumerate(detection.grasps):
+        if grasp.object_id in drawn:
+            continue
+        drawn.add(grasp.object_id)
+        for contact in grasp.contacts:
+            cv2.line(canvas, *(tuple(int(c) for c in _fixed(p).ravel()) for p in contact.region),
+                     _GRASP, 3, cv2.LINE_AA, _SHIFT)
+            tip = contact.point + 25.0 * contact.direction
+            cv2.arrowedLine(canvas, tuple(int(c) for c in contact.point),
+                            tuple(int(c) for c in tip), _CONTACT, 2, cv2.LINE_AA,
+                            tipLength=0.3)
+            cv2.circle(canvas, tuple(int(c) for c in contact.point), 4, _CONTACT, -1,
+                       cv2.LINE_AA)
+        focus = np.clip(grasp.focus, 0, [canvas.shape[1] - 1, canvas.shape[0] - 1])
+        cv2.drawMarker(canvas, tuple(int(c) for c in focus), _FOCUS, cv2.MARKER_CROSS, 12, 2)
+        label = f'#{rank} {grasp.kind} mu_min={grasp.mu_min:.2f}'
+        anchor = tuple(int(c) for c in np.min([c.point for c in grasp.contacts], axis=0)
+                       + [0, -10])
+        cv2.putText(canvas, label, anchor, cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 3,
+                    cv2.LINE_AA)
+        cv2.putText(canvas, label, anchor, cv2.FONT_HERSHEY_SIMPLEX, 0.45, _CONTACT, 1,
+                    cv2.LINE_AA)
+    return canvas

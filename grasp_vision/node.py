@@ -1,0 +1,225 @@
+"""The ``detector`` node: camera images in, ranked robust three-finger grasps out (SPEC 4).
+
+Subscribes ``image`` (sensor-data QoS, keep last 1: a slow frame never queues a backlog, the
+next callback sees the newest frame) and ``camera_info``. Publishes, stamped with the image's
+header: ``grasps`` (PoseArray, three poses per triplet, best first, in the camera optical
+frame on the object plane), ``grasp_candidates`` (String with the JSON document,
+reliable + transient local so late joiners get the last result), ``grasp_markers``
+(MarkerArray), ``debug_image`` (only rendered while someone subscribes) and ``/diagnostics``
+(1 Hz). Every problem with the input is logged once per distinct kind, counted and reported
+in the diagnostics.
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseArray
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
+
+from grasp_vision import conversions, detector, drawing
+from grasp_vision.config import PARAMETERS, SPECS, DetectorConfig, check_value
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+IMAGE_QOS = QoSProfile(depth=1, reliability=qos_profile_sensor_data.reliability,
+                       durability=qos_profile_sensor_data.durability,
+                       history=qos_profile_sensor_data.history)
+
+
+def _descriptor(spec) -> ParameterDescriptor:
+    descriptor = ParameterDescriptor(description=spec.description)
+    if spec.is_integer:
+        descriptor.integer_range = [IntegerRange(from_value=int(spec.low),
+                                                 to_value=int(spec.high), step=1)]
+    else:
+        descriptor.floating_point_range = [FloatingPointRange(
+            from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
+    return descriptor
+
+
+class ProblemLog:
+    """Logs each distinct problem once, counts all occurrences, remembers the last one."""
+
+    def __init__(self, logger) -> None:
+        self._logger = logger
+        self.counts: dict[str, int] = {}
+        self.last = ''
+
+    def report(self, key: str, message: str) -> None:
+        if key not in self.counts:
+            self._logger.warning(f'{message} (logged once; counted in /diagnostics)')
+        self.counts[key] = self.counts.get(key, 0) + 1
+        self.last = message
+
+
+class DetectorNode(Node):
+    """Thin ROS wrapper around :func:`grasp_vision.detector.detect`."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('detector', **kwargs)
+        for spec in PARAMETERS:
+            value = int(spec.default) if spec.is_integer else float(spec.default)
+            self.declare_parameter(spec.name, value, _descriptor(spec))
+        self.config = DetectorConfig(**{spec.name: self.get_parameter(spec.name).value
+                                        for spec in PARAMETERS})
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.problems = ProblemLog(self.get_logger())
+        self.camera = None
+        self.camera_frame = ''
+        self.frames = 0
+        self.last_processing_ms = 0.0
+        self.last_latency_ms = 0.0
+        self._window_start = time.monotonic()
+        self._window_frames = 0
+        self.rate_hz = 0.0
+        self.grasps_pub = self.create_publisher(PoseArray, 'grasps', 10)
+        self.candidates_pub = self.create_publisher(String, 'grasp_candidates', LATCHED)
+        self.markers_pub = self.create_publisher(MarkerArray, 'grasp_markers', 10)
+        self.debug_pub = self.create_publisher(Image, 'debug_image', qos_profile_sensor_data)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(CameraInfo, 'camera_info', self._on_camera_info,
+                                 qos_profile_sensor_data)
+        self.create_subscription(Image, 'image', self._on_image, IMAGE_QOS)
+        self.create_timer(1.0, self._publish_diagnostics)
+
+    def _on_set_parameters(self, parameters) -> SetParametersResult:
+        changes = {}
+        for parameter in parameters:
+            if parameter.name not in SPECS:
+                continue
+            reason = check_value(parameter.name, parameter.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+            changes[parameter.name] = parameter.value
+        try:
+            self.config = self.config.replace(**changes)
+        except ValueError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def _on_camera_info(self, message: CameraInfo) -> None:
+        try:
+            self.camera = conversions.camera_from_info(message)
+            self.camera_frame = message.header.frame_id
+        except ValueError as error:
+            self.camera = None
+            self.problems.report('camera_info', f'invalid camera_info, frames are skipped '
+                                 f'until a valid one arrives: {error}')
+
+    def _on_image(self, message: Image) -> None:
+        started = time.perf_counter()
+        if self.camera is None:
+            self.problems.report('no_camera_info', 'image received but no valid camera_info '
+                                 'yet; skipping frames until one arrives')
+            return
+        if self.camera_frame and message.header.frame_id != self.camera_frame:
+            self.problems.report('frame_id', f'image frame_id {message.header.frame_id!r} '
+                                 f'differs from camera_info frame_id {self.camera_frame!r}')
+        try:
+            pixels = conversions.image_to_array(message)
+            result = detector.detect(pixels, self.camera, self.config)
+        except conversions.ImageError as error:
+            self.problems.report(error.key, f'image rejected: {error}')
+            return
+        except ValueError as error:
+            self.problems.report('detector', f'detector failed on a frame: {error}')
+            return
+        self._publish(message, pixels, result)
+        self._count_frame(message, started)
+
+    def _publish(self, message: Image, pixels, result: detector.Detection) -> None:
+        depth = self.config.object_plane_depth_m
+        header = message.header
+        self.grasps_pub.publish(conversions.grasps_to_pose_array(result, self.camera, depth,
+                                                                 header))
+        document = result.to_document(None)
+        document['stamp'] = {'sec': header.stamp.sec, 'nanosec': header.stamp.nanosec}
+        document['frame_id'] = header.frame_id
+        self.candidates_pub.publish(conversions.document_to_string(document))
+        self.markers_pub.publish(conversions.grasps_to_markers(result, self.camera, depth,
+                                                               header))
+        if self.debug_pub.get_subscription_count() > 0:
+            rgb = conversions.image_to_rgb(pixels, message.encoding)
+            self.debug_pub.publish(conversions.rgb_to_image(drawing.annotate(rgb, result),
+                                                            header))
+
+    def _count_frame(self, message: Image, started: float) -> None:
+        self.frames += 1
+        self._window_frames += 1
+        self.last_processing_ms = (time.perf_counter() - started) * 1e3
+        now = self.get_clock().now().nanoseconds
+        stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+        self.last_latency_ms = (now - stamp) / 1e6 if stamp else float('nan')
+
+    def _publish_diagnostics(self) -> None:
+        elapsed = time.monotonic() - self._window_start
+        self.rate_hz = self._window_frames / elapsed if elapsed > 0 else 0.0
+        self._window_start, self._window_frames = time.monotonic(), 0
+        status = DiagnosticStatus(name=f'{self.get_name()}: grasp detection',
+                                  hardware_id=self.camera_frame or 'camera')
+        if self.problems.last:
+            status.level, status.message = DiagnosticStatus.WARN, self.problems.last
+        else:
+            status.level, status.message = DiagnosticStatus.OK, 'ok'
+        values = {'frames_processed': self.frames, 'rate_hz': round(self.rate_hz, 2),
+                  'last_processing_ms': round(self.last_processing_ms, 2),
+                  'last_latency_ms': round(self.last_latency_ms, 2),
+                  'camera_info': 'valid' if self.camera else 'missing',
+                  'last_error': self.problems.last or 'none'}
+        values.update({f'problem.{key}': count for key, count in self.problems.counts.items()})
+        status.values = [KeyValue(key=key, value=str(value)) for key, value in values.items()]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self.diagnostics_pub.publish(array)
+
+
+USAGE = """usage: detector [--help] [--ros-args --params-file PARAMS.yaml -p NAME:=VALUE ...]
+
+ROS 2 node of grasp_vision: subscribes image and camera_info, publishes grasps (PoseArray),
+grasp_candidates (JSON String), grasp_markers, debug_image and /diagnostics.
+
+parameters:
+"""
+
+
+def print_usage() -> None:
+    lines = [f'  {s.name} (default {s.default}, range [{s.low}, {s.high}]): {s.description}'
+             for s in PARAMETERS]
+    print(USAGE + '\n'.join(lines))
+
+
+def main(args=None) -> None:
+    argv = sys.argv if args is None else args
+    user_args = rclpy.utilities.remove_ros_args(argv)[1:]
+    if '-h' in user_args or '--help' in user_args:
+        print_usage()
+        return
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = DetectorNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,120 @@
+"""The whole detector core on synthetic scenes with known outlines (SPEC 3.1, 3.2, 5)."""
+import numpy as np
+import pytest
+
+from grasp_vision import detector, groundtruth, synthetic
+from grasp_vision.camera import PinholeCamera
+from grasp_vision.config import DetectorConfig
+
+CONFIG = DetectorConfig()
+CAMERA = PinholeCamera.default_for(640, 480)
+FINGER_PX = 0.02 / (0.5 / 600)
+LIBRARY = synthetic.shape_library()
+
+
+def run(shapes, look=None, seed=0, config=CONFIG):
+    image = synthetic.render(shapes, look=look, seed=seed)
+    result = detector.detect(image, CAMERA, config)
+    return result, result.to_document('scene.png')
+
+
+def assert_all_valid(document, shapes, mu=0.4):
+    boundary = groundtruth.Boundary.of(shapes)
+    for grasp in document['grasps']:
+        assert groundtruth.grasp_problems(grasp, boundary, mu, FINGER_PX) == []
+        assert grasp['mu_min'] <= mu
+
+
+def on_contour(points, polygon):
+    distance, _ = groundtruth.Boundary.of([synthetic.Shape('p', polygon)]).nearest(points)
+    return bool((distance < 2.5).all())
+
+
+@pytest.mark.parametrize('angle', [0.0, 0.5, 1.3])
+def test_rectangle_gets_valid_grasps(angle):
+    shape = LIBRARY['rectangle'].moved(np.array([320.0, 240.0]), angle)
+    result, document = run([shape], seed=int(angle * 10))
+    assert len(result.objects) == 1 and document['grasps']
+    assert_all_valid(document, [shape])
+
+
+def test_disk_too_curved_gets_no_grasp():
+    shape = LIBRARY['disk_small'].moved(np.array([320.0, 240.0]))
+    result, document = run([shape])
+    assert len(result.objects) == 1 and result.objects[0].regions == []
+    assert document['grasps'] == []
+
+
+def test_ring_gets_an_expanding_grasp_inside_its_hole():
+    shape = LIBRARY['ring'].moved(np.array([320.0, 240.0]))
+    _, document = run([shape])
+    assert_all_valid(document, [shape])
+    expanding = [g for g in document['grasps'] if g['kind'] == 'expand']
+    assert expanding
+    for grasp in expanding:
+        assert on_contour(np.array([c['point_px'] for c in grasp['contacts']]), shape.holes[0])
+        focus = np.array(grasp['focus_px'])
+        assert np.linalg.norm(focus - [320, 240]) < 15  # forces meet at the hole's centre
+
+
+def test_frame_gets_an_expanding_grasp_on_its_hole():
+    shape = LIBRARY['frame'].moved(np.array([320.0, 240.0]), 0.2)
+    _, document = run([shape])
+    assert_all_valid(document, [shape])
+    assert any(g['kind'] == 'expand' and on_contour(
+        np.array([c['point_px'] for c in g['contacts']]), shape.holes[0])
+        for g in document['grasps'])
+
+
+def test_lower_friction_gives_fewer_and_better_grasps():
+    shape = LIBRARY['hexagon'].moved(np.array([320.0, 240.0]), 0.1)
+    _, loose = run([shape])
+    _, strict = run([shape], config=CONFIG.replace(friction_coefficient=0.35))
+    assert loose['grasps'] and all(g['mu_min'] <= 0.35 for g in strict['grasps'])
+    assert len(strict['grasps']) <= len(loose['grasps'])
+
+
+def test_object_cut_by_the_border_is_not_grasped_through_the_border():
+    shape = LIBRARY['frame'].moved(np.array([40.0, 240.0]))
+    result, document = run([shape])
+    assert result.objects[0].touches_border
+    assert document['objects'][0]['touches_border'] is True
+    for grasp in document['grasps']:
+        for contact in grasp['contacts']:
+            for u, _ in [contact['point_px']] + contact['region_px']:
+                assert u > 3.0
+
+
+def test_empty_table_gives_no_objects():
+    result, document = run([])
+    assert result.objects == [] and document['grasps'] == []
+
+
+def test_document_follows_the_schema():
+    shape = LIBRARY['plate_offset_hole'].moved(np.array([300.0, 250.0]), 0.3)
+    result, document = run([shape])
+    assert document['schema'] == 'grasp_vision/candidates/1'
+    assert (document['width'], document['height']) == (640, 480)
+    (obj,) = document['objects']
+    assert [c['kind'] for c in obj['contours']] == ['outer', 'hole']
+    assert obj['area_px'] == pytest.approx(210 * 150 - 80 * 80, rel=0.02)
+    np.testing.assert_allclose(obj['centroid_px'], result.objects[0].centroid, atol=0.01)
+    assert [g['rank'] for g in document['grasps']] == list(range(len(document['grasps'])))
+    scores = [g['score'] for g in document['grasps']]
+    assert scores == sorted(scores, reverse=True)
+    for grasp in document['grasps']:
+        assert grasp['kind'] in ('squeeze', 'expand', 'mixed') and len(grasp['contacts']) == 3
+        for contact in grasp['contacts']:
+            assert np.linalg.norm(contact['direction']) == pytest.approx(1.0, abs=1e-3)
+    assert document['timing_ms']['total'] > 0
+
+
+def test_random_scenes_are_mostly_graspable_and_all_grasps_valid():
+    rng = np.random.default_rng(11)
+    with_grasp = 0
+    for _ in range(8):
+        image, shapes = synthetic.random_scene(rng)
+        document = detector.detect(image, CAMERA, CONFIG).to_document(None)
+        assert_all_valid(document, shapes)
+        with_grasp += bool(document['grasps'])
+    assert with_grasp >= 5

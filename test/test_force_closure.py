@@ -1,0 +1,82 @@
+"""Hand-derived force-closure cases of SPEC 3.2 for the exact wrench test."""
+import numpy as np
+import pytest
+
+from grasp_vision.force_closure import edge_wrenches, is_force_closure, positively_spans
+
+MU = 0.4
+ALPHA = np.arctan(MU)
+
+
+def antipodal(width, offset):
+    points = np.array([[0.0, 0.0], [offset, width]])
+    directions = np.array([[0.0, 1.0], [0.0, -1.0]])
+    return points, directions
+
+
+@pytest.mark.parametrize('width', [0.02, 1.0, 37.0])
+@pytest.mark.parametrize('ratio', [0.0, 0.2, 0.39, 0.41, 0.7])
+def test_antipodal_pair_is_force_closure_iff_offset_angle_below_alpha(width, ratio):
+    points, directions = antipodal(width, ratio * width)
+    assert bool(is_force_closure(points, directions, MU)) == (np.arctan(ratio) < ALPHA)
+
+
+def wedge(apex_angle):
+    """Contacts on both flanks of a wedge with its apex at the origin, opening along -y."""
+    half = apex_angle / 2.0
+    flank_a = np.array([np.sin(half), -np.cos(half)])
+    flank_b = np.array([-np.sin(half), -np.cos(half)])
+    points = np.array([0.5 * flank_a, 0.5 * flank_b])
+    directions = np.array([[-np.cos(half), -np.sin(half)], [np.cos(half), -np.sin(half)]])
+    return points, directions
+
+
+@pytest.mark.parametrize('apex_degrees', [10, 30, 43, 44, 60, 89])
+def test_wedge_flanks_are_force_closure_iff_apex_below_two_alpha(apex_degrees):
+    points, directions = wedge(np.radians(apex_degrees))
+    expected = np.radians(apex_degrees) < 2 * ALPHA
+    assert bool(is_force_closure(points, directions, MU)) == expected
+
+
+def triangle_midpoints():
+    angles = np.radians([90.0, 210.0, 330.0])
+    points = 0.5 * np.column_stack([np.cos(angles), np.sin(angles)])
+    return points, -points / np.linalg.norm(points, axis=1, keepdims=True)
+
+
+def test_equilateral_midpoints_need_some_friction():
+    points, directions = triangle_midpoints()
+    assert not is_force_closure(points, directions, 0.0)
+    for mu in (1e-3, 0.05, 0.4, 2.0):
+        assert is_force_closure(points, directions, mu)
+
+
+def test_batched_evaluation_matches_single():
+    rng = np.random.default_rng(3)
+    points = rng.normal(size=(64, 3, 2))
+    directions = rng.normal(size=(64, 3, 2))
+    batch = is_force_closure(points, directions, MU)
+    single = [bool(is_force_closure(p, d, MU)) for p, d in zip(points, directions, strict=True)]
+    assert batch.tolist() == single
+    assert 0 < batch.sum() < 64
+
+
+def test_force_closure_is_invariant_to_rigid_motion_and_scale():
+    points, directions = triangle_midpoints()
+    rotation = np.array([[np.cos(0.7), -np.sin(0.7)], [np.sin(0.7), np.cos(0.7)]])
+    moved = 250.0 * points @ rotation.T + [320.0, 240.0]
+    assert is_force_closure(moved, directions @ rotation.T, 0.1)
+
+
+def test_positive_span_needs_rank_three():
+    planar = np.array([[1.0, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]])
+    assert not positively_spans(planar)
+    assert positively_spans(np.vstack([planar[:3], [[0, -1, 1], [0, -1, -1]]]))
+
+
+def test_edge_wrenches_lie_on_the_cone_edges():
+    wrenches = edge_wrenches(np.array([[0.0, 0.0], [1.0, 0.0]]),
+                             np.array([[0.0, 1.0], [0.0, 1.0]]), MU)
+    angles = np.degrees(np.arctan2(wrenches[:, 1], wrenches[:, 0]))
+    assert sorted(np.round(angles, 6)) == sorted(np.round([90 - np.degrees(ALPHA)] * 2
+                                                          + [90 + np.degrees(ALPHA)] * 2, 6))

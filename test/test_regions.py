@@ -1,0 +1,46 @@
+"""Finger adaptation criterion: regions on known shapes (SPEC 3.1)."""
+import numpy as np
+
+from grasp_vision import contours, regions, segmentation, synthetic
+
+LIBRARY = synthetic.shape_library()
+LIMIT_PX = 25.0 * 0.5 / 600  # curvature_threshold 25 1/m at 0.5 m, fx 600
+MIN_LENGTH_PX = 0.028 / (0.5 / 600)
+
+
+def regions_of(shape):
+    image = synthetic.render([shape.moved(np.array([320.0, 240.0]), 0.4)], seed=5)
+    seg = segmentation.segment(image, 0.2, 0.3, 400)
+    found = contours.object_contours(seg, 0, 6.0, 576)
+    return found, [r for k, c in enumerate(found)
+                   for r in regions.find_regions(c, k, LIMIT_PX, MIN_LENGTH_PX)]
+
+
+def test_rectangle_has_one_region_per_side_ending_before_the_corners():
+    found, result = regions_of(LIBRARY['rectangle'])
+    assert len(result) == 4
+    lengths = sorted(r.length for r in result)
+    assert 130 < lengths[-1] < 170 and 60 < lengths[0] < 100
+
+
+def test_disk_too_curved_for_the_threshold_has_no_region():
+    _, result = regions_of(LIBRARY['disk_small'])  # radius 30 px = 2.5 cm: 40 1/m
+    assert result == []
+
+
+def test_large_disk_is_one_closed_region():
+    found, result = regions_of(LIBRARY['disk_large'])  # radius 80 px = 6.7 cm: 15 1/m
+    assert len(result) == 1 and result[0].length == len(found[0].points)
+
+
+def test_ring_has_regions_on_the_outer_contour_and_on_the_hole():
+    _, result = regions_of(LIBRARY['ring'])
+    assert sorted(r.contour for r in result) == [0, 1]
+
+
+def test_windows_tile_a_region_symmetrically_about_its_centre():
+    region = regions.Region(0, 0, 120)
+    starts = regions.window_starts(region, 30, closed_loop=False)
+    assert starts == [0, 15, 45, 75, 90]
+    assert regions.window_starts(regions.Region(0, 0, 100), 30, closed_loop=False) == [5, 35, 65]
+    assert all(b - a >= 15 for a, b in zip(starts, starts[1:], strict=False))

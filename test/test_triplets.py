@@ -1,0 +1,77 @@
+"""The robust triplet search on hand-made windows with known answers (SPEC 3.2)."""
+import numpy as np
+
+from grasp_vision import triplets
+from grasp_vision.regions import SAMPLES_PER_WINDOW, Windows
+
+
+def straight_window(centre, normal, length):
+    normal = np.asarray(normal, float) / np.linalg.norm(normal)
+    tangent = np.array([-normal[1], normal[0]])
+    offsets = np.linspace(-length / 2, length / 2, SAMPLES_PER_WINDOW)
+    points = np.asarray(centre, float) + offsets[:, None] * tangent
+    return points, np.tile(normal, (SAMPLES_PER_WINDOW, 1))
+
+
+def windows_of(specs, length):
+    points, normals = zip(*(straight_window(c, n, length) for c, n in specs), strict=True)
+    count = len(specs)
+    return Windows(points=np.array(points), normals=np.array(normals),
+                   turning=np.zeros(count), contour=np.arange(count),
+                   start=np.zeros(count, int), length=np.full(count, int(length)),
+                   contour_lengths=np.full(count, 1000))
+
+
+def triangle_windows(length, expanding=False):
+    """Three windows at the edge midpoints of an equilateral triangle of inradius 100."""
+    specs = []
+    for angle in np.radians([90.0, 210.0, 330.0]):
+        outward = np.array([np.cos(angle), np.sin(angle)])
+        specs.append((100.0 * outward, outward if expanding else -outward))
+    return windows_of(specs, length)
+
+
+def search(windows, mu=0.4):
+    return triplets.search(windows, mu, 0.035, np.zeros(2), 100.0, 30.0, 10)
+
+
+def test_short_windows_on_a_triangle_squeeze_with_little_friction():
+    (found,) = search(triangle_windows(4.0))
+    assert found.kind == 'squeeze'
+    assert found.mu_min < np.tan(np.arctan(4.0 / 100.0) + 0.035) + 0.01
+    np.testing.assert_allclose(found.focus, [0, 0], atol=2.0)
+
+
+def test_the_same_windows_pushed_outwards_expand():
+    (found,) = search(triangle_windows(4.0, expanding=True))
+    assert found.kind == 'expand'
+
+
+def test_windows_too_long_for_the_friction_are_rejected():
+    # Shifting all three contacts 40 px the same way round needs tan = 40 / 100 > 0.4 - margin.
+    assert search(triangle_windows(80.0)) == []
+    assert search(triangle_windows(80.0), mu=1.0)
+
+
+def test_mu_min_grows_with_window_length():
+    values = [search(triangle_windows(length))[0].mu_min for length in (4.0, 20.0, 40.0)]
+    assert values == sorted(values)
+
+
+def test_directions_that_cannot_span_the_plane_give_nothing():
+    specs = [((0.0, 0.0), (0.0, 1.0)), ((50.0, 0.0), (0.0, 1.0)), ((100.0, 0.0), (0.1, 1.0))]
+    assert search(windows_of(specs, 10.0)) == []
+
+
+def test_two_fingers_against_one_across_a_slab_is_a_squeeze():
+    specs = [((-40.0, 0.0), (0.0, 1.0)), ((40.0, 0.0), (0.0, 1.0)), ((0.0, 80.0), (0.0, -1.0))]
+    found = search(windows_of(specs, 20.0))
+    assert found and found[0].kind == 'squeeze' and found[0].mu_min < 0.1
+
+
+def test_every_reported_triplet_passes_the_exact_test_at_mu_min():
+    windows = triangle_windows(30.0)
+    for found in search(windows):
+        index = list(found.windows)
+        assert triplets.verify(windows.points[index][None], windows.normals[index][None],
+                               found.mu_min)[0]
