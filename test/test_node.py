@@ -1,0 +1,153 @@
+"""The detector node on a private rclpy Context: topics, QoS, parameters, bad input."""
+import json
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from geometry_msgs.msg import PoseArray  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import CameraInfo, Image  # noqa: E402
+from std_msgs.msg import Header, String  # noqa: E402
+
+from grasp_vision import conversions, synthetic  # noqa: E402
+from grasp_vision.node import IMAGE_QOS, LATCHED, DetectorNode  # noqa: E402
+
+DEADLINE_S = 30.0
+
+
+class Harness:
+    """A detector node and a helper node sharing one executor on a private context."""
+
+    def __init__(self, overrides=()):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = DetectorNode(context=self.context, parameter_overrides=list(overrides))
+        self.helper = rclpy.create_node('detector_test_helper', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.executor.add_node(self.helper)
+        self.received = {'grasps': [], 'grasp_candidates': [], 'debug_image': [],
+                         '/diagnostics': []}
+        for topic, kind, qos in [('grasps', PoseArray, 10), ('grasp_candidates', String, LATCHED),
+                                 ('/diagnostics', DiagnosticArray, 10)]:
+            self.helper.create_subscription(kind, topic, self.received[topic].append, qos)
+        self.image_pub = self.helper.create_publisher(Image, 'image', IMAGE_QOS)
+        self.info_pub = self.helper.create_publisher(CameraInfo, 'camera_info', 10)
+
+    def spin_until(self, condition, timeout=DEADLINE_S):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if condition():
+                return True
+            self.executor.spin_once(timeout_sec=0.05)
+        return condition()
+
+    def wait_for_subscribers(self):
+        assert self.spin_until(lambda: self.image_pub.get_subscription_count() > 0
+                               and self.info_pub.get_subscription_count() > 0)
+
+    def send(self, image_message, k=(600.0, 0, 319.5, 0, 600.0, 239.5, 0, 0, 1.0)):
+        info = CameraInfo(width=640, height=480, k=[float(v) for v in k])
+        info.header.frame_id = image_message.header.frame_id
+        self.info_pub.publish(info)
+        self.spin_until(lambda: False, timeout=0.2)
+        self.image_pub.publish(image_message)
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.helper.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture()
+def harness():
+    running = Harness()
+    yield running
+    running.close()
+
+
+def ring_message(stamp_sec=42, encoding='rgb8'):
+    shape = synthetic.shape_library()['ring'].moved(np.array([320.0, 240.0]))
+    pixels = synthetic.render([shape], seed=1)
+    if encoding == 'bgr8':
+        pixels = pixels[..., ::-1].copy()
+    message = conversions.rgb_to_image(pixels, Header(frame_id='camera_optical'))
+    message.encoding = encoding
+    message.header.stamp.sec = stamp_sec
+    return message
+
+
+def test_image_in_grasps_out(harness):
+    harness.wait_for_subscribers()
+    harness.send(ring_message())
+    assert harness.spin_until(lambda: harness.received['grasps']
+                              and harness.received['grasp_candidates'])
+    poses = harness.received['grasps'][-1]
+    document = json.loads(harness.received['grasp_candidates'][-1].data)
+    assert poses.header.stamp.sec == 42 and poses.header.frame_id == 'camera_optical'
+    assert document['schema'] == 'grasp_vision/candidates/1' and document['grasps']
+    assert len(poses.poses) == 3 * len(document['grasps'])
+    first = poses.poses[0].position
+    assert first.z == pytest.approx(0.5) and abs(first.x) < 0.2 and abs(first.y) < 0.2
+    assert {g['kind'] for g in document['grasps']} >= {'expand'}
+
+
+def test_out_of_range_parameter_is_rejected_and_valid_one_applies(harness):
+    (result,) = harness.node.set_parameters([Parameter('friction_coefficient', value=7.0)])
+    assert not result.successful and result.reason
+    (result,) = harness.node.set_parameters([Parameter('friction_coefficient', value=0.3)])
+    assert result.successful and harness.node.config.friction_coefficient == 0.3
+    (result,) = harness.node.set_parameters([Parameter('max_grasps', value=0)])
+    assert not result.successful
+
+
+def test_parameter_overrides_reach_the_core():
+    running = Harness([Parameter('max_grasps', value=2), Parameter('finger_width_m', value=0.015)])
+    try:
+        assert running.node.config.max_grasps == 2
+        assert running.node.config.finger_width_m == 0.015
+    finally:
+        running.close()
+
+
+def test_bad_encoding_is_reported_once_and_the_node_keeps_working(harness):
+    harness.wait_for_subscribers()
+    bad = ring_message()
+    bad.encoding = '32FC3'
+    for _ in range(3):
+        harness.send(bad)
+    harness.spin_until(lambda: harness.node.problems.counts.get('encoding:32fc3', 0) >= 2,
+                       timeout=5.0)
+    assert harness.node.problems.counts.get('encoding:32fc3', 0) >= 1
+    harness.send(ring_message(stamp_sec=43, encoding='bgr8'))
+    assert harness.spin_until(lambda: any(p.header.stamp.sec == 43
+                                          for p in harness.received['grasps']))
+    assert harness.spin_until(lambda: any(
+        any(v.key == 'problem.encoding:32fc3' for v in array.status[0].values)
+        for array in harness.received['/diagnostics']), timeout=5.0)
+
+
+def test_invalid_camera_info_skips_frames(harness):
+    harness.wait_for_subscribers()
+    harness.send(ring_message(), k=(0.0, 0, 319.5, 0, 600.0, 239.5, 0, 0, 1.0))
+    harness.spin_until(lambda: False, timeout=1.0)
+    assert harness.received['grasps'] == []
+    assert 'camera_info' in harness.node.problems.counts
+
+
+def test_debug_image_only_when_subscribed(harness):
+    harness.wait_for_subscribers()
+    harness.send(ring_message())
+    assert harness.spin_until(lambda: harness.received['grasps'])
+    assert harness.node.debug_pub.get_subscription_count() == 0
+    harness.helper.create_subscription(Image, 'debug_image',
+                                       harness.received['debug_image'].append, IMAGE_QOS)
+    assert harness.spin_until(lambda: harness.node.debug_pub.get_subscription_count() > 0)
+    harness.send(ring_message(stamp_sec=44))
+    assert harness.spin_until(lambda: harness.received['debug_image'])
+    assert harness.received['debug_image'][-1].encoding == 'rgb8'
