@@ -34,7 +34,7 @@ def test_colcon_build_gives_the_ros2_run_layout(tmp_path):
     (site,) = install.glob('lib/python3*/site-packages')
     sourced = dict(os.environ, PYTHONPATH=str(site))  # what sourcing install/setup.bash does
     probe = 'import grasp_vision; print(grasp_vision.__file__)'
-    where = subprocess.run([sys.executable, '-c', probe], text=True,
+    where = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,
                            timeout=120, check=True, env=sourced, cwd=tmp_path)
     assert where.stdout.startswith(str(site))
     done = subprocess.run([str(executable), '--help'], capture_output=True, text=True,
