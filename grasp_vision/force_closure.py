@@ -5,7 +5,8 @@ coefficient mu can apply any force in the cone of half-angle atan(mu) about d_i.
 force-closure iff the edge wrenches (f_x, f_y, (p - o) x f / L) of all cones positively span
 R^3. Positive spanning is tested exactly: the vectors fail to span iff some closed half-space
 through the origin holds them all, and such a half-space can always be bounded by a plane
-through two of them, so every pair's cross product is tried as the half-space normal.
+through two of them, so every pair's cross product is tried as the half-space normal (a
+vector off any such plane also proves rank 3).
 
 All functions are vectorised over leading batch dimensions.
 """
@@ -64,6 +65,7 @@ def positively_spans(vectors: np.ndarray) -> np.ndarray:
     vectors = vectors / np.maximum(np.linalg.norm(vectors, axis=-1, keepdims=True), 1e-300)
     count = vectors.shape[-2]
     spans = np.ones(vectors.shape[:-2], dtype=bool)
+    rank3 = np.zeros(vectors.shape[:-2], dtype=bool)
     for a, b in itertools.combinations(range(count), 2):
         normal = _cross3(vectors[..., a, :], vectors[..., b, :])
         size = np.linalg.norm(normal, axis=-1)
@@ -72,7 +74,7 @@ def positively_spans(vectors: np.ndarray) -> np.ndarray:
         dots = np.einsum('...nk,...k->...n', vectors, normal)
         one_side = (dots >= -_TOLERANCE).all(axis=-1) | (dots <= _TOLERANCE).all(axis=-1)
         spans &= ~(valid & one_side)
-    rank3 = np.linalg.matrix_rank(vectors, tol=1e-9) == 3 if count >= 3 else False
+        rank3 |= valid & (np.abs(dots).max(axis=-1) > 1e-9)
     return spans & rank3
 
 
