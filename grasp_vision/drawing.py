@@ -3,8 +3,8 @@
 Colours are given as RGB and the input image is assumed RGB (grey is expanded). Drawn:
 object contours (outer green, holes cyan), grasp regions by the finger adaptation criterion
 (yellow), and the best grasp of each object: its three regions (magenta), contact points
-with force directions (white arrows) and the focus of the forces (red), labelled with kind
-and mu_min.
+with force directions (white arrows) and, when it lies in the image, the focus of the forces
+(red), labelled with kind and mu_min.
 """
 from __future__ import annotations
 
@@ -58,8 +58,9 @@ def annotate(image: np.ndarray, detection: Detection) -> np.ndarray:
                             tipLength=0.3)
             cv2.circle(canvas, tuple(int(c) for c in contact.point), 4, _CONTACT, -1,
                        cv2.LINE_AA)
-        focus = np.clip(grasp.focus, 0, [canvas.shape[1] - 1, canvas.shape[0] - 1])
-        cv2.drawMarker(canvas, tuple(int(c) for c in focus), _FOCUS, cv2.MARKER_CROSS, 12, 2)
+        u, v = grasp.focus
+        if 0 <= u < canvas.shape[1] and 0 <= v < canvas.shape[0]:
+            cv2.drawMarker(canvas, (int(u), int(v)), _FOCUS, cv2.MARKER_CROSS, 12, 2)
         label = f'#{rank} {grasp.kind} mu_min={grasp.mu_min:.2f}'
         anchor = tuple(int(c) for c in np.min([c.point for c in grasp.contacts], axis=0)
                        + [0, -10])
