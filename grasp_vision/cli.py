@@ -29,14 +29,15 @@ DEFAULT_FOCAL_PX = 600.0
 
 
 def read_image(path: str) -> np.ndarray:
-    """An image file as (H, W) grey or (H, W, 3|4) RGB(A), uint8 or uint16."""
-    image = cv2.imread(path, cv2.IMREAD_UNCHANGED)
+    """An image file as (H, W) grey or (H, W, 3) RGB, uint8 or uint16.
+
+    The EXIF orientation of photographs is applied; an alpha channel is dropped.
+    """
+    image = cv2.imread(path, cv2.IMREAD_ANYDEPTH | cv2.IMREAD_ANYCOLOR)
     if image is None:
         raise ValueError(f'cannot read image {path!r}')
-    if image.ndim == 3 and image.shape[2] == 3:
+    if image.ndim == 3:
         return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
-    if image.ndim == 3 and image.shape[2] == 4:
-        return cv2.cvtColor(image, cv2.COLOR_BGRA2RGBA)
     return image
 
 

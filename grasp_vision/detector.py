@@ -20,7 +20,6 @@ from grasp_vision.camera import PinholeCamera
 from grasp_vision.config import DetectorConfig
 
 SCHEMA = 'grasp_vision/candidates/1'
-_CONTOUR_DECIMATION = 2
 
 
 @dataclass
@@ -85,7 +84,7 @@ def _object_document(obj: DetectedObject) -> dict:
         'area_px': round(obj.area_px, 1),
         'centroid_px': _round(obj.centroid),
         'touches_border': obj.touches_border,
-        'contours': [{'kind': c.kind, 'points_px': _round(c.points[::_CONTOUR_DECIMATION])}
+        'contours': [{'kind': c.kind, 'points_px': _round(c.points)}
                      for c in obj.contours],
     }
 
