@@ -130,24 +130,31 @@ def _object_grasps(obj: DetectedObject, config: DetectorConfig, min_length_px: f
                    finger_px: float) -> list[Grasp]:
     """Ranked grasps of one object, searched with two window lengths.
 
-    Windows of the full minimal region length (finger plus tolerance on both sides) first;
-    if that gives no grasp, or no expanding grasp on an object with holes, windows of one
-    finger width (plus a pixel) are tried too and the best of both are kept.
+    Windows of the full minimal region length (finger plus tolerance on both sides) first.
+    If that gives no grasp, windows of one finger width (plus a pixel) are tried on all
+    regions; if it gives grasps but no expanding one on an object with holes, on the holes'
+    regions only. The best of both searches are kept.
     """
     radius = max(np.sqrt(obj.area_px / np.pi), 1.0)
-    has_hole = any(c.kind == 'hole' for c in obj.contours)
-    grasps: list[Grasp] = []
-    for window_px in (min_length_px, 1.05 * finger_px + 1.0):
-        windows = region_ops.build_windows(obj.contours, obj.regions, window_px)
-        for triplet in triplet_ops.search(windows, config.friction_coefficient,
-                                          config.normal_margin_rad, obj.centroid, radius,
-                                          min_length_px, config.max_grasps):
-            grasps.append(Grasp(obj.object_id, triplet.kind, triplet.mu_min, triplet.score,
-                                triplet.focus,
-                                [_contacts(windows, obj.contours, w) for w in triplet.windows]))
-        if grasps and (not has_hole or any(g.kind == 'expand' for g in grasps)):
-            break
+    hole_regions = [r for r in obj.regions if obj.contours[r.contour].kind == 'hole']
+    grasps = _window_search(obj, obj.regions, min_length_px, config, min_length_px, radius)
+    if not grasps:
+        retry = obj.regions
+    elif hole_regions and not any(g.kind == 'expand' for g in grasps):
+        retry = hole_regions
+    else:
+        return grasps
+    grasps += _window_search(obj, retry, 1.05 * finger_px + 1.0, config, min_length_px, radius)
     return triplet_ops.select(grasps, config.max_grasps)
+
+
+def _window_search(obj: DetectedObject, regions: list[region_ops.Region], window_px: float,
+                   config: DetectorConfig, min_length_px: float, radius: float) -> list[Grasp]:
+    windows = region_ops.build_windows(obj.contours, regions, window_px)
+    found = triplet_ops.search(windows, config.friction_coefficient, config.normal_margin_rad,
+                               obj.centroid, radius, min_length_px, config.max_grasps)
+    return [Grasp(obj.object_id, t.kind, t.mu_min, t.score, t.focus,
+                  [_contacts(windows, obj.contours, w) for w in t.windows]) for t in found]
 
 
 def detect(image: np.ndarray, camera: PinholeCamera, config: DetectorConfig) -> Detection:

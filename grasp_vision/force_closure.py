@@ -12,6 +12,7 @@ All functions are vectorised over leading batch dimensions.
 """
 from __future__ import annotations
 
+import functools
 import itertools
 
 import numpy as np
@@ -59,23 +60,25 @@ def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
 
 
+@functools.lru_cache(maxsize=8)
+def _pairs(count: int) -> tuple[np.ndarray, np.ndarray]:
+    first, second = np.array(list(itertools.combinations(range(count), 2))).T
+    return first, second
+
+
 def positively_spans(vectors: np.ndarray) -> np.ndarray:
     """Whether the (..., n, 3) vectors positively span R^3 (bool array of shape (...))."""
     vectors = np.asarray(vectors, dtype=float)
     vectors = vectors / np.maximum(np.linalg.norm(vectors, axis=-1, keepdims=True), 1e-300)
-    count = vectors.shape[-2]
-    spans = np.ones(vectors.shape[:-2], dtype=bool)
-    rank3 = np.zeros(vectors.shape[:-2], dtype=bool)
-    for a, b in itertools.combinations(range(count), 2):
-        normal = _cross3(vectors[..., a, :], vectors[..., b, :])
-        size = np.linalg.norm(normal, axis=-1)
-        valid = size > 1e-12
-        normal = normal / np.where(valid, size, 1.0)[..., None]
-        dots = np.einsum('...nk,...k->...n', vectors, normal)
-        one_side = (dots >= -_TOLERANCE).all(axis=-1) | (dots <= _TOLERANCE).all(axis=-1)
-        spans &= ~(valid & one_side)
-        rank3 |= valid & (np.abs(dots).max(axis=-1) > 1e-9)
-    return spans & rank3
+    first, second = _pairs(vectors.shape[-2])
+    normals = _cross3(vectors[..., first, :], vectors[..., second, :])  # (..., P, 3)
+    size = np.linalg.norm(normals, axis=-1)
+    valid = size > 1e-12
+    normals = normals / np.where(valid, size, 1.0)[..., None]
+    dots = np.einsum('...pk,...nk->...pn', normals, vectors)  # (..., P, n)
+    one_side = (dots >= -_TOLERANCE).all(axis=-1) | (dots <= _TOLERANCE).all(axis=-1)
+    rank3 = (valid & (np.abs(dots).max(axis=-1) > 1e-9)).any(axis=-1)
+    return ~(valid & one_side).any(axis=-1) & rank3
 
 
 def is_force_closure(points: np.ndarray, directions: np.ndarray, mu: float | np.ndarray

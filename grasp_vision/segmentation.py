@@ -98,11 +98,12 @@ def _as_channels(image: np.ndarray, channels: int) -> np.ndarray:
 
 
 def fit_table(log_image: np.ndarray, full_size: tuple[int, int],
-              iterations: int = 4) -> TableModel:
+              iterations: int = 3) -> TableModel:
     """Robust quadratic table model of a (h, w, C) log image of a full_size=(W, H) frame.
 
     Fitted on a coarse grid: starting from the pixels near the median colour, each round
-    refits by least squares to the pixels within 3 robust sigmas of the current model.
+    refits by least squares to the pixels within 3 sigmas of the current model (sigma from
+    the mean absolute residual of the current inliers).
     """
     height, width, channels = log_image.shape
     factor = _FIT_SIZE_PX / max(height, width)
@@ -119,7 +120,7 @@ def fit_table(log_image: np.ndarray, full_size: tuple[int, int],
         coefficients = np.linalg.solve(chosen.T @ chosen + 1e-9 * np.eye(design.shape[1]),
                                        chosen.T @ small[inliers])
         residual = np.abs(small - design @ coefficients).max(axis=1)
-        spread = 1.4826 * np.median(residual[inliers]) + 1e-3
+        spread = 1.2533 * residual[inliers].mean() + 1e-3  # sigma from the mean |residual|
         updated = residual < max(3.0 * spread, 0.05)
         if updated.sum() < design.shape[1] * 4:
             break

@@ -139,9 +139,68 @@ def render(shapes: list[Shape], width: int = 640, height: int = 480,
     return np.clip(colour, 0, 255).astype(np.uint8)
 
 
+def random_shape(rng: np.random.Generator) -> Shape:
+    """A random planar object centred near the origin (sizes for fx = 600 px at 0.5 m).
+
+    Convex and concave polygons, ellipses, plates and rings with off-centre holes, frames
+    and letter shapes (C, L, T, H) with random proportions.
+    """
+    kind = rng.choice(['convex', 'star', 'ellipse', 'plate', 'ring', 'frame', 'letter'])
+    if kind == 'convex':
+        count = int(rng.integers(3, 9))
+        angles = np.linspace(0, 2 * np.pi, count, endpoint=False) + rng.normal(0, 0.15, count)
+        radius = rng.uniform(70, 110)
+        return Shape('convex', np.column_stack([np.cos(angles), np.sin(angles)]) * radius)
+    if kind == 'star':
+        count = int(rng.integers(4, 7))
+        angles = np.linspace(0, 2 * np.pi, 2 * count, endpoint=False)
+        radii = np.where(np.arange(2 * count) % 2 == 0, rng.uniform(95, 120), rng.uniform(60, 80))
+        return Shape('star', np.column_stack([np.cos(angles), np.sin(angles)]) * radii[:, None])
+    if kind == 'ellipse':
+        a = rng.uniform(70, 120)
+        return Shape('ellipse', circle(1.0) * np.array([a, rng.uniform(0.55, 1.0) * a]))
+    if kind == 'plate':
+        w, h = rng.uniform(190, 250), rng.uniform(150, 190)
+        offset = (rng.uniform(-0.15, 0.15) * w, rng.uniform(-0.1, 0.1) * h)
+        hole = (circle(rng.uniform(45, 60), offset) if rng.random() < 0.5
+                else rectangle(rng.uniform(100, 0.55 * w), rng.uniform(90, 0.6 * h), offset))
+        return Shape('plate', rectangle(w, h), [hole])
+    if kind == 'ring':
+        outer = rng.uniform(100, 130)
+        inner = rng.uniform(60, outer - 30)
+        shift = rng.uniform(0, outer - inner - 25)
+        return Shape('ring', circle(outer), [circle(inner, (shift, 0.0))])
+    if kind == 'frame':
+        w, h = rng.uniform(200, 250), rng.uniform(170, 200)
+        wall = rng.uniform(30, 45)
+        return Shape('frame', rectangle(w, h), [rectangle(w - 2 * wall, h - 2 * wall)])
+    stroke = rng.uniform(45, 70)
+    size = rng.uniform(150, 190)
+    letter = rng.choice(['C', 'L', 'T', 'H'])
+    half, s = size / 2, stroke
+    outlines = {
+        'L': [[-half, -half], [-half + s, -half], [-half + s, half - s], [half, half - s],
+              [half, half], [-half, half]],
+        'T': [[-half, -half], [half, -half], [half, -half + s], [s / 2, -half + s],
+              [s / 2, half], [-s / 2, half], [-s / 2, -half + s], [-half, -half + s]],
+        'H': [[-half, -half], [-half + s, -half], [-half + s, -s / 2], [half - s, -s / 2],
+              [half - s, -half], [half, -half], [half, half], [half - s, half],
+              [half - s, s / 2], [-half + s, s / 2], [-half + s, half], [-half, half]],
+    }
+    if letter == 'C':
+        angles = np.linspace(0.6, 2 * np.pi - 0.6, 96)
+        outer = np.column_stack([np.cos(angles), np.sin(angles)]) * half
+        inner = np.column_stack([np.cos(angles[::-1]), np.sin(angles[::-1])]) * (half - s)
+        return Shape('letter_C', np.vstack([outer, inner]))
+    return Shape(f'letter_{letter}', np.array(outlines[letter], dtype=float))
+
+
 def random_scene(rng: np.random.Generator, width: int = 640, height: int = 480,
-                 max_objects: int = 2) -> tuple[np.ndarray, list[Shape]]:
-    """A random scene of 1..max_objects non-overlapping library shapes; image and truth."""
+                 max_objects: int = 2, varied: bool = False) -> tuple[np.ndarray, list[Shape]]:
+    """A random scene of 1..max_objects non-overlapping shapes; image and truth.
+
+    Shapes come from :func:`shape_library`, or from :func:`random_shape` when ``varied``.
+    """
     library = list(shape_library().values())
     count = int(rng.integers(1, max_objects + 1))
     placed: list[Shape] = []
@@ -149,7 +208,7 @@ def random_scene(rng: np.random.Generator, width: int = 640, height: int = 480,
     for _ in range(count * 20):
         if len(placed) == count:
             break
-        base = library[int(rng.integers(len(library)))]
+        base = random_shape(rng) if varied else library[int(rng.integers(len(library)))]
         shape = base.moved(np.array([rng.uniform(120, width - 120),
                                      rng.uniform(120, height - 120)]),
                            rng.uniform(0.0, 2.0 * np.pi))

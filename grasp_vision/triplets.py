@@ -46,13 +46,13 @@ from grasp_vision.regions import Windows
 MAX_WINDOWS = 27
 BALANCE_MARGIN = 0.02
 _FAR_FOCI = (12.0, 300.0)
-_REFINE_ITERATIONS = 10
+_REFINE_ITERATIONS = 4
 _DIRECTIONS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1],
                         [0.7071, 0.7071], [-0.7071, 0.7071], [0.7071, -0.7071],
                         [-0.7071, -0.7071]])
 _MIDDLE = SAMPLES // 2
 PARALLEL_FOCUS = 4.0
-_REFINED_COMBINATIONS = 6
+_REFINED_COMBINATIONS = 4
 
 
 @dataclass(frozen=True)
@@ -146,29 +146,29 @@ def focus_need(points: np.ndarray, normals: np.ndarray, focus: np.ndarray
 
     points/normals (N, 3, 2) against foci (N, K, 2); returns need (N, K) as a tangent, inf
     where the forces cannot balance at that focus, and signs (N, K, 3). Written out per
-    coordinate: this is the innermost loop of the search.
+    contact and coordinate (reductions over tiny axes are slow): this is the innermost loop
+    of the search.
     """
-    pu, pv = points[:, None, :, 0], points[:, None, :, 1]
-    nu, nv = normals[:, None, :, 0], normals[:, None, :, 1]
     fu, fv = focus[..., 0], focus[..., 1]
-    ou, ov = fu[..., None] - pu, fv[..., None] - pv
-    along = ou * nu + ov * nv
-    across = np.abs(nu * ov - nv * ou)
-    signs = np.where(along >= 0.0, 1.0, -1.0)
-    # Twice the signed areas of the sub-triangles (x, b, c), (x, c, a), (x, a, b).
-    w0 = ou[..., 1] * ov[..., 2] - ov[..., 1] * ou[..., 2]
-    w1 = ou[..., 2] * ov[..., 0] - ov[..., 2] * ou[..., 0]
-    w2 = ou[..., 0] * ov[..., 1] - ov[..., 0] * ou[..., 1]
-    area = w0 + w1 + w2
+    ou = [fu - points[:, k, None, 0] for k in range(3)]
+    ov = [fv - points[:, k, None, 1] for k in range(3)]
+    signs, ratios = [], []
     with np.errstate(divide='ignore', invalid='ignore'):
-        need = (across / np.abs(along)).max(axis=-1)
-        inverse = 1.0 / area
-        w0, w1, w2 = w0 * inverse * signs[..., 0], w1 * inverse * signs[..., 1], \
-            w2 * inverse * signs[..., 2]
-    low = np.minimum(np.minimum(w0, w1), w2)
-    high = np.maximum(np.maximum(w0, w1), w2)
+        for k in range(3):
+            nu, nv = normals[:, k, None, 0], normals[:, k, None, 1]
+            along = ou[k] * nu + ov[k] * nv
+            signs.append(np.where(along >= 0.0, 1.0, -1.0))
+            ratios.append(np.abs(nu * ov[k] - nv * ou[k]) / np.abs(along))
+        need = np.maximum(np.maximum(ratios[0], ratios[1]), ratios[2])
+        # Twice the signed areas of the sub-triangles (x, b, c), (x, c, a), (x, a, b).
+        weights = [ou[(k + 1) % 3] * ov[(k + 2) % 3] - ov[(k + 1) % 3] * ou[(k + 2) % 3]
+                   for k in range(3)]
+        inverse = 1.0 / (weights[0] + weights[1] + weights[2])
+        weights = [weights[k] * inverse * signs[k] for k in range(3)]
+    low = np.minimum(np.minimum(weights[0], weights[1]), weights[2])
+    high = np.maximum(np.maximum(weights[0], weights[1]), weights[2])
     ok = ((low > BALANCE_MARGIN) | (high < -BALANCE_MARGIN)) & np.isfinite(need)
-    return np.where(ok, need, np.inf), signs
+    return np.where(ok, need, np.inf), np.stack(signs, axis=-1)
 
 
 def best_foci(points: np.ndarray, normals: np.ndarray, thorough: bool, refine: bool
