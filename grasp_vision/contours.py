@@ -54,22 +54,37 @@ def resample_closed(points: np.ndarray, spacing: float = SPACING_PX) -> np.ndarr
                             np.interp(targets, arc, closed[:, 1])])
 
 
-def smooth_closed(values: np.ndarray, sigma: float) -> tuple[np.ndarray, ...]:
-    """Gaussian smoothing of a periodic signal (N, D) and its first two derivatives.
+def smooth_closed(values: np.ndarray, sigma: float, derivatives: int = 2,
+                  position_sigma: float | None = None) -> tuple[np.ndarray, ...]:
+    """Gaussian smoothing of a periodic signal (N, D) and its first ``derivatives``.
 
-    Done exactly in the Fourier domain (no kernel truncation, so a constant offset leaks
-    nothing into the derivatives). Derivatives are per sample.
+    Returns the signal smoothed at ``position_sigma`` (default ``sigma``), then its
+    derivatives per sample smoothed at ``hypot(position_sigma, sigma)`` -- the derivatives of
+    the smoothed signal at scale ``sigma`` when ``position_sigma`` is given. Done exactly in
+    the Fourier domain (no kernel truncation, so a constant offset leaks nothing into the
+    derivatives) from one forward transform.
     """
     count = len(values)
     spectrum = np.fft.rfft(values, axis=0)
     omega = 2.0 * np.pi * np.fft.rfftfreq(count)[:, None]
-    gain = np.exp(-0.5 * (sigma * omega) ** 2)
-    first = 1j * omega * gain
+    own = sigma if position_sigma is None else position_sigma
+    total = sigma if position_sigma is None else float(np.hypot(position_sigma, sigma))
+    gain = np.exp(-0.5 * (total * omega) ** 2)
+    results = [np.fft.irfft(spectrum * np.exp(-0.5 * (own * omega) ** 2), count, axis=0)]
+    factor = 1j * omega
     if count % 2 == 0:
-        first[-1] = 0.0
-    return (np.fft.irfft(spectrum * gain, count, axis=0),
-            np.fft.irfft(spectrum * first, count, axis=0),
-            np.fft.irfft(spectrum * (-omega * omega * gain), count, axis=0))
+        factor[-1] = 0.0
+    for order in range(1, derivatives + 1):
+        results.append(np.fft.irfft(spectrum * gain * factor ** order, count, axis=0))
+    return tuple(results)
+
+
+def _normals_curvature(first: np.ndarray, second: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    du, dv = first[:, 0], first[:, 1]
+    speed = np.maximum(np.hypot(du, dv), 1e-9)
+    normals = np.column_stack([-dv, du]) / speed[:, None]
+    curvature = (du * second[:, 1] - dv * second[:, 0]) / speed ** 3
+    return normals, curvature
 
 
 def differential_geometry(points: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray]:
@@ -79,12 +94,7 @@ def differential_geometry(points: np.ndarray, sigma: float) -> tuple[np.ndarray,
     suppresses the pixel staircase while keeping features larger than the scale.
     """
     _, first, second = smooth_closed(points, sigma)
-    du, dv = first[:, 0], first[:, 1]
-    ddu, ddv = second[:, 0], second[:, 1]
-    speed = np.maximum(np.hypot(du, dv), 1e-9)
-    normals = np.column_stack([-dv, du]) / speed[:, None]
-    curvature = (du * ddv - dv * ddu) / speed ** 3
-    return normals, curvature
+    return _normals_curvature(first, second)
 
 
 def bilinear(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
@@ -113,9 +123,10 @@ def refine_subpixel(points: np.ndarray, normals: np.ndarray, segmentation: Segme
     colour = to_float_channels(bilinear(segmentation.blurred, samples))
     material = segmentation.table.intensity_at(points, segmentation.object_log_ratio[object_index])
     outside = colour[:, :2].mean(axis=1)
-    contrast = (material - outside)[:, None, :]
-    alpha = ((colour - outside[:, None, :]) * contrast).sum(axis=-1) / np.maximum(
-        (contrast * contrast).sum(axis=-1), 1e-6)
+    contrast = material - outside
+    offset = np.einsum('nc,nc->n', outside, contrast)
+    alpha = (np.einsum('nkc,nc->nk', colour, contrast) - offset[:, None]) / np.maximum(
+        np.einsum('nc,nc->n', contrast, contrast), 1e-6)[:, None]
     above = alpha >= 0.5
     crossing = above[:, 1:] & ~above[:, :-1]
     distance = np.where(crossing, np.abs(offsets[:-1] + _REFINE_STEP_PX / 2), np.inf)
@@ -148,11 +159,13 @@ def build_contour(raw: np.ndarray, kind: str, segmentation: Segmentation, object
     points = resample_closed(raw)
     if len(points) < 4 * sigma_px:
         return None
-    normals, _ = differential_geometry(points, sigma_px)
-    points = refine_subpixel(points, normals, segmentation, object_index)
-    points = resample_closed(points)
-    points = smooth_closed(points, POSITION_SIGMA_PX)[0]
-    normals, curvature = differential_geometry(points, sigma_px)
+    _, first = smooth_closed(points, sigma_px, derivatives=1)
+    speed = np.maximum(np.hypot(first[:, 0], first[:, 1]), 1e-9)[:, None]
+    points = refine_subpixel(points, np.column_stack([-first[:, 1], first[:, 0]]) / speed,
+                             segmentation, object_index)
+    points, first, second = smooth_closed(resample_closed(points), sigma_px,
+                                          position_sigma=POSITION_SIGMA_PX)
+    normals, curvature = _normals_curvature(first, second)
     height, width = segmentation.blurred.shape[:2]
     u, v = points[:, 0], points[:, 1]
     border = ((u < _BORDER_PX) | (v < _BORDER_PX) | (u > width - 1 - _BORDER_PX)

@@ -25,6 +25,7 @@ PRE_BLUR_SIGMA_PX = 1.0
 WORK_SIZE_PX = 320
 _FIT_SIZE_PX = 40
 LOG_OFFSET = 8.0
+_COLOUR_SUBSAMPLE = 4
 
 
 @dataclass(frozen=True)
@@ -174,7 +175,7 @@ def segment(image: np.ndarray, contrast_threshold: float, shadow_max_darkening: 
     native = _native_channels(image)
     height, width, count = native.shape
     blurred = _as_channels(cv2.GaussianBlur(native, (5, 5), PRE_BLUR_SIGMA_PX), count)
-    scale = max(1.0, max(width, height) / WORK_SIZE_PX)
+    scale = max(1, int(np.ceil(max(width, height) / WORK_SIZE_PX)))  # integer: fast area resize
     ww, wh = max(8, round(width / scale)), max(8, round(height / scale))
     work = _as_channels(cv2.resize(blurred, (ww, wh), interpolation=cv2.INTER_AREA), count)
     log_work = np.log(to_float_channels(work) + np.float32(LOG_OFFSET))
@@ -198,6 +199,7 @@ def segment(image: np.ndarray, contrast_threshold: float, shadow_max_darkening: 
         crop = (labels[y:y + h, x:x + w] == new_id).astype(np.uint8)
         inner = cv2.erode(crop, kernel, iterations=2).astype(bool)
         inside = inner if inner.any() else crop.astype(bool)
-        object_log_ratio.append(np.median(log_ratio[y:y + h, x:x + w][inside], axis=0))
+        values = log_ratio[y:y + h, x:x + w][inside][::_COLOUR_SUBSAMPLE]
+        object_log_ratio.append(np.array([np.median(values[:, c]) for c in range(count)]))
         areas.append(float(stats[old_id, cv2.CC_STAT_AREA] * area_scale))
     return Segmentation(labels, width / ww, blurred, table, object_log_ratio, areas)
