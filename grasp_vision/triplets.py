@@ -39,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grasp_vision.force_closure import cross2, is_force_closure
+from grasp_vision.force_closure import is_force_closure
 from grasp_vision.regions import SAMPLES_PER_WINDOW as SAMPLES
 from grasp_vision.regions import Windows
 
@@ -122,22 +122,27 @@ def candidate_foci(points: np.ndarray, normals: np.ndarray, far_normals: int = 3
     ``far_normals`` normals from the centroid, at ``reaches`` times the contacts' spread:
     nearly parallel forces meet far away, parallel ones at infinity.
     """
-    centre = points.mean(axis=1)
-    candidates = [centre]
+    pu, pv = points[..., 0], points[..., 1]
+    nu, nv = normals[..., 0], normals[..., 1]
+    cu, cv = (pu[:, 0] + pu[:, 1] + pu[:, 2]) / 3.0, (pv[:, 0] + pv[:, 1] + pv[:, 2]) / 3.0
+    us, vs = [cu], [cv]
     for i, j in ((0, 1), (1, 2), (0, 2)):
-        denominator = cross2(normals[:, i], normals[:, j])
+        denominator = nu[:, i] * nv[:, j] - nv[:, i] * nu[:, j]
         parallel = np.abs(denominator) < 0.05
-        t = cross2(points[:, j] - points[:, i], normals[:, j]) / np.where(parallel, 1.0,
-                                                                          denominator)
-        midpoint = 0.5 * (points[:, i] + points[:, j])
-        crossing = points[:, i] + t[:, None] * normals[:, i]
-        candidates.append(np.where(parallel[:, None], midpoint, crossing))
-    spread = np.linalg.norm(points - centre[:, None], axis=-1).max(axis=1)
+        t = ((pu[:, j] - pu[:, i]) * nv[:, j] - (pv[:, j] - pv[:, i]) * nu[:, j]) / np.where(
+            parallel, 1.0, denominator)
+        us.append(np.where(parallel, 0.5 * (pu[:, i] + pu[:, j]), pu[:, i] + t * nu[:, i]))
+        vs.append(np.where(parallel, 0.5 * (pv[:, i] + pv[:, j]), pv[:, i] + t * nv[:, i]))
+    spread = np.sqrt(np.maximum(np.maximum((pu[:, 0] - cu) ** 2 + (pv[:, 0] - cv) ** 2,
+                                           (pu[:, 1] - cu) ** 2 + (pv[:, 1] - cv) ** 2),
+                                (pu[:, 2] - cu) ** 2 + (pv[:, 2] - cv) ** 2))
     for reach in reaches:
         for k in range(far_normals):
             for sign in (1.0, -1.0):
-                candidates.append(centre + (sign * reach) * spread[:, None] * normals[:, k])
-    return np.stack(candidates, axis=1)
+                distance = (sign * reach) * spread
+                us.append(cu + distance * nu[:, k])
+                vs.append(cv + distance * nv[:, k])
+    return np.stack([np.stack(us, axis=1), np.stack(vs, axis=1)], axis=-1)
 
 
 def focus_need(points: np.ndarray, normals: np.ndarray, focus: np.ndarray
