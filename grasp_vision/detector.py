@@ -126,35 +126,45 @@ def _contacts(windows: region_ops.Windows, contours: list[contour_ops.Contour],
                    region=np.stack([contour.points[start], contour.points[end]]))
 
 
-def _object_grasps(obj: DetectedObject, config: DetectorConfig, min_length_px: float,
-                   finger_px: float) -> list[Grasp]:
-    """Ranked grasps of one object, searched with two window lengths.
+def _search_objects(objects: list[DetectedObject], config: DetectorConfig,
+                    min_length_px: float, finger_px: float) -> list[Grasp]:
+    """Ranked grasps of all objects, searched with two window lengths.
 
     Windows of the full minimal region length (finger plus tolerance on both sides) first.
-    If that gives no grasp, windows of one finger width (plus a pixel) are tried on all
-    regions; if it gives grasps but no expanding one on an object with holes, on the holes'
-    regions only. The best of both searches are kept.
+    Objects that get no grasp are searched again with windows of one finger width (plus a
+    pixel) on all their regions; objects with holes but no expanding grasp, on the holes'
+    regions only. Per object the best of both searches are kept.
     """
-    radius = max(np.sqrt(obj.area_px / np.pi), 1.0)
-    hole_regions = [r for r in obj.regions if obj.contours[r.contour].kind == 'hole']
-    grasps = _window_search(obj, obj.regions, min_length_px, config, min_length_px, radius)
-    if not grasps:
-        retry = obj.regions
-    elif hole_regions and not any(g.kind == 'expand' for g in grasps):
-        retry = hole_regions
-    else:
-        return grasps
-    grasps += _window_search(obj, retry, 1.05 * finger_px + 1.0, config, min_length_px, radius)
-    return triplet_ops.select(grasps, config.max_grasps)
+    found = _window_search(objects, [o.regions for o in objects], min_length_px, config,
+                           min_length_px)
+    retry = {}
+    for obj, grasps in zip(objects, found, strict=True):
+        holes = [r for r in obj.regions if obj.contours[r.contour].kind == 'hole']
+        if not grasps:
+            retry[obj.object_id] = obj.regions
+        elif holes and not any(g.kind == 'expand' for g in grasps):
+            retry[obj.object_id] = holes
+    again = [o for o in objects if o.object_id in retry]
+    for obj, grasps in zip(again, _window_search(again, [retry[o.object_id] for o in again],
+                                                 1.05 * finger_px + 1.0, config,
+                                                 min_length_px), strict=True):
+        found[objects.index(obj)] = triplet_ops.select(found[objects.index(obj)] + grasps,
+                                                       config.max_grasps)
+    return [grasp for grasps in found for grasp in grasps]
 
 
-def _window_search(obj: DetectedObject, regions: list[region_ops.Region], window_px: float,
-                   config: DetectorConfig, min_length_px: float, radius: float) -> list[Grasp]:
-    windows = region_ops.build_windows(obj.contours, regions, window_px)
-    found = triplet_ops.search(windows, config.friction_coefficient, config.normal_margin_rad,
-                               obj.centroid, radius, min_length_px, config.max_grasps)
-    return [Grasp(obj.object_id, t.kind, t.mu_min, t.score, t.focus,
-                  [_contacts(windows, obj.contours, w) for w in t.windows]) for t in found]
+def _window_search(objects: list[DetectedObject], regions: list[list[region_ops.Region]],
+                   window_px: float, config: DetectorConfig, min_length_px: float
+                   ) -> list[list[Grasp]]:
+    windows = [region_ops.build_windows(o.contours, r, window_px)
+               for o, r in zip(objects, regions, strict=True)]
+    problems = [triplet_ops.Problem(w, o.centroid, max(np.sqrt(o.area_px / np.pi), 1.0))
+                for o, w in zip(objects, windows, strict=True)]
+    found = triplet_ops.search_many(problems, config.friction_coefficient,
+                                    config.normal_margin_rad, min_length_px, config.max_grasps)
+    return [[Grasp(o.object_id, t.kind, t.mu_min, t.score, t.focus,
+                   [_contacts(w, o.contours, k) for k in t.windows]) for t in triplets]
+            for o, w, triplets in zip(objects, windows, found, strict=True)]
 
 
 def detect(image: np.ndarray, camera: PinholeCamera, config: DetectorConfig) -> Detection:
@@ -170,7 +180,6 @@ def detect(image: np.ndarray, camera: PinholeCamera, config: DetectorConfig) -> 
                                    config.shadow_max_darkening, config.min_object_area_px)
     detection = Detection(width, height)
     segmented = time.perf_counter()
-    search_s = 0.0
     for index in range(seg.count):
         contours = contour_ops.object_contours(seg, index, sigma_px,
                                                min_hole_area_px=finger_px * finger_px)
@@ -180,18 +189,17 @@ def detect(image: np.ndarray, camera: PinholeCamera, config: DetectorConfig) -> 
         regions = [region for k, contour in enumerate(contours)
                    for region in region_ops.find_regions(contour, k, curvature_limit_px,
                                                          min_length_px)]
-        obj = DetectedObject(len(detection.objects), area, centroid, contours, regions,
-                             bool(contours[0].on_border.any()))
-        detection.objects.append(obj)
-        searching = time.perf_counter()
-        detection.grasps.extend(_object_grasps(obj, config, min_length_px, finger_px))
-        search_s += time.perf_counter() - searching
+        detection.objects.append(DetectedObject(len(detection.objects), area, centroid,
+                                                contours, regions,
+                                                bool(contours[0].on_border.any())))
+    searching = time.perf_counter()
+    detection.grasps = _search_objects(detection.objects, config, min_length_px, finger_px)
     detection.grasps.sort(key=lambda g: -g.score)
     finished = time.perf_counter()
     detection.timing_ms = {
         'total': (finished - started) * 1e3,
         'segmentation': (segmented - started) * 1e3,
-        'triplets': search_s * 1e3,
-        'contours_regions': (finished - segmented - search_s) * 1e3,
+        'contours_regions': (searching - segmented) * 1e3,
+        'triplets': (finished - searching) * 1e3,
     }
     return detection

@@ -288,68 +288,93 @@ def _triplet_pool(windows: Windows, limit: float) -> np.ndarray:
     return combos[spanning_candidates(angles[combos], half[combos])]
 
 
-def _best_of_each_kind(need: np.ndarray, kinds: np.ndarray, limit: float, per_kind: int
-                       ) -> np.ndarray:
-    """Indices of the ``per_kind`` lowest needs below ``limit`` of each kind."""
-    chosen = []
-    for kind in range(3):
-        candidates = np.flatnonzero((kinds == kind) & (need < limit))
-        if len(candidates) > per_kind:
-            candidates = candidates[np.argpartition(need[candidates], per_kind)[:per_kind]]
-        chosen.append(candidates)
-    return np.concatenate(chosen)
+def _best_per_group(need: np.ndarray, groups: np.ndarray, limit: float, per_group: int
+                    ) -> np.ndarray:
+    """Indices of the ``per_group`` lowest needs below ``limit`` in each group label."""
+    candidates = np.flatnonzero(need < limit)
+    order = candidates[np.lexsort((need[candidates], groups[candidates]))]
+    labels = groups[order]
+    first_of_group = np.r_[0, np.flatnonzero(np.diff(labels)) + 1]
+    rank = np.arange(len(order)) - np.repeat(first_of_group, np.diff(np.r_[first_of_group,
+                                                                           len(order)]))
+    return order[rank < per_group]
 
 
-def _shortlist(points: np.ndarray, normals: np.ndarray, limit: float, per_kind: int
-               ) -> np.ndarray:
-    """Indices of the most promising ``per_kind`` triplets of each kind.
+def _shortlist(points: np.ndarray, normals: np.ndarray, owners: np.ndarray, limit: float,
+               per_kind: int) -> np.ndarray:
+    """Indices of the most promising ``per_kind`` triplets of each kind of each owner.
 
     First every triplet's middle combination, then for the best ``4 per_kind`` of each kind
     the worst of the middle and the eight end-sample combinations (no refinement). The kind
     is that of the middle combination.
     """
     need, focus, signs = combination_needs(points, normals, COARSE_CHOICES[:1], False)
-    kinds = _kind_codes(parallel_signs(points, normals, focus[:, 0], signs[:, 0]))
-    first = _best_of_each_kind(need[:, 0], kinds, limit, 4 * per_kind)
+    groups = owners * 3 + _kind_codes(parallel_signs(points, normals, focus[:, 0], signs[:, 0]))
+    first = _best_per_group(need[:, 0], groups, limit, 4 * per_kind)
     need, _, _ = combination_needs(points[first], normals[first], COARSE_CHOICES, False)
-    return first[_best_of_each_kind(need.max(axis=1), kinds[first], limit, per_kind)]
+    return first[_best_per_group(need.max(axis=1), groups[first], limit, per_kind)]
+
+
+@dataclass(frozen=True)
+class Problem:
+    """The windows of one object with the centroid (px) and radius (px) used in its score."""
+
+    windows: Windows
+    centroid: np.ndarray
+    radius: float
 
 
 def search(windows: Windows, mu: float, normal_margin: float, centroid: np.ndarray,
            radius: float, min_length_px: float, max_grasps: int) -> list[Triplet]:
-    """Best robust triplets of an object's windows, at most ``max_grasps``, best first.
+    """Best robust triplets of one object's windows (see :func:`search_many`)."""
+    return search_many([Problem(windows, centroid, radius)], mu, normal_margin, min_length_px,
+                       max_grasps)[0]
 
-    The best triplet of each kind (squeeze, expand, mixed) is always among them; the rest
-    are the highest scores.
+
+def search_many(problems: list[Problem], mu: float, normal_margin: float,
+                min_length_px: float, max_grasps: int) -> list[list[Triplet]]:
+    """Best robust triplets of each problem's windows, at most ``max_grasps``, best first.
+
+    All problems go through each stage together (one set of array operations per stage for
+    the whole image). Per problem the best triplet of each kind (squeeze, expand, mixed) is
+    always kept; the rest are the highest scores.
     """
+    results: list[list[Triplet]] = [[] for _ in problems]
     limit = np.arctan(mu) - normal_margin
-    if windows.count < 3 or limit <= 0:
-        return []
-    combos = _triplet_pool(windows, limit)
-    if len(combos) == 0:
-        return []
-    points, normals = windows.points[combos], windows.normals[combos]
-    keep = _shortlist(points, normals, limit, max(4, max_grasps // 2 + 2))
-    if len(keep) == 0:
-        return []
-    points, normals, combos = points[keep], normals[keep], combos[keep]
+    if limit <= 0 or not problems:
+        return results
+    pools = [_triplet_pool(p.windows, limit) if p.windows.count >= 3 else np.zeros((0, 3), int)
+             for p in problems]
+    owners = np.concatenate([np.full(len(pool), k) for k, pool in enumerate(pools)]).astype(int)
+    if len(owners) == 0:
+        return results
+    points = np.concatenate([p.windows.points[pool] for p, pool in zip(problems, pools,
+                                                                        strict=True)])
+    normals = np.concatenate([p.windows.normals[pool] for p, pool in zip(problems, pools,
+                                                                          strict=True)])
+    combos = np.concatenate(pools)
+    keep = _shortlist(points, normals, owners, limit, max(4, max_grasps // 2 + 2))
+    points, normals, combos, owners = points[keep], normals[keep], combos[keep], owners[keep]
     need, focus, signs = _robust_needs(points, normals)
     worst = need.max(axis=1)
     middle = int(np.flatnonzero((ALL_CHOICES == _MIDDLE).all(axis=1))[0])
     mu_min = np.tan(worst + normal_margin)
     accepted = np.flatnonzero(worst < limit)
-    if len(accepted) == 0:
-        return []
-    passed = verify(points[accepted], normals[accepted], float(np.tan(limit)))
-    accepted = accepted[passed]
+    accepted = accepted[verify(points[accepted], normals[accepted], float(np.tan(limit)))]
     focus, signs = focus[:, middle], parallel_signs(points, normals, focus[:, middle],
                                                     signs[:, middle])
-    length = windows.length[combos].min(axis=1) / (2.0 * min_length_px)
-    focus_term = np.clip(1.0 - np.linalg.norm(focus - centroid, axis=1) / radius, 0.0, 1.0)
-    score = 0.6 * (1.0 - mu_min / mu) + 0.25 * focus_term + 0.15 * np.minimum(length, 1.0)
-    found = [Triplet(tuple(int(w) for w in combos[i]), tuple(int(s) for s in signs[i]),
-                     focus[i], float(mu_min[i]), float(score[i])) for i in accepted]
-    return select(found, max_grasps)
+    lengths = [p.windows.length for p in problems]
+    length = np.array([lengths[o][c].min() for o, c in zip(owners, combos, strict=True)])
+    centroids = np.array([problems[o].centroid for o in owners]).reshape(-1, 2)
+    radii = np.array([problems[o].radius for o in owners])
+    focus_term = np.clip(1.0 - np.linalg.norm(focus - centroids, axis=1) / radii, 0.0, 1.0)
+    score = (0.6 * (1.0 - mu_min / mu) + 0.25 * focus_term
+             + 0.15 * np.minimum(length / (2.0 * min_length_px), 1.0))
+    for i in accepted:
+        results[owners[i]].append(Triplet(tuple(int(w) for w in combos[i]),
+                                          tuple(int(s) for s in signs[i]), focus[i],
+                                          float(mu_min[i]), float(score[i])))
+    return [select(found, max_grasps) for found in results]
 
 
 def select(found: list, max_grasps: int) -> list:

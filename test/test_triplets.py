@@ -75,3 +75,17 @@ def test_every_reported_triplet_passes_the_exact_test_at_mu_min():
         index = list(found.windows)
         assert triplets.verify(windows.points[index][None], windows.normals[index][None],
                                found.mu_min)[0]
+
+
+def test_batched_problems_give_the_same_triplets_as_one_by_one():
+    first, second = triangle_windows(20.0), triangle_windows(10.0, expanding=True)
+    problems = [triplets.Problem(first, np.zeros(2), 100.0),
+                triplets.Problem(windows_of([((0, 0), (0, 1)), ((0, 50), (0, -1))], 10.0),
+                                 np.zeros(2), 100.0),
+                triplets.Problem(second, np.zeros(2), 100.0)]
+    batched = triplets.search_many(problems, 0.4, 0.035, 30.0, 10)
+    assert batched[1] == []
+    for found, windows in ((batched[0], first), (batched[2], second)):
+        alone = search(windows)
+        assert [(t.windows, t.kind) for t in found] == [(t.windows, t.kind) for t in alone]
+        np.testing.assert_allclose([t.mu_min for t in found], [t.mu_min for t in alone])
