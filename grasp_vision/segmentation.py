@@ -26,6 +26,8 @@ WORK_SIZE_PX = 320
 _FIT_SIZE_PX = 40
 LOG_OFFSET = 8.0
 _COLOUR_SUBSAMPLE = 4
+_BIMODAL_EFFECTIVENESS = 0.6
+CHROMA_WEIGHT = 4.0
 
 
 @dataclass(frozen=True)
@@ -148,7 +150,11 @@ def _table_image(table: TableModel, width: int, height: int) -> np.ndarray:
 
 
 def object_distance(log_ratio: np.ndarray, shadow_max_darkening: float) -> np.ndarray:
-    """Squared distance (h, w) of each log-ratio vector from the shadow segment, per channel."""
+    """Squared distance (h, w) of each log-ratio vector from the shadow segment, per channel.
+
+    The colour (chroma) part counts :data:`CHROMA_WEIGHT` times the brightness part: wood
+    grain, texture and shadows mostly change brightness, a different material changes hue.
+    """
     channels = log_ratio.shape[2]
     mean = np.full((1, channels), 1.0 / channels, np.float32)
     brightness = cv2.transform(log_ratio, mean)
@@ -156,15 +162,31 @@ def object_distance(log_ratio: np.ndarray, shadow_max_darkening: float) -> np.nd
     chroma_sq = mean_square - brightness * brightness
     floor = np.float32(np.log(max(1.0 - shadow_max_darkening, 1e-6)))
     excess = np.maximum(np.maximum(brightness, floor - brightness), 0.0)
-    return np.maximum(chroma_sq + excess * excess, 0.0).reshape(log_ratio.shape[:2])
+    return np.maximum(CHROMA_WEIGHT * chroma_sq + excess * excess, 0.0).reshape(
+        log_ratio.shape[:2])
 
 
 def table_spread(distance: np.ndarray) -> float:
-    """Distance below which textured or noisy table pixels stay: median + 8 robust sigmas.
+    """Distance that the table's own texture and noise stay below.
 
-    ``distance`` holds squared distances; most pixels are assumed to be table.
+    ``distance`` holds squared distances. When they split clearly into two classes (Otsu's
+    threshold with an effectiveness of at least :data:`_BIMODAL_EFFECTIVENESS`), the lower
+    class is the table and the result is its 99.5th percentile widened by a quarter (texture
+    peaks the subsample missed). Otherwise most pixels are table and the result is their
+    median plus 8 robust sigmas.
     """
-    sample = np.sqrt(distance[::3, ::3].ravel())
+    sample = np.sqrt(distance[::3, ::3].ravel()).astype(np.float32)
+    top = float(np.percentile(sample, 99.9)) + 1e-6
+    counts, edges = np.histogram(sample, bins=128, range=(0.0, top))
+    centres = 0.5 * (edges[:-1] + edges[1:])
+    weight = np.cumsum(counts).astype(float)
+    moment = np.cumsum(counts * centres)
+    total, mean = weight[-1], moment[-1] / weight[-1]
+    with np.errstate(divide='ignore', invalid='ignore'):
+        between = (mean * weight - moment) ** 2 / (weight * (total - weight))
+    best = int(np.nanargmax(between[:-1]))
+    if between[best] >= _BIMODAL_EFFECTIVENESS * float(sample.var()):
+        return 1.25 * float(np.percentile(sample[sample <= edges[best + 1]], 99.5))
     median = float(np.median(sample))
     return median + 8.0 * 1.4826 * float(np.median(np.abs(sample - median)))
 
