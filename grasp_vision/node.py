@@ -11,6 +11,7 @@ in the diagnostics.
 """
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 
@@ -23,6 +24,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -31,7 +33,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from grasp_vision import conversions, detector, drawing
-from grasp_vision.config import PARAMETERS, SPECS, DetectorConfig, check_value
+from grasp_vision.config import PARAMETERS, SPECS, DetectorConfig, check_value, config_from_mapping
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -41,7 +43,9 @@ IMAGE_QOS = QoSProfile(depth=1, reliability=qos_profile_sensor_data.reliability,
 
 
 def _descriptor(spec) -> ParameterDescriptor:
-    descriptor = ParameterDescriptor(description=spec.description)
+    """Description and range; float parameters also accept integers (``25`` for ``25.0``)."""
+    descriptor = ParameterDescriptor(description=spec.description,
+                                     dynamic_typing=not spec.is_integer)
     if spec.is_integer:
         descriptor.integer_range = [IntegerRange(from_value=int(spec.low),
                                                  to_value=int(spec.high), step=1)]
@@ -71,12 +75,11 @@ class DetectorNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('detector', **kwargs)
+        self.config = DetectorConfig()
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         for spec in PARAMETERS:
             value = int(spec.default) if spec.is_integer else float(spec.default)
             self.declare_parameter(spec.name, value, _descriptor(spec))
-        self.config = DetectorConfig(**{spec.name: self.get_parameter(spec.name).value
-                                        for spec in PARAMETERS})
-        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.problems = ProblemLog(self.get_logger())
         self.camera = None
         self.camera_frame = ''
@@ -97,6 +100,7 @@ class DetectorNode(Node):
         self.create_timer(1.0, self._publish_diagnostics)
 
     def _on_set_parameters(self, parameters) -> SetParametersResult:
+        """Validate a change of detector parameters and apply it from the next frame."""
         changes = {}
         for parameter in parameters:
             if parameter.name not in SPECS:
@@ -106,7 +110,7 @@ class DetectorNode(Node):
                 return SetParametersResult(successful=False, reason=reason)
             changes[parameter.name] = parameter.value
         try:
-            self.config = self.config.replace(**changes)
+            self.config = config_from_mapping({**dataclasses.asdict(self.config), **changes})
         except ValueError as error:
             return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
@@ -215,6 +219,9 @@ def main(args=None) -> None:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except InvalidParameterValueException as error:
+        print(f'detector: invalid parameter: {error}', file=sys.stderr)
+        sys.exit(2)
     finally:
         if node is not None:
             node.destroy_node()

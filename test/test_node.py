@@ -8,6 +8,7 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PoseArray  # noqa: E402
+from rclpy.exceptions import InvalidParameterValueException  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import CameraInfo, Image  # noqa: E402
@@ -104,15 +105,31 @@ def test_out_of_range_parameter_is_rejected_and_valid_one_applies(harness):
     assert result.successful and harness.node.config.friction_coefficient == 0.3
     (result,) = harness.node.set_parameters([Parameter('max_grasps', value=0)])
     assert not result.successful
+    (result,) = harness.node.set_parameters([Parameter('friction_coefficient', value='high')])
+    assert not result.successful and 'number' in result.reason
+    assert harness.node.config.friction_coefficient == 0.3
 
 
 def test_parameter_overrides_reach_the_core():
-    running = Harness([Parameter('max_grasps', value=2), Parameter('finger_width_m', value=0.015)])
+    running = Harness([Parameter('max_grasps', value=2), Parameter('finger_width_m', value=0.015),
+                       Parameter('curvature_threshold', value=30)])
     try:
         assert running.node.config.max_grasps == 2
         assert running.node.config.finger_width_m == 0.015
+        assert running.node.config.curvature_threshold == 30.0  # an int for a float is fine
     finally:
         running.close()
+
+
+def test_out_of_range_override_fails_at_start_with_the_reason():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        with pytest.raises(InvalidParameterValueException, match='friction_coefficient'):
+            DetectorNode(context=context,
+                         parameter_overrides=[Parameter('friction_coefficient', value=7.0)])
+    finally:
+        rclpy.shutdown(context=context)
 
 
 def test_bad_encoding_is_reported_once_and_the_node_keeps_working(harness):
