@@ -16,6 +16,7 @@ accuracy by :mod:`grasp_vision.contours`. Images are (H, W, C) colour in any cha
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import cv2
@@ -166,6 +167,13 @@ def object_distance(log_ratio: np.ndarray, shadow_max_darkening: float) -> np.nd
         log_ratio.shape[:2])
 
 
+@functools.lru_cache(maxsize=2)
+def _log_table(dtype: np.dtype) -> np.ndarray:
+    """log(intensity + LOG_OFFSET) for every value of an 8- or 16-bit dtype, float32."""
+    levels = np.arange(np.iinfo(dtype).max + 1)
+    return np.log(to_float_channels(levels.astype(dtype)) + np.float32(LOG_OFFSET))
+
+
 def table_spread(distance: np.ndarray) -> float:
     """Distance that the table's own texture and noise stay below.
 
@@ -175,9 +183,13 @@ def table_spread(distance: np.ndarray) -> float:
     peaks the subsample missed). Otherwise most pixels are table and the result is their
     median plus 8 robust sigmas.
     """
-    sample = np.sqrt(distance[::3, ::3].ravel()).astype(np.float32)
-    top = float(np.percentile(sample, 99.9)) + 1e-6
-    counts, edges = np.histogram(sample, bins=128, range=(0.0, top))
+    sample = np.sqrt(distance[::3, ::3].ravel())
+    rank = int(0.999 * (len(sample) - 1))
+    top = float(np.partition(sample, rank)[rank])
+    bins = 128
+    edges = np.linspace(0.0, top + 1e-6, bins + 1)
+    counts = np.bincount(np.minimum((sample * (bins / (top + 1e-6))).astype(np.intp), bins),
+                         minlength=bins + 1)[:bins]
     centres = 0.5 * (edges[:-1] + edges[1:])
     weight = np.cumsum(counts).astype(float)
     moment = np.cumsum(counts * centres)
@@ -200,7 +212,7 @@ def segment(image: np.ndarray, contrast_threshold: float, shadow_max_darkening: 
     scale = max(1, int(np.ceil(max(width, height) / WORK_SIZE_PX)))  # integer: fast area resize
     ww, wh = max(8, round(width / scale)), max(8, round(height / scale))
     work = _as_channels(cv2.resize(blurred, (ww, wh), interpolation=cv2.INTER_AREA), count)
-    log_work = np.log(to_float_channels(work) + np.float32(LOG_OFFSET))
+    log_work = _log_table(work.dtype)[work]
     table = fit_table(log_work, (width, height))
     log_ratio = log_work - _table_image(table, ww, wh)
     distance = object_distance(log_ratio, shadow_max_darkening)
