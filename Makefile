@@ -32,6 +32,7 @@ demo: install
 
 bench: install
 	$(PY) bench/detector_bench.py
+	$(PY) bench/detector_quality.py
 
 clean:
 	rm -rf $(VENV) out build install log
