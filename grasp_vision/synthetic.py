@@ -195,6 +195,36 @@ def random_shape(rng: np.random.Generator) -> Shape:
     return Shape(f'letter_{letter}', np.array(outlines[letter], dtype=float))
 
 
+def photo_like(shapes: list[Shape], width: int = 640, height: int = 480, seed: int = 0
+               ) -> np.ndarray:
+    """A harder, photograph-like rendering (RGB uint8) of shapes.
+
+    Wood-grain table, objects with a printed texture, a soft shadow, radial vignetting with a
+    colour cast, blur, noise and JPEG compression at quality 80.
+    """
+    rng = np.random.default_rng(seed)
+    vv, uu = np.mgrid[0:height, 0:width].astype(np.float32)
+    grain = 0.5 + 0.5 * np.sin(uu * 0.05 + 8.0 * np.sin(vv * 0.01) + rng.uniform(0, 6))
+    tables = [[150, 110, 70], [90, 90, 95], [200, 200, 195], [60, 40, 30]]
+    table = np.asarray(tables[int(rng.integers(len(tables)))], np.float32)
+    table = table * (0.85 + 0.25 * grain[..., None])
+    table += cv2.GaussianBlur(rng.normal(0, 6, (height, width, 3)).astype(np.float32),
+                              (0, 0), 1.5)
+    alpha = coverage(shapes, width, height)[..., None]
+    printed = cv2.GaussianBlur(rng.normal(0, 1, (height, width)).astype(np.float32),
+                               (0, 0), 4.0) * 12.0
+    material = np.asarray(rng.uniform(20, 235, 3), np.float32) + printed[..., None]
+    shadow = cv2.GaussianBlur(np.roll(alpha[..., 0], (6, 9), axis=(0, 1)), (0, 0), 8.0)
+    colour = (1 - alpha) * table * (1 - 0.3 * shadow[..., None]) + alpha * material
+    radius_sq = ((uu - width / 2) ** 2 + (vv - height / 2) ** 2) / (width / 2) ** 2
+    colour *= (1 - 0.35 * radius_sq)[..., None] * np.array([1.0, 0.97, 0.9], np.float32)
+    colour = cv2.GaussianBlur(colour, (0, 0), 1.1)
+    colour += rng.normal(0, 3, colour.shape).astype(np.float32)
+    image = np.clip(colour, 0, 255).astype(np.uint8)
+    _, encoded = cv2.imencode('.jpg', image, [cv2.IMWRITE_JPEG_QUALITY, 80])
+    return cv2.imdecode(encoded, cv2.IMREAD_COLOR)
+
+
 def random_scene(rng: np.random.Generator, width: int = 640, height: int = 480,
                  max_objects: int = 2, varied: bool = False) -> tuple[np.ndarray, list[Shape]]:
     """A random scene of 1..max_objects non-overlapping shapes; image and truth.

@@ -43,16 +43,16 @@ from grasp_vision.force_closure import is_force_closure
 from grasp_vision.regions import SAMPLES_PER_WINDOW as SAMPLES
 from grasp_vision.regions import Windows
 
-MAX_WINDOWS = 27
-BALANCE_MARGIN = 0.02
-_FAR_FOCI = (12.0, 300.0)
-_REFINE_ITERATIONS = 4
+MAX_WINDOWS = 27  # per object; more are subsampled evenly (C(27, 3) = 2925 triplets)
+BALANCE_MARGIN = 0.02  # least |barycentric coordinate| of a balanced focus
+PARALLEL_FOCUS = 4.0  # a focus this many contact spreads away means near-parallel forces
+_FAR_FOCI = (12.0, 300.0)  # distances of the far candidate foci, in contact spreads
+_REFINE_ITERATIONS = 4  # pattern-search steps on the worst combinations
+_REFINED_COMBINATIONS = 4  # worst combinations per triplet that are refined
 _DIRECTIONS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1],
                         [0.7071, 0.7071], [-0.7071, 0.7071], [0.7071, -0.7071],
                         [-0.7071, -0.7071]])
 _MIDDLE = SAMPLES // 2
-PARALLEL_FOCUS = 4.0
-_REFINED_COMBINATIONS = 4
 
 
 @dataclass(frozen=True)

@@ -118,3 +118,24 @@ def test_random_scenes_are_mostly_graspable_and_all_grasps_valid():
         assert_all_valid(document, shapes)
         with_grasp += bool(document['grasps'])
     assert with_grasp >= 5
+
+
+def test_photograph_like_scenes_give_only_valid_grasps():
+    rng = np.random.default_rng(21)
+    with_grasp = 0
+    for seed in range(6):
+        _, shapes = synthetic.random_scene(rng, varied=True)
+        image = synthetic.photo_like(shapes, seed=seed)
+        document = detector.detect(image, CAMERA, CONFIG).to_document(None)
+        assert_all_valid(document, shapes)
+        with_grasp += bool(document['grasps'])
+    assert with_grasp >= 4
+
+
+def test_nothing_is_found_on_empty_textured_tables():
+    rng = np.random.default_rng(4)
+    for seed in range(4):
+        assert detector.detect(synthetic.photo_like([], seed=seed), CAMERA, CONFIG).objects == []
+        look = synthetic.random_appearance(rng)
+        assert detector.detect(synthetic.render([], look=look, seed=seed), CAMERA,
+                               CONFIG).objects == []
