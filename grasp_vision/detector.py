@@ -33,6 +33,8 @@ class Contact:
 
 @dataclass
 class Grasp:
+    """A ranked triplet: kind (squeeze, expand, mixed), its friction need and its score."""
+
     object_id: int
     kind: str
     mu_min: float
@@ -43,6 +45,8 @@ class Grasp:
 
 @dataclass
 class DetectedObject:
+    """One segmented object: area (px^2) and centroid (px) of its outline minus holes."""
+
     object_id: int
     area_px: float
     centroid: np.ndarray

@@ -168,3 +168,15 @@ def test_debug_image_only_when_subscribed(harness):
     harness.send(ring_message(stamp_sec=44))
     assert harness.spin_until(lambda: harness.received['debug_image'])
     assert harness.received['debug_image'][-1].encoding == 'rgb8'
+
+
+def test_a_burst_of_frames_is_not_queued_the_newest_is_processed(harness):
+    harness.wait_for_subscribers()
+    harness.send(ring_message(stamp_sec=1))
+    assert harness.spin_until(lambda: harness.node.frames == 1)
+    for stamp in range(100, 110):
+        harness.image_pub.publish(ring_message(stamp_sec=stamp))
+    assert harness.spin_until(lambda: any(p.header.stamp.sec == 109
+                                          for p in harness.received['grasps']))
+    harness.spin_until(lambda: False, timeout=0.5)
+    assert harness.node.frames <= 4  # 1 + the newest, not all ten
