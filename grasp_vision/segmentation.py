@@ -223,7 +223,7 @@ def segment(image: np.ndarray, contrast_threshold: float, shadow_max_darkening: 
     mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)
     found, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     area_scale = (width / ww) * (height / wh)
-    keep = [k for k in range(1, found) if stats[k, cv2.CC_STAT_AREA] * area_scale >= min_area_px]
+    keep = np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] * area_scale >= min_area_px) + 1
     relabel = np.zeros(found, np.int32)
     relabel[keep] = np.arange(1, len(keep) + 1)
     labels = relabel[labels]

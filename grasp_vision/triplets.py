@@ -43,7 +43,7 @@ from grasp_vision.force_closure import is_force_closure
 from grasp_vision.regions import SAMPLES_PER_WINDOW as SAMPLES
 from grasp_vision.regions import Windows
 
-MAX_WINDOWS = 27  # per object; more are subsampled evenly (C(27, 3) = 2925 triplets)
+MAX_WINDOWS = 21  # per object; more are subsampled evenly (C(27, 3) = 2925 triplets)
 BALANCE_MARGIN = 0.02  # least |barycentric coordinate| of a balanced focus
 PARALLEL_FOCUS = 4.0  # a focus this many contact spreads away means near-parallel forces
 _FAR_FOCI = (12.0, 300.0)  # distances of the far candidate foci, in contact spreads
