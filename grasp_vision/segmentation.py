@@ -212,7 +212,9 @@ def segment(image: np.ndarray, contrast_threshold: float, shadow_max_darkening: 
     scale = max(1, int(np.ceil(max(width, height) / WORK_SIZE_PX)))  # integer: fast area resize
     ww, wh = max(8, round(width / scale)), max(8, round(height / scale))
     work = _as_channels(cv2.resize(blurred, (ww, wh), interpolation=cv2.INTER_AREA), count)
-    log_work = _log_table(work.dtype)[work]
+    table_of_logs = _log_table(work.dtype)
+    log_work = (_as_channels(cv2.LUT(work, table_of_logs), count) if work.dtype == np.uint8
+                else np.take(table_of_logs, work))
     table = fit_table(log_work, (width, height))
     log_ratio = log_work - _table_image(table, ww, wh)
     distance = object_distance(log_ratio, shadow_max_darkening)
