@@ -119,15 +119,11 @@ def _centroid(contours: list[contour_ops.Contour]) -> tuple[np.ndarray, float]:
     return moment / total, abs(total)
 
 
-def _contacts(windows: region_ops.Windows, contours: list[contour_ops.Contour],
-              index: int) -> Contact:
-    contour = contours[windows.contour[index]]
-    count = len(contour.points)
-    start = windows.start[index]
-    middle = (start + windows.length[index] // 2) % count
-    end = (start + windows.length[index] - 1) % count
-    return Contact(point=contour.points[middle], direction=contour.normals[middle],
-                   region=np.stack([contour.points[start], contour.points[end]]))
+def _contacts(windows: region_ops.Windows, index: int) -> Contact:
+    """The contact of a window: its middle sample and its end samples (the ones verified)."""
+    middle = windows.points.shape[1] // 2
+    return Contact(point=windows.points[index, middle], direction=windows.normals[index, middle],
+                   region=windows.points[index, [0, -1]])
 
 
 def _search_objects(objects: list[DetectedObject], config: DetectorConfig,
@@ -167,7 +163,7 @@ def _window_search(objects: list[DetectedObject], regions: list[list[region_ops.
     found = triplet_ops.search_many(problems, config.friction_coefficient,
                                     config.normal_margin_rad, min_length_px, config.max_grasps)
     return [[Grasp(o.object_id, t.kind, t.mu_min, t.score, t.focus,
-                   [_contacts(w, o.contours, k) for k in t.windows]) for t in triplets]
+                   [_contacts(w, k) for k in t.windows]) for t in triplets]
             for o, w, triplets in zip(objects, windows, found, strict=True)]
 
 
