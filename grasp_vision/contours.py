@@ -116,9 +116,11 @@ def refine_subpixel(points: np.ndarray, normals: np.ndarray, segmentation: Segme
     between the table colour just outside (measured locally, so a shadow at the edge does not
     bias it) and the object's colour (its median from the segmentation, under the table's
     illumination). The boundary is the ``alpha = 0.5`` crossing nearest to the initial point
-    within +-_REFINE_REACH_PX; points without a crossing stay put.
+    within +-_REFINE_REACH_PX (more on a coarse working grid); points without a crossing stay
+    put.
     """
-    offsets = np.arange(-_REFINE_REACH_PX, _REFINE_REACH_PX + 1e-9, _REFINE_STEP_PX)
+    reach = max(_REFINE_REACH_PX, 0.75 * segmentation.scale + 2.0)  # coarse grid's error
+    offsets = np.arange(-reach, reach + 1e-9, _REFINE_STEP_PX)
     samples = points[:, None, :] + offsets[None, :, None] * normals[:, None, :]
     colour = to_float_channels(bilinear(segmentation.blurred, samples))
     material = segmentation.table.intensity_at(points, segmentation.object_log_ratio[object_index])
