@@ -139,8 +139,9 @@ class DetectorNode(Node):
         except conversions.ImageError as error:
             self.problems.report(error.key, f'image rejected: {error}')
             return
-        except ValueError as error:
-            self.problems.report('detector', f'detector failed on a frame: {error}')
+        except Exception as error:  # a bad frame must never take the node down
+            self.problems.report(f'detector:{type(error).__name__}',
+                                 f'detector failed on a frame: {type(error).__name__}: {error}')
             return
         self._publish(message, pixels, result)
         self._count_frame(message, started)
