@@ -5,7 +5,8 @@ illumination gradient), fitted robustly to the pixels that look like table. A pi
 to an object when its log-ratio to the table model ``r = log(I) - log(T)`` is far from the
 *shadow segment* {s (1, ..., 1) : log(1 - shadow_max_darkening) <= s <= 0}: a uniform
 darkening of the table up to that fraction is shadow; anything brighter, darker or of another
-colour is material. Texture and noise are averaged out by a Gaussian pre-blur, a log offset keeps
+colour is material, hue differences weighing :data:`CHROMA_WEIGHT` times more than brightness
+differences. Texture and noise are averaged out by a Gaussian pre-blur, a log offset keeps
 dark-channel noise from dominating, and the threshold rises above the contrast parameter on
 tables whose own texture reaches further (see :func:`table_spread`).
 
