@@ -55,22 +55,19 @@ _DIRECTIONS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1],
 _MIDDLE = SAMPLES // 2
 
 
+_KIND_NAMES = ('squeeze', 'expand', 'mixed')
+
+
 @dataclass(frozen=True)
 class Triplet:
-    """One accepted triplet: window indices, force signs, focus (px) and its quality."""
+    """One accepted triplet: window indices, force signs, kind, focus (px) and its quality."""
 
     windows: tuple[int, int, int]
     signs: tuple[int, int, int]
+    kind: str
     focus: np.ndarray
     mu_min: float
     score: float
-
-    @property
-    def kind(self) -> str:
-        return _KIND_NAMES[_kind_codes(np.asarray(self.signs))]
-
-
-_KIND_NAMES = ('squeeze', 'expand', 'mixed')
 
 
 def _kind_codes(signs: np.ndarray) -> np.ndarray:
@@ -370,10 +367,11 @@ def search_many(problems: list[Problem], mu: float, normal_margin: float,
     focus_term = np.clip(1.0 - np.linalg.norm(focus - centroids, axis=1) / radii, 0.0, 1.0)
     score = (0.6 * (1.0 - mu_min / mu) + 0.25 * focus_term
              + 0.15 * np.minimum(length / (2.0 * min_length_px), 1.0))
+    kinds = _kind_codes(signs)
     for i in accepted:
         results[owners[i]].append(Triplet(tuple(int(w) for w in combos[i]),
-                                          tuple(int(s) for s in signs[i]), focus[i],
-                                          float(mu_min[i]), float(score[i])))
+                                          tuple(int(s) for s in signs[i]), _KIND_NAMES[kinds[i]],
+                                          focus[i], float(mu_min[i]), float(score[i])))
     return [select(found, max_grasps) for found in results]
 
 
