@@ -1,0 +1,89 @@
+"""PyBullet bodies for object specs (SPEC 5): compound convex prisms with true mass properties.
+
+PyBullet is imported by the caller and passed in (``bullet`` is the ``pybullet`` module), so
+this module imports without it. Each convex piece of the outline becomes a prism written as a
+small OBJ file (PyBullet takes the convex hull of each file) and all pieces form one compound
+collision shape: holes stay holes. The body frame is the object's centroid, with the z axis
+along the extrusion; the inertia tensor is given in its principal axes.
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+
+import numpy as np
+
+from sim_bridge.objects import ObjectSpec, convex_pieces, mass_properties
+
+COLLISION_MARGIN_M = 0.0005
+
+
+def write_prism_obj(path: str, polygon: np.ndarray, thickness: float) -> None:
+    """A closed prism (OBJ) over a convex counter-clockwise polygon, z from -t/2 to t/2."""
+    count = len(polygon)
+    lines = [f'v {x:.9f} {y:.9f} {z:.9f}' for z in (-thickness / 2, thickness / 2)
+             for x, y in polygon]
+    lines.append('f ' + ' '.join(str(k + 1) for k in reversed(range(count))))
+    lines.append('f ' + ' '.join(str(count + k + 1) for k in range(count)))
+    for k in range(count):
+        j = (k + 1) % count
+        lines.append(f'f {k + 1} {j + 1} {count + j + 1} {count + k + 1}')
+    with open(path, 'w', encoding='utf-8') as stream:
+        stream.write('\n'.join(lines) + '\n')
+
+
+def principal_axes(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Principal moments (3,) and quaternion (x, y, z, w) of the principal frame.
+
+    For an extruded polygon z is always a principal axis, so the frame is a rotation about z.
+    """
+    angle = 0.5 * np.arctan2(-2.0 * inertia[0, 1], inertia[0, 0] - inertia[1, 1])
+    c, s = np.cos(angle), np.sin(angle)
+    axes = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    moments = np.einsum('ij,jk,ki->i', axes.T, inertia, axes)
+    return moments, np.array([0.0, 0.0, np.sin(angle / 2), np.cos(angle / 2)])
+
+
+def body_pose(bullet, client: int, body: int) -> tuple[np.ndarray, np.ndarray]:
+    """Pose (position, quaternion x y z w) of a body's own frame, not of its inertial frame.
+
+    PyBullet reports a base's centre-of-mass frame; this removes the local inertial frame.
+    """
+    position, orientation = bullet.getBasePositionAndOrientation(body, physicsClientId=client)
+    info = bullet.getDynamicsInfo(body, -1, physicsClientId=client)
+    inverse = bullet.invertTransform(info[3], info[4])
+    base = bullet.multiplyTransforms(position, orientation, *inverse)
+    return np.array(base[0]), np.array(base[1])
+
+
+def create_object(bullet, client: int, spec: ObjectSpec, position: np.ndarray,
+                  orientation: np.ndarray, folder: str | None = None) -> int:
+    """A dynamic body for an extruded spec; returns its body id.
+
+    ``position``/``orientation`` place the body frame (the polygon's centroid, z along the
+    extrusion) in the world. The OBJ pieces go to ``folder`` (a temporary one by default).
+    """
+    props = mass_properties(spec)
+    folder = folder or tempfile.mkdtemp(prefix=f'grasp_vision_{spec.name}_')
+    files = []
+    for index, piece in enumerate(convex_pieces(spec.outer, spec.holes)):
+        path = os.path.join(folder, f'piece{index}.obj')
+        write_prism_obj(path, piece - props.centroid, spec.thickness_m)
+        files.append(path)
+    count = len(files)
+    collision = bullet.createCollisionShapeArray(
+        shapeTypes=[bullet.GEOM_MESH] * count, fileNames=files, meshScales=[[1, 1, 1]] * count,
+        physicsClientId=client)
+    visual = bullet.createVisualShapeArray(
+        shapeTypes=[bullet.GEOM_MESH] * count, fileNames=files, meshScales=[[1, 1, 1]] * count,
+        physicsClientId=client)
+    moments, frame = principal_axes(props.inertia)
+    body = bullet.createMultiBody(
+        baseMass=spec.mass_kg, baseCollisionShapeIndex=collision, baseVisualShapeIndex=visual,
+        basePosition=list(position), baseOrientation=list(orientation),
+        baseInertialFramePosition=[0, 0, 0], baseInertialFrameOrientation=list(frame),
+        physicsClientId=client)
+    bullet.changeDynamics(body, -1, localInertiaDiagonal=list(moments),
+                          lateralFriction=spec.friction, spinningFriction=0.003,
+                          collisionMargin=COLLISION_MARGIN_M, physicsClientId=client)
+    return body
