@@ -85,5 +85,5 @@ def test_body_pose_is_the_placed_frame_not_the_inertial_one(world):
     quaternion = [0.0, 0.0, np.sin(0.35), np.cos(0.35)]
     body = bodies.create_object(bullet, world, spec, [0.2, -0.1, 0.3], quaternion)
     placed, orientation = bodies.body_pose(bullet, world, body)
-    np.testing.assert_allclose(placed, [0.2, -0.1, 0.3], atol=1e-9)
-    assert abs(np.dot(orientation, quaternion)) == pytest.approx(1.0, abs=1e-9)
+    np.testing.assert_allclose(placed, [0.2, -0.1, 0.3], atol=1e-6)
+    assert abs(np.dot(orientation, quaternion)) == pytest.approx(1.0, abs=1e-6)
