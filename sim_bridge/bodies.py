@@ -13,7 +13,7 @@ import tempfile
 
 import numpy as np
 
-from sim_bridge.objects import ObjectSpec, convex_pieces, mass_properties
+from sim_bridge.objects import ObjectSpec, convex_pieces, mass_properties, signed_area, triangulate
 
 COLLISION_MARGIN_M = 0.0005
 
@@ -30,6 +30,30 @@ def write_prism_obj(path: str, polygon: np.ndarray, thickness: float) -> None:
         lines.append(f'f {k + 1} {j + 1} {count + j + 1} {count + k + 1}')
     with open(path, 'w', encoding='utf-8') as stream:
         stream.write('\n'.join(lines) + '\n')
+
+
+def extruded_mesh(outer: np.ndarray, holes: tuple[np.ndarray, ...], thickness: float
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Exact triangle mesh of the extruded polygon with holes: vertices (V, 3), faces (F, 3).
+
+    Caps from the earcut triangulation, walls from every ring's edges; faces wind
+    counter-clockwise seen from outside.
+    """
+    flat = np.vstack([outer, *holes])
+    count = len(flat)
+    vertices = np.vstack([np.column_stack([flat, np.full(count, z)])
+                          for z in (-thickness / 2, thickness / 2)])
+    caps = triangulate(outer, holes)
+    caps = np.array([t if signed_area(flat[t]) > 0 else t[::-1] for t in caps])
+    faces = [caps[:, ::-1], caps + count]
+    start = 0
+    for ring in (outer, *holes):
+        index = start + np.arange(len(ring))
+        following = np.roll(index, -1)
+        faces.append(np.column_stack([index, following, following + count]))
+        faces.append(np.column_stack([index, following + count, index + count]))
+        start += len(ring)
+    return vertices, np.vstack(faces).astype(np.int32)
 
 
 def principal_axes(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -74,9 +98,11 @@ def create_object(bullet, client: int, spec: ObjectSpec, position: np.ndarray,
     collision = bullet.createCollisionShapeArray(
         shapeTypes=[bullet.GEOM_MESH] * count, fileNames=files, meshScales=[[1, 1, 1]] * count,
         physicsClientId=client)
-    visual = bullet.createVisualShapeArray(
-        shapeTypes=[bullet.GEOM_MESH] * count, fileNames=files, meshScales=[[1, 1, 1]] * count,
-        physicsClientId=client)
+    vertices, indices = extruded_mesh(spec.outer - props.centroid,
+                                      tuple(h - props.centroid for h in spec.holes),
+                                      spec.thickness_m)
+    visual = bullet.createVisualShape(bullet.GEOM_MESH, vertices=vertices.tolist(),
+                                      indices=indices.ravel().tolist(), physicsClientId=client)
     moments, frame = principal_axes(props.inertia)
     body = bullet.createMultiBody(
         baseMass=spec.mass_kg, baseCollisionShapeIndex=collision, baseVisualShapeIndex=visual,

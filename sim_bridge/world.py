@@ -1,0 +1,143 @@
+"""The PyBullet world of the bridge: table, gravity, objects from specs, CPU-rendered cameras.
+
+ROS-free. PyBullet is imported when a :class:`SimWorld` is created (``DIRECT`` by default),
+never at module import. World frame: z up, the table is the plane z = 0 (a ``GEOM_PLANE``,
+which gives proper multi-point contact). Cameras follow REP 103 for their optical frame
+(x right, y down, z forward); their intrinsics match the rendering exactly: square pixels,
+``f = (height / 2) / tan(fov_y / 2)`` and the principal point at the image centre, with the
+centre of the top-left pixel at (0, 0).
+"""
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim_bridge import bodies
+from sim_bridge.objects import ObjectSpec
+
+TIME_STEP_S = 1.0 / 240.0
+SOLVER_ITERATIONS = 50
+SPINNING_FRICTION = 0.003
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A pinhole camera at ``position`` (m) looking at ``target`` with ``up`` (world frame)."""
+
+    position: tuple[float, float, float]
+    target: tuple[float, float, float]
+    up: tuple[float, float, float]
+    width: int = 640
+    height: int = 480
+    fov_y_deg: float = 45.0
+    near_m: float = 0.05
+    far_m: float = 5.0
+
+    @property
+    def focal_px(self) -> float:
+        return (self.height / 2.0) / np.tan(np.radians(self.fov_y_deg) / 2.0)
+
+    @property
+    def k(self) -> np.ndarray:
+        """Row-major 3x3 intrinsic matrix of the rendered images."""
+        f = self.focal_px
+        return np.array([[f, 0.0, (self.width - 1) / 2.0], [0.0, f, (self.height - 1) / 2.0],
+                         [0.0, 0.0, 1.0]])
+
+    def optical_rotation(self) -> np.ndarray:
+        """Columns: the optical frame's x (right), y (down), z (forward) in the world."""
+        forward = np.subtract(self.target, self.position).astype(float)
+        forward /= np.linalg.norm(forward)
+        right = np.cross(forward, self.up)
+        right /= np.linalg.norm(right)
+        down = np.cross(forward, right)
+        return np.column_stack([right, down, forward])
+
+    def project(self, points: np.ndarray) -> np.ndarray:
+        """World points (N, 3) to pixels (N, 2) (u, v)."""
+        local = (np.asarray(points, float) - self.position) @ self.optical_rotation()
+        uvw = local @ self.k.T
+        return uvw[:, :2] / uvw[:, 2:3]
+
+
+def overhead_camera(height_m: float = 0.6, **kwargs) -> Camera:
+    """Straight down at the table origin: image u along world x, v along -y (``overhead``)."""
+    return Camera((0.0, 0.0, height_m), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0), **kwargs)
+
+
+def side_camera(distance_m: float = 0.6, height_m: float = 0.05, **kwargs) -> Camera:
+    """Looking horizontally along +y at objects standing at the origin (``scene: side``)."""
+    return Camera((0.0, -distance_m, height_m), (0.0, 0.0, height_m), (0.0, 0.0, 1.0), **kwargs)
+
+
+class SimWorld:
+    """A deterministic PyBullet world: table plane, gravity, objects, cameras."""
+
+    def __init__(self, gui: bool = False) -> None:
+        self.bullet = importlib.import_module('pybullet')
+        self.client = self.bullet.connect(self.bullet.GUI if gui else self.bullet.DIRECT)
+        self.reset()
+
+    def reset(self) -> None:
+        """Remove everything and rebuild the empty table."""
+        bullet, client = self.bullet, self.client
+        bullet.resetSimulation(physicsClientId=client)
+        bullet.setGravity(0.0, 0.0, -9.81, physicsClientId=client)
+        bullet.setPhysicsEngineParameter(fixedTimeStep=TIME_STEP_S,
+                                         numSolverIterations=SOLVER_ITERATIONS,
+                                         deterministicOverlappingPairs=1, physicsClientId=client)
+        plane = bullet.createCollisionShape(bullet.GEOM_PLANE, physicsClientId=client)
+        visual = bullet.createVisualShape(bullet.GEOM_BOX, halfExtents=[2.0, 2.0, 0.005],
+                                          visualFramePosition=[0.0, 0.0, -0.005],
+                                          rgbaColor=[0.35, 0.3, 0.25, 1.0],
+                                          physicsClientId=client)
+        self.table = bullet.createMultiBody(0.0, plane, visual, physicsClientId=client)
+        bullet.changeDynamics(self.table, -1, lateralFriction=1.0,
+                              spinningFriction=SPINNING_FRICTION, physicsClientId=client)
+        self.time_s = 0.0
+
+    def close(self) -> None:
+        self.bullet.disconnect(self.client)
+
+    def add_object(self, spec: ObjectSpec, colour=(0.85, 0.8, 0.7, 1.0)) -> int:
+        """Spawn a spec at its pose: lying flat, or standing upright on its lowest edge.
+
+        Standing objects keep the spec's y as height: the outline lies in the world x-z plane
+        and is extruded along world y.
+        """
+        x, y, yaw = spec.pose
+        props = bodies.mass_properties(spec)
+        margin = bodies.COLLISION_MARGIN_M
+        if spec.standing:
+            lowest = float(spec.outer[:, 1].min() - props.centroid[1])
+            upright = self.bullet.getQuaternionFromEuler([np.pi / 2, 0.0, yaw])
+            position = [x, y, -lowest + margin]
+        else:
+            upright = self.bullet.getQuaternionFromEuler([0.0, 0.0, yaw])
+            position = [x, y, spec.thickness_m / 2 + margin]
+        body = bodies.create_object(self.bullet, self.client, spec, np.array(position),
+                                    np.array(upright))
+        self.bullet.changeVisualShape(body, -1, rgbaColor=list(colour),
+                                      physicsClientId=self.client)
+        return body
+
+    def step(self, seconds: float) -> None:
+        for _ in range(int(round(seconds / TIME_STEP_S))):
+            self.bullet.stepSimulation(physicsClientId=self.client)
+            self.time_s += TIME_STEP_S
+
+    def render(self, camera: Camera) -> tuple[np.ndarray, np.ndarray]:
+        """RGB image (H, W, 3) uint8 and body-id mask (H, W) int32 from the CPU renderer."""
+        bullet = self.bullet
+        view = bullet.computeViewMatrix(camera.position, camera.target, camera.up)
+        projection = bullet.computeProjectionMatrixFOV(camera.fov_y_deg,
+                                                       camera.width / camera.height,
+                                                       camera.near_m, camera.far_m)
+        _, _, rgba, _, mask = bullet.getCameraImage(
+            camera.width, camera.height, view, projection, renderer=bullet.ER_TINY_RENDERER,
+            physicsClientId=self.client)
+        rgba = np.asarray(rgba, np.uint8).reshape(camera.height, camera.width, 4)
+        return rgba[..., :3].copy(), np.asarray(mask, np.int32).reshape(camera.height,
+                                                                          camera.width)

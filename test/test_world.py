@@ -1,0 +1,75 @@
+"""The PyBullet world: cameras match their renderings, objects spawn and rest as specified."""
+import numpy as np
+import pytest
+
+pytest.importorskip('pybullet')
+
+from sim_bridge import bodies, objects, world  # noqa: E402
+
+
+@pytest.fixture()
+def sim():
+    running = world.SimWorld()
+    yield running
+    running.close()
+
+
+def marker(sim, position, radius=0.01):
+    bullet = sim.bullet
+    return bullet.createMultiBody(
+        0.0, bullet.createCollisionShape(bullet.GEOM_SPHERE, radius=radius),
+        bullet.createVisualShape(bullet.GEOM_SPHERE, radius=radius, rgbaColor=[1, 1, 1, 1]),
+        basePosition=list(position), physicsClientId=sim.client)
+
+
+def ring_spec(pose):
+    def circle(radius, count):
+        angles = np.linspace(0, 2 * np.pi, count, endpoint=False)
+        return np.column_stack([radius * np.cos(angles), radius * np.sin(angles)]).tolist()
+    return objects.spec_from_document({'name': 'ring', 'outer': circle(0.06, 48),
+                                       'holes': [circle(0.035, 32)], 'pose': pose})
+
+
+@pytest.mark.parametrize('camera, point', [
+    (world.overhead_camera(), (0.08, -0.05, 0.0)),
+    (world.overhead_camera(), (-0.1, 0.07, 0.02)),
+    (world.side_camera(), (0.05, 0.0, 0.05))])
+def test_camera_intrinsics_match_the_rendering(sim, camera, point):
+    body = marker(sim, point)
+    _, mask = sim.render(camera)
+    rows, cols = np.nonzero(mask == body)
+    expected = camera.project(np.array([point]))[0]
+    assert np.hypot(cols.mean() - expected[0], rows.mean() - expected[1]) < 1.0
+
+
+def test_overhead_image_axes_follow_the_world():
+    camera = world.overhead_camera()
+    (u0, v0), (u1, v1) = camera.project(np.array([[0.0, 0.0, 0.0], [0.1, 0.1, 0.0]]))
+    assert u1 > u0 and v1 < v0  # +x to the right, +y up in the image
+    assert (u0, v0) == pytest.approx(((camera.width - 1) / 2, (camera.height - 1) / 2))
+
+
+def test_a_spawned_ring_rests_where_its_pose_says_and_shows_its_hole(sim):
+    spec = ring_spec([-0.08, 0.05, 0.3])
+    body = sim.add_object(spec)
+    sim.step(1.0)
+    position, _ = bodies.body_pose(sim.bullet, sim.client, body)
+    assert np.hypot(position[0] + 0.08, position[1] - 0.05) < 0.002
+    assert position[2] == pytest.approx(0.01, abs=0.002)
+    camera = world.overhead_camera()
+    _, mask = sim.render(camera)
+    centre = np.round(camera.project(np.array([position]))[0]).astype(int)
+    wall = np.round(camera.project(np.array([position + [0.0475, 0, 0]]))[0]).astype(int)
+    assert mask[centre[1], centre[0]] != body and mask[wall[1], wall[0]] == body
+
+
+def test_a_standing_triangle_stands_on_its_lowest_edge(sim):
+    spec = objects.spec_from_document({'name': 'prism', 'outer': [[-0.04, 0], [0.04, 0],
+                                                                  [0, 0.09]],
+                                       'thickness_m': 0.03, 'standing': True,
+                                       'pose': [0.1, 0.1, 0.0]})
+    body = sim.add_object(spec)
+    sim.step(1.0)
+    low, high = sim.bullet.getAABB(body, physicsClientId=sim.client)
+    assert low[2] == pytest.approx(0.0, abs=0.003) and high[2] == pytest.approx(0.09, abs=0.004)
+    assert high[1] - low[1] == pytest.approx(0.03, abs=0.004)  # extruded along world y
