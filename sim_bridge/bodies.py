@@ -36,24 +36,30 @@ def extruded_mesh(outer: np.ndarray, holes: tuple[np.ndarray, ...], thickness: f
                   ) -> tuple[np.ndarray, np.ndarray]:
     """Exact triangle mesh of the extruded polygon with holes: vertices (V, 3), faces (F, 3).
 
-    Caps from the earcut triangulation, walls from every ring's edges; faces wind
+    Caps from the earcut triangulation, walls from every ring's edges, each wall quad with
+    its own vertices so that the renderer shades caps and walls flat; faces wind
     counter-clockwise seen from outside.
     """
     flat = np.vstack([outer, *holes])
     count = len(flat)
-    vertices = np.vstack([np.column_stack([flat, np.full(count, z)])
-                          for z in (-thickness / 2, thickness / 2)])
+    low, high = -thickness / 2, thickness / 2
+    vertices = [np.column_stack([flat, np.full(count, z)]) for z in (low, high)]
     caps = triangulate(outer, holes)
     caps = np.array([t if signed_area(flat[t]) > 0 else t[::-1] for t in caps])
     faces = [caps[:, ::-1], caps + count]
-    start = 0
+    used = 2 * count
     for ring in (outer, *holes):
-        index = start + np.arange(len(ring))
-        following = np.roll(index, -1)
-        faces.append(np.column_stack([index, following, following + count]))
-        faces.append(np.column_stack([index, following + count, index + count]))
-        start += len(ring)
-    return vertices, np.vstack(faces).astype(np.int32)
+        following = np.roll(ring, -1, axis=0)
+        quads = np.stack([np.column_stack([ring, np.full(len(ring), low)]),
+                          np.column_stack([following, np.full(len(ring), low)]),
+                          np.column_stack([following, np.full(len(ring), high)]),
+                          np.column_stack([ring, np.full(len(ring), high)])], axis=1)
+        vertices.append(quads.reshape(-1, 3))
+        base = used + 4 * np.arange(len(ring))
+        faces.append(np.column_stack([base, base + 1, base + 2]))
+        faces.append(np.column_stack([base, base + 2, base + 3]))
+        used += 4 * len(ring)
+    return np.vstack(vertices), np.vstack(faces).astype(np.int32)
 
 
 def principal_axes(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
