@@ -24,6 +24,7 @@ setup(
         'console_scripts': [
             'detector = grasp_vision.node:main',
             'detect_image = grasp_vision.cli:main',
+            'sim_bridge = sim_bridge.node:main',
         ],
     },
 )

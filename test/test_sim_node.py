@@ -1,0 +1,84 @@
+"""The sim_bridge node (partial) on a private rclpy Context: camera, poses, clock, reset."""
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+pytest.importorskip('pybullet')
+from geometry_msgs.msg import PoseStamped  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import qos_profile_sensor_data  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import CameraInfo, Image  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+from grasp_vision import conversions, detector  # noqa: E402
+from grasp_vision.config import DetectorConfig  # noqa: E402
+from sim_bridge.node import LATCHED, SimBridgeNode  # noqa: E402
+
+
+@pytest.fixture()
+def graph():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = SimBridgeNode(context=context, parameter_overrides=[
+        Parameter('object', value='ring'), Parameter('real_time_factor', value=20.0)])
+    helper = rclpy.create_node('sim_test_helper', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    executor.add_node(helper)
+    received = {'image': [], 'info': [], 'camera_pose': [], 'object_pose': [], 'clock': []}
+    for topic, kind, key, qos in [('camera/image_raw', Image, 'image', qos_profile_sensor_data),
+                                  ('camera/camera_info', CameraInfo, 'info',
+                                   qos_profile_sensor_data),
+                                  ('camera_pose', PoseStamped, 'camera_pose', LATCHED),
+                                  ('object_pose', PoseStamped, 'object_pose', 10),
+                                  ('/clock', Clock, 'clock', 10)]:
+        helper.create_subscription(kind, topic, received[key].append, qos)
+
+    def spin_until(condition, timeout=30.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and not condition():
+            executor.spin_once(timeout_sec=0.05)
+        return condition()
+
+    yield node, helper, received, spin_until
+    executor.shutdown()
+    node.destroy_node()
+    helper.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def test_camera_frames_with_matching_info_and_poses(graph):
+    node, _, received, spin_until = graph
+    assert spin_until(lambda: received['image'] and received['info'] and received['clock']
+                      and received['camera_pose'] and received['object_pose'])
+    image, info = received['image'][-1], received['info'][-1]
+    assert (image.width, image.height, image.encoding) == (640, 480, 'rgb8')
+    assert image.header.stamp == info.header.stamp
+    np.testing.assert_allclose(np.reshape(info.k, (3, 3)), node.camera.k)
+    assert received['camera_pose'][-1].header.frame_id == 'world'
+    assert received['object_pose'][-1].pose.position.z == pytest.approx(0.01, abs=0.003)
+    assert received['clock'][-1].clock.nanosec > 0 or received['clock'][-1].clock.sec > 0
+    pixels = conversions.image_to_array(image)
+    camera = conversions.camera_from_info(info)
+    found = detector.detect(pixels, camera, DetectorConfig(object_plane_depth_m=0.59))
+    assert found.objects and any(g.kind == 'expand' for g in found.grasps)
+
+
+def test_reset_applies_new_parameters_and_refuses_bad_ones(graph):
+    node, helper, received, spin_until = graph
+    client = helper.create_client(Trigger, '/sim_bridge/reset')
+    assert spin_until(client.service_is_ready)
+    node.set_parameters([Parameter('object', value='/no/such/spec.json')])
+    future = client.call_async(Trigger.Request())
+    assert spin_until(future.done)
+    assert not future.result().success and 'spec.json' in future.result().message
+    node.set_parameters([Parameter('object', value='prism'), Parameter('scene', value='side')])
+    future = client.call_async(Trigger.Request())
+    assert spin_until(future.done) and future.result().success
+    received['object_pose'].clear()
+    assert spin_until(lambda: received['object_pose'])
+    assert received['object_pose'][-1].pose.position.z > 0.02  # standing on its edge
