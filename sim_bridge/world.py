@@ -123,6 +123,8 @@ class SimWorld:
                                       physicsClientId=self.client)
         return body
 
+    time_step = TIME_STEP_S
+
     def step(self, seconds: float) -> None:
         for _ in range(int(round(seconds / TIME_STEP_S))):
             self.bullet.stepSimulation(physicsClientId=self.client)

@@ -1,0 +1,96 @@
+"""The Barrett-type hand in the PyBullet world: palm on a force-limited constraint, fingers on
+effort-limited position control, distal joints following their proximal joint.
+
+ROS-free. The palm stands in for an arm: a fixed constraint pulls it towards the palm target
+with at most :data:`PALM_MAX_FORCE_N`. Joint targets are held until changed; the distal joints
+are servoed to ``distal_coupling`` times the measured proximal angle every step (PyBullet
+ignores URDF mimic tags), so a finger stopped by contact stops its distal link too.
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+
+import numpy as np
+
+from sim_bridge.hands import BarrettModel, barrett_urdf
+from sim_bridge.world import SimWorld
+
+PALM_MAX_FORCE_N = 200.0
+FINGER_FRICTION = 1.0
+SPINNING_FRICTION = 0.003
+
+
+class SimHand:
+    """A Barrett-type hand body in a :class:`SimWorld`."""
+
+    def __init__(self, world: SimWorld, model: BarrettModel, position, orientation) -> None:
+        self.world, self.model = world, model
+        bullet, client = world.bullet, world.client
+        folder = tempfile.mkdtemp(prefix='grasp_vision_hand_')
+        path = os.path.join(folder, 'barrett.urdf')
+        with open(path, 'w', encoding='utf-8') as stream:
+            stream.write(barrett_urdf(model))
+        self.body = bullet.loadURDF(path, list(position), list(orientation),
+                                    physicsClientId=client)
+        self.joints = {bullet.getJointInfo(self.body, j, physicsClientId=client)[1].decode(): j
+                       for j in range(bullet.getNumJoints(self.body, physicsClientId=client))}
+        for link in range(-1, bullet.getNumJoints(self.body, physicsClientId=client)):
+            bullet.changeDynamics(self.body, link, lateralFriction=FINGER_FRICTION,
+                                  spinningFriction=SPINNING_FRICTION, physicsClientId=client)
+        # Constraint frames are relative to the palm's centre of mass: pin the palm frame.
+        inertial = bullet.getDynamicsInfo(self.body, -1, physicsClientId=client)[3]
+        self.constraint = bullet.createConstraint(
+            self.body, -1, -1, -1, bullet.JOINT_FIXED, [0, 0, 0],
+            [-v for v in inertial], list(position), childFrameOrientation=list(orientation),
+            physicsClientId=client)
+        bullet.changeConstraint(self.constraint, maxForce=PALM_MAX_FORCE_N,
+                                physicsClientId=client)
+        self.targets = {name: 0.0 for name in model.spread_joints + model.proximal_joints}
+        self.apply()
+
+    def set_palm_target(self, position, orientation) -> None:
+        self.world.bullet.changeConstraint(
+            self.constraint, list(position), jointChildFrameOrientation=list(orientation),
+            maxForce=PALM_MAX_FORCE_N, physicsClientId=self.world.client)
+
+    def set_targets(self, targets: dict[str, float]) -> None:
+        """Spread and proximal targets by joint name (rad); distal joints are coupled."""
+        unknown = set(targets) - set(self.targets)
+        if unknown:
+            raise ValueError(f'not commandable joints: {sorted(unknown)}')
+        self.targets.update(targets)
+
+    def apply(self) -> None:
+        """Send the motor commands for this step (call before every physics step)."""
+        bullet, client, model = self.world.bullet, self.world.client, self.model
+        names = list(self.targets)
+        efforts = [model.max_effort['spread'] if n in model.spread_joints
+                   else model.max_effort['proximal'] for n in names]
+        bullet.setJointMotorControlArray(
+            self.body, [self.joints[n] for n in names], bullet.POSITION_CONTROL,
+            targetPositions=[self.targets[n] for n in names], forces=efforts,
+            physicsClientId=client)
+        proximal = [self.joints[n] for n in model.proximal_joints]
+        angles = [state[0] for state in bullet.getJointStates(self.body, proximal,
+                                                              physicsClientId=client)]
+        low, high = model.distal_limits
+        bullet.setJointMotorControlArray(
+            self.body, [self.joints[n] for n in model.distal_joints], bullet.POSITION_CONTROL,
+            targetPositions=[float(np.clip(model.distal_coupling * a, low, high))
+                             for a in angles],
+            forces=[model.max_effort['distal']] * 3, physicsClientId=client)
+
+    def step(self, seconds: float) -> None:
+        """Advance the world, re-applying the motor commands every physics step."""
+        for _ in range(int(round(seconds / self.world.time_step))):
+            self.apply()
+            self.world.step(self.world.time_step)
+
+    def joint_states(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
+        """Names, positions (rad), velocities (rad/s) and applied efforts (N m)."""
+        names = list(self.model.joint_names)
+        states = self.world.bullet.getJointStates(self.body, [self.joints[n] for n in names],
+                                                  physicsClientId=self.world.client)
+        return (names, np.array([s[0] for s in states]), np.array([s[1] for s in states]),
+                np.array([s[3] for s in states]))

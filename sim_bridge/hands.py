@@ -1,0 +1,149 @@
+"""Hand models shared with the planner: the Barrett BH8-282-type hand as a URDF (SPEC 3.3).
+
+ROS-free and PyBullet-free. The hand's YAML (``config/barrett_bh8_282.yaml``) gives the palm,
+link lengths, joint names, limits and the distal coupling; :func:`barrett_urdf` turns it into
+a URDF with simple collision geometry (capsule links, cylinder palm).
+
+Palm frame: origin at the centre of the palm surface, z out of the palm towards the object,
+F3 on +x, F1 and F2 on -x at +-y. Closing directions in the palm plane: F3 along -x, F1 along
+(cos s, sin s) and F2 along (cos s, -sin s) for the spread s (bh_j11_joint = bh_j21_joint = s),
+so s = 0 puts F1 and F2 side by side against F3 and s = pi/2 opposes them to each other.
+Finger flexion q = 0 points a finger straight out of the palm; positive q flexes it towards its
+closing direction; the distal joint follows ``distal_coupling * q``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import yaml
+
+
+@dataclass(frozen=True)
+class BarrettModel:
+    """Barrett-type hand dimensions (m), joint names, limits (rad) and efforts (N m)."""
+
+    palm_radius: float
+    palm_height: float
+    finger_offset: float
+    knuckle: float
+    proximal: float
+    distal: float
+    link_width: float
+    spread_joints: tuple[str, str]
+    proximal_joints: tuple[str, str, str]
+    distal_joints: tuple[str, str, str]
+    spread_limits: tuple[float, float]
+    proximal_limits: tuple[float, float]
+    distal_limits: tuple[float, float]
+    distal_coupling: float
+    max_effort: dict
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return self.spread_joints + self.proximal_joints + self.distal_joints
+
+    def finger_bases(self) -> list[tuple[float, float]]:
+        """Spread-axis positions (x, y) of F1, F2, F3 on the palm surface."""
+        d = self.finger_offset
+        return [(-d, d), (-d, -d), (2 * d, 0.0)]
+
+
+def load_barrett(path: str) -> BarrettModel:
+    """Read a Barrett-type hand YAML; raises ValueError on a missing or bad entry."""
+    with open(path, encoding='utf-8') as stream:
+        document = yaml.safe_load(stream)
+    try:
+        palm, links, joints, limits = (document[key] for key in ('palm', 'links', 'joints',
+                                                                  'limits'))
+        model = BarrettModel(
+            palm_radius=float(palm['radius_m']), palm_height=float(palm['height_m']),
+            finger_offset=float(palm['finger_offset_m']), knuckle=float(links['knuckle_m']),
+            proximal=float(links['proximal_m']), distal=float(links['distal_m']),
+            link_width=float(links['width_m']), spread_joints=tuple(joints['spread']),
+            proximal_joints=tuple(joints['proximal']), distal_joints=tuple(joints['distal']),
+            spread_limits=tuple(limits['spread']), proximal_limits=tuple(limits['proximal']),
+            distal_limits=tuple(limits['distal']),
+            distal_coupling=float(document['distal_coupling']),
+            max_effort=dict(document['max_effort']))
+    except (KeyError, TypeError, ValueError) as error:
+        raise ValueError(f'{path}: not a Barrett hand description ({error})') from error
+    if len(model.spread_joints) != 2 or len(model.proximal_joints) != 3 or \
+            len(model.distal_joints) != 3:
+        raise ValueError(f'{path}: expected 2 spread, 3 proximal and 3 distal joints')
+    return model
+
+
+def _capsule_link(name: str, length: float, radius: float, mass: float) -> str:
+    core = max(length - 2 * radius, 1e-3)
+    inertia = mass * (3 * radius ** 2 + length ** 2) / 12
+    return f"""  <link name="{name}">
+    <inertial><origin xyz="0 0 {length / 2}"/><mass value="{mass}"/>
+      <inertia ixx="{inertia}" iyy="{inertia}" izz="{mass * radius ** 2 / 2}" ixy="0" ixz="0"
+               iyz="0"/></inertial>
+    <collision><origin xyz="0 0 {length / 2}"/>
+      <geometry><capsule radius="{radius}" length="{core}"/></geometry></collision>
+    <visual><origin xyz="0 0 {length / 2}"/>
+      <geometry><capsule radius="{radius}" length="{core}"/></geometry></visual>
+  </link>
+"""
+
+
+def barrett_urdf(model: BarrettModel, link_mass: float = 0.05, palm_mass: float = 1.0) -> str:
+    """URDF text of the hand (see the module docstring for frames and joint signs)."""
+    r, h = model.palm_radius, model.palm_height
+    palm_inertia = palm_mass * (3 * r ** 2 + h ** 2) / 12
+    parts = [f"""<?xml version="1.0"?>
+<robot name="barrett_bh8_282">
+  <link name="bh_palm">
+    <inertial><origin xyz="0 0 {-h / 2}"/><mass value="{palm_mass}"/>
+      <inertia ixx="{palm_inertia}" iyy="{palm_inertia}" izz="{palm_mass * r ** 2 / 2}"
+               ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><origin xyz="0 0 {-h / 2}"/>
+      <geometry><cylinder radius="{r}" length="{h}"/></geometry></collision>
+    <visual><origin xyz="0 0 {-h / 2}"/>
+      <geometry><cylinder radius="{r}" length="{h}"/></geometry></visual>
+  </link>
+"""]
+    headings = [0.0, 0.0, math.pi]  # closing direction of each finger at zero spread
+    radius = model.link_width / 2
+    for finger, ((bx, by), heading) in enumerate(zip(model.finger_bases(), headings,
+                                                     strict=True)):
+        number = finger + 1
+        knuckle, proximal, distal = (f'bh_finger_{number}{k}_link' for k in (1, 2, 3))
+        parts.append(f"""  <link name="{knuckle}">
+    <inertial><mass value="{link_mass}"/>
+      <inertia ixx="1e-5" iyy="1e-5" izz="1e-5" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+""")
+        if finger < 2:
+            axis = '0 0 1' if finger == 0 else '0 0 -1'
+            low, high = model.spread_limits
+            effort = model.max_effort['spread']
+            parts.append(f"""  <joint name="{model.spread_joints[finger]}" type="revolute">
+    <parent link="bh_palm"/><child link="{knuckle}"/>
+    <origin xyz="{bx} {by} 0" rpy="0 0 {heading}"/><axis xyz="{axis}"/>
+    <limit lower="{low}" upper="{high}" effort="{effort}" velocity="2.0"/>
+  </joint>
+""")
+        else:
+            parts.append(f"""  <joint name="bh_f3_base_joint" type="fixed">
+    <parent link="bh_palm"/><child link="{knuckle}"/>
+    <origin xyz="{bx} {by} 0" rpy="0 0 {heading}"/>
+  </joint>
+""")
+        parts.append(_capsule_link(proximal, model.proximal, radius, link_mass))
+        parts.append(_capsule_link(distal, model.distal, radius, link_mass))
+        for joint, parent, child, origin, limits, effort in (
+                (model.proximal_joints[finger], knuckle, proximal, f'{-model.knuckle} 0 0',
+                 model.proximal_limits, model.max_effort['proximal']),
+                (model.distal_joints[finger], proximal, distal, f'0 0 {model.proximal}',
+                 model.distal_limits, model.max_effort['distal'])):
+            parts.append(f"""  <joint name="{joint}" type="revolute">
+    <parent link="{parent}"/><child link="{child}"/>
+    <origin xyz="{origin}"/><axis xyz="0 1 0"/>
+    <limit lower="{limits[0]}" upper="{limits[1]}" effort="{effort}" velocity="2.0"/>
+  </joint>
+""")
+    parts.append('</robot>\n')
+    return ''.join(parts)

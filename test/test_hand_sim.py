@@ -1,0 +1,88 @@
+"""The Barrett-type hand in PyBullet: joint following, coupling, a scripted grasp and lift."""
+import pathlib
+
+import numpy as np
+import pytest
+
+pytest.importorskip('pybullet')
+
+from sim_bridge import bodies, hand_sim, hands, objects, world  # noqa: E402
+
+MODEL = hands.load_barrett(str(pathlib.Path(__file__).resolve().parents[1] / 'config'
+                               / 'barrett_bh8_282.yaml'))
+BOX = {'name': 'box', 'outer': [[-0.045, -0.025], [0.045, -0.025], [0.045, 0.025],
+                                [-0.045, 0.025]],
+       'thickness_m': 0.02, 'mass_kg': 0.1, 'friction': 0.6, 'pose': [0.0125, 0.0, 0.0]}
+
+
+@pytest.fixture()
+def sim():
+    running = world.SimWorld()
+    yield running
+    running.close()
+
+
+def palm_down(sim):
+    return sim.bullet.getQuaternionFromEuler([np.pi, 0.0, 0.0])
+
+
+def test_urdf_has_the_configured_joints():
+    text = hands.barrett_urdf(MODEL)
+    for name in MODEL.joint_names:
+        assert f'name="{name}"' in text
+
+
+def test_hand_follows_joint_targets_with_coupled_distal_joints(sim):
+    hand = hand_sim.SimHand(sim, MODEL, [0.0, 0.0, 0.4], palm_down(sim))
+    targets = {'bh_j11_joint': 0.6, 'bh_j21_joint': 0.6, 'bh_j12_joint': 1.0,
+               'bh_j22_joint': 0.8, 'bh_j32_joint': 1.2}
+    hand.set_targets(targets)
+    hand.step(1.5)
+    names, positions, _, _ = hand.joint_states()
+    state = dict(zip(names, positions, strict=True))
+    for name, value in targets.items():
+        assert state[name] == pytest.approx(value, abs=0.01)
+    assert state['bh_j33_joint'] == pytest.approx(MODEL.distal_coupling * 1.2, abs=0.01)
+    palm, _ = bodies.body_pose(sim.bullet, sim.client, hand.body)
+    np.testing.assert_allclose(palm, [0.0, 0.0, 0.4], atol=0.001)  # the palm holds its target
+    with pytest.raises(ValueError, match='bh_j13_joint'):
+        hand.set_targets({'bh_j13_joint': 0.2})
+
+
+def grasp_and_lift(sim):
+    box = sim.add_object(objects.spec_from_document(BOX))
+    sim.step(0.3)
+    down, height = palm_down(sim), 0.12
+    hand = hand_sim.SimHand(sim, MODEL, [0.0, 0.0, height + 0.05], down)
+    hand.step(0.3)
+    hand.set_palm_target([0.0, 0.0, height], down)
+    hand.step(0.7)
+    for k in range(30):
+        angle = 1.2 * (k + 1) / 30
+        hand.set_targets({name: angle for name in MODEL.proximal_joints})
+        hand.step(0.03)
+    hand.step(0.5)
+    start = bodies.body_pose(sim.bullet, sim.client, box)[0]
+    for k in range(50):
+        hand.set_palm_target([0.0, 0.0, height + 0.1 * (k + 1) / 50], down)
+        hand.step(0.02)
+    hand.step(2.0)
+    return start, bodies.body_pose(sim.bullet, sim.client, box)[0], hand.joint_states()[3]
+
+
+def test_a_scripted_grasp_lifts_and_holds_a_box(sim):
+    start, end, efforts = grasp_and_lift(sim)
+    assert end[2] - start[2] == pytest.approx(0.1, abs=0.01)
+    assert np.hypot(*(end[:2] - start[:2])) < 0.01
+    assert (np.abs(efforts[2:5]) > 1.0).all()  # the fingers press: contact shows as effort
+
+
+def test_the_same_script_gives_the_same_result():
+    results = []
+    for _ in range(2):
+        running = world.SimWorld()
+        try:
+            results.append(grasp_and_lift(running)[1])
+        finally:
+            running.close()
+    np.testing.assert_allclose(results[0], results[1], atol=1e-9)
