@@ -1,13 +1,19 @@
 """The ``sim_bridge`` node (partial, issue 3): the PyBullet world behind a ROS graph.
 
 Built so far: the table, one object from a spec (parameter ``object``: a built-in name or a
-spec file), the ``overhead`` or ``side`` camera, ``~/reset``. Publishes ``camera/image_raw``
-(rgb8) and ``camera/camera_info`` at ``camera_rate_hz`` of simulated time, ``camera_pose``
-(transient local, the optical frame in ``world``), ground-truth ``object_pose`` and ``/clock``
-(simulated time; stamps use it). The hand, the palm constraint and ``joint_states`` come next.
+spec file), the ``overhead`` or ``side`` camera, the Barrett-type hand (``hand: barrett``,
+the overhead scene's default; ``none`` for the side scene until the finger-unit hand exists)
+and ``~/reset``. Publishes ``camera/image_raw`` (rgb8) and ``camera/camera_info`` at
+``camera_rate_hz`` of simulated time, ``camera_pose`` (transient local, the optical frame in
+``world``), ground-truth ``object_pose``, ``joint_states``, ``palm/pose`` and ``/clock``
+(simulated time; all stamps use it). Subscribes ``hand/joint_trajectory`` (interpolated by
+``time_from_start``; a trajectory naming unknown joints, with non-increasing times, NaN or
+targets beyond the limits is refused whole) and ``palm/target`` (in ``world``).
 """
 from __future__ import annotations
 
+import os
+import pathlib
 import sys
 
 import numpy as np
@@ -20,15 +26,18 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from scipy.spatial.transform import Rotation
-from sensor_msgs.msg import CameraInfo, Image
+from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
 
 from grasp_vision.conversions import rgb_to_image
-from sim_bridge import bodies, library, world
+from sim_bridge import bodies, hand_sim, hands, library, trajectories, world
 
 WORLD_FRAME = 'world'
 CAMERA_FRAME = 'camera_optical_frame'
+HAND_HOME = (0.0, 0.4, 0.3)  # out of the overhead camera's view, palm facing down
+HAND_YAML = 'barrett_bh8_282.yaml'
 TICK_S = 0.02  # simulated seconds advanced per timer tick
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -58,8 +67,16 @@ class SimBridgeNode(Node):
             'Camera frames per second of simulated time.', 0.5, 60.0))
         self.declare_parameter('real_time_factor', 1.0, _float_range(
             'Simulated seconds per wall-clock second.', 0.1, 100.0))
+        self.declare_parameter('hand', '', ParameterDescriptor(
+            description='barrett or none; empty: the scene default (barrett overhead, none '
+            'side).'))
+        self.declare_parameter('hand_config', '', ParameterDescriptor(
+            description="Barrett hand YAML; empty: the package's config/" + HAND_YAML))
         self.world = world.SimWorld()
         self.body = None
+        self.hand = None
+        self.trajectory = None
+        self.reported: set[str] = set()
         self.camera = world.overhead_camera()
         self.next_frame_s = 0.0
         self.image_pub = self.create_publisher(Image, 'camera/image_raw',
@@ -69,6 +86,11 @@ class SimBridgeNode(Node):
         self.camera_pose_pub = self.create_publisher(PoseStamped, 'camera_pose', LATCHED)
         self.object_pose_pub = self.create_publisher(PoseStamped, 'object_pose', 10)
         self.clock_pub = self.create_publisher(Clock, '/clock', 10)
+        self.joint_pub = self.create_publisher(JointState, 'joint_states', 10)
+        self.palm_pub = self.create_publisher(PoseStamped, 'palm/pose', 10)
+        self.create_subscription(JointTrajectory, 'hand/joint_trajectory', self._on_trajectory,
+                                 10)
+        self.create_subscription(PoseStamped, 'palm/target', self._on_palm_target, 10)
         self.create_service(Trigger, '~/reset', self._on_reset)
         ok, message = self.rebuild()
         if not ok:
@@ -81,16 +103,76 @@ class SimBridgeNode(Node):
         scene = self.get_parameter('scene').value
         if scene not in ('overhead', 'side'):
             return False, f'scene must be overhead or side, got {scene!r}'
+        hand = self.get_parameter('hand').value or ('barrett' if scene == 'overhead' else 'none')
+        if hand not in ('barrett', 'none'):
+            return False, f'hand must be barrett or none, got {hand!r}'
         try:
             spec = library.resolve(self.get_parameter('object').value)
+            model = hands.load_barrett(self._hand_config()) if hand == 'barrett' else None
         except (ValueError, OSError) as error:
-            return False, f'object refused: {error}'
+            return False, f'refused: {error}'
         self.world.reset()
         self.body = self.world.add_object(spec)
+        self.trajectory = None
+        self.hand = None if model is None else hand_sim.SimHand(
+            self.world, model, HAND_HOME,
+            self.world.bullet.getQuaternionFromEuler([np.pi, 0.0, 0.0]))
         self.camera = world.overhead_camera() if scene == 'overhead' else world.side_camera()
         self.next_frame_s = 0.0
         self._publish_camera_pose()
-        return True, f'scene {scene} with object {spec.name}'
+        return True, f'scene {scene} with object {spec.name} and hand {hand}'
+
+    def _hand_config(self) -> str:
+        configured = self.get_parameter('hand_config').value
+        if configured:
+            return configured
+        try:
+            from ament_index_python.packages import get_package_share_directory
+            return os.path.join(get_package_share_directory('grasp_vision'), 'config',
+                                HAND_YAML)
+        except (ImportError, LookupError, OSError):
+            return str(pathlib.Path(__file__).resolve().parents[1] / 'config' / HAND_YAML)
+
+    def _report(self, key: str, message: str) -> None:
+        """Warn once per distinct problem."""
+        if key not in self.reported:
+            self.reported.add(key)
+            self.get_logger().warning(f'{message} (further ones not logged)')
+
+    def _on_trajectory(self, message: JointTrajectory) -> None:
+        if self.hand is None:
+            self._report('no_hand', 'hand/joint_trajectory ignored: the scene has no hand')
+            return
+        model = self.hand.model
+        allowed = {name: model.spread_limits for name in model.spread_joints}
+        allowed.update({name: model.proximal_limits for name in model.proximal_joints})
+        positions = [list(point.positions) for point in message.points]
+        times = [point.time_from_start.sec + point.time_from_start.nanosec * 1e-9
+                 for point in message.points]
+        reason = trajectories.validate(list(message.joint_names), positions, times, allowed)
+        if reason:
+            self._report(f'trajectory:{reason.split(" ")[0]}', f'trajectory refused: {reason}')
+            return
+        names = tuple(message.joint_names)
+        current = dict(zip(*self.hand.joint_states()[:2], strict=True))
+        self.trajectory = trajectories.Trajectory(
+            names, np.asarray(positions, float), np.asarray(times, float), self.world.time_s,
+            np.array([current[name] for name in names]))
+
+    def _on_palm_target(self, message: PoseStamped) -> None:
+        if self.hand is None:
+            self._report('no_hand', 'palm/target ignored: the scene has no hand')
+            return
+        if message.header.frame_id not in ('', WORLD_FRAME):
+            self._report('palm_frame', f'palm/target refused: frame {message.header.frame_id!r}'
+                         f' is not {WORLD_FRAME!r}')
+            return
+        p, q = message.pose.position, message.pose.orientation
+        values = [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
+        if not np.isfinite(values).all() or abs(np.linalg.norm(values[3:]) - 1.0) > 1e-3:
+            self._report('palm_values', 'palm/target refused: NaN or non-unit quaternion')
+            return
+        self.hand.set_palm_target(values[:3], values[3:])
 
     def _on_reset(self, request, response):
         response.success, response.message = self.rebuild()
@@ -110,16 +192,30 @@ class SimBridgeNode(Node):
         pose.pose.orientation.z, pose.pose.orientation.w = float(z), float(w)
         self.camera_pose_pub.publish(pose)
 
-    def _tick(self) -> None:
-        self.world.step(TICK_S)
-        self.clock_pub.publish(Clock(clock=_stamp(self.world.time_s)))
-        position, orientation = bodies.body_pose(self.world.bullet, self.world.client, self.body)
+    def _pose(self, body: int) -> PoseStamped:
+        position, orientation = bodies.body_pose(self.world.bullet, self.world.client, body)
         pose = PoseStamped(header=self._header(WORLD_FRAME))
         pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (
             float(v) for v in position)
         pose.pose.orientation.x, pose.pose.orientation.y, pose.pose.orientation.z, \
             pose.pose.orientation.w = (float(v) for v in orientation)
-        self.object_pose_pub.publish(pose)
+        return pose
+
+    def _tick(self) -> None:
+        if self.hand is None:
+            self.world.step(TICK_S)
+        else:
+            if self.trajectory is not None:
+                self.hand.set_targets(self.trajectory.at(self.world.time_s))
+            self.hand.step(TICK_S)
+        self.clock_pub.publish(Clock(clock=_stamp(self.world.time_s)))
+        self.object_pose_pub.publish(self._pose(self.body))
+        if self.hand is not None:
+            names, positions, velocities, efforts = self.hand.joint_states()
+            self.joint_pub.publish(JointState(
+                header=self._header(''), name=names, position=positions.tolist(),
+                velocity=velocities.tolist(), effort=efforts.tolist()))
+            self.palm_pub.publish(self._pose(self.hand.body))
         if self.world.time_s + 1e-9 >= self.next_frame_s:
             self.next_frame_s += 1.0 / self.get_parameter('camera_rate_hz').value
             self._publish_frame()

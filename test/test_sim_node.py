@@ -6,13 +6,15 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 pytest.importorskip('pybullet')
+from builtin_interfaces.msg import Duration  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
-from sensor_msgs.msg import CameraInfo, Image  # noqa: E402
+from sensor_msgs.msg import CameraInfo, Image, JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E402
 
 from grasp_vision import conversions, detector  # noqa: E402
 from grasp_vision.config import DetectorConfig  # noqa: E402
@@ -29,13 +31,16 @@ def graph():
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     executor.add_node(helper)
-    received = {'image': [], 'info': [], 'camera_pose': [], 'object_pose': [], 'clock': []}
+    received = {'image': [], 'info': [], 'camera_pose': [], 'object_pose': [], 'clock': [],
+                'joints': [], 'palm': []}
     for topic, kind, key, qos in [('camera/image_raw', Image, 'image', qos_profile_sensor_data),
                                   ('camera/camera_info', CameraInfo, 'info',
                                    qos_profile_sensor_data),
                                   ('camera_pose', PoseStamped, 'camera_pose', LATCHED),
                                   ('object_pose', PoseStamped, 'object_pose', 10),
-                                  ('/clock', Clock, 'clock', 10)]:
+                                  ('/clock', Clock, 'clock', 10),
+                                  ('joint_states', JointState, 'joints', 10),
+                                  ('palm/pose', PoseStamped, 'palm', 10)]:
         helper.create_subscription(kind, topic, received[key].append, qos)
 
     def spin_until(condition, timeout=30.0):
@@ -82,3 +87,35 @@ def test_reset_applies_new_parameters_and_refuses_bad_ones(graph):
     received['object_pose'].clear()
     assert spin_until(lambda: received['object_pose'])
     assert received['object_pose'][-1].pose.position.z > 0.02  # standing on its edge
+
+
+def test_hand_follows_trajectories_and_palm_targets_and_refuses_bad_ones(graph):
+    node, helper, received, spin_until = graph
+    trajectory_pub = helper.create_publisher(JointTrajectory, 'hand/joint_trajectory', 10)
+    palm_pub = helper.create_publisher(PoseStamped, 'palm/target', 10)
+    assert spin_until(lambda: trajectory_pub.get_subscription_count() > 0
+                      and palm_pub.get_subscription_count() > 0 and received['joints'])
+    bad = JointTrajectory(joint_names=['bh_j13_joint'], points=[
+        JointTrajectoryPoint(positions=[0.3], time_from_start=Duration(sec=1))])
+    trajectory_pub.publish(bad)
+    good = JointTrajectory(joint_names=['bh_j12_joint', 'bh_j11_joint'], points=[
+        JointTrajectoryPoint(positions=[0.8, 0.4], time_from_start=Duration(sec=1))])
+    trajectory_pub.publish(good)
+    target = PoseStamped()
+    target.header.frame_id = 'world'
+    target.pose.position.x, target.pose.position.y, target.pose.position.z = 0.05, 0.35, 0.25
+    target.pose.orientation.x, target.pose.orientation.w = 1.0, 0.0  # palm facing down
+    palm_pub.publish(target)
+
+    def settled():
+        if not received['joints'] or not received['palm']:
+            return False
+        state = dict(zip(received['joints'][-1].name, received['joints'][-1].position,
+                         strict=True))
+        palm = received['palm'][-1].pose.position
+        return (abs(state['bh_j12_joint'] - 0.8) < 0.01 and abs(state['bh_j11_joint'] - 0.4)
+                < 0.01 and abs(palm.z - 0.25) < 0.002 and abs(palm.x - 0.05) < 0.002)
+    assert spin_until(settled)
+    state = dict(zip(received['joints'][-1].name, received['joints'][-1].position, strict=True))
+    assert state['bh_j22_joint'] == pytest.approx(0.0, abs=0.01)  # not commanded: held
+    assert any(key.startswith('trajectory:') for key in node.reported)

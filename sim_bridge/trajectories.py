@@ -1,0 +1,58 @@
+"""Joint trajectories for the simulated hand: validation and interpolation (ROS-free).
+
+A trajectory is joint names, positions (P, J) in rad and times (P,) in seconds from its start,
+strictly increasing. Before the first point the hand moves from where it was when the
+trajectory started; between points positions are linear in time; after the last point the
+last positions are held.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    names: tuple[str, ...]
+    positions: np.ndarray  # (P, J)
+    times: np.ndarray  # (P,)
+    start_s: float
+    start_positions: np.ndarray  # (J,)
+
+    def at(self, now_s: float) -> dict[str, float]:
+        """Interpolated targets by joint name at simulated time ``now_s``."""
+        elapsed = now_s - self.start_s
+        times = np.concatenate([[0.0], self.times])
+        points = np.vstack([self.start_positions, self.positions])
+        values = [np.interp(elapsed, times, points[:, j]) for j in range(len(self.names))]
+        return dict(zip(self.names, (float(v) for v in values), strict=True))
+
+
+def validate(names: list[str], positions: list[list[float]], times: list[float],
+             allowed: dict[str, tuple[float, float]]) -> str | None:
+    """Why a trajectory cannot be executed (None when it can).
+
+    ``allowed`` maps each commandable joint to its (lower, upper) limits in rad.
+    """
+    if not names:
+        return 'trajectory names no joints'
+    unknown = sorted(set(names) - set(allowed))
+    if unknown:
+        return f'unknown or not commandable joints {unknown} (commandable: {sorted(allowed)})'
+    if len(set(names)) != len(names):
+        return 'trajectory names a joint twice'
+    if not positions:
+        return 'trajectory has no points'
+    array = np.asarray(positions, dtype=float)
+    if array.shape != (len(times), len(names)):
+        return f'every point needs {len(names)} positions'
+    if not np.isfinite(array).all() or not np.isfinite(times).all():
+        return 'trajectory has NaN or infinite values'
+    if len(times) and (times[0] < 0 or np.any(np.diff(times) <= 0)):
+        return 'time_from_start must be non-negative and strictly increasing'
+    for index, name in enumerate(names):
+        low, high = allowed[name]
+        if array[:, index].min() < low - 1e-6 or array[:, index].max() > high + 1e-6:
+            return f'{name} target outside its limits [{low:.3f}, {high:.3f}] rad'
+    return None
