@@ -33,6 +33,7 @@ demo: install
 bench: install
 	$(PY) bench/detector_bench.py
 	$(PY) bench/detector_quality.py
+	$(PY) bench/sim_bench.py
 
 clean:
 	rm -rf $(VENV) out build install log

@@ -33,33 +33,38 @@ def write_prism_obj(path: str, polygon: np.ndarray, thickness: float) -> None:
 
 
 def extruded_mesh(outer: np.ndarray, holes: tuple[np.ndarray, ...], thickness: float
-                  ) -> tuple[np.ndarray, np.ndarray]:
-    """Exact triangle mesh of the extruded polygon with holes: vertices (V, 3), faces (F, 3).
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact triangle mesh of the extruded polygon with holes.
 
-    Caps from the earcut triangulation, walls from every ring's edges, each wall quad with
-    its own vertices so that the renderer shades caps and walls flat; faces wind
-    counter-clockwise seen from outside.
+    Returns vertices (V, 3), unit normals (V, 3) and faces (F, 3): caps from the earcut
+    triangulation, walls from every ring's edges, each wall quad with its own vertices so that
+    caps and walls shade flat; faces wind counter-clockwise seen from outside.
     """
     flat = np.vstack([outer, *holes])
     count = len(flat)
     low, high = -thickness / 2, thickness / 2
     vertices = [np.column_stack([flat, np.full(count, z)]) for z in (low, high)]
+    normals = [np.tile([0.0, 0.0, -1.0], (count, 1)), np.tile([0.0, 0.0, 1.0], (count, 1))]
     caps = triangulate(outer, holes)
     caps = np.array([t if signed_area(flat[t]) > 0 else t[::-1] for t in caps])
     faces = [caps[:, ::-1], caps + count]
     used = 2 * count
     for ring in (outer, *holes):
         following = np.roll(ring, -1, axis=0)
+        edge = following - ring
+        outward = np.column_stack([edge[:, 1], -edge[:, 0]])
+        outward /= np.maximum(np.linalg.norm(outward, axis=1, keepdims=True), 1e-12)
         quads = np.stack([np.column_stack([ring, np.full(len(ring), low)]),
                           np.column_stack([following, np.full(len(ring), low)]),
                           np.column_stack([following, np.full(len(ring), high)]),
                           np.column_stack([ring, np.full(len(ring), high)])], axis=1)
         vertices.append(quads.reshape(-1, 3))
+        normals.append(np.repeat(np.column_stack([outward, np.zeros(len(ring))]), 4, axis=0))
         base = used + 4 * np.arange(len(ring))
         faces.append(np.column_stack([base, base + 1, base + 2]))
         faces.append(np.column_stack([base, base + 2, base + 3]))
         used += 4 * len(ring)
-    return np.vstack(vertices), np.vstack(faces).astype(np.int32)
+    return np.vstack(vertices), np.vstack(normals), np.vstack(faces).astype(np.int32)
 
 
 def principal_axes(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -104,10 +109,11 @@ def create_object(bullet, client: int, spec: ObjectSpec, position: np.ndarray,
     collision = bullet.createCollisionShapeArray(
         shapeTypes=[bullet.GEOM_MESH] * count, fileNames=files, meshScales=[[1, 1, 1]] * count,
         physicsClientId=client)
-    vertices, indices = extruded_mesh(spec.outer - props.centroid,
-                                      tuple(h - props.centroid for h in spec.holes),
-                                      spec.thickness_m)
+    vertices, normals, indices = extruded_mesh(spec.outer - props.centroid,
+                                               tuple(h - props.centroid for h in spec.holes),
+                                               spec.thickness_m)
     visual = bullet.createVisualShape(bullet.GEOM_MESH, vertices=vertices.tolist(),
+                                      normals=normals.tolist(),
                                       indices=indices.ravel().tolist(), physicsClientId=client)
     moments, frame = principal_axes(props.inertia)
     body = bullet.createMultiBody(
