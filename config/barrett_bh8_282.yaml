@@ -7,7 +7,10 @@ name: barrett_bh8_282
 palm:
   radius_m: 0.045        # palm disc radius (collision)
   height_m: 0.084        # wrist to palm surface
-  finger_offset_m: 0.025 # Aw: finger base distance from the palm axis
+  # Spread axes (F1, F2) and F3's base on the palm surface, palm frame (x to F3). F3 sits so
+  # that at spread pi/3 the three knuckles are equidistant from the point where the three
+  # closing lines meet (the symmetric tripod).
+  finger_bases_m: [[-0.025, 0.025], [-0.025, -0.025], [0.0183, 0.0]]
 links:
   knuckle_m: 0.050       # A1
   proximal_m: 0.070      # A2

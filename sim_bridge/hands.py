@@ -5,9 +5,11 @@ link lengths, joint names, limits and the distal coupling; :func:`barrett_urdf` 
 a URDF with simple collision geometry (capsule links, cylinder palm).
 
 Palm frame: origin at the centre of the palm surface, z out of the palm towards the object,
-F3 on +x, F1 and F2 on -x at +-y. Closing directions in the palm plane: F3 along -x, F1 along
-(cos s, sin s) and F2 along (cos s, -sin s) for the spread s (bh_j11_joint = bh_j21_joint = s),
-so s = 0 puts F1 and F2 side by side against F3 and s = pi/2 opposes them to each other.
+F3 on +x, F1 on (-x, +y) and F2 on (-x, -y) (positions from the YAML). Closing directions
+in the palm plane: F3 along -x, F1 along (cos s, -sin s) and F2 along (cos s, sin s) for the
+spread s (bh_j11_joint = bh_j21_joint = s): s = 0 puts F1 and F2 side by side against F3,
+s = pi/3 spaces the three closing lines 120 degrees apart through one point on the x axis,
+s = pi/2 opposes F1 and F2.
 Finger flexion q = 0 points a finger straight out of the palm; positive q flexes it towards its
 closing direction; the distal joint follows ``distal_coupling * q``.
 """
@@ -25,7 +27,7 @@ class BarrettModel:
 
     palm_radius: float
     palm_height: float
-    finger_offset: float
+    finger_bases: tuple[tuple[float, float], ...]
     knuckle: float
     proximal: float
     distal: float
@@ -43,10 +45,6 @@ class BarrettModel:
     def joint_names(self) -> tuple[str, ...]:
         return self.spread_joints + self.proximal_joints + self.distal_joints
 
-    def finger_bases(self) -> list[tuple[float, float]]:
-        """Spread-axis positions (x, y) of F1, F2, F3 on the palm surface."""
-        d = self.finger_offset
-        return [(-d, d), (-d, -d), (2 * d, 0.0)]
 
 
 def load_barrett(path: str) -> BarrettModel:
@@ -58,7 +56,8 @@ def load_barrett(path: str) -> BarrettModel:
                                                                   'limits'))
         model = BarrettModel(
             palm_radius=float(palm['radius_m']), palm_height=float(palm['height_m']),
-            finger_offset=float(palm['finger_offset_m']), knuckle=float(links['knuckle_m']),
+            finger_bases=tuple((float(x), float(y)) for x, y in palm['finger_bases_m']),
+            knuckle=float(links['knuckle_m']),
             proximal=float(links['proximal_m']), distal=float(links['distal_m']),
             link_width=float(links['width_m']), spread_joints=tuple(joints['spread']),
             proximal_joints=tuple(joints['proximal']), distal_joints=tuple(joints['distal']),
@@ -69,8 +68,9 @@ def load_barrett(path: str) -> BarrettModel:
     except (KeyError, TypeError, ValueError) as error:
         raise ValueError(f'{path}: not a Barrett hand description ({error})') from error
     if len(model.spread_joints) != 2 or len(model.proximal_joints) != 3 or \
-            len(model.distal_joints) != 3:
-        raise ValueError(f'{path}: expected 2 spread, 3 proximal and 3 distal joints')
+            len(model.distal_joints) != 3 or len(model.finger_bases) != 3:
+        raise ValueError(f'{path}: expected 3 finger bases, 2 spread, 3 proximal and 3 distal'
+                         ' joints')
     return model
 
 
@@ -107,7 +107,7 @@ def barrett_urdf(model: BarrettModel, link_mass: float = 0.05, palm_mass: float 
 """]
     headings = [0.0, 0.0, math.pi]  # closing direction of each finger at zero spread
     radius = model.link_width / 2
-    for finger, ((bx, by), heading) in enumerate(zip(model.finger_bases(), headings,
+    for finger, ((bx, by), heading) in enumerate(zip(model.finger_bases, headings,
                                                      strict=True)):
         number = finger + 1
         knuckle, proximal, distal = (f'bh_finger_{number}{k}_link' for k in (1, 2, 3))
@@ -117,7 +117,7 @@ def barrett_urdf(model: BarrettModel, link_mass: float = 0.05, palm_mass: float 
   </link>
 """)
         if finger < 2:
-            axis = '0 0 1' if finger == 0 else '0 0 -1'
+            axis = '0 0 -1' if finger == 0 else '0 0 1'  # F1 and F2 spread mirrored
             low, high = model.spread_limits
             effort = model.max_effort['spread']
             parts.append(f"""  <joint name="{model.spread_joints[finger]}" type="revolute">

@@ -6,13 +6,14 @@ import pytest
 
 pytest.importorskip('pybullet')
 
-from sim_bridge import bodies, hand_sim, hands, objects, world  # noqa: E402
+from sim_bridge import bodies, hand_sim, hands, library, objects, world  # noqa: E402
 
 MODEL = hands.load_barrett(str(pathlib.Path(__file__).resolve().parents[1] / 'config'
                                / 'barrett_bh8_282.yaml'))
 BOX = {'name': 'box', 'outer': [[-0.045, -0.025], [0.045, -0.025], [0.045, 0.025],
                                 [-0.045, 0.025]],
-       'thickness_m': 0.02, 'mass_kg': 0.1, 'friction': 0.6, 'pose': [0.0125, 0.0, 0.0]}
+       'thickness_m': 0.02, 'mass_kg': 0.1, 'friction': 0.6, 'pose': [-0.0034, 0.0, 0.0]}
+TRIPOD_CENTRE_X = -0.0106  # where the closing lines meet at spread pi/3 (see the YAML)
 
 
 @pytest.fixture()
@@ -86,3 +87,29 @@ def test_the_same_script_gives_the_same_result():
         finally:
             running.close()
     np.testing.assert_allclose(results[0], results[1], atol=1e-9)
+
+
+def test_fingers_inside_a_washer_hole_pushing_outward_lift_it(sim):
+    ring = library.resolve('ring')
+    washer = sim.add_object(objects.ObjectSpec(**{**ring.__dict__,
+                                                   'pose': (TRIPOD_CENTRE_X, 0.0, 0.0)}))
+    sim.step(0.3)
+    down, height, tripod = palm_down(sim), 0.123, np.pi / 3
+    hand = hand_sim.SimHand(sim, MODEL, [0.0, 0.0, height + 0.08], down)
+    inside = {name: 0.6 for name in MODEL.proximal_joints}
+    hand.set_targets({**inside, 'bh_j11_joint': tripod, 'bh_j21_joint': tripod})
+    hand.step(1.0)
+    hand.set_palm_target([0.0, 0.0, height], down)
+    hand.step(1.0)
+    for k in range(20):  # open the fingers: the tips press outwards on the hole's wall
+        hand.set_targets({name: 0.6 * (1 - (k + 1) / 20) for name in MODEL.proximal_joints})
+        hand.step(0.03)
+    hand.step(0.5)
+    start = bodies.body_pose(sim.bullet, sim.client, washer)[0]
+    for k in range(50):
+        hand.set_palm_target([0.0, 0.0, height + 0.1 * (k + 1) / 50], down)
+        hand.step(0.02)
+    hand.step(2.0)
+    end = bodies.body_pose(sim.bullet, sim.client, washer)[0]
+    assert end[2] - start[2] == pytest.approx(0.1, abs=0.01)
+    assert (hand.joint_states()[3][2:5] < -1.0).all()  # all three push outwards
