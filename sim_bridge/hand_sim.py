@@ -49,6 +49,13 @@ class SimHand:
         self.targets = {name: 0.0 for name in model.spread_joints + model.proximal_joints}
         self.apply()
 
+    @property
+    def limits(self) -> dict[str, tuple[float, float]]:
+        """Commandable joints (spread and proximal) and their limits (rad)."""
+        limits = {name: self.model.spread_limits for name in self.model.spread_joints}
+        limits.update({name: self.model.proximal_limits for name in self.model.proximal_joints})
+        return limits
+
     def set_palm_target(self, position, orientation) -> None:
         self.world.bullet.changeConstraint(
             self.constraint, list(position), jointChildFrameOrientation=list(orientation),

@@ -1,14 +1,14 @@
 """The ``sim_bridge`` node (partial, issue 3): the PyBullet world behind a ROS graph.
 
 Built so far: the table, one object from a spec (parameter ``object``: a built-in name or a
-spec file), the ``overhead`` or ``side`` camera, the Barrett-type hand (``hand: barrett``,
-the overhead scene's default; ``none`` for the side scene until the finger-unit hand exists)
-and ``~/reset``. Publishes ``camera/image_raw`` (rgb8) and ``camera/camera_info`` at
-``camera_rate_hz`` of simulated time, ``camera_pose`` (transient local, the optical frame in
-``world``), ground-truth ``object_pose``, ``joint_states``, ``palm/pose`` and ``/clock``
-(simulated time; all stamps use it). Subscribes ``hand/joint_trajectory`` (interpolated by
-``time_from_start``; a trajectory naming unknown joints, with non-increasing times, NaN or
-targets beyond the limits is refused whole) and ``palm/target`` (in ``world``).
+spec file), the ``overhead`` or ``side`` camera, a hand (``hand``: ``barrett``, the overhead
+scene's default, ``finger_units``, the side scene's default, or ``none``) and ``~/reset``.
+Publishes ``camera/image_raw`` (rgb8) and ``camera/camera_info`` at ``camera_rate_hz`` of
+simulated time, ``camera_pose`` (transient local, the optical frame in ``world``),
+ground-truth ``object_pose``, ``joint_states``, ``palm/pose`` (Barrett hand only) and
+``/clock`` (simulated time; all stamps use it). Subscribes ``hand/joint_trajectory``
+(interpolated by ``time_from_start``; a trajectory naming unknown joints, with non-increasing
+times, NaN or targets beyond the limits is refused whole) and ``palm/target`` (in ``world``).
 """
 from __future__ import annotations
 
@@ -32,12 +32,13 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from grasp_vision.conversions import rgb_to_image
-from sim_bridge import bodies, hand_sim, hands, library, trajectories, world
+from sim_bridge import bodies, finger_units, hand_sim, hands, library, trajectories, world
 
 WORLD_FRAME = 'world'
 CAMERA_FRAME = 'camera_optical_frame'
 HAND_HOME = (0.0, 0.4, 0.3)  # out of the overhead camera's view, palm facing down
-HAND_YAML = 'barrett_bh8_282.yaml'
+HAND_FILES = {'barrett': 'barrett_bh8_282.yaml', 'finger_units': 'finger_units.yaml'}
+SCENE_HANDS = {'overhead': 'barrett', 'side': 'finger_units'}
 TICK_S = 0.02  # simulated seconds advanced per timer tick
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -68,10 +69,10 @@ class SimBridgeNode(Node):
         self.declare_parameter('real_time_factor', 1.0, _float_range(
             'Simulated seconds per wall-clock second.', 0.1, 100.0))
         self.declare_parameter('hand', '', ParameterDescriptor(
-            description='barrett or none; empty: the scene default (barrett overhead, none '
-            'side).'))
+            description='barrett, finger_units or none; empty: the scene default (barrett '
+            'overhead, finger_units side).'))
         self.declare_parameter('hand_config', '', ParameterDescriptor(
-            description="Barrett hand YAML; empty: the package's config/" + HAND_YAML))
+            description='Hand YAML; empty: the package config/ file for the hand.'))
         self.world = world.SimWorld()
         self.body = None
         self.hand = None
@@ -103,35 +104,43 @@ class SimBridgeNode(Node):
         scene = self.get_parameter('scene').value
         if scene not in ('overhead', 'side'):
             return False, f'scene must be overhead or side, got {scene!r}'
-        hand = self.get_parameter('hand').value or ('barrett' if scene == 'overhead' else 'none')
-        if hand not in ('barrett', 'none'):
-            return False, f'hand must be barrett or none, got {hand!r}'
+        hand = self.get_parameter('hand').value or SCENE_HANDS[scene]
+        if hand not in ('barrett', 'finger_units', 'none'):
+            return False, f'hand must be barrett, finger_units or none, got {hand!r}'
         try:
             spec = library.resolve(self.get_parameter('object').value)
-            model = hands.load_barrett(self._hand_config()) if hand == 'barrett' else None
+            model = None
+            if hand == 'barrett':
+                model = hands.load_barrett(self._hand_config(hand))
+            elif hand == 'finger_units':
+                model = finger_units.load_finger_units(self._hand_config(hand))
         except (ValueError, OSError) as error:
             return False, f'refused: {error}'
         self.world.reset()
         self.body = self.world.add_object(spec)
         self.trajectory = None
-        self.hand = None if model is None else hand_sim.SimHand(
-            self.world, model, HAND_HOME,
-            self.world.bullet.getQuaternionFromEuler([np.pi, 0.0, 0.0]))
+        if hand == 'barrett':
+            self.hand = hand_sim.SimHand(self.world, model, HAND_HOME,
+                                         self.world.bullet.getQuaternionFromEuler([np.pi, 0, 0]))
+        elif hand == 'finger_units':
+            self.hand = finger_units.SimFingerUnits(self.world, model)
+        else:
+            self.hand = None
         self.camera = world.overhead_camera() if scene == 'overhead' else world.side_camera()
         self.next_frame_s = 0.0
         self._publish_camera_pose()
         return True, f'scene {scene} with object {spec.name} and hand {hand}'
 
-    def _hand_config(self) -> str:
+    def _hand_config(self, hand: str) -> str:
         configured = self.get_parameter('hand_config').value
         if configured:
             return configured
         try:
             from ament_index_python.packages import get_package_share_directory
             return os.path.join(get_package_share_directory('grasp_vision'), 'config',
-                                HAND_YAML)
+                                HAND_FILES[hand])
         except (ImportError, LookupError, OSError):
-            return str(pathlib.Path(__file__).resolve().parents[1] / 'config' / HAND_YAML)
+            return str(pathlib.Path(__file__).resolve().parents[1] / 'config' / HAND_FILES[hand])
 
     def _report(self, key: str, message: str) -> None:
         """Warn once per distinct problem."""
@@ -143,9 +152,7 @@ class SimBridgeNode(Node):
         if self.hand is None:
             self._report('no_hand', 'hand/joint_trajectory ignored: the scene has no hand')
             return
-        model = self.hand.model
-        allowed = {name: model.spread_limits for name in model.spread_joints}
-        allowed.update({name: model.proximal_limits for name in model.proximal_joints})
+        allowed = self.hand.limits
         positions = [list(point.positions) for point in message.points]
         times = [point.time_from_start.sec + point.time_from_start.nanosec * 1e-9
                  for point in message.points]
@@ -160,8 +167,8 @@ class SimBridgeNode(Node):
             np.array([current[name] for name in names]))
 
     def _on_palm_target(self, message: PoseStamped) -> None:
-        if self.hand is None:
-            self._report('no_hand', 'palm/target ignored: the scene has no hand')
+        if not isinstance(self.hand, hand_sim.SimHand):
+            self._report('no_palm', "palm/target ignored: the scene's hand has no palm")
             return
         if message.header.frame_id not in ('', WORLD_FRAME):
             self._report('palm_frame', f'palm/target refused: frame {message.header.frame_id!r}'
@@ -215,6 +222,7 @@ class SimBridgeNode(Node):
             self.joint_pub.publish(JointState(
                 header=self._header(''), name=names, position=positions.tolist(),
                 velocity=velocities.tolist(), effort=efforts.tolist()))
+        if isinstance(self.hand, hand_sim.SimHand):
             self.palm_pub.publish(self._pose(self.hand.body))
         if self.world.time_s + 1e-9 >= self.next_frame_s:
             self.next_frame_s += 1.0 / self.get_parameter('camera_rate_hz').value

@@ -85,8 +85,10 @@ def test_reset_applies_new_parameters_and_refuses_bad_ones(graph):
     future = client.call_async(Trigger.Request())
     assert spin_until(future.done) and future.result().success
     received['object_pose'].clear()
-    assert spin_until(lambda: received['object_pose'])
+    received['joints'].clear()
+    assert spin_until(lambda: received['object_pose'] and received['joints'])
     assert received['object_pose'][-1].pose.position.z > 0.02  # standing on its edge
+    assert 'fu1_x_joint' in received['joints'][-1].name  # the side scene's finger units
 
 
 def test_hand_follows_trajectories_and_palm_targets_and_refuses_bad_ones(graph):

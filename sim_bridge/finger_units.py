@@ -1,0 +1,148 @@
+"""The two-finger-unit hand for standing objects (SPEC 3.4): model, URDF and simulation.
+
+Each unit is a fingertip sphere at the end of a rod along -y, carried by three prismatic
+joints (x, z, y) from a fixed base, so the tip moves in straight lines to any point near the
+triangle's plane and approaches the prism along its axis. Joint positions are the tip's
+offsets from its home point (world frame, metres); efforts are forces (N) and limit how hard
+a tip pushes, so a tip stops on contact. ROS-free; PyBullet comes from the world.
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+
+import numpy as np
+import yaml
+
+from sim_bridge.world import SimWorld
+
+SPINNING_FRICTION = 0.003
+
+
+@dataclass(frozen=True)
+class FingerUnitsModel:
+    tip_radius: float
+    rod_length: float
+    rod_radius: float
+    homes: tuple[tuple[float, float, float], ...]
+    joints: tuple[tuple[str, str, str], ...]
+    limits: tuple[tuple[float, float], ...]  # x, z, y
+    max_effort: float
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(name for unit in self.joints for name in unit)
+
+
+def load_finger_units(path: str) -> FingerUnitsModel:
+    """Read the finger-unit YAML; raises ValueError on a missing or bad entry."""
+    with open(path, encoding='utf-8') as stream:
+        document = yaml.safe_load(stream)
+    try:
+        units = document['units']
+        model = FingerUnitsModel(
+            tip_radius=float(document['tip_radius_m']),
+            rod_length=float(document['rod_length_m']),
+            rod_radius=float(document['rod_radius_m']),
+            homes=tuple(tuple(float(v) for v in unit['home_m']) for unit in units),
+            joints=tuple(tuple(unit['joints']) for unit in units),
+            limits=tuple((float(low), float(high)) for low, high in document['limits']),
+            max_effort=float(document['max_effort_n']))
+    except (KeyError, TypeError, ValueError) as error:
+        raise ValueError(f'{path}: not a finger-unit description ({error})') from error
+    if len(model.homes) != 2 or any(len(j) != 3 for j in model.joints) or len(model.limits) != 3:
+        raise ValueError(f'{path}: expected two units of three joints and three limits')
+    return model
+
+
+def _unit_urdf(model: FingerUnitsModel, index: int) -> str:
+    names = model.joints[index]
+    axes = ('1 0 0', '0 0 1', '0 1 0')
+    links = [f'fu{index + 1}_base', f'fu{index + 1}_x', f'fu{index + 1}_z', f'fu{index + 1}_tip']
+    r, length, tip = model.rod_radius, model.rod_length, model.tip_radius
+    parts = ['<?xml version="1.0"?>\n<robot name="finger_unit">\n']
+    for k, link in enumerate(links):
+        inertial = ('<inertial><mass value="0.05"/><inertia ixx="1e-5" iyy="1e-5" izz="1e-5" '
+                    'ixy="0" ixz="0" iyz="0"/></inertial>')
+        geometry = ''
+        if k == 3:
+            geometry = (f'<collision><geometry><sphere radius="{tip}"/></geometry></collision>'
+                        f'<visual><geometry><sphere radius="{tip}"/></geometry></visual>'
+                        f'<collision><origin xyz="0 {length / 2 + tip} 0" rpy="1.5708 0 0"/>'
+                        f'<geometry><cylinder radius="{r}" length="{length}"/></geometry>'
+                        f'</collision><visual><origin xyz="0 {length / 2 + tip} 0" '
+                        f'rpy="1.5708 0 0"/><geometry><cylinder radius="{r}" '
+                        f'length="{length}"/></geometry></visual>')
+        parts.append(f'  <link name="{link}">{inertial}{geometry}</link>\n')
+    for k in range(3):
+        low, high = model.limits[k]
+        parts.append(f"""  <joint name="{names[k]}" type="prismatic">
+    <parent link="{links[k]}"/><child link="{links[k + 1]}"/><axis xyz="{axes[k]}"/>
+    <limit lower="{low}" upper="{high}" effort="{model.max_effort}" velocity="0.5"/>
+  </joint>
+""")
+    parts.append('</robot>\n')
+    return ''.join(parts)
+
+
+class SimFingerUnits:
+    """Both finger units in a :class:`SimWorld`, with the interface of the simulated hand."""
+
+    def __init__(self, world: SimWorld, model: FingerUnitsModel) -> None:
+        self.world, self.model = world, model
+        bullet, client = world.bullet, world.client
+        folder = tempfile.mkdtemp(prefix='grasp_vision_units_')
+        self.bodies, self.joints = [], {}
+        for index, home in enumerate(model.homes):
+            path = os.path.join(folder, f'unit{index + 1}.urdf')
+            with open(path, 'w', encoding='utf-8') as stream:
+                stream.write(_unit_urdf(model, index))
+            body = bullet.loadURDF(path, list(home), useFixedBase=True, physicsClientId=client)
+            self.bodies.append(body)
+            for joint in range(bullet.getNumJoints(body, physicsClientId=client)):
+                name = bullet.getJointInfo(body, joint, physicsClientId=client)[1].decode()
+                self.joints[name] = (body, joint)
+            bullet.changeDynamics(body, 2, lateralFriction=1.0,
+                                  spinningFriction=SPINNING_FRICTION, physicsClientId=client)
+        self.targets = {name: 0.0 for name in model.joint_names}
+        self.apply()
+
+    @property
+    def limits(self) -> dict[str, tuple[float, float]]:
+        return {name: self.model.limits[k] for unit in self.model.joints
+                for k, name in enumerate(unit)}
+
+    def set_targets(self, targets: dict[str, float]) -> None:
+        unknown = set(targets) - set(self.targets)
+        if unknown:
+            raise ValueError(f'not commandable joints: {sorted(unknown)}')
+        self.targets.update(targets)
+
+    def apply(self) -> None:
+        bullet, client = self.world.bullet, self.world.client
+        for body in self.bodies:
+            names = [n for n, (b, _) in self.joints.items() if b == body]
+            bullet.setJointMotorControlArray(
+                body, [self.joints[n][1] for n in names], bullet.POSITION_CONTROL,
+                targetPositions=[self.targets[n] for n in names],
+                forces=[self.model.max_effort] * len(names), positionGains=[0.3] * len(names),
+                physicsClientId=client)
+
+    def step(self, seconds: float) -> None:
+        for _ in range(int(round(seconds / self.world.time_step))):
+            self.apply()
+            self.world.step(self.world.time_step)
+
+    def tip_positions(self) -> np.ndarray:
+        """World positions (2, 3) of the fingertip centres."""
+        bullet, client = self.world.bullet, self.world.client
+        return np.array([bullet.getLinkState(body, 2, physicsClientId=client)[4]
+                         for body in self.bodies])
+
+    def joint_states(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
+        bullet, client = self.world.bullet, self.world.client
+        names = list(self.model.joint_names)
+        states = [bullet.getJointState(*self.joints[n], physicsClientId=client) for n in names]
+        return (names, np.array([s[0] for s in states]), np.array([s[1] for s in states]),
+                np.array([s[3] for s in states]))
