@@ -3,19 +3,48 @@
 PyBullet is imported by the caller and passed in (``bullet`` is the ``pybullet`` module), so
 this module imports without it. Each convex piece of the outline becomes a prism written as a
 small OBJ file (PyBullet takes the convex hull of each file) and all pieces form one compound
-collision shape: holes stay holes. The body frame is the object's centroid, with the z axis
-along the extrusion; the inertia tensor is given in its principal axes.
+collision shape: holes stay holes. Collision outlines are simplified to within
+:data:`SIMPLIFY_TOLERANCE_M`; the visual mesh and the mass properties use the exact outline.
+The body frame is the object's centroid, with the z axis along the extrusion; the inertia
+tensor is given in its principal axes.
 """
 from __future__ import annotations
 
 import os
 import tempfile
 
+import cv2
 import numpy as np
 
-from sim_bridge.objects import ObjectSpec, convex_pieces, mass_properties, signed_area, triangulate
+from sim_bridge.objects import (
+    ObjectSpec,
+    convex_pieces,
+    is_simple,
+    mass_properties,
+    point_in_polygon,
+    signed_area,
+    triangulate,
+)
 
 COLLISION_MARGIN_M = 0.0005
+SIMPLIFY_TOLERANCE_M = 0.0005  # collision outlines may deviate this much from the spec
+
+
+def simplify_ring(ring: np.ndarray, tolerance: float = SIMPLIFY_TOLERANCE_M) -> np.ndarray:
+    """Douglas-Peucker simplification of a closed ring (N, 2), metres, keeping >= 3 points."""
+    scaled = (np.asarray(ring, np.float64) * 1e4).astype(np.float32).reshape(-1, 1, 2)
+    simplified = cv2.approxPolyDP(scaled, tolerance * 1e4, True).reshape(-1, 2) / 1e4
+    return simplified if len(simplified) >= 3 else np.asarray(ring, float)
+
+
+def collision_outline(spec: ObjectSpec) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+    """Outer and holes simplified for the collision shape (fine circles give hundreds of
+    convex pieces otherwise); the spec's own outline if simplifying would make it invalid."""
+    outer = simplify_ring(spec.outer)
+    holes = tuple(simplify_ring(hole) for hole in spec.holes)
+    valid = is_simple(outer) and all(is_simple(h) for h in holes) and all(
+        point_in_polygon(h, outer).all() for h in holes)
+    return (outer, holes) if valid else (spec.outer, spec.holes)
 
 
 def write_prism_obj(path: str, polygon: np.ndarray, thickness: float) -> None:
@@ -101,7 +130,7 @@ def create_object(bullet, client: int, spec: ObjectSpec, position: np.ndarray,
     props = mass_properties(spec)
     folder = folder or tempfile.mkdtemp(prefix=f'grasp_vision_{spec.name}_')
     files = []
-    for index, piece in enumerate(convex_pieces(spec.outer, spec.holes)):
+    for index, piece in enumerate(convex_pieces(*collision_outline(spec))):
         path = os.path.join(folder, f'piece{index}.obj')
         write_prism_obj(path, piece - props.centroid, spec.thickness_m)
         files.append(path)

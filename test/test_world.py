@@ -73,3 +73,38 @@ def test_a_standing_triangle_stands_on_its_lowest_edge(sim):
     low, high = sim.bullet.getAABB(body, physicsClientId=sim.client)
     assert low[2] == pytest.approx(0.0, abs=0.003) and high[2] == pytest.approx(0.09, abs=0.004)
     assert high[1] - low[1] == pytest.approx(0.03, abs=0.004)  # extruded along world y
+
+
+def test_random_outlines_spawn_rest_and_appear_where_their_pose_says(sim):
+    from grasp_vision import synthetic
+
+    rng = np.random.default_rng(8)
+    camera = world.overhead_camera()
+    for _ in range(6):
+        shape = synthetic.random_shape(rng)
+        metres = 0.5 / 600.0  # the library's pixel sizes at fx = 600 px, 0.5 m
+        spec = objects.spec_from_document({
+            'name': shape.name, 'outer': (shape.outer * metres).tolist(),
+            'holes': [(h * metres).tolist() for h in shape.holes], 'thickness_m': 0.01,
+            'pose': [float(rng.uniform(-0.05, 0.05)), float(rng.uniform(-0.05, 0.05)),
+                     float(rng.uniform(0, 6.28))]})
+        sim.reset()
+        body = sim.add_object(spec)
+        sim.step(1.0)
+        velocity = np.linalg.norm(sim.bullet.getBaseVelocity(body, physicsClientId=sim.client)[0])
+        assert velocity < 1e-3  # at rest
+        position, _ = bodies.body_pose(sim.bullet, sim.client, body)
+        _, mask = sim.render(camera)
+        rows, cols = np.nonzero(mask == body)
+        top = camera.project(np.array([position + [0.0, 0.0, 0.005]]))[0]
+        assert np.hypot(cols.mean() - top[0], rows.mean() - top[1]) < 3.0
+        centroid = objects.mass_properties(spec).centroid
+        rotation = np.array(sim.bullet.getMatrixFromQuaternion(
+            bodies.body_pose(sim.bullet, sim.client, body)[1])).reshape(3, 3)
+        for hole in spec.holes:  # a hole shows the table through it
+            middle = hole.mean(axis=0)
+            if not objects.point_in_polygon(middle[None], hole)[0]:
+                continue
+            world_point = position + rotation @ np.append(middle - centroid, 0.0)
+            u, v = np.round(camera.project(world_point[None])[0]).astype(int)
+            assert mask[v, u] != body
