@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim_bridge.objects import ObjectSpec, load_spec, spec_from_document
+from sim_bridge.objects import ObjectSpec, UrdfSpec, load_spec, spec_from_document
 
 
 def _circle(radius: float, count: int, centre=(0.0, 0.0)) -> list[list[float]]:
@@ -28,7 +28,7 @@ BUILT_IN = {
 }
 
 
-def resolve(name_or_path: str) -> ObjectSpec:
+def resolve(name_or_path: str) -> ObjectSpec | UrdfSpec:
     """A built-in object by name, or an object-spec JSON file by path."""
     if name_or_path in BUILT_IN:
         return spec_from_document(BUILT_IN[name_or_path])

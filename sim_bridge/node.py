@@ -73,7 +73,24 @@ class SimBridgeNode(Node):
             'overhead, finger_units side).'))
         self.declare_parameter('hand_config', '', ParameterDescriptor(
             description='Hand YAML; empty: the package config/ file for the hand.'))
-        self.world = world.SimWorld()
+        self.declare_parameter('gui', False, ParameterDescriptor(
+            description='Open a PyBullet window (DIRECT, headless, when false).',
+            read_only=True))
+        self.declare_parameter('seed', 0, ParameterDescriptor(
+            description='Seed of the pose jitter applied at each reset (same seed, same run).'))
+        self.declare_parameter('pose_jitter_m', 0.0, _float_range(
+            'Uniform jitter of the object position at reset, +- this much (m).', 0.0, 0.1))
+        self.declare_parameter('pose_jitter_rad', 0.0, _float_range(
+            'Uniform jitter of the object yaw at reset, +- this much (rad).', 0.0, 3.2))
+        self.declare_parameter('image_encoding', 'rgb8', ParameterDescriptor(
+            description='Encoding of the published images: rgb8 or bgr8.'))
+        self.declare_parameter('stereo', False, ParameterDescriptor(
+            description='Also publish a stereo pair on stereo/left|right/image_raw and '
+            'camera_info.'))
+        self.declare_parameter('stereo_baseline_m', 0.06, _float_range(
+            'Distance between the stereo cameras (m).', 0.01, 0.5))
+        self.world = world.SimWorld(gui=self.get_parameter('gui').value)
+        self.stereo_pubs = {}
         self.body = None
         self.hand = None
         self.trajectory = None
@@ -102,8 +119,11 @@ class SimBridgeNode(Node):
     def rebuild(self) -> tuple[bool, str]:
         """Rebuild the scene from the parameters; on a bad parameter keep the old scene."""
         scene = self.get_parameter('scene').value
-        if scene not in ('overhead', 'side'):
+        if scene not in SCENE_HANDS:
             return False, f'scene must be overhead or side, got {scene!r}'
+        encoding = self.get_parameter('image_encoding').value
+        if encoding not in ('rgb8', 'bgr8'):
+            return False, f'image_encoding must be rgb8 or bgr8, got {encoding!r}'
         hand = self.get_parameter('hand').value or SCENE_HANDS[scene]
         if hand not in ('barrett', 'finger_units', 'none'):
             return False, f'hand must be barrett, finger_units or none, got {hand!r}'
@@ -116,8 +136,12 @@ class SimBridgeNode(Node):
                 model = finger_units.load_finger_units(self._hand_config(hand))
         except (ValueError, OSError) as error:
             return False, f'refused: {error}'
+        rng = np.random.default_rng(self.get_parameter('seed').value)
+        reach = self.get_parameter('pose_jitter_m').value
+        turn = self.get_parameter('pose_jitter_rad').value
+        jitter = (rng.uniform(-reach, reach), rng.uniform(-reach, reach), rng.uniform(-turn, turn))
         self.world.reset()
-        self.body = self.world.add_object(spec)
+        self.body = self.world.add_object(spec, jitter=jitter)
         self.trajectory = None
         if hand == 'barrett':
             self.hand = hand_sim.SimHand(self.world, model, HAND_HOME,
@@ -229,16 +253,38 @@ class SimBridgeNode(Node):
             self._publish_frame()
 
     def _publish_frame(self) -> None:
-        rgb, _ = self.world.render(self.camera)
-        header = self._header(CAMERA_FRAME)
-        self.image_pub.publish(rgb_to_image(rgb, header))
-        info = CameraInfo(header=header, width=self.camera.width, height=self.camera.height,
+        self._publish_view(self.camera, self.image_pub, self.info_pub, CAMERA_FRAME, 0.0)
+        if self.get_parameter('stereo').value:
+            baseline = self.get_parameter('stereo_baseline_m').value
+            for side, camera in zip(('left', 'right'),
+                                    world.stereo_pair(self.camera, baseline), strict=True):
+                if side not in self.stereo_pubs:
+                    self.stereo_pubs[side] = (
+                        self.create_publisher(Image, f'stereo/{side}/image_raw',
+                                              qos_profile_sensor_data),
+                        self.create_publisher(CameraInfo, f'stereo/{side}/camera_info',
+                                              qos_profile_sensor_data))
+                tx = 0.0 if side == 'left' else -camera.focal_px * baseline
+                self._publish_view(camera, *self.stereo_pubs[side], f'stereo_{side}_optical_frame',
+                                   tx)
+
+    def _publish_view(self, camera: world.Camera, image_pub, info_pub, frame: str,
+                      tx: float) -> None:
+        """Render one camera and publish its image and camera info (``tx`` = -f * baseline)."""
+        rgb, _ = self.world.render(camera)
+        header = self._header(frame)
+        message = rgb_to_image(rgb, header)
+        if self.get_parameter('image_encoding').value == 'bgr8':
+            message = rgb_to_image(np.ascontiguousarray(rgb[..., ::-1]), header)
+            message.encoding = 'bgr8'
+        image_pub.publish(message)
+        info = CameraInfo(header=header, width=camera.width, height=camera.height,
                           distortion_model='plumb_bob', d=[0.0] * 5)
-        k = self.camera.k
+        k = camera.k
         info.k = [float(v) for v in k.ravel()]
         info.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
-        info.p = [float(v) for v in np.hstack([k, np.zeros((3, 1))]).ravel()]
-        self.info_pub.publish(info)
+        info.p = [float(v) for v in np.hstack([k, [[tx], [0.0], [0.0]]]).ravel()]
+        info_pub.publish(info)
 
     def destroy_node(self) -> None:
         self.world.close()

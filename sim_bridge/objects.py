@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from dataclasses import dataclass, field
 
 import mapbox_earcut
@@ -33,6 +34,16 @@ class ObjectSpec:
     friction: float = 0.6
     pose: tuple[float, float, float] = (0.0, 0.0, 0.0)  # x, y (m), yaw (rad)
     standing: bool = False
+
+
+@dataclass(frozen=True)
+class UrdfSpec:
+    """An object given as a URDF file (SPEC 5: ``{"name", "urdf", "scale"}``)."""
+
+    name: str
+    urdf: str
+    scale: float = 1.0
+    pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -116,11 +127,26 @@ def _positive(document: dict, key: str, default: float) -> float:
     return float(value)
 
 
-def spec_from_document(document: dict) -> ObjectSpec:
-    """Validate an object-spec mapping (SPEC 5) into an :class:`ObjectSpec`."""
+def _pose(document: dict, name: str) -> tuple[float, float, float]:
+    pose = document.get('pose', [0.0, 0.0, 0.0])
+    if not isinstance(pose, (list, tuple)) or len(pose) != 3 or not all(
+            isinstance(v, (int, float)) and math.isfinite(v) for v in pose):
+        raise ValueError(f'{name}: pose must be [x, y, yaw]')
+    return tuple(float(v) for v in pose)
+
+
+def spec_from_document(document: dict, base_dir: str = '.') -> ObjectSpec | UrdfSpec:
+    """Validate an object-spec mapping (SPEC 5) into an :class:`ObjectSpec` or a
+    :class:`UrdfSpec` (a relative ``urdf`` path is taken from ``base_dir``)."""
     if not isinstance(document, dict):
         raise ValueError('an object spec must be a JSON object')
     name = str(document.get('name', 'object'))
+    if 'urdf' in document:
+        path = os.path.join(base_dir, str(document['urdf']))
+        if not os.path.isfile(path):
+            raise ValueError(f'{name}: URDF file {path!r} not found')
+        return UrdfSpec(name, path, _positive(document, 'scale', 1.0),
+                        _pose(document, name))
     if 'outer' not in document:
         raise ValueError(f'{name}: the spec has no "outer" outline')
     outer = _ring(document['outer'], f'{name}: outer')
@@ -140,25 +166,23 @@ def spec_from_document(document: dict) -> ObjectSpec:
             if nested or segments_cross(*_segments(hole), *_segments(other)).any():
                 raise ValueError(f'{name}: holes {other_index} and {index} overlap')
         holes.append(hole)
-    pose = document.get('pose', [0.0, 0.0, 0.0])
-    if len(pose) != 3 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in pose):
-        raise ValueError(f'{name}: pose must be [x, y, yaw]')
+    pose = _pose(document, name)
     return ObjectSpec(name=name, outer=outer, holes=tuple(holes),
                       thickness_m=_positive(document, 'thickness_m', 0.02),
                       mass_kg=_positive(document, 'mass_kg', 0.1),
                       friction=_positive(document, 'friction', 0.6),
-                      pose=tuple(float(v) for v in pose),
+                      pose=pose,
                       standing=bool(document.get('standing', False)))
 
 
-def load_spec(path: str) -> ObjectSpec:
+def load_spec(path: str) -> ObjectSpec | UrdfSpec:
     """Read and validate an object-spec JSON file."""
     with open(path, encoding='utf-8') as stream:
         try:
             document = json.load(stream)
         except json.JSONDecodeError as error:
             raise ValueError(f'{path}: not JSON ({error})') from error
-    return spec_from_document(document)
+    return spec_from_document(document, os.path.dirname(os.path.abspath(path)))
 
 
 def triangulate(outer: np.ndarray, holes: tuple[np.ndarray, ...] = ()) -> np.ndarray:

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim_bridge import bodies
-from sim_bridge.objects import ObjectSpec
+from sim_bridge.objects import ObjectSpec, UrdfSpec
 
 TIME_STEP_S = 1.0 / 240.0
 SOLVER_ITERATIONS = 50
@@ -62,6 +62,15 @@ class Camera:
         return uvw[:, :2] / uvw[:, 2:3]
 
 
+def stereo_pair(camera: Camera, baseline_m: float) -> tuple[Camera, Camera]:
+    """Left and right cameras, ``baseline_m`` apart along the camera's optical x axis."""
+    shift = camera.optical_rotation()[:, 0] * (baseline_m / 2.0)
+    return tuple(Camera(tuple(np.add(camera.position, sign * shift)),
+                        tuple(np.add(camera.target, sign * shift)), camera.up, camera.width,
+                        camera.height, camera.fov_y_deg, camera.near_m, camera.far_m)
+                 for sign in (-1.0, 1.0))
+
+
 def overhead_camera(height_m: float = 0.6, **kwargs) -> Camera:
     """Straight down at the table origin: image u along world x, v along -y (``overhead``)."""
     return Camera((0.0, 0.0, height_m), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0), **kwargs)
@@ -101,13 +110,17 @@ class SimWorld:
     def close(self) -> None:
         self.bullet.disconnect(self.client)
 
-    def add_object(self, spec: ObjectSpec, colour=(0.85, 0.8, 0.7, 1.0)) -> int:
-        """Spawn a spec at its pose: lying flat, or standing upright on its lowest edge.
+    def add_object(self, spec: ObjectSpec | UrdfSpec, colour=(0.85, 0.8, 0.7, 1.0),
+                   jitter: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> int:
+        """Spawn a spec at its pose plus ``jitter`` (dx, dy m, dyaw rad): lying flat, or
+        standing upright on its lowest edge; a URDF object is dropped from just above.
 
         Standing objects keep the spec's y as height: the outline lies in the world x-z plane
         and is extruded along world y.
         """
-        x, y, yaw = spec.pose
+        x, y, yaw = np.add(spec.pose, jitter)
+        if isinstance(spec, UrdfSpec):
+            return self._add_urdf(spec, (x, y, yaw))
         props = bodies.mass_properties(spec)
         margin = bodies.COLLISION_MARGIN_M
         if spec.standing:
@@ -121,6 +134,18 @@ class SimWorld:
                                     np.array(upright))
         self.bullet.changeVisualShape(body, -1, rgbaColor=list(colour),
                                       physicsClientId=self.client)
+        return body
+
+    def _add_urdf(self, spec: UrdfSpec, pose) -> int:
+        x, y, yaw = pose
+        orientation = self.bullet.getQuaternionFromEuler([0.0, 0.0, yaw])
+        body = self.bullet.loadURDF(spec.urdf, [x, y, 0.0], orientation,
+                                    globalScaling=spec.scale, physicsClientId=self.client)
+        low, _ = self.bullet.getAABB(body, physicsClientId=self.client)
+        self.bullet.resetBasePositionAndOrientation(body, [x, y, -low[2] + 0.001], orientation,
+                                                    physicsClientId=self.client)
+        self.bullet.changeDynamics(body, -1, spinningFriction=SPINNING_FRICTION,
+                                   physicsClientId=self.client)
         return body
 
     time_step = TIME_STEP_S

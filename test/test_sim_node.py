@@ -22,17 +22,18 @@ from sim_bridge.node import LATCHED, SimBridgeNode  # noqa: E402
 
 
 @pytest.fixture()
-def graph():
+def graph(request):
+    extra = getattr(request, 'param', [])
     context = rclpy.Context()
     rclpy.init(context=context)
     node = SimBridgeNode(context=context, parameter_overrides=[
-        Parameter('object', value='ring'), Parameter('real_time_factor', value=20.0)])
+        Parameter('object', value='ring'), Parameter('real_time_factor', value=20.0), *extra])
     helper = rclpy.create_node('sim_test_helper', context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     executor.add_node(helper)
     received = {'image': [], 'info': [], 'camera_pose': [], 'object_pose': [], 'clock': [],
-                'joints': [], 'palm': []}
+                'joints': [], 'palm': [], 'left': [], 'right_info': []}
     for topic, kind, key, qos in [('camera/image_raw', Image, 'image', qos_profile_sensor_data),
                                   ('camera/camera_info', CameraInfo, 'info',
                                    qos_profile_sensor_data),
@@ -40,7 +41,11 @@ def graph():
                                   ('object_pose', PoseStamped, 'object_pose', 10),
                                   ('/clock', Clock, 'clock', 10),
                                   ('joint_states', JointState, 'joints', 10),
-                                  ('palm/pose', PoseStamped, 'palm', 10)]:
+                                  ('palm/pose', PoseStamped, 'palm', 10),
+                                  ('stereo/left/image_raw', Image, 'left',
+                                   qos_profile_sensor_data),
+                                  ('stereo/right/camera_info', CameraInfo, 'right_info',
+                                   qos_profile_sensor_data)]:
         helper.create_subscription(kind, topic, received[key].append, qos)
 
     def spin_until(condition, timeout=30.0):
@@ -121,3 +126,26 @@ def test_hand_follows_trajectories_and_palm_targets_and_refuses_bad_ones(graph):
     state = dict(zip(received['joints'][-1].name, received['joints'][-1].position, strict=True))
     assert state['bh_j22_joint'] == pytest.approx(0.0, abs=0.01)  # not commanded: held
     assert any(key.startswith('trajectory:') for key in node.reported)
+
+
+@pytest.mark.parametrize('graph', [[Parameter('stereo', value=True),
+                                    Parameter('image_encoding', value='bgr8'),
+                                    Parameter('pose_jitter_m', value=0.01),
+                                    Parameter('seed', value=3)]], indirect=True)
+def test_stereo_bgr8_and_seeded_jitter(graph):
+    node, helper, received, spin_until = graph
+    assert spin_until(lambda: received['left'] and received['right_info'] and received['image']
+                      and received['object_pose'])
+    assert received['image'][-1].encoding == 'bgr8' and received['left'][-1].encoding == 'bgr8'
+    info = received['right_info'][-1]
+    assert info.p[3] == pytest.approx(-node.camera.focal_px * 0.06)
+    first = received['object_pose'][-1].pose.position
+    assert 0 < np.hypot(first.x, first.y) < 0.015  # jittered, within the +-1 cm square
+    client = helper.create_client(Trigger, '/sim_bridge/reset')
+    assert spin_until(client.service_is_ready)
+    future = client.call_async(Trigger.Request())
+    assert spin_until(future.done) and future.result().success
+    received['object_pose'].clear()
+    assert spin_until(lambda: received['object_pose'])
+    again = received['object_pose'][-1].pose.position
+    assert (again.x, again.y) == pytest.approx((first.x, first.y), abs=1e-6)  # same seed

@@ -1,4 +1,6 @@
 """The PyBullet world: cameras match their renderings, objects spawn and rest as specified."""
+import pathlib
+
 import numpy as np
 import pytest
 
@@ -108,3 +110,28 @@ def test_random_outlines_spawn_rest_and_appear_where_their_pose_says(sim):
             world_point = position + rotation @ np.append(middle - centroid, 0.0)
             u, v = np.round(camera.project(world_point[None])[0]).astype(int)
             assert mask[v, u] != body
+
+
+def test_a_urdf_object_spawns_on_the_table(sim, tmp_path):
+    import json
+
+    import pybullet_data
+    urdf = pathlib.Path(pybullet_data.getDataPath()) / 'cube_small.urdf'
+    spec_path = tmp_path / 'cube.json'
+    spec_path.write_text(json.dumps({'name': 'cube', 'urdf': str(urdf), 'scale': 2.0,
+                                     'pose': [0.05, 0.0, 0.3]}))
+    spec = objects.load_spec(str(spec_path))
+    body = sim.add_object(spec)
+    sim.step(1.0)
+    low, high = sim.bullet.getAABB(body, physicsClientId=sim.client)
+    assert low[2] == pytest.approx(0.0, abs=0.003) and high[2] - low[2] == pytest.approx(
+        0.1, abs=0.01)  # cube_small is 5 cm, scaled by 2
+    with pytest.raises(ValueError, match='not found'):
+        objects.spec_from_document({'name': 'ghost', 'urdf': 'no/such.urdf'})
+
+
+def test_stereo_cameras_are_a_baseline_apart_along_the_image_x_axis():
+    left, right = world.stereo_pair(world.overhead_camera(), 0.06)
+    point = np.array([[0.02, 0.01, 0.0]])
+    (ul, vl), (ur, vr) = left.project(point)[0], right.project(point)[0]
+    assert vl == pytest.approx(vr) and ul - ur == pytest.approx(left.focal_px * 0.06 / 0.6)
