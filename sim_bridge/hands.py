@@ -147,3 +147,15 @@ def barrett_urdf(model: BarrettModel, link_mass: float = 0.05, palm_mass: float 
 """)
     parts.append('</robot>\n')
     return ''.join(parts)
+
+
+def main() -> None:
+    """``python -m sim_bridge.hands HAND.yaml``: print the hand's URDF (how urdf/ is made)."""
+    import sys
+    if len(sys.argv) != 2:
+        sys.exit('usage: python -m sim_bridge.hands HAND.yaml > HAND.urdf')
+    sys.stdout.write(barrett_urdf(load_barrett(sys.argv[1])))
+
+
+if __name__ == '__main__':
+    main()

@@ -1,6 +1,6 @@
-"""The ``sim_bridge`` node (partial, issue 3): the PyBullet world behind a ROS graph.
+"""The ``sim_bridge`` node: the PyBullet world behind a ROS graph (SPEC 4).
 
-Built so far: the table, one object from a spec (parameter ``object``: a built-in name or a
+The table, one object from a spec (parameter ``object``: a built-in name or a
 spec file), the ``overhead`` or ``side`` camera, a hand (``hand``: ``barrett``, the overhead
 scene's default, ``finger_units``, the side scene's default, or ``none``) and ``~/reset``.
 Publishes ``camera/image_raw`` (rgb8) and ``camera/camera_info`` at ``camera_rate_hz`` of

@@ -6,7 +6,7 @@ import subprocess
 import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-PACKAGE_FILES = ['package.xml', 'setup.py', 'setup.cfg', 'resource', 'config',
+PACKAGE_FILES = ['package.xml', 'setup.py', 'setup.cfg', 'resource', 'config', 'urdf',
                  'grasp_vision', 'grasp_executor', 'sim_bridge']
 
 
@@ -30,6 +30,8 @@ def test_colcon_build_gives_the_ros2_run_layout(tmp_path):
     share = install / 'share'
     assert (share / 'grasp_vision' / 'package.xml').exists()
     assert (share / 'grasp_vision' / 'config' / 'detector.yaml').exists()
+    assert (share / 'grasp_vision' / 'urdf' / 'barrett_bh8_282.urdf').exists()
+    assert (install / 'lib' / 'grasp_vision' / 'sim_bridge').exists()
     assert (share / 'ament_index' / 'resource_index' / 'packages' / 'grasp_vision').exists()
     (site,) = install.glob('lib/python3*/site-packages')
     sourced = dict(os.environ, PYTHONPATH=str(site))  # what sourcing install/setup.bash does

@@ -27,10 +27,12 @@ def palm_down(sim):
     return sim.bullet.getQuaternionFromEuler([np.pi, 0.0, 0.0])
 
 
-def test_urdf_has_the_configured_joints():
+def test_urdf_has_the_configured_joints_and_the_shipped_file_is_current():
     text = hands.barrett_urdf(MODEL)
     for name in MODEL.joint_names:
         assert f'name="{name}"' in text
+    shipped = pathlib.Path(__file__).resolve().parents[1] / 'urdf' / 'barrett_bh8_282.urdf'
+    assert shipped.read_text() == text  # regenerate: python -m sim_bridge.hands config/...
 
 
 def test_hand_follows_joint_targets_with_coupled_distal_joints(sim):

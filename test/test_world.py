@@ -135,3 +135,24 @@ def test_stereo_cameras_are_a_baseline_apart_along_the_image_x_axis():
     point = np.array([[0.02, 0.01, 0.0]])
     (ul, vl), (ur, vr) = left.project(point)[0], right.project(point)[0]
     assert vl == pytest.approx(vr) and ul - ur == pytest.approx(left.focal_px * 0.06 / 0.6)
+
+
+@pytest.mark.parametrize('apex_deg', [30.0, 60.0, 85.0])
+def test_upright_triangles_stand_where_their_pose_says(sim, apex_deg):
+    height = 0.09
+    half_base = height * np.tan(np.radians(apex_deg) / 2)
+    spec = objects.spec_from_document({
+        'name': 'prism', 'outer': [[-half_base, 0.0], [half_base, 0.0], [0.0, height]],
+        'thickness_m': 0.04, 'standing': True, 'pose': [0.03, 0.0, 0.0]})
+    body = sim.add_object(spec)
+    sim.step(1.0)
+    position, orientation = bodies.body_pose(sim.bullet, sim.client, body)
+    assert np.linalg.norm(sim.bullet.getBaseVelocity(body, physicsClientId=sim.client)[0]) < 1e-3
+    rotation = np.array(sim.bullet.getMatrixFromQuaternion(orientation)).reshape(3, 3)
+    front = position + rotation @ [0.0, 0.0, spec.thickness_m / 2]
+    assert front[1] == pytest.approx(-0.02, abs=0.002)  # the face towards the side camera
+    camera = world.side_camera()
+    _, mask = sim.render(camera)
+    rows, cols = np.nonzero(mask == body)
+    expected = camera.project(front[None])[0]
+    assert np.hypot(cols.mean() - expected[0], rows.mean() - expected[1]) < 3.0
