@@ -292,13 +292,21 @@ class SimBridgeNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=sys.argv if args is None else args)
+    argv = sys.argv if args is None else args
+    if {'-h', '--help'} & set(rclpy.utilities.remove_ros_args(argv)[1:]):
+        print('usage: sim_bridge [--ros-args -p object:=NAME_OR_SPEC -p scene:=overhead|side '
+              '-p hand:=barrett|finger_units|none ...]\n' + __doc__)
+        return
+    rclpy.init(args=argv)
     node = None
     try:
         node = SimBridgeNode()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ValueError as error:
+        print(f'sim_bridge: {error}', file=sys.stderr)
+        sys.exit(2)
     finally:
         if node is not None:
             node.destroy_node()
