@@ -26,6 +26,7 @@ setup(
             'detector = grasp_vision.node:main',
             'detect_image = grasp_vision.cli:main',
             'sim_bridge = sim_bridge.node:main',
+            'plan_capture = grasp_executor.cli:main',
         ],
     },
 )

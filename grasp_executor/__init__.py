@@ -1,5 +1,6 @@
 """Grasp planner: finger configuration and capture-phase commands (SPEC 3.3, 3.4).
 
-The planner core and its node are built by the grasp_executor issue; the package is
-installed now so that the ament layout is complete.
+So far: :mod:`capture`, paper B's direct-or-capture decision and its conditions for standing
+objects, and :mod:`cli` (``plan_capture``). The Barrett finger configuration and the planner
+node come with the rest of the planner issue.
 """

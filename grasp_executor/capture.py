@@ -1,0 +1,161 @@
+"""Capture of standing pyramidal-like objects (paper B), ROS-free: decision and conditions.
+
+Vertical-plane coordinates: x along the table, y up, metres; the table is y = 0. A standing
+object's outline (its silhouette in the plane through the centre of gravity, Pi_1) is reduced
+to its triangle: the top corner ``a`` and the base corners on the table. ``psi`` is the top
+angle. With friction half-angle ``alpha = atan(mu)`` a direct two-finger pinch of the flanks
+reaches equilibrium iff ``psi <= 2 alpha``; otherwise the object is captured by tipping it
+about the base corner ``b`` on the side of the centre of gravity (paper B, section 3):
+
+- ``m_b = (r_a - r_b) x f_1 + (r_g - r_b) x f_g > 0``: F1's push at ``a`` rotates the object
+  about ``b`` against gravity (2-D cross product x1 y2 - x2 y1);
+- the positive span margin ``gamma``, the angle between the table normal and ``r_g - r_b``,
+  stays positive while tipping; the rotation stops at ``gamma = epsilon`` with
+  ``0 < epsilon < alpha``;
+- F1 then pushes the centre of gravity past the vertical through ``b`` so the object leans on
+  F2 with ``epsilon > |gamma_3|``; F2 moves onto the flank s1 and both fingers lift keeping
+  their distance (above the centre of gravity: the stable pendulum grasp).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+GRAVITY = 9.81
+
+
+def cross(u: np.ndarray, v: np.ndarray) -> float:
+    """2-D cross product u_x v_y - u_y v_x."""
+    return float(u[0] * v[1] - u[1] * v[0])
+
+
+@dataclass(frozen=True)
+class Triangle:
+    """Top corner ``a``, base corners ``left``/``right`` (on the table) and the centre of
+    gravity ``g`` of a standing object, vertical-plane coordinates (m)."""
+
+    a: np.ndarray
+    left: np.ndarray
+    right: np.ndarray
+    g: np.ndarray
+
+    @property
+    def top_angle(self) -> float:
+        """psi (rad)."""
+        u, v = self.left - self.a, self.right - self.a
+        return math.acos(float(np.dot(u, v) / (np.linalg.norm(u) * np.linalg.norm(v))))
+
+    @property
+    def pivot_is_left(self) -> bool:
+        """Paper B tips about the base corner on the side of the centre of gravity."""
+        return bool(self.g[0] <= 0.5 * (self.left[0] + self.right[0]))
+
+
+def triangle_of_outline(outline: np.ndarray, centroid: np.ndarray) -> Triangle:
+    """The triangle of a standing outline (N, 2), y up, resting on its lowest point(s).
+
+    The top corner is the highest vertex; the base corners are the extreme vertices of the
+    lowest edge. Raises ValueError when the outline does not stand on an edge or its top
+    angle is not below pi/2 (paper B's assumption).
+    """
+    points = np.asarray(outline, float)
+    low = points[:, 1].min()
+    base = points[np.abs(points[:, 1] - low) < 1e-6]
+    if len(base) < 2:
+        raise ValueError('the outline does not stand on an edge')
+    offset = np.array([0.0, low])
+    triangle = Triangle(points[np.argmax(points[:, 1])] - offset,
+                        base[np.argmin(base[:, 0])] - offset,
+                        base[np.argmax(base[:, 0])] - offset, np.asarray(centroid) - offset)
+    if not triangle.top_angle < math.pi / 2:
+        raise ValueError(f'top angle {math.degrees(triangle.top_angle):.1f} deg is not below 90')
+    return triangle
+
+
+def choose_strategy(top_angle: float, mu: float) -> str:
+    """``direct`` iff psi <= 2 atan(mu) (an equilibrium pinch exists), else ``capture``."""
+    return 'direct' if top_angle <= 2.0 * math.atan(mu) else 'capture'
+
+
+def moment_about_pivot(r_a: np.ndarray, r_b: np.ndarray, r_g: np.ndarray, f_1: np.ndarray,
+                       mass: float) -> float:
+    """m_b (N m) of F1's force ``f_1`` at ``a`` and gravity at ``g`` about ``b``."""
+    return cross(r_a - r_b, f_1) + cross(r_g - r_b, np.array([0.0, -mass * GRAVITY]))
+
+
+def span_margin(r_b: np.ndarray, r_g: np.ndarray, pivot_is_left: bool) -> float:
+    """gamma (rad): angle from the table normal to r_g - r_b, positive while the centre of
+    gravity is still on the object's side of the vertical through ``b``."""
+    dx, dy = r_g - r_b
+    return math.atan2(dx if pivot_is_left else -dx, dy)
+
+
+def rotate_about(points: np.ndarray, pivot: np.ndarray, angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return (np.asarray(points) - pivot) @ np.array([[c, s], [-s, c]]) + pivot
+
+
+@dataclass
+class Phase:
+    name: str
+    targets: dict
+    conditions: dict = field(default_factory=dict)
+
+
+def direct_pinch_force(mass: float, top_angle: float, mu: float) -> float:
+    """Least squeeze (N) that holds a wedge of top angle psi in a flank pinch:
+    (m g / 2)(1 + mu t) / (mu - t), t = tan(psi / 2) (SPEC 3.4's checked probe)."""
+    t = math.tan(top_angle / 2.0)
+    if mu <= t:
+        return math.inf
+    return 0.5 * mass * GRAVITY * (1.0 + mu * t) / (mu - t)
+
+
+def plan(triangle: Triangle, mass: float, mu: float, epsilon: float | None = None,
+         push_margin: float = 1.5) -> tuple[str, list[Phase]]:
+    """Strategy and phases with the conditions checked for them (SI units, radians)."""
+    alpha = math.atan(mu)
+    psi = triangle.top_angle
+    strategy = choose_strategy(psi, mu)
+    common = {'psi': psi, 'two_alpha': 2 * alpha, 'mu': mu}
+    if strategy == 'direct':
+        force = push_margin * direct_pinch_force(mass, psi, mu)
+        height = max(triangle.g[1], 0.5 * triangle.a[1]) + 0.25 * (triangle.a[1] - triangle.g[1])
+        return strategy, [
+            Phase('approach', {'height_m': height}, dict(common, psi_le_two_alpha=True)),
+            Phase('pinch', {'height_m': height, 'squeeze_n': force},
+                  {'min_squeeze_n': force / push_margin,
+                   'above_centre_of_gravity': height > triangle.g[1]}),
+            Phase('lift', {'lift_m': 0.10}, {})]
+    left = triangle.pivot_is_left
+    b = triangle.left if left else triangle.right
+    epsilon = 0.5 * alpha if epsilon is None else epsilon
+    gamma0 = span_margin(b, triangle.g, left)
+    stop = gamma0 - epsilon  # rotating about b turns r_g - r_b by the same angle
+    sign = 1.0 if left else -1.0  # counter-clockwise about the left corner
+    angles = np.linspace(0.0, stop, 16)
+    pushes, moments, margins = [], [], []
+    for angle in angles:
+        a, g = rotate_about(np.vstack([triangle.a, triangle.g]), b, sign * angle)
+        arm = a - b
+        direction = sign * np.array([-arm[1], arm[0]]) / np.linalg.norm(arm)  # tangential
+        needed = -cross(g - b, np.array([0.0, -mass * GRAVITY])) / (sign * cross(arm, direction))
+        pushes.append(max(needed, 0.0))
+        force = push_margin * max(needed, 1e-3) * direction
+        moments.append(sign * moment_about_pivot(a, b, g, force, mass))
+        margins.append(span_margin(b, g, left))
+    lean = -0.5 * epsilon
+    return strategy, [
+        Phase('tip', {'pivot': 'left' if left else 'right', 'rotate_rad': stop,
+                      'push_n': push_margin * max(pushes)},
+              dict(common, psi_gt_two_alpha=True, gamma_start=gamma0, epsilon=epsilon,
+                   epsilon_below_alpha=0.0 < epsilon < alpha, m_b_min=min(moments),
+                   m_b_positive=min(moments) > 0.0, gamma_min=min(margins),
+                   gamma_positive=min(margins) > 0.0)),
+        Phase('reposition', {'finger': 'F1', 'to': 'near s2'}, {}),
+        Phase('lean', {'gamma_3': lean}, {'epsilon_gt_abs_gamma_3': epsilon > abs(lean)}),
+        Phase('place_f2', {'finger': 'F2', 'to': 's1'}, {}),
+        Phase('lift', {'lift_m': 0.10, 'keep_finger_distance': True},
+              {'fingers_above_centre_of_gravity': True})]
