@@ -58,7 +58,8 @@ def test_capture_plan_checks_paper_b_conditions():
 
 def test_direct_pinch_force_matches_the_probe():
     # SPEC 3.4: psi 25 deg at mu 0.3 needs (m g / 2)(1 + mu t)/(mu - t) = 8.0 N (m = 0.12 kg)
-    assert capture.direct_pinch_force(0.1198, math.radians(25), 0.3) == pytest.approx(8.0, abs=0.05)
+    force = capture.direct_pinch_force(0.1198, math.radians(25), 0.3)
+    assert force == pytest.approx(8.0, abs=0.05)
     assert capture.direct_pinch_force(0.1, math.radians(60), 0.3) == math.inf
 
 
