@@ -1,0 +1,42 @@
+"""Image contacts to the world (ROS-free): rays through pixels meet the table plane.
+
+The camera optical frame follows REP 103 (x right, y down, z forward); ``camera_pose`` is
+that frame in the world (position (3,), rotation (3, 3) whose columns are its axes). A pixel
+(u, v) back-projects along ``K^-1 (u, v, 1)``; a contact seen on a lying object's top face is
+the ray's point at height ``plane_z`` (the table plus the object's thickness). Directions
+in the image map to the plane through the same projection of two nearby points.
+
+Error model: a pixel error e (px) at distance Z (m) with focal length f (px) is e Z / f on the
+plane (0.8 mm per pixel at 0.5 m and 600 px); a thickness error dz moves points by
+dz tan(theta) sideways, theta being the ray's angle from the plane normal (zero at the image
+centre of an overhead camera).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def pixels_to_plane(pixels: np.ndarray, k: np.ndarray, position: np.ndarray,
+                    rotation: np.ndarray, plane_z: float) -> np.ndarray:
+    """World points (N, 3) where the rays through pixels (N, 2) meet the plane z = plane_z.
+
+    Raises ValueError for rays parallel to the plane or pointing away from it.
+    """
+    pixels = np.asarray(pixels, float).reshape(-1, 2)
+    rays = np.linalg.solve(np.asarray(k, float), np.column_stack(
+        [pixels, np.ones(len(pixels))]).T).T @ np.asarray(rotation, float).T
+    height = plane_z - position[2]
+    if np.any(np.abs(rays[:, 2]) < 1e-9) or np.any(height / rays[:, 2] <= 0):
+        raise ValueError('a pixel ray does not meet the table plane in front of the camera')
+    return position + rays * (height / rays[:, 2])[:, None]
+
+
+def directions_to_plane(pixels: np.ndarray, directions: np.ndarray, k: np.ndarray,
+                        position: np.ndarray, rotation: np.ndarray, plane_z: float,
+                        step_px: float = 5.0) -> np.ndarray:
+    """Unit world directions (N, 2) in the plane of image directions (N, 2) at pixels."""
+    start = pixels_to_plane(pixels, k, position, rotation, plane_z)
+    end = pixels_to_plane(np.asarray(pixels) + step_px * np.asarray(directions), k, position,
+                          rotation, plane_z)
+    delta = (end - start)[:, :2]
+    return delta / np.linalg.norm(delta, axis=1, keepdims=True)
