@@ -207,26 +207,34 @@ def print_usage() -> None:
     print(USAGE + '\n'.join(lines))
 
 
-def main(args=None) -> None:
-    argv = sys.argv if args is None else args
-    user_args = rclpy.utilities.remove_ros_args(argv)[1:]
-    if '-h' in user_args or '--help' in user_args:
-        print_usage()
+def run_node(factory, argv: list[str], name: str, usage, refused=()) -> None:
+    """The Jazzy ``main()`` shape shared by the package's nodes.
+
+    ``--help`` prints ``usage()`` without starting ROS; exceptions in ``refused`` raised while
+    building the node (bad parameters) end the process with their message and status 2.
+    """
+    if {'-h', '--help'} & set(rclpy.utilities.remove_ros_args(argv)[1:]):
+        usage()
         return
     rclpy.init(args=argv)
     node = None
     try:
-        node = DetectorNode()
+        node = factory()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except InvalidParameterValueException as error:
-        print(f'detector: invalid parameter: {error}', file=sys.stderr)
+    except refused as error:
+        print(f'{name}: {error}', file=sys.stderr)
         sys.exit(2)
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def main(args=None) -> None:
+    run_node(DetectorNode, sys.argv if args is None else args, 'detector', print_usage,
+             (InvalidParameterValueException,))
 
 
 if __name__ == '__main__':

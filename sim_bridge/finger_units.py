@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import yaml
 
+from sim_bridge.hand_sim import ServoedHand
 from sim_bridge.world import SimWorld
 
 SPINNING_FRICTION = 0.003
@@ -86,7 +87,7 @@ def _unit_urdf(model: FingerUnitsModel, index: int) -> str:
     return ''.join(parts)
 
 
-class SimFingerUnits:
+class SimFingerUnits(ServoedHand):
     """Both finger units in a :class:`SimWorld`, with the interface of the simulated hand."""
 
     def __init__(self, world: SimWorld, model: FingerUnitsModel) -> None:
@@ -113,12 +114,6 @@ class SimFingerUnits:
         return {name: self.model.limits[k] for unit in self.model.joints
                 for k, name in enumerate(unit)}
 
-    def set_targets(self, targets: dict[str, float]) -> None:
-        unknown = set(targets) - set(self.targets)
-        if unknown:
-            raise ValueError(f'not commandable joints: {sorted(unknown)}')
-        self.targets.update(targets)
-
     def apply(self) -> None:
         bullet, client = self.world.bullet, self.world.client
         for body in self.bodies:
@@ -128,11 +123,6 @@ class SimFingerUnits:
                 targetPositions=[self.targets[n] for n in names],
                 forces=[self.model.max_effort] * len(names), positionGains=[0.3] * len(names),
                 physicsClientId=client)
-
-    def step(self, seconds: float) -> None:
-        for _ in range(int(round(seconds / self.world.time_step))):
-            self.apply()
-            self.world.step(self.world.time_step)
 
     def tip_positions(self) -> np.ndarray:
         """World positions (2, 3) of the fingertip centres."""

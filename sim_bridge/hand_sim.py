@@ -21,8 +21,34 @@ FINGER_FRICTION = 1.0
 SPINNING_FRICTION = 0.003
 
 
-class SimHand:
-    """A Barrett-type hand body in a :class:`SimWorld`."""
+class ServoedHand:
+    """What the simulated hands share: joint targets held until changed, and motor commands
+    re-applied before every physics step. Subclasses set ``world`` and ``targets`` (every
+    commandable joint) and implement :meth:`apply`."""
+
+    world: SimWorld
+    targets: dict[str, float]
+
+    def set_targets(self, targets: dict[str, float]) -> None:
+        """Targets by joint name (rad or m); refuses joints that cannot be commanded."""
+        unknown = set(targets) - set(self.targets)
+        if unknown:
+            raise ValueError(f'not commandable joints: {sorted(unknown)}')
+        self.targets.update(targets)
+
+    def apply(self) -> None:
+        raise NotImplementedError
+
+    def step(self, seconds: float) -> None:
+        """Advance the world, re-applying the motor commands every physics step."""
+        for _ in range(int(round(seconds / self.world.time_step))):
+            self.apply()
+            self.world.step(self.world.time_step)
+
+
+class SimHand(ServoedHand):
+    """A Barrett-type hand body in a :class:`SimWorld`; spread and proximal joints are
+    commandable, the distal ones follow."""
 
     def __init__(self, world: SimWorld, model: BarrettModel, position, orientation) -> None:
         self.world, self.model = world, model
@@ -61,13 +87,6 @@ class SimHand:
             self.constraint, list(position), jointChildFrameOrientation=list(orientation),
             maxForce=PALM_MAX_FORCE_N, physicsClientId=self.world.client)
 
-    def set_targets(self, targets: dict[str, float]) -> None:
-        """Spread and proximal targets by joint name (rad); distal joints are coupled."""
-        unknown = set(targets) - set(self.targets)
-        if unknown:
-            raise ValueError(f'not commandable joints: {sorted(unknown)}')
-        self.targets.update(targets)
-
     def apply(self) -> None:
         """Send the motor commands for this step (call before every physics step)."""
         bullet, client, model = self.world.bullet, self.world.client, self.model
@@ -87,12 +106,6 @@ class SimHand:
             targetPositions=[float(np.clip(model.distal_coupling * a, low, high))
                              for a in angles],
             forces=[model.max_effort['distal']] * 3, physicsClientId=client)
-
-    def step(self, seconds: float) -> None:
-        """Advance the world, re-applying the motor commands every physics step."""
-        for _ in range(int(round(seconds / self.world.time_step))):
-            self.apply()
-            self.world.step(self.world.time_step)
 
     def joint_states(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
         """Names, positions (rad), velocities (rad/s) and applied efforts (N m)."""

@@ -17,11 +17,9 @@ import pathlib
 import sys
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
@@ -32,6 +30,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from grasp_vision.conversions import rgb_to_image
+from grasp_vision.node import run_node
 from sim_bridge import bodies, finger_units, hand_sim, hands, library, trajectories, world
 
 WORLD_FRAME = 'world'
@@ -291,26 +290,14 @@ class SimBridgeNode(Node):
         super().destroy_node()
 
 
+def print_usage() -> None:
+    print('usage: sim_bridge [--ros-args -p object:=NAME_OR_SPEC -p scene:=overhead|side '
+          '-p hand:=barrett|finger_units|none ...]\n' + __doc__)
+
+
 def main(args=None) -> None:
-    argv = sys.argv if args is None else args
-    if {'-h', '--help'} & set(rclpy.utilities.remove_ros_args(argv)[1:]):
-        print('usage: sim_bridge [--ros-args -p object:=NAME_OR_SPEC -p scene:=overhead|side '
-              '-p hand:=barrett|finger_units|none ...]\n' + __doc__)
-        return
-    rclpy.init(args=argv)
-    node = None
-    try:
-        node = SimBridgeNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as error:
-        print(f'sim_bridge: {error}', file=sys.stderr)
-        sys.exit(2)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(SimBridgeNode, sys.argv if args is None else args, 'sim_bridge', print_usage,
+             (ValueError,))
 
 
 if __name__ == '__main__':
