@@ -9,7 +9,6 @@ a tip pushes, so a tip stops on contact. ROS-free; PyBullet comes from the world
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import dataclass
 
 import numpy as np
@@ -93,7 +92,7 @@ class SimFingerUnits(ServoedHand):
     def __init__(self, world: SimWorld, model: FingerUnitsModel) -> None:
         self.world, self.model = world, model
         bullet, client = world.bullet, world.client
-        folder = tempfile.mkdtemp(prefix='grasp_vision_units_')
+        folder = world.new_folder()
         self.bodies, self.joints = [], {}
         for index, home in enumerate(model.homes):
             path = os.path.join(folder, f'unit{index + 1}.urdf')

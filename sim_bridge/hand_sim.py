@@ -9,7 +9,6 @@ ignores URDF mimic tags), so a finger stopped by contact stops its distal link t
 from __future__ import annotations
 
 import os
-import tempfile
 
 import numpy as np
 
@@ -53,7 +52,7 @@ class SimHand(ServoedHand):
     def __init__(self, world: SimWorld, model: BarrettModel, position, orientation) -> None:
         self.world, self.model = world, model
         bullet, client = world.bullet, world.client
-        folder = tempfile.mkdtemp(prefix='grasp_vision_hand_')
+        folder = world.new_folder()
         path = os.path.join(folder, 'barrett.urdf')
         with open(path, 'w', encoding='utf-8') as stream:
             stream.write(barrett_urdf(model))

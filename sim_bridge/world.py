@@ -10,6 +10,9 @@ centre of the top-left pixel at (0, 0).
 from __future__ import annotations
 
 import importlib
+import os
+import shutil
+import tempfile
 from dataclasses import dataclass
 
 import numpy as np
@@ -87,7 +90,16 @@ class SimWorld:
     def __init__(self, gui: bool = False) -> None:
         self.bullet = importlib.import_module('pybullet')
         self.client = self.bullet.connect(self.bullet.GUI if gui else self.bullet.DIRECT)
+        self.folder = tempfile.mkdtemp(prefix='grasp_vision_sim_')
+        self._folders = 0
         self.reset()
+
+    def new_folder(self) -> str:
+        """A fresh folder for generated model files (OBJ pieces, URDFs), removed by close()."""
+        self._folders += 1
+        path = os.path.join(self.folder, str(self._folders))
+        os.makedirs(path)
+        return path
 
     def reset(self) -> None:
         """Remove everything and rebuild the empty table."""
@@ -109,6 +121,7 @@ class SimWorld:
 
     def close(self) -> None:
         self.bullet.disconnect(self.client)
+        shutil.rmtree(self.folder, ignore_errors=True)
 
     def add_object(self, spec: ObjectSpec | UrdfSpec, colour=(0.85, 0.8, 0.7, 1.0),
                    jitter: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> int:
@@ -131,7 +144,7 @@ class SimWorld:
             upright = self.bullet.getQuaternionFromEuler([0.0, 0.0, yaw])
             position = [x, y, spec.thickness_m / 2 + margin]
         body = bodies.create_object(self.bullet, self.client, spec, np.array(position),
-                                    np.array(upright))
+                                    np.array(upright), self.new_folder())
         self.bullet.changeVisualShape(body, -1, rgbaColor=list(colour),
                                       physicsClientId=self.client)
         return body
