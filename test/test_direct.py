@@ -1,0 +1,101 @@
+"""Direct-capture planning and phase execution logic (ROS-free, no physics)."""
+import math
+import pathlib
+
+import numpy as np
+import pytest
+
+from grasp_executor import configuration, direct, executor
+from sim_bridge import hands, world
+
+MODEL = hands.load_barrett(str(pathlib.Path(__file__).resolve().parents[1] / 'config'
+                               / 'barrett_bh8_282.yaml'))
+
+
+def test_contact_angle_inverts_the_finger_reach():
+    for angle in (0.1, 0.4, 0.8):
+        reach = direct._reach(MODEL, angle) + MODEL.link_width / 2
+        assert direct.contact_angle(MODEL, reach) == pytest.approx(angle, abs=1e-6)
+    assert direct.contact_angle(MODEL, 0.001) == 0.0
+
+
+def test_two_fingers_against_one_share_the_squeeze():
+    found = configuration.Configuration((0.0, 0.0, 0.3), 0.0, (0, 1, 2), (0.04, 0.04, 0.05), 0.1)
+    weights = direct.force_weights(MODEL, found)
+    assert [weights[n] for n in MODEL.proximal_joints] == pytest.approx([0.5, 0.5, 1.0])
+
+
+def test_a_plan_from_a_document_built_on_a_known_configuration():
+    camera = world.overhead_camera()
+    palm, spread, reach = (0.01, -0.02, 0.4), math.pi / 3, (0.06, 0.06, 0.06)
+    starts, directions = configuration.closing_lines(MODEL, palm, spread)
+    points = starts + np.array(reach)[:, None] * directions
+    top = 0.02
+    pixels = camera.project(np.column_stack([points, np.full(3, top)]))
+    ahead = camera.project(np.column_stack([points + 0.005 * directions, np.full(3, top)]))
+    image_directions = (ahead - pixels) / np.linalg.norm(ahead - pixels, axis=1, keepdims=True)
+    document = {'grasps': [{'rank': 0, 'contacts': [
+        {'point_px': p.tolist(), 'direction': d.tolist()}
+        for p, d in zip(pixels, image_directions, strict=True)]}]}
+    plan = direct.plan_direct(document, camera.k, np.array(camera.position),
+                              camera.optical_rotation(), MODEL, 0.4, top)
+    assert plan is not None and plan.rank == 0
+    np.testing.assert_allclose(plan.contacts, points, atol=1e-6)
+    assert [p.name for p in plan.phases] == ['approach', 'descend', 'close', 'lift', 'hold']
+    descend, lift = plan.phases[1].targets['palm'], plan.phases[3].targets['palm']
+    assert lift[2] - descend[2] == pytest.approx(0.10)
+    angles = plan.phases[1].conditions['contact_angles']
+    tips = descend[2] - np.array([direct._drop(MODEL, a) for a in angles])
+    assert tips.mean() == pytest.approx(top / 2)  # fingertips at mid-thickness on average
+
+
+class FakeRobot:
+    """Fingers that stop (effort jumps) at given proximal angles; others move freely."""
+
+    def __init__(self, stops):
+        self.stops, self.positions, self.moves = stops, {}, []
+
+    def move(self, palm, joints):
+        self.moves.append((palm, dict(joints)))
+        for name in MODEL.proximal_joints:
+            target = joints.get(name, 0.0)
+            self.positions[name] = min(target, self.stops.get(name, math.inf))
+
+    def joints(self):
+        efforts = {name: 2.5 if self.positions.get(name, 0.0) >= self.stops.get(name, math.inf)
+                   else 0.05 for name in MODEL.proximal_joints}
+        return dict(self.positions), efforts
+
+    def wait(self, seconds):
+        pass
+
+
+def phases(closing_limit=1.0):
+    palm = (0.0, 0.0, 0.13, 0.0)
+    closed = {name: closing_limit for name in MODEL.proximal_joints}
+    return [direct.Phase('approach', {'palm': (0.0, 0.0, 0.3, 0.0), 'joints': {}}),
+            direct.Phase('descend', {'palm': palm, 'joints': {}}),
+            direct.Phase('close', {'palm': palm, 'joints': closed},
+                         {'force_weights': {'bh_j32_joint': 1.0, 'bh_j12_joint': 0.5,
+                                            'bh_j22_joint': 0.5}}),
+            direct.Phase('lift', {'palm': (0.0, 0.0, 0.23, 0.0), 'joints': closed})]
+
+
+def test_fingers_close_until_contact_then_squeeze_by_their_weights():
+    stops = {'bh_j12_joint': 0.2, 'bh_j22_joint': 0.3, 'bh_j32_joint': 0.25}
+    robot = FakeRobot(stops)
+    settings = executor.ExecutionSettings()
+    ok, phase, _ = executor.execute(robot, phases(), MODEL.proximal_joints, settings)
+    assert ok and phase == 'lift'
+    palm, held = robot.moves[-1]
+    assert palm[2] == pytest.approx(0.23)  # lifted with the squeeze held
+    for name, stop in stops.items():
+        weight = 1.0 if name == 'bh_j32_joint' else 0.5
+        assert held[name] == pytest.approx(stop + settings.squeeze_rad * weight, abs=0.021)
+
+
+def test_a_finger_without_contact_fails_the_close_phase():
+    robot = FakeRobot({'bh_j12_joint': 0.2, 'bh_j22_joint': 0.3})
+    ok, phase, message = executor.execute(robot, phases(closing_limit=0.6),
+                                          MODEL.proximal_joints)
+    assert not ok and phase == 'close' and 'bh_j32_joint' in message
