@@ -5,9 +5,9 @@ next callback sees the newest frame) and ``camera_info``. Publishes, stamped wit
 header: ``grasps`` (PoseArray, three poses per triplet, best first, in the camera optical
 frame on the object plane), ``grasp_candidates`` (String with the JSON document,
 reliable + transient local so late joiners get the last result), ``grasp_markers``
-(MarkerArray), ``debug_image`` (only rendered while someone subscribes) and ``/diagnostics``
-(1 Hz). Every problem with the input is logged once per distinct kind, counted and reported
-in the diagnostics.
+(MarkerArray) and ``debug_image`` (both built only while someone subscribes), and
+``/diagnostics`` (1 Hz). Every problem with the input is logged once per distinct kind,
+counted and reported in the diagnostics.
 """
 from __future__ import annotations
 
@@ -155,8 +155,9 @@ class DetectorNode(Node):
         document['stamp'] = {'sec': header.stamp.sec, 'nanosec': header.stamp.nanosec}
         document['frame_id'] = header.frame_id
         self.candidates_pub.publish(conversions.document_to_string(document))
-        self.markers_pub.publish(conversions.grasps_to_markers(result, self.camera, depth,
-                                                               header))
+        if self.markers_pub.get_subscription_count() > 0:
+            self.markers_pub.publish(conversions.grasps_to_markers(result, self.camera, depth,
+                                                                   header))
         if self.debug_pub.get_subscription_count() > 0:
             rgb = conversions.image_to_rgb(pixels, message.encoding)
             self.debug_pub.publish(conversions.rgb_to_image(drawing.annotate(rgb, result),
