@@ -197,8 +197,9 @@ def table_spread(distance: np.ndarray) -> float:
     total, mean = weight[-1], moment[-1] / weight[-1]
     with np.errstate(divide='ignore', invalid='ignore'):
         between = (mean * weight - moment) ** 2 / (weight * (total - weight))
-    best = int(np.nanargmax(between[:-1]))
-    if between[best] >= _BIMODAL_EFFECTIVENESS * float(sample.var()):
+    between = np.nan_to_num(between[:-1], nan=0.0, posinf=0.0)
+    best = int(np.argmax(between))
+    if between[best] > 0 and between[best] >= _BIMODAL_EFFECTIVENESS * float(sample.var()):
         return 1.25 * float(np.percentile(sample[sample <= edges[best + 1]], 99.5))
     median = float(np.median(sample))
     return median + 8.0 * 1.4826 * float(np.median(np.abs(sample - median)))

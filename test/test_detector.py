@@ -139,3 +139,9 @@ def test_nothing_is_found_on_empty_textured_tables():
         look = synthetic.random_appearance(rng)
         assert detector.detect(synthetic.render([], look=look, seed=seed), CAMERA,
                                CONFIG).objects == []
+
+
+@pytest.mark.parametrize('value', [0, 128, 255])
+def test_uniform_frames_give_no_objects_and_no_error(value):
+    frame = np.full((480, 640, 3), value, np.uint8)
+    assert detector.detect(frame, CAMERA, CONFIG).objects == []
