@@ -15,12 +15,12 @@ table coordinates, metres) is reachable by a palm pose (x, y, yaw) and spread s 
 - the spread is within its limits.
 
 Every assignment of F3 to one of the contacts (and F1/F2 to the other two, both orders) is
-solved by least squares from several starting poses; the best reachable one is kept, scored by
+solved by least squares from three starting spreads (palm over the contacts' centroid, F3
+closing against its contact's force); the best reachable one is kept, scored by
 its smallest friction and reach margins.
 """
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass
 
@@ -102,9 +102,8 @@ def find_configuration(model: BarrettModel, points: np.ndarray, normals: np.ndar
             fingers[order[0]], fingers[order[1]], fingers[f3] = 0, 1, 2
             # Start with F3's closing direction along its contact's force direction.
             yaw0 = math.atan2(-normals[f3][1], -normals[f3][0])
-            for yaw, spread in itertools.product((yaw0, yaw0 + 0.3, yaw0 - 0.3),
-                                                 (0.2, 0.8, 1.4)):
-                guess = np.array([centre[0], centre[1], yaw, spread])
+            for spread in (0.2, 0.8, 1.4):
+                guess = np.array([centre[0], centre[1], yaw0, spread])
                 solution = least_squares(_residuals, guess, args=(model, points, fingers),
                                          bounds=bounds)
                 ok, reach, margin = _evaluate(model, solution.x, points, normals, fingers, limit)
