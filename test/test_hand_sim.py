@@ -52,6 +52,14 @@ def test_hand_follows_joint_targets_with_coupled_distal_joints(sim):
         hand.set_targets({'bh_j13_joint': 0.2})
 
 
+def lift_palm(hand, down, height, lift=0.1):
+    """Raise the palm by ``lift`` in 1 s, then hold 2 s."""
+    for k in range(50):
+        hand.set_palm_target([0.0, 0.0, height + lift * (k + 1) / 50], down)
+        hand.step(0.02)
+    hand.step(2.0)
+
+
 def grasp_and_lift(sim):
     box = sim.add_object(objects.spec_from_document(BOX))
     sim.step(0.3)
@@ -66,10 +74,7 @@ def grasp_and_lift(sim):
         hand.step(0.03)
     hand.step(0.5)
     start = bodies.body_pose(sim.bullet, sim.client, box)[0]
-    for k in range(50):
-        hand.set_palm_target([0.0, 0.0, height + 0.1 * (k + 1) / 50], down)
-        hand.step(0.02)
-    hand.step(2.0)
+    lift_palm(hand, down, height)
     return start, bodies.body_pose(sim.bullet, sim.client, box)[0], hand.joint_states()[3]
 
 
@@ -108,10 +113,7 @@ def test_fingers_inside_a_washer_hole_pushing_outward_lift_it(sim):
         hand.step(0.03)
     hand.step(0.5)
     start = bodies.body_pose(sim.bullet, sim.client, washer)[0]
-    for k in range(50):
-        hand.set_palm_target([0.0, 0.0, height + 0.1 * (k + 1) / 50], down)
-        hand.step(0.02)
-    hand.step(2.0)
+    lift_palm(hand, down, height)
     end = bodies.body_pose(sim.bullet, sim.client, washer)[0]
     assert end[2] - start[2] == pytest.approx(0.1, abs=0.01)
     assert (hand.joint_states()[3][2:5] < -1.0).all()  # all three push outwards
