@@ -15,7 +15,7 @@ units:
     home_m: [0.08, 0.03, 0.06]
     joints: [fu2_x_joint, fu2_z_joint, fu2_y_joint]
 limits:          # per joint, same order as the joints: x, z, y
-  - [-0.15, 0.15]
+  - [-0.25, 0.25]
   - [-0.055, 0.15]
   - [-0.06, 0.06]
-max_effort_n: 15.0
+max_effort_n: 40.0

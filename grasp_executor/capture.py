@@ -113,49 +113,36 @@ def direct_pinch_force(mass: float, top_angle: float, mu: float) -> float:
     return 0.5 * mass * GRAVITY * (1.0 + mu * t) / (mu - t)
 
 
-def plan(triangle: Triangle, mass: float, mu: float, epsilon: float | None = None,
-         push_margin: float = 1.5) -> tuple[str, list[Phase]]:
-    """Strategy and phases with the conditions checked for them (SI units, radians)."""
+def check_capture(triangle: Triangle, mass: float, mu: float, epsilon: float,
+                  push_margin: float = 1.5) -> tuple[float, np.ndarray, dict]:
+    """Paper B's conditions for tipping about the pivot up to ``gamma = epsilon``, in the
+    triangle's own frame (any pivot side). Returns the rotation to the stop (rad, about the
+    pivot, positive away from the table), the push F1 needs at ``a`` along the normal of
+    the flank s2 = ac (paper B: a normal push always gives m_b > 0 for psi < pi/2) on 16
+    poses from the start to the stop (N) and the conditions checked on those poses."""
     alpha = math.atan(mu)
-    psi = triangle.top_angle
-    strategy = choose_strategy(psi, mu)
-    common = {'psi': psi, 'two_alpha': 2 * alpha, 'mu': mu}
-    if strategy == 'direct':
-        force = push_margin * direct_pinch_force(mass, psi, mu)
-        height = max(triangle.g[1], 0.5 * triangle.a[1]) + 0.25 * (triangle.a[1] - triangle.g[1])
-        return strategy, [
-            Phase('approach', {'height_m': height}, dict(common, psi_le_two_alpha=True)),
-            Phase('pinch', {'height_m': height, 'squeeze_n': force},
-                  {'min_squeeze_n': force / push_margin,
-                   'above_centre_of_gravity': height > triangle.g[1]}),
-            Phase('lift', {'lift_m': 0.10}, {})]
     left = triangle.pivot_is_left
     b = triangle.left if left else triangle.right
-    epsilon = 0.5 * alpha if epsilon is None else epsilon
     gamma0 = span_margin(b, triangle.g, left)
     stop = gamma0 - epsilon  # rotating about b turns r_g - r_b by the same angle
     sign = 1.0 if left else -1.0  # counter-clockwise about the left corner
-    angles = np.linspace(0.0, stop, 16)
+    far = triangle.right if left else triangle.left
     pushes, moments, margins = [], [], []
-    for angle in angles:
-        a, g = rotate_about(np.vstack([triangle.a, triangle.g]), b, sign * angle)
+    for angle in np.linspace(0.0, stop, 16):
+        a, g, c = rotate_about(np.vstack([triangle.a, triangle.g, far]), b, sign * angle)
         arm = a - b
-        direction = sign * np.array([-arm[1], arm[0]]) / np.linalg.norm(arm)  # tangential
-        needed = -cross(g - b, np.array([0.0, -mass * GRAVITY])) / (sign * cross(arm, direction))
+        flank = (c - a) / np.linalg.norm(c - a)
+        direction = np.array([flank[1], -flank[0]])  # s2's normal at a, into the object
+        if np.dot(direction, g - a) < 0:
+            direction = -direction
+        needed = -cross(g - b, np.array([0.0, -mass * GRAVITY])) / cross(arm, direction)
         pushes.append(max(needed, 0.0))
         force = push_margin * max(needed, 1e-3) * direction
         moments.append(sign * moment_about_pivot(a, b, g, force, mass))
         margins.append(span_margin(b, g, left))
-    lean = -0.5 * epsilon
-    return strategy, [
-        Phase('tip', {'pivot': 'left' if left else 'right', 'rotate_rad': stop,
-                      'push_n': push_margin * max(pushes)},
-              dict(common, psi_gt_two_alpha=True, gamma_start=gamma0, epsilon=epsilon,
-                   epsilon_below_alpha=0.0 < epsilon < alpha, m_b_min=min(moments),
-                   m_b_positive=min(moments) > 0.0, gamma_min=min(margins),
-                   gamma_positive=min(margins) > 0.0)),
-        Phase('reposition', {'finger': 'F1', 'to': 'near s2'}, {}),
-        Phase('lean', {'gamma_3': lean}, {'epsilon_gt_abs_gamma_3': epsilon > abs(lean)}),
-        Phase('place_f2', {'finger': 'F2', 'to': 's1'}, {}),
-        Phase('lift', {'lift_m': 0.10, 'keep_finger_distance': True},
-              {'fingers_above_centre_of_gravity': True})]
+    conditions = {'psi': triangle.top_angle, 'two_alpha': 2 * alpha, 'mu': mu,
+                  'psi_gt_two_alpha': triangle.top_angle > 2 * alpha, 'gamma_start': gamma0,
+                  'epsilon': epsilon, 'epsilon_below_alpha': 0.0 < epsilon < alpha,
+                  'm_b_min': min(moments), 'm_b_positive': min(moments) > 0.0,
+                  'gamma_min': min(margins), 'gamma_positive': min(margins) > 0.0}
+    return stop, np.array(pushes), conditions

@@ -1,12 +1,13 @@
 """``plan_capture``: the planner's capture core on a known object spec (SPEC 5).
 
-    plan_capture --object SPEC.json [--mu MU] [--json]
+    plan_capture --object SPEC.json [--mu MU] [--hand-config FINGER_UNITS.yaml] [--json]
 
 For a standing object (``standing: true``) it prints the strategy (``direct`` iff
-psi <= 2 atan(mu)), the phases with their finger targets and every condition checked, as one
-JSON document with ``--json`` or as text. ``--mu`` is the assumed friction coefficient
-(default: the spec's ``friction``). Lying objects need the Barrett finger configuration of
-SPEC 3.3, which this tool does not plan yet: they are refused with that reason (exit 2).
+psi <= 2 atan(mu)), the phases with the fingertip waypoints of the two-finger-unit hand
+(world frame, the object placed at the spec's pose), their effort limits and every condition
+checked, as one JSON document with ``--json`` or as text. ``--mu`` is the assumed friction
+coefficient (default: the spec's ``friction``). Lying objects are planned from camera images
+by the planner node (SPEC 3.3); here they are refused with that reason (exit 2).
 """
 from __future__ import annotations
 
@@ -18,7 +19,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from grasp_executor import capture
+from grasp_executor import capture, standing
+from sim_bridge.finger_units import FingerUnitsModel, load_finger_units
+from sim_bridge.hands import default_hand_config
 from sim_bridge.objects import ObjectSpec, load_spec, mass_properties
 
 
@@ -34,10 +37,24 @@ def _plain(value):
     return value
 
 
-def plan_document(spec: ObjectSpec, mu: float) -> dict:
+def spec_triangle(spec: ObjectSpec) -> capture.Triangle:
+    """The triangle of a standing spec in the world x-z plane at the spec's pose (yaw 0)."""
+    centroid = mass_properties(spec).centroid
+    triangle = capture.triangle_of_outline(spec.outer, centroid)
+    shift = np.array([spec.pose[0] - centroid[0], 0.0])
+    return capture.Triangle(triangle.a + shift, triangle.left + shift, triangle.right + shift,
+                            triangle.g + shift)
+
+
+def plan_document(spec: ObjectSpec, mu: float, hand: FingerUnitsModel) -> dict:
     """The plan of a standing spec as a JSON-ready document."""
-    triangle = capture.triangle_of_outline(spec.outer, mass_properties(spec).centroid)
-    strategy, phases = capture.plan(triangle, spec.mass_kg, mu)
+    triangle = spec_triangle(spec)
+    contact_y = spec.pose[1]
+    retract_y = contact_y + 0.5 * spec.thickness_m + hand.tip_radius + standing.RETRACT_GAP_M
+    strategy, phases = standing.plan_standing(triangle, spec.mass_kg, mu, hand.tip_radius,
+                                              contact_y, retract_y, hand.max_effort)
+    for phase in phases:
+        standing.joint_trajectory(hand, phase)  # raises ValueError when out of reach
     return _plain({'object': spec.name, 'mu': mu, 'strategy': strategy,
                    'top_angle_deg': math.degrees(triangle.top_angle),
                    'two_alpha_deg': math.degrees(2 * math.atan(mu)),
@@ -49,17 +66,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog='plan_capture', description=__doc__.splitlines()[0])
     parser.add_argument('--object', required=True, metavar='SPEC.json')
     parser.add_argument('--mu', type=float, help='assumed friction coefficient')
+    parser.add_argument('--hand-config', default=default_hand_config('finger_units'),
+                        metavar='FINGER_UNITS.yaml',
+                        help='two-finger-unit hand description (default: %(default)s)')
     parser.add_argument('--json', action='store_true')
     arguments = parser.parse_args(argv)
     try:
         spec = load_spec(arguments.object)
         if not isinstance(spec, ObjectSpec) or not spec.standing:
-            raise ValueError('only standing extruded objects are planned here so far; lying '
-                             'objects need the Barrett finger configuration (SPEC 3.3)')
+            raise ValueError('only standing extruded objects are planned here; lying objects '
+                             'are planned from camera images by the planner node (SPEC 3.3)')
         mu = spec.friction if arguments.mu is None else arguments.mu
         if not 0.0 < mu < 10.0:
             raise ValueError(f'mu must be in (0, 10), got {mu}')
-        document = plan_document(spec, mu)
+        document = plan_document(spec, mu, load_finger_units(arguments.hand_config))
     except (ValueError, OSError) as error:
         print(f'plan_capture: {error}', file=sys.stderr)
         return 2

@@ -18,6 +18,7 @@ from sim_bridge.hand_sim import ServoedHand
 from sim_bridge.world import SimWorld
 
 SPINNING_FRICTION = 0.003
+LINK_MASS_KG = 0.05
 
 
 @dataclass(frozen=True)
@@ -63,8 +64,8 @@ def _unit_urdf(model: FingerUnitsModel, index: int) -> str:
     r, length, tip = model.rod_radius, model.rod_length, model.tip_radius
     parts = ['<?xml version="1.0"?>\n<robot name="finger_unit">\n']
     for k, link in enumerate(links):
-        inertial = ('<inertial><mass value="0.05"/><inertia ixx="1e-5" iyy="1e-5" izz="1e-5" '
-                    'ixy="0" ixz="0" iyz="0"/></inertial>')
+        inertial = (f'<inertial><mass value="{LINK_MASS_KG}"/><inertia ixx="1e-5" iyy="1e-5" '
+                    'izz="1e-5" ixy="0" ixz="0" iyz="0"/></inertial>')
         geometry = ''
         if k == 3:
             geometry = (f'<collision><geometry><sphere radius="{tip}"/></geometry></collision>'
@@ -106,6 +107,8 @@ class SimFingerUnits(ServoedHand):
             bullet.changeDynamics(body, 2, lateralFriction=1.0,
                                   spinningFriction=SPINNING_FRICTION, physicsClientId=client)
         self.targets = {name: 0.0 for name in model.joint_names}
+        self.max_efforts = {name: model.max_effort for name in model.joint_names}
+        self.efforts = dict(self.max_efforts)
         self.apply()
 
     @property
@@ -114,13 +117,20 @@ class SimFingerUnits(ServoedHand):
                 for k, name in enumerate(unit)}
 
     def apply(self) -> None:
+        """Motor commands and gravity compensation of the moving links for this step, so the
+        effort limits are what the tips can push with."""
         bullet, client = self.world.bullet, self.world.client
         for body in self.bodies:
+            for link in range(3):
+                bullet.applyExternalForce(body, link, [0.0, 0.0, LINK_MASS_KG * 9.81],
+                                          bullet.getLinkState(body, link,
+                                                              physicsClientId=client)[0],
+                                          bullet.WORLD_FRAME, physicsClientId=client)
             names = [n for n, (b, _) in self.joints.items() if b == body]
             bullet.setJointMotorControlArray(
                 body, [self.joints[n][1] for n in names], bullet.POSITION_CONTROL,
                 targetPositions=[self.targets[n] for n in names],
-                forces=[self.model.max_effort] * len(names), positionGains=[0.3] * len(names),
+                forces=[self.efforts[n] for n in names], positionGains=[0.3] * len(names),
                 physicsClientId=client)
 
     def tip_positions(self) -> np.ndarray:

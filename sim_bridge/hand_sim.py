@@ -13,6 +13,7 @@ import os
 import numpy as np
 
 from sim_bridge.hands import BarrettModel, barrett_urdf
+from sim_bridge.trajectories import Trajectory
 from sim_bridge.world import SimWorld
 
 PALM_MAX_FORCE_N = 200.0
@@ -22,11 +23,14 @@ SPINNING_FRICTION = 0.003
 
 class ServoedHand:
     """What the simulated hands share: joint targets held until changed, and motor commands
-    re-applied before every physics step. Subclasses set ``world`` and ``targets`` (every
-    commandable joint) and implement :meth:`apply`."""
+    re-applied before every physics step. Subclasses set ``world``, ``targets`` and
+    ``max_efforts`` (every commandable joint) and implement :meth:`apply` with the effort
+    limits ``efforts``."""
 
     world: SimWorld
     targets: dict[str, float]
+    max_efforts: dict[str, float]
+    efforts: dict[str, float]
 
     def set_targets(self, targets: dict[str, float]) -> None:
         """Targets by joint name (rad or m); refuses joints that cannot be commanded."""
@@ -35,8 +39,35 @@ class ServoedHand:
             raise ValueError(f'not commandable joints: {sorted(unknown)}')
         self.targets.update(targets)
 
+    def set_effort_limits(self, limits: dict[str, float]) -> None:
+        """Effort limits by joint name (N m or N), capped at the joint's maximum; joints not
+        named keep theirs."""
+        unknown = set(limits) - set(self.targets)
+        if unknown:
+            raise ValueError(f'not commandable joints: {sorted(unknown)}')
+        self.efforts.update({name: min(float(value), self.max_efforts[name])
+                             for name, value in limits.items()})
+
     def apply(self) -> None:
         raise NotImplementedError
+
+    def joint_states(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+    def follow(self, names: list[str], positions: np.ndarray, times: np.ndarray,
+               efforts: np.ndarray | None = None, step_s: float = 0.02) -> None:
+        """Play a joint trajectory (SPEC 4 semantics, :mod:`sim_bridge.trajectories`) from the
+        current joint positions to its end, stepping the world."""
+        current = dict(zip(*self.joint_states()[:2], strict=True))
+        trajectory = Trajectory(tuple(names), np.asarray(positions, float),
+                                np.asarray(times, float), self.world.time_s,
+                                np.array([current[name] for name in names]), efforts)
+        self.set_effort_limits({name: self.max_efforts[name] for name in names})
+        end = self.world.time_s + float(times[-1])
+        while self.world.time_s < end - 1e-9:
+            self.set_targets(trajectory.at(self.world.time_s))
+            self.set_effort_limits(trajectory.efforts_at(self.world.time_s))
+            self.step(step_s)
 
     def step(self, seconds: float) -> None:
         """Advance the world, re-applying the motor commands every physics step."""
@@ -72,6 +103,9 @@ class SimHand(ServoedHand):
         bullet.changeConstraint(self.constraint, maxForce=PALM_MAX_FORCE_N,
                                 physicsClientId=client)
         self.targets = {name: 0.0 for name in model.spread_joints + model.proximal_joints}
+        self.max_efforts = {name: model.max_effort['spread'] if name in model.spread_joints
+                            else model.max_effort['proximal'] for name in self.targets}
+        self.efforts = dict(self.max_efforts)
         self.apply()
 
     @property
@@ -90,11 +124,10 @@ class SimHand(ServoedHand):
         """Send the motor commands for this step (call before every physics step)."""
         bullet, client, model = self.world.bullet, self.world.client, self.model
         names = list(self.targets)
-        efforts = [model.max_effort['spread'] if n in model.spread_joints
-                   else model.max_effort['proximal'] for n in names]
         bullet.setJointMotorControlArray(
             self.body, [self.joints[n] for n in names], bullet.POSITION_CONTROL,
-            targetPositions=[self.targets[n] for n in names], forces=efforts,
+            targetPositions=[self.targets[n] for n in names],
+            forces=[self.efforts[n] for n in names],
             physicsClientId=client)
         proximal = [self.joints[n] for n in model.proximal_joints]
         angles = [state[0] for state in bullet.getJointStates(self.body, proximal,

@@ -16,9 +16,24 @@ closing direction; the distal joint follows ``distal_coupling * q``.
 from __future__ import annotations
 
 import math
+import os
+import pathlib
 from dataclasses import dataclass
 
 import yaml
+
+HAND_FILES = {'barrett': 'barrett_bh8_282.yaml', 'finger_units': 'finger_units.yaml'}
+
+
+def default_hand_config(hand: str) -> str:
+    """Path of a hand's YAML (``barrett`` or ``finger_units``): the installed package's
+    share/config, else the source tree's config/."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return os.path.join(get_package_share_directory('grasp_vision'), 'config',
+                            HAND_FILES[hand])
+    except (ImportError, LookupError, OSError):
+        return str(pathlib.Path(__file__).resolve().parents[1] / 'config' / HAND_FILES[hand])
 
 
 @dataclass(frozen=True)

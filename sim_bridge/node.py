@@ -7,13 +7,12 @@ Publishes ``camera/image_raw`` (rgb8) and ``camera/camera_info`` at ``camera_rat
 simulated time, ``camera_pose`` (transient local, the optical frame in ``world``),
 ground-truth ``object_pose``, ``joint_states``, ``palm/pose`` (Barrett hand only) and
 ``/clock`` (simulated time; all stamps use it). Subscribes ``hand/joint_trajectory``
-(interpolated by ``time_from_start``; a trajectory naming unknown joints, with non-increasing
-times, NaN or targets beyond the limits is refused whole) and ``palm/target`` (in ``world``).
+(interpolated by ``time_from_start``; point efforts, when given, cap the joints' efforts; a
+trajectory naming unknown joints, with non-increasing times, NaN or targets beyond the limits
+is refused whole) and ``palm/target`` (in ``world``).
 """
 from __future__ import annotations
 
-import os
-import pathlib
 import sys
 
 import numpy as np
@@ -36,7 +35,6 @@ from sim_bridge import bodies, finger_units, hand_sim, hands, library, trajector
 WORLD_FRAME = 'world'
 CAMERA_FRAME = 'camera_optical_frame'
 HAND_HOME = (0.0, 0.4, 0.3)  # out of the overhead camera's view, palm facing down
-HAND_FILES = {'barrett': 'barrett_bh8_282.yaml', 'finger_units': 'finger_units.yaml'}
 SCENE_HANDS = {'overhead': 'barrett', 'side': 'finger_units'}
 TICK_S = 0.02  # simulated seconds advanced per timer tick
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -155,15 +153,7 @@ class SimBridgeNode(Node):
         return True, f'scene {scene} with object {spec.name} and hand {hand}'
 
     def _hand_config(self, hand: str) -> str:
-        configured = self.get_parameter('hand_config').value
-        if configured:
-            return configured
-        try:
-            from ament_index_python.packages import get_package_share_directory
-            return os.path.join(get_package_share_directory('grasp_vision'), 'config',
-                                HAND_FILES[hand])
-        except (ImportError, LookupError, OSError):
-            return str(pathlib.Path(__file__).resolve().parents[1] / 'config' / HAND_FILES[hand])
+        return self.get_parameter('hand_config').value or hands.default_hand_config(hand)
 
     def _report(self, key: str, message: str) -> None:
         """Warn once per distinct problem."""
@@ -179,7 +169,9 @@ class SimBridgeNode(Node):
         positions = [list(point.positions) for point in message.points]
         times = [point.time_from_start.sec + point.time_from_start.nanosec * 1e-9
                  for point in message.points]
-        reason = trajectories.validate(list(message.joint_names), positions, times, allowed)
+        efforts = [list(point.effort) for point in message.points]
+        reason = trajectories.validate(list(message.joint_names), positions, times, allowed,
+                                       efforts)
         if reason:
             self._report(f'trajectory:{reason.split(" ")[0]}', f'trajectory refused: {reason}')
             return
@@ -187,7 +179,9 @@ class SimBridgeNode(Node):
         current = dict(zip(*self.hand.joint_states()[:2], strict=True))
         self.trajectory = trajectories.Trajectory(
             names, np.asarray(positions, float), np.asarray(times, float), self.world.time_s,
-            np.array([current[name] for name in names]))
+            np.array([current[name] for name in names]),
+            np.asarray(efforts, float) if any(efforts) else None)
+        self.hand.set_effort_limits({name: self.hand.max_efforts[name] for name in names})
 
     def _on_palm_target(self, message: PoseStamped) -> None:
         if not isinstance(self.hand, hand_sim.SimHand):
@@ -237,6 +231,7 @@ class SimBridgeNode(Node):
         else:
             if self.trajectory is not None:
                 self.hand.set_targets(self.trajectory.at(self.world.time_s))
+                self.hand.set_effort_limits(self.trajectory.efforts_at(self.world.time_s))
             self.hand.step(TICK_S)
         self.clock_pub.publish(Clock(clock=_stamp(self.world.time_s)))
         self.object_pose_pub.publish(self._pose(self.body))

@@ -3,7 +3,8 @@
 A trajectory is joint names, positions (P, J) in rad and times (P,) in seconds from its start,
 strictly increasing. Before the first point the hand moves from where it was when the
 trajectory started; between points positions are linear in time; after the last point the
-last positions are held.
+last positions are held. Efforts (P, J), when given, cap each joint's effort (N m or N)
+while moving towards their point and after the last one.
 """
 from __future__ import annotations
 
@@ -19,6 +20,14 @@ class Trajectory:
     times: np.ndarray  # (P,)
     start_s: float
     start_positions: np.ndarray  # (J,)
+    efforts: np.ndarray | None = None  # (P, J) effort limits
+
+    def efforts_at(self, now_s: float) -> dict[str, float]:
+        """Effort limits by joint name at ``now_s`` (empty without efforts)."""
+        if self.efforts is None:
+            return {}
+        index = min(int(np.searchsorted(self.times, now_s - self.start_s)), len(self.times) - 1)
+        return dict(zip(self.names, (float(v) for v in self.efforts[index]), strict=True))
 
     def at(self, now_s: float) -> dict[str, float]:
         """Interpolated targets by joint name at simulated time ``now_s``."""
@@ -30,10 +39,12 @@ class Trajectory:
 
 
 def validate(names: list[str], positions: list[list[float]], times: list[float],
-             allowed: dict[str, tuple[float, float]]) -> str | None:
+             allowed: dict[str, tuple[float, float]],
+             efforts: list[list[float]] | None = None) -> str | None:
     """Why a trajectory cannot be executed (None when it can).
 
-    ``allowed`` maps each commandable joint to its (lower, upper) limits in rad.
+    ``allowed`` maps each commandable joint to its (lower, upper) limits in rad; ``efforts``
+    are per point either empty or one positive limit per joint.
     """
     if not names:
         return 'trajectory names no joints'
@@ -55,4 +66,10 @@ def validate(names: list[str], positions: list[list[float]], times: list[float],
         low, high = allowed[name]
         if array[:, index].min() < low - 1e-6 or array[:, index].max() > high + 1e-6:
             return f'{name} target outside its limits [{low:.3f}, {high:.3f}] rad'
+    if efforts and any(efforts):
+        if any(len(point) != len(names) for point in efforts):
+            return f'every point needs no efforts or {len(names)} of them'
+        effort_array = np.asarray(efforts, dtype=float)
+        if not np.isfinite(effort_array).all() or (effort_array <= 0).any():
+            return 'trajectory efforts must be positive and finite'
     return None

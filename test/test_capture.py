@@ -1,11 +1,15 @@
-"""Paper B's capture core: decision, m_b, gamma, and plan_capture (hand-derived values)."""
+"""Paper B's capture core: decision, m_b, gamma, phases and plan_capture (hand-derived)."""
 import json
 import math
 
 import numpy as np
 import pytest
 
-from grasp_executor import capture, cli
+from grasp_executor import capture, cli, standing
+from sim_bridge import hands
+from sim_bridge.finger_units import load_finger_units
+
+UNITS = load_finger_units(hands.default_hand_config('finger_units'))
 
 SCALENE = capture.Triangle(np.array([0.03, 0.09]), np.array([0.0, 0.0]), np.array([0.1, 0.0]),
                            np.array([0.13 / 3, 0.03]))
@@ -22,7 +26,12 @@ def isosceles(top_deg, height=0.08):
 def test_direct_exactly_when_the_top_angle_is_within_twice_the_friction_angle(mu, top_deg):
     expected = 'direct' if math.radians(top_deg) <= 2 * math.atan(mu) else 'capture'
     assert capture.choose_strategy(isosceles(top_deg).top_angle, mu) == expected
-    assert capture.plan(isosceles(top_deg), 0.1, mu)[0] == expected
+    assert plan(isosceles(top_deg), mu)[0] == expected
+
+
+def plan(triangle, mu, mass=0.1):
+    return standing.plan_standing(triangle, mass, mu, UNITS.tip_radius, 0.0, 0.04,
+                                  UNITS.max_effort)
 
 
 def test_top_angle_and_pivot_of_a_scalene_triangle():
@@ -45,15 +54,43 @@ def test_m_b_and_gamma_against_hand_computed_values():
         assert np.sign(value) == sign
 
 
+def test_push_along_the_flank_normal_against_hand_computed_values():
+    # s2 = ac = (0.07, -0.09) / 0.1140; its inward normal n = (-0.7894, -0.6140);
+    # (a - b) x n = 0.03 (-0.6140) - 0.09 (-0.7894) = 0.05263; gravity's moment about b is
+    # -0.04333 * 0.981 = -0.04251, so F1 needs 0.04251 / 0.05263 = 0.8078 N at the start
+    stop, pushes, conditions = capture.check_capture(SCALENE, 0.1, 0.3, 0.1)
+    assert pushes[0] == pytest.approx(0.8078, abs=1e-4)
+    assert stop == pytest.approx(math.atan2(0.13 / 3, 0.03) - 0.1)
+    mirrored = capture.Triangle(SCALENE.a * [-1, 1], SCALENE.right * [-1, 1],
+                                SCALENE.left * [-1, 1], SCALENE.g * [-1, 1])
+    np.testing.assert_allclose(capture.check_capture(mirrored, 0.1, 0.3, 0.1)[1], pushes)
+
+
 def test_capture_plan_checks_paper_b_conditions():
-    strategy, phases = capture.plan(SCALENE, 0.1, 0.3)
+    strategy, phases = plan(SCALENE, 0.3)
     assert strategy == 'capture' and [p.name for p in phases] == [
-        'tip', 'reposition', 'lean', 'place_f2', 'lift']
-    tip = phases[0].conditions
+        'approach', 'tip', 'reposition', 'lean', 'place', 'lift', 'hold']
+    tip = phases[1].conditions
     assert tip['m_b_positive'] and tip['gamma_positive'] and tip['epsilon_below_alpha']
     assert tip['gamma_min'] == pytest.approx(tip['epsilon'])
-    assert phases[0].targets['rotate_rad'] == pytest.approx(tip['gamma_start'] - tip['epsilon'])
-    assert phases[2].conditions['epsilon_gt_abs_gamma_3']
+    assert tip['rotate_rad'] == pytest.approx(tip['gamma_start'] - tip['epsilon'])
+    assert phases[3].conditions['epsilon_gt_abs_gamma_3']
+    assert phases[4].conditions['fingers_above_centre_of_gravity']
+    for phase in phases:
+        times = [point[0] for point in phase.targets['waypoints']]
+        assert times[0] > 0 and np.all(np.diff(times) > 0)
+        standing.joint_trajectory(UNITS, phase)  # within the units' reach
+
+
+def test_tip_phase_follows_an_arc_about_the_pivot():
+    _, phases = plan(SCALENE, 0.3)
+    f1 = np.array([point[1] for point in phases[1].targets['waypoints']])[:, [0, 2]]
+    radii = np.linalg.norm(f1 - SCALENE.left, axis=1)
+    np.testing.assert_allclose(radii, radii[0], atol=1e-9)
+    flank = (SCALENE.right - SCALENE.a) / np.linalg.norm(SCALENE.right - SCALENE.a)
+    offset = f1[0] - SCALENE.a
+    depth = abs(offset[0] * flank[1] - offset[1] * flank[0])  # from the line of s2
+    assert depth == pytest.approx(UNITS.tip_radius - standing.PUSH_DEPTH_M)
 
 
 def test_direct_pinch_force_matches_the_probe():
@@ -67,7 +104,11 @@ def test_the_pivot_follows_the_centre_of_gravity():
     mirrored = capture.Triangle(np.array([0.07, 0.09]), np.array([0.0, 0.0]),
                                 np.array([0.1, 0.0]), np.array([0.17 / 3, 0.03]))
     assert not mirrored.pivot_is_left
-    assert capture.plan(mirrored, 0.1, 0.3)[1][0].targets['pivot'] == 'right'
+    tip = plan(mirrored, 0.3)[1][1]
+    assert tip.targets['f1_side'] == 'left'  # F1 pushes from the left, tipping about right
+    f1 = np.array([point[1] for point in tip.targets['waypoints']])[:, [0, 2]]
+    radii = np.linalg.norm(f1 - mirrored.right, axis=1)
+    np.testing.assert_allclose(radii, radii[0], atol=1e-9)
 
 
 def test_outline_must_stand_on_an_edge_with_a_sharp_top():
