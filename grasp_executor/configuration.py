@@ -7,17 +7,22 @@ palm y is world -y). A triplet of contacts (points and force directions into the
 table coordinates, metres) is reachable by a palm pose (x, y, yaw) and spread s when
 
 - each contact lies on its finger's closing line (perpendicular distance below
-  :data:`LINE_TOLERANCE_M`),
-- each finger's closing direction is within the contact's friction cone (angle to the force
-  direction below atan(mu) - margin),
-- each contact is within the finger's reach along its line: between :data:`MIN_REACH` and
-  :data:`MAX_REACH` of the extended finger length, ahead of the joint,
+  :data:`LINE_TOLERANCE_M`); given the stretch of boundary where a contact may go (its robust
+  region), the line only has to cross it,
+- each finger pushes along its line within the contact's friction cone (angle to the force
+  direction below atan(mu) - margin): by flexing (``sense`` +1, the force along the closing
+  direction: squeezing) or by extending (``sense`` -1, against it: a finger inside a hole
+  pushing outwards), whichever the contact's force direction asks for,
+- the fingertip centre at contact (the contact minus ``sense`` times the tip radius along the
+  line) is within the finger's reach: between :data:`MIN_REACH` and :data:`MAX_REACH` of
+  the extended finger length ahead of the joint when flexing, between
+  :data:`EXTEND_MIN_REACH` and :data:`EXTEND_MAX_REACH` when extending,
 - the spread is within its limits.
 
 Every assignment of F3 to one of the contacts (and F1/F2 to the other two, both orders) is
-solved by least squares from three starting spreads (palm over the contacts' centroid, F3
-closing against its contact's force); the best reachable one is kept, scored by
-its smallest friction and reach margins.
+solved by least squares from three starting spreads (palm over the contacts' centroid, F3's
+line along its contact's force); the best reachable one is kept, scored by its smallest
+friction and reach margins.
 """
 from __future__ import annotations
 
@@ -31,8 +36,19 @@ from grasp_vision.force_closure import cross2
 from sim_bridge.hands import BarrettModel
 
 LINE_TOLERANCE_M = 0.002
-MIN_REACH = 0.15
+MIN_REACH = 0.05
 MAX_REACH = 0.9
+# An extending finger pushes with the back of its links: near upright (tip within
+# EXTEND_MAX_REACH of the finger length from the joint) its contact normal stays near
+# horizontal.
+EXTEND_MIN_REACH = 0.02
+EXTEND_MAX_REACH = 0.35
+# The search prefers fingertips within these fractions of the finger length, and closing
+# directions within SOFT_CONE of the friction cone (soft terms, SOFT_WEIGHT m per unit).
+FLEX_SOFT = (0.15, 0.7)
+EXTEND_SOFT = (0.05, 0.3)
+SOFT_CONE = 0.7
+SOFT_WEIGHT = 0.1
 
 
 @dataclass(frozen=True)
@@ -44,6 +60,8 @@ class Configuration:
     fingers: tuple[int, int, int]  # finger index (0 = F1, 1 = F2, 2 = F3) of each contact
     reach: tuple[float, float, float]  # distance of each contact along its closing line (m)
     margin: float  # smallest of the friction-angle and reach margins (rad, or m / length)
+    senses: tuple[int, int, int] = (1, 1, 1)  # +1 flexing pushes each contact, -1 extending
+    points: np.ndarray | None = None  # (3, 2) where each contact is placed (m)
 
 
 def closing_lines(model: BarrettModel, palm: tuple[float, float, float], spread: float
@@ -61,33 +79,69 @@ def closing_lines(model: BarrettModel, palm: tuple[float, float, float], spread:
     return starts, (directions * flip) @ rotation.T
 
 
-def _residuals(unknowns, model, points, fingers):
-    starts, directions = closing_lines(model, tuple(unknowns[:3]), unknowns[3])
-    offsets = points - starts[list(fingers)]
-    return cross2(directions[list(fingers)], offsets)
+def _on_segments(starts: np.ndarray, directions: np.ndarray, segments: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Where each closing line meets its contact segment (3, 2, 2): the contact points (3, 2)
+    and the lines' distances from the segments (3,) (zero when they cross)."""
+    ends = np.stack([cross2(directions, segments[:, k] - starts) for k in (0, 1)], axis=1)
+    crossing = ends[:, 0] * ends[:, 1] <= 0.0
+    span = ends[:, 0] - ends[:, 1]
+    t = np.where(crossing, ends[:, 0] / np.where(np.abs(span) > 1e-12, span, 1.0),
+                 np.where(np.abs(ends[:, 0]) <= np.abs(ends[:, 1]), 0.0, 1.0))
+    points = segments[:, 0] + t[:, None] * (segments[:, 1] - segments[:, 0])
+    return points, np.where(crossing, 0.0, np.abs(ends).min(axis=1))
 
 
-def _evaluate(model, unknowns, points, normals, fingers, limit):
+def _residuals(unknowns, model, segments, normals, fingers, limit):
+    """Distances of the contact segments from their lines, then, weighted by
+    :data:`SOFT_WEIGHT`, how far each fingertip is outside its comfortable reach
+    (:data:`FLEX_SOFT` or :data:`EXTEND_SOFT` of the finger length) and each closing
+    direction outside :data:`SOFT_CONE` of the friction cone: the line residuals alone are
+    zero wherever the lines cross the segments."""
     starts, directions = closing_lines(model, tuple(unknowns[:3]), unknowns[3])
     starts, directions = starts[list(fingers)], directions[list(fingers)]
-    offsets = points - starts
-    distance = np.abs(cross2(directions, offsets))
-    reach = (offsets * directions).sum(axis=1)
-    length = model.proximal + model.distal
-    angle = np.arccos(np.clip((directions * normals).sum(axis=1), -1.0, 1.0))
+    points, distance = _on_segments(starts, directions, segments)
+    cosine = np.clip((directions * normals).sum(axis=1), -1.0, 1.0)
+    senses = np.where(cosine >= 0.0, 1.0, -1.0)
+    tip = (((points - starts) * directions).sum(axis=1) - senses * model.link_width / 2) / (
+        model.proximal + model.distal)
+    low = np.where(senses > 0, FLEX_SOFT[0], EXTEND_SOFT[0])
+    high = np.where(senses > 0, FLEX_SOFT[1], EXTEND_SOFT[1])
+    outside = np.maximum(low - tip, 0.0) + np.maximum(tip - high, 0.0)
+    beyond = np.maximum(np.arccos(np.abs(cosine)) - SOFT_CONE * limit, 0.0)
+    return np.concatenate([distance, SOFT_WEIGHT * outside, SOFT_WEIGHT * beyond])
+
+
+def _evaluate(model, unknowns, segments, normals, fingers, limit):
+    starts, directions = closing_lines(model, tuple(unknowns[:3]), unknowns[3])
+    starts, directions = starts[list(fingers)], directions[list(fingers)]
+    points, distance = _on_segments(starts, directions, segments)
+    reach = ((points - starts) * directions).sum(axis=1)
+    cosine = np.clip((directions * normals).sum(axis=1), -1.0, 1.0)
+    senses = np.where(cosine >= 0.0, 1, -1)
+    angle = np.arccos(np.abs(cosine))
+    tip = (reach - senses * model.link_width / 2) / (model.proximal + model.distal)
     low, high = model.spread_limits
+    least = np.where(senses > 0, MIN_REACH, EXTEND_MIN_REACH)
+    most = np.where(senses > 0, MAX_REACH, EXTEND_MAX_REACH)
     ok = (distance.max() < LINE_TOLERANCE_M and (angle < limit).all()
-          and (reach > MIN_REACH * length).all() and (reach < MAX_REACH * length).all()
-          and low <= unknowns[3] <= high)
-    margin = min(float((limit - angle).min()),
-                 float(np.minimum(reach / length - MIN_REACH, MAX_REACH - reach / length).min()))
-    return ok, reach, margin
+          and (tip > least).all() and (tip < most).all() and low <= unknowns[3] <= high)
+    margin = min(float((limit - angle).min()), float(np.minimum(tip - least, most - tip).min()))
+    return ok, points, reach, margin, senses
 
 
 def find_configuration(model: BarrettModel, points: np.ndarray, normals: np.ndarray,
-                       mu: float, margin_rad: float = 0.035) -> Configuration | None:
-    """The best reachable configuration for contacts (3, 2) with force directions (3, 2)."""
+                       mu: float, margin_rad: float = 0.035,
+                       segments: np.ndarray | None = None) -> Configuration | None:
+    """The best reachable configuration for contacts (3, 2) with force directions (3, 2).
+
+    ``segments`` (3, 2, 2), when given, are the stretches of boundary where each contact may
+    be placed (the detector's robust regions); a closing line then only has to cross its
+    segment, and the contact is where it does.
+    """
     points = np.asarray(points, float)
+    segments = (np.repeat(points[:, None], 2, axis=1) if segments is None
+                else np.asarray(segments, float))
     normals = np.asarray(normals, float)
     normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
     limit = math.atan(mu) - margin_rad
@@ -100,15 +154,20 @@ def find_configuration(model: BarrettModel, points: np.ndarray, normals: np.ndar
         for order in (others, others[::-1]):
             fingers = [0, 0, 0]
             fingers[order[0]], fingers[order[1]], fingers[f3] = 0, 1, 2
-            # Start with F3's closing direction along its contact's force direction.
-            yaw0 = math.atan2(-normals[f3][1], -normals[f3][0])
+            # Start with F3 closing along its force direction when the force points towards
+            # the contacts' centre (squeezing), else against it (extending into a hole).
+            towards = float(np.dot(normals[f3], centre - points[f3])) >= 0.0
+            yaw0 = math.atan2(-normals[f3][1], -normals[f3][0]) + (0.0 if towards else math.pi)
             for spread in (0.2, 0.8, 1.4):
                 guess = np.array([centre[0], centre[1], yaw0, spread])
-                solution = least_squares(_residuals, guess, args=(model, points, fingers),
+                solution = least_squares(_residuals, guess,
+                                         args=(model, segments, normals, fingers, limit),
                                          bounds=bounds)
-                ok, reach, margin = _evaluate(model, solution.x, points, normals, fingers, limit)
+                ok, contacts, reach, margin, senses = _evaluate(model, solution.x, segments,
+                                                                normals, fingers, limit)
                 if ok and (best is None or margin > best.margin):
                     best = Configuration(tuple(float(v) for v in solution.x[:3]),
                                          float(solution.x[3]), tuple(fingers),
-                                         tuple(float(r) for r in reach), margin)
+                                         tuple(float(r) for r in reach), margin,
+                                         tuple(int(v) for v in senses), contacts)
     return best

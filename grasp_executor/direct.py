@@ -7,12 +7,18 @@ world coordinates (metres, radians), palm facing down:
 
 1. ``approach``: palm above the grasp centre at ``approach_height_m``, spread set, fingers open;
 2. ``descend``: palm lowered so the fingertips reach the contacts at mid-thickness;
-3. ``close``: each proximal joint driven past its contact angle (the effort limit squeezes);
+3. ``close``: each proximal joint driven past its contact angle (the effort limit squeezes):
+   flexing towards its contact, or, for a finger that pushes by extending (inside a hole),
+   opening from its preshape;
 4. ``lift``: palm raised by ``lift_m``; 5. ``hold``.
 
-The contact angle of a finger solves ``A2 sin q + A3 sin(q + c q) = reach - r`` (reach along
-its closing line, r the fingertip radius); the palm height puts the fingertips, on average,
-at the object's mid-thickness.
+The fingertip is the sphere (radius r, half the link width) that ends the distal link; its
+centre is at reach ``A2 sin q + (A3 - r) sin((1 + c) q)`` along the closing line and drop
+``A2 cos q + (A3 - r) cos((1 + c) q)`` below the palm. A finger's contact angle puts the
+front (back, when extending) of the sphere on its contact; fingers descend preshaped
+``PRESHAPE_CLEARANCE_M`` short of their contacts and close with the palm following so the
+tip centres stay, on average, at the object's mid-thickness, or as low as the table allows
+for thin objects (the close phase's ``tip_height_m``).
 """
 from __future__ import annotations
 
@@ -28,6 +34,10 @@ from grasp_executor.geometry import directions_to_plane, pixels_to_plane
 from sim_bridge.hands import BarrettModel
 
 SQUEEZE_RAD = 0.5  # planned closing limit past the expected contact angle
+REGION_FRACTION = 0.6  # part of each robust region the planner may move a contact in
+MARGIN_WEIGHT = 2.0  # reachability margin (rad or reach fraction) against detector score
+PRESHAPE_CLEARANCE_M = 0.012  # fingers descend this far from their contacts along the lines
+TABLE_CLEARANCE_M = 0.003  # lowest fingertip point above the table
 
 
 @dataclass(frozen=True)
@@ -38,48 +48,80 @@ class DirectPlan:
     phases: list[Phase]
 
 
-def _reach(model: BarrettModel, angle: float) -> float:
-    return model.proximal * math.sin(angle) + model.distal * math.sin(
-        angle * (1 + model.distal_coupling))
+def tip_centre(model: BarrettModel, angle: float) -> tuple[float, float]:
+    """Fingertip-sphere centre at proximal angle ``angle`` (rad): its reach along the closing
+    line from the proximal joint and its drop below the palm (m)."""
+    distal = model.distal - model.link_width / 2
+    bend = angle * (1 + model.distal_coupling)
+    return (model.proximal * math.sin(angle) + distal * math.sin(bend),
+            model.proximal * math.cos(angle) + distal * math.cos(bend))
 
 
-def _drop(model: BarrettModel, angle: float) -> float:
-    return model.proximal * math.cos(angle) + model.distal * math.cos(
-        angle * (1 + model.distal_coupling))
+def mean_tip_drop(model: BarrettModel, angles: dict[str, float]) -> float:
+    """Mean drop (m) of the three fingertip centres below the palm at proximal ``angles``."""
+    return float(np.mean([tip_centre(model, angles.get(name, 0.0))[1]
+                          for name in model.proximal_joints]))
 
 
-def contact_angle(model: BarrettModel, reach: float) -> float:
-    """Proximal angle (rad) at which the fingertip surface reaches ``reach`` (m)."""
-    target = reach - model.link_width / 2
+def contact_angle(model: BarrettModel, reach: float, sense: int = 1) -> float:
+    """Proximal angle (rad) at which the fingertip's front (``sense`` +1, flexing) or back
+    (-1, extending) touches a contact ``reach`` (m) along the closing line, the tip's centre
+    level with the contact; clipped to [0, 0.6 times the joint's upper limit]."""
+    target = reach - sense * model.link_width / 2
     high = model.proximal_limits[1] * 0.6
     if target <= 0:
         return 0.0
-    if target >= _reach(model, high):
+    if target >= tip_centre(model, high)[0]:
         return high
-    return brentq(lambda q: _reach(model, q) - target, 0.0, high)
+    return brentq(lambda q: tip_centre(model, q)[0] - target, 0.0, high)
 
 
 def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
                 camera_rotation: np.ndarray, model: BarrettModel, mu: float,
                 object_height_m: float, approach_height_m: float = 0.3,
                 lift_m: float = 0.10) -> DirectPlan | None:
-    """The first reachable triplet of ``document`` as a direct-capture plan, or None."""
+    """The best reachable triplet of ``document`` as a direct-capture plan, or None.
+
+    Contacts are seen on the object's top face, the plane ``object_height_m`` above the
+    table. Each triplet's contacts may move within the middle :data:`REGION_FRACTION` of their
+    robust regions; among the reachable triplets the one with the best detector score plus
+    :data:`MARGIN_WEIGHT` times its reachability margin is planned.
+    """
+    best, best_value = None, -math.inf
     for grasp in document.get('grasps', []):
-        pixels = np.array([c['point_px'] for c in grasp['contacts']], float)
-        image_directions = np.array([c['direction'] for c in grasp['contacts']], float)
         try:
-            points = pixels_to_plane(pixels, k, camera_position, camera_rotation,
-                                     object_height_m)[:, :2]
-            normals = directions_to_plane(pixels, image_directions, k, camera_position,
-                                          camera_rotation, object_height_m)
-        except ValueError:
+            points, normals, segments = _grasp_on_plane(grasp, k, camera_position,
+                                                        camera_rotation, object_height_m)
+        except (ValueError, KeyError, TypeError):
             continue
-        found = find_configuration(model, points, normals, mu)
+        found = find_configuration(model, points, normals, mu, segments=segments)
         if found is None:
             continue
-        return DirectPlan(grasp['rank'], points, found,
-                          _phases(model, found, object_height_m, approach_height_m, lift_m))
-    return None
+        value = float(grasp.get('score', 0.0)) + MARGIN_WEIGHT * found.margin
+        if value > best_value:
+            best, best_value = (grasp['rank'], found), value
+    if best is None:
+        return None
+    rank, found = best
+    return DirectPlan(rank, found.points, found,
+                      _phases(model, found, object_height_m, approach_height_m, lift_m))
+
+
+def _grasp_on_plane(grasp: dict, k, position, rotation, height):
+    """Contact points (3, 2), force directions (3, 2) and usable segments (3, 2, 2) of a
+    candidates-document grasp on the plane ``height`` (world x, y)."""
+    contacts = grasp['contacts']
+    pixels = np.array([c['point_px'] for c in contacts], float).reshape(3, 2)
+    image_directions = np.array([c['direction'] for c in contacts], float).reshape(3, 2)
+    ends = np.array([c['region_px'] for c in contacts], float).reshape(3, 2, 2)
+    if not (np.isfinite(pixels).all() and np.isfinite(image_directions).all()
+            and np.isfinite(ends).all()):
+        raise ValueError('non-finite contact values')
+    points = pixels_to_plane(pixels, k, position, rotation, height)[:, :2]
+    normals = directions_to_plane(pixels, image_directions, k, position, rotation, height)
+    ends = pixels_to_plane(ends.reshape(6, 2), k, position, rotation, height)[:, :2]
+    segments = points[:, None] + REGION_FRACTION * (ends.reshape(3, 2, 2) - points[:, None])
+    return points, normals, segments
 
 
 def force_weights(model: BarrettModel, found: Configuration) -> dict[str, float]:
@@ -96,20 +138,32 @@ def force_weights(model: BarrettModel, found: Configuration) -> dict[str, float]
 def _phases(model: BarrettModel, found: Configuration, height: float, approach: float,
             lift: float) -> list[Phase]:
     x, y, yaw = found.palm
-    angles = [0.0, 0.0, 0.0]
+    angles, preshape, closed = [0.0] * 3, [0.0] * 3, [0.0] * 3
+    low, high = model.proximal_limits
     for contact, finger in enumerate(found.fingers):
-        angles[finger] = contact_angle(model, found.reach[contact])
-    palm_z = height / 2 + float(np.mean([_drop(model, a) for a in angles]))
+        sense, reach = found.senses[contact], found.reach[contact]
+        angles[finger] = contact_angle(model, reach, sense)
+        # Preshape just short of the contact (flexing) or beyond it inside a hole (extending).
+        preshape[finger] = contact_angle(model, reach - sense * PRESHAPE_CLEARANCE_M, sense)
+        closed[finger] = float(np.clip(angles[finger] + sense * SQUEEZE_RAD, low, high))
+    radius = model.link_width / 2
+    tip_z = max(height / 2, radius + TABLE_CLEARANCE_M)
+    palm_z = tip_z + mean_tip_drop(model, dict(zip(model.proximal_joints, angles, strict=True)))
+    low_z = tip_z + mean_tip_drop(model, dict(zip(model.proximal_joints, preshape, strict=True)))
+    lowest = max(tip_centre(model, a)[1] for a in preshape) + radius
+    low_z = max(low_z, lowest + TABLE_CLEARANCE_M)
     spread = {name: found.spread for name in model.spread_joints}
-    opened = {name: 0.0 for name in model.proximal_joints}
-    closed = {name: min(a + SQUEEZE_RAD, model.proximal_limits[1])
-              for name, a in zip(model.proximal_joints, angles, strict=True)}
+    opened = dict(zip(model.proximal_joints, preshape, strict=True))
+    limits = dict(zip(model.proximal_joints, closed, strict=True))
+    senses = {model.proximal_joints[finger]: found.senses[contact]
+              for contact, finger in enumerate(found.fingers)}
     return [
         Phase('approach', {'palm': (x, y, approach, yaw), 'joints': {**spread, **opened}}),
-        Phase('descend', {'palm': (x, y, palm_z, yaw), 'joints': {**spread, **opened}},
+        Phase('descend', {'palm': (x, y, low_z, yaw), 'joints': {**spread, **opened}},
               {'contact_angles': angles}),
-        Phase('close', {'palm': (x, y, palm_z, yaw), 'joints': {**spread, **closed}},
-              {'force_weights': force_weights(model, found)}),
-        Phase('lift', {'palm': (x, y, palm_z + lift, yaw), 'joints': {**spread, **closed}}),
-        Phase('hold', {'palm': (x, y, palm_z + lift, yaw), 'joints': {**spread, **closed}}),
+        Phase('close', {'palm': (x, y, palm_z, yaw), 'joints': {**spread, **limits}},
+              {'force_weights': force_weights(model, found), 'senses': senses,
+               'tip_height_m': tip_z}),
+        Phase('lift', {'palm': (x, y, palm_z + lift, yaw), 'joints': {**spread, **limits}}),
+        Phase('hold', {'palm': (x, y, palm_z + lift, yaw), 'joints': {**spread, **limits}}),
     ]

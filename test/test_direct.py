@@ -14,9 +14,15 @@ MODEL = hands.load_barrett(str(pathlib.Path(__file__).resolve().parents[1] / 'co
 
 def test_contact_angle_inverts_the_finger_reach():
     for angle in (0.1, 0.4, 0.8):
-        reach = direct._reach(MODEL, angle) + MODEL.link_width / 2
-        assert direct.contact_angle(MODEL, reach) == pytest.approx(angle, abs=1e-6)
+        centre = direct.tip_centre(MODEL, angle)[0]
+        assert direct.contact_angle(MODEL, centre + MODEL.link_width / 2) == pytest.approx(
+            angle, abs=1e-6)
+        assert direct.contact_angle(MODEL, centre - MODEL.link_width / 2, -1) == pytest.approx(
+            angle, abs=1e-6)  # an extending finger touches with the back of its tip
     assert direct.contact_angle(MODEL, 0.001) == 0.0
+    # straight finger: the tip centre is a tip radius short of the finger's length
+    assert direct.tip_centre(MODEL, 0.0) == pytest.approx(
+        (0.0, MODEL.proximal + MODEL.distal - MODEL.link_width / 2))
 
 
 def test_two_fingers_against_one_share_the_squeeze():
@@ -42,11 +48,18 @@ def test_a_plan_from_a_document_built_on_a_known_configuration():
     assert plan is not None and plan.rank == 0
     np.testing.assert_allclose(plan.contacts, points, atol=1e-6)
     assert [p.name for p in plan.phases] == ['approach', 'descend', 'close', 'lift', 'hold']
-    descend, lift = plan.phases[1].targets['palm'], plan.phases[3].targets['palm']
-    assert lift[2] - descend[2] == pytest.approx(0.10)
-    angles = plan.phases[1].conditions['contact_angles']
-    tips = descend[2] - np.array([direct._drop(MODEL, a) for a in angles])
-    assert tips.mean() == pytest.approx(top / 2)  # fingertips at mid-thickness on average
+    close, lift = plan.phases[2].targets['palm'], plan.phases[3].targets['palm']
+    assert lift[2] - close[2] == pytest.approx(0.10)
+    angles = dict(zip(MODEL.proximal_joints, plan.phases[1].conditions['contact_angles'],
+                      strict=True))
+    # a 2 cm object: the tip centres at contact as low as the table allows, on average
+    tip_height = close[2] - direct.mean_tip_drop(MODEL, angles)
+    assert tip_height == pytest.approx(plan.phases[2].conditions['tip_height_m'])
+    assert tip_height == pytest.approx(MODEL.link_width / 2 + direct.TABLE_CLEARANCE_M)
+    preshape = plan.phases[1].targets
+    lowest = max(direct.tip_centre(MODEL, preshape['joints'][name])[1]
+                 for name in MODEL.proximal_joints) + MODEL.link_width / 2
+    assert preshape['palm'][2] - lowest >= direct.TABLE_CLEARANCE_M - 1e-9
 
 
 class FakeRobot:
