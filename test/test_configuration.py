@@ -45,3 +45,30 @@ def test_forces_outside_the_closing_directions_are_refused():
     points, normals = contacts_from((0.0, 0.0, 0.0), 0.0, (0.05, 0.05, 0.06))
     tilted = np.array([[math.cos(a), math.sin(a)] for a in (1.2, -1.2, math.pi + 1.2)])
     assert configuration.find_configuration(MODEL, points, tilted, mu=0.4) is None
+
+
+def test_where_lines_meet_segments():
+    starts = np.array([[0.0, 0.0]] * 3)
+    directions = np.array([[1.0, 0.0]] * 3)
+    segments = np.array([[[0.05, -0.01], [0.05, 0.03]],  # crosses at (0.05, 0)
+                         [[0.02, 0.004], [0.06, 0.003]],  # misses by 3 mm at its far end
+                         [[0.03, 0.0], [0.03, 0.0]]])  # a point on the line
+    points, distances = configuration._on_segments(starts, directions, segments)
+    np.testing.assert_allclose(points, [[0.05, 0.0], [0.06, 0.003], [0.03, 0.0]], atol=1e-12)
+    np.testing.assert_allclose(distances, [0.0, 0.003, 0.0], atol=1e-12)
+
+
+def test_a_line_only_has_to_cross_the_contact_region():
+    points, normals = contacts_from((0.0, 0.0, 0.3), 0.5, (0.05, 0.05, 0.06))
+    sideways = np.column_stack([-normals[:, 1], normals[:, 0]])
+    shifted = points + 0.006 * sideways  # 6 mm off every line: beyond the line tolerance
+    segments = np.stack([shifted - 0.01 * sideways, shifted + 0.01 * sideways], axis=1)
+    found = configuration.find_configuration(MODEL, shifted, normals, mu=0.4,
+                                             segments=segments)
+    assert found is not None
+    starts, directions = configuration.closing_lines(MODEL, found.palm, found.spread)
+    for k, finger in enumerate(found.fingers):
+        offset = found.points[k] - starts[finger]
+        assert abs(cross2(directions[finger], offset)) < 1e-9  # placed on the line
+        along = np.dot(found.points[k] - segments[k, 0], sideways[k])
+        assert -1e-9 <= along <= 0.02 + 1e-9  # and inside its region

@@ -40,13 +40,19 @@ def test_a_plan_from_a_document_built_on_a_known_configuration():
     pixels = camera.project(np.column_stack([points, np.full(3, top)]))
     ahead = camera.project(np.column_stack([points + 0.005 * directions, np.full(3, top)]))
     image_directions = (ahead - pixels) / np.linalg.norm(ahead - pixels, axis=1, keepdims=True)
-    document = {'grasps': [{'rank': 0, 'contacts': [
-        {'point_px': p.tolist(), 'direction': d.tolist()}
-        for p, d in zip(pixels, image_directions, strict=True)]}]}
+    sideways = np.column_stack([-image_directions[:, 1], image_directions[:, 0]])
+    document = {'grasps': [{'rank': 0, 'score': 0.8, 'contacts': [
+        {'point_px': p.tolist(), 'direction': d.tolist(),
+         'region_px': [(p - 10 * t).tolist(), (p + 10 * t).tolist()]}
+        for p, d, t in zip(pixels, image_directions, sideways, strict=True)]}]}
     plan = direct.plan_direct(document, camera.k, np.array(camera.position),
                               camera.optical_rotation(), MODEL, 0.4, top)
     assert plan is not None and plan.rank == 0
-    np.testing.assert_allclose(plan.contacts, points, atol=1e-6)
+    # each contact may move along its region, within REGION_FRACTION of its 10 px half-length
+    half = 10 * (camera.position[2] - top) / camera.focal_px
+    moved = np.linalg.norm(plan.contacts - points, axis=1)
+    assert (moved <= direct.REGION_FRACTION * half + 1e-4).all()
+    assert np.abs(np.sum((plan.contacts - points) * directions, axis=1)).max() < 1e-4
     assert [p.name for p in plan.phases] == ['approach', 'descend', 'close', 'lift', 'hold']
     close, lift = plan.phases[2].targets['palm'], plan.phases[3].targets['palm']
     assert lift[2] - close[2] == pytest.approx(0.10)
