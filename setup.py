@@ -27,6 +27,7 @@ setup(
             'detect_image = grasp_vision.cli:main',
             'sim_bridge = sim_bridge.node:main',
             'plan_capture = grasp_executor.cli:main',
+            'planner = grasp_executor.node:main',
         ],
     },
 )

@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
 GRAVITY = 9.81
@@ -72,6 +73,32 @@ def triangle_of_outline(outline: np.ndarray, centroid: np.ndarray) -> Triangle:
     if not triangle.top_angle < math.pi / 2:
         raise ValueError(f'top angle {math.degrees(triangle.top_angle):.1f} deg is not below 90')
     return triangle
+
+
+def triangle_of_silhouette(points: np.ndarray, min_fill: float = 0.9) -> Triangle:
+    """The triangle of an observed standing silhouette (N, 2), x along the table and y up:
+    the least-area triangle enclosing it, resting on the table (the lowest point moved to
+    y = 0, the two lower corners put on it), with the silhouette's area centroid as the centre
+    of gravity. Raises ValueError when the silhouette fills less than ``min_fill`` of that
+    triangle (it is not pyramidal-like) or the top angle is not below pi/2."""
+    points = np.asarray(points, float).reshape(-1, 2)
+    points = points - [0.0, points[:, 1].min()]
+    area, corners = cv2.minEnclosingTriangle(points.astype(np.float32).reshape(-1, 1, 2))
+    corners = corners.reshape(3, 2).astype(float)
+    x, y = points[:, 0], points[:, 1]
+    shoelace = x * np.roll(y, -1) - np.roll(x, -1) * y
+    own = 0.5 * shoelace.sum()
+    if abs(own) < min_fill * area:
+        raise ValueError(f'the silhouette fills {abs(own) / area:.0%} of its enclosing '
+                         'triangle: not a pyramidal-like object')
+    centroid = np.array([((x + np.roll(x, -1)) * shoelace).sum(),
+                         ((y + np.roll(y, -1)) * shoelace).sum()]) / (6.0 * own)
+    top = int(np.argmax(corners[:, 1]))
+    base = corners[[k for k in range(3) if k != top]]
+    base = base[np.argsort(base[:, 0])]
+    base[:, 1] = 0.0
+    outline = np.vstack([base, corners[top]])
+    return triangle_of_outline(outline, centroid)
 
 
 def choose_strategy(top_angle: float, mu: float) -> str:

@@ -1,4 +1,4 @@
-"""Phase execution against a hand, ROS-free: palm moves, and closing until contact.
+"""Phase execution against a hand, ROS-free: palm moves, closing until contact, waypoints.
 
 The robot is reached through a :class:`Robot` (the planner node adapts topics to it, tests
 adapt the simulated hand). Palm moves are interpolated in straight lines. In a ``close``
@@ -17,7 +17,9 @@ from typing import Protocol
 
 import numpy as np
 
+from grasp_executor import standing
 from grasp_executor.capture import Phase
+from sim_bridge.finger_units import FingerUnitsModel
 
 
 class Robot(Protocol):
@@ -28,7 +30,12 @@ class Robot(Protocol):
         """Current joint positions and efforts by name."""
 
     def wait(self, seconds: float) -> None:
-        """Let ``seconds`` pass (simulated or real)."""
+        """Let ``seconds`` pass (simulated or real); raises TimeoutError when the robot stops
+        answering."""
+
+    def play(self, names: list[str], positions: np.ndarray, times: np.ndarray,
+             efforts: np.ndarray) -> None:
+        """Start a joint trajectory (positions (P, J), times (P,) s, effort limits (P, J))."""
 
 
 @dataclass(frozen=True)
@@ -43,10 +50,140 @@ class ExecutionSettings:
     settle_s: float = 0.3
 
 
+def execute_waypoints(robot: Robot, hand: FingerUnitsModel, phases: list[Phase],
+                      settle_s: float = 0.3,
+                      on_phase: Callable[[Phase], None] | None = None) -> tuple[bool, str, str]:
+    """Run fingertip-waypoint phases (:mod:`grasp_executor.standing`) on the finger units;
+    returns (success, phase reached, message). A phase's ``touch`` ends it with guarded
+    moves; the later phases are shifted by where the tips touched."""
+    offsets = np.zeros((2, 3))
+    for planned in phases:
+        phase = standing.shifted(planned, offsets)
+        if on_phase is not None:
+            on_phase(phase)
+        try:
+            names, positions, times, efforts = standing.joint_trajectory(hand, phase)
+        except ValueError as error:
+            return False, phase.name, str(error)
+        robot.play(names, positions, times, efforts)
+        robot.wait(float(times[-1]) + settle_s)
+        if 'touch' in phase.targets:
+            ok, message, found = _touch(robot, hand, phase)
+            if not ok:
+                return False, phase.name, message
+            offsets = offsets + found
+    return True, phases[-1].name, 'done'
+
+
+def _touch(robot: Robot, hand: FingerUnitsModel, phase: Phase):
+    """Guarded moves of both tips from the phase's last waypoint along its ``touch``
+    directions, with the touch's effort limits. Returns (ok, message, offsets (2, 3) of the
+    faces from where the plan put them, m)."""
+    touch = phase.targets['touch']
+    start = np.array(phase.targets['waypoints'][-1][1:], float)
+    directions = np.array(touch['directions'], float)
+    found = _guarded(robot, hand, phase, start, directions, (True, True), touch['max_m'],
+                     touch['effort_n'])
+    for k in range(2):
+        if found[k] is None:
+            return False, (f"F{k + 1} touched nothing within {touch['max_m'] * 1e3:.0f} mm of "
+                           'where the outline puts its face'), None
+    offsets = np.array([(found[k] - touch['planned_m'][k]) * directions[k] for k in range(2)])
+    _command(robot, hand, phase, start + offsets, touch['effort_n'])
+    robot.wait(0.02)
+    return True, 'touched', offsets
+
+
+def _command(robot, hand, phase, tips, effort_n) -> None:
+    efforts = np.repeat(np.minimum(effort_n, hand.max_effort)[
+        standing.finger_of_unit(hand, phase)], 3)
+    robot.play(list(hand.joint_names), standing.tips_to_joints(hand, phase, tips)[None, :],
+               np.array([0.0]), efforts[None, :])
+
+
+def _guarded(robot: Robot, hand: FingerUnitsModel, phase: Phase, start: np.ndarray,
+             directions: np.ndarray, active: tuple[bool, bool], max_m: float,
+             effort_n: tuple[float, float], step_m: float = 0.00015, period_s: float = 0.02,
+             window: int = 6) -> list[float | None]:
+    """Guarded moves of the ``active`` tips (F1, F2) from ``start`` (2, 3) along
+    ``directions`` (2, 3), at ``step_m`` per ``period_s``, with effort limits ``effort_n``: a
+    tip has touched when over the last ``window`` steps it advanced less than a third of its
+    commands and it trails its command by more than ``window`` steps (it stalled; a delay in
+    the robot's reports or commands does neither for long). Returns each tip's
+    travel where it touched (None: inactive or nothing within ``max_m``); the tips stay
+    there."""
+    travel = np.zeros(2)
+    found: list[float | None] = [None, None]
+    moving = list(active)
+    names = list(hand.joint_names)
+    history: list[np.ndarray] = []
+    while any(moving):
+        for k in range(2):
+            if moving[k]:
+                travel[k] += step_m
+                moving[k] = travel[k] <= max_m
+        command = start + travel[:, None] * directions
+        _command(robot, hand, phase, command, effort_n)
+        robot.wait(period_s)
+        positions, _ = robot.joints()
+        tips = standing.joints_to_tips(hand, phase, np.array([positions[n] for n in names]))
+        history.append(((tips - start) * directions).sum(axis=1))
+        if len(history) <= 2 * window:
+            continue
+        progress = history[-1] - history[-1 - window]
+        for k in range(2):
+            if moving[k] and progress[k] < window * step_m / 3:
+                if travel[k] - history[-1][k] < window * step_m:
+                    continue  # the tip keeps up with its commands: only a delay
+                found[k] = float(history[-1][k])
+                travel[k], moving[k] = found[k], False  # hold where it touched
+    return found
+
+
+def _settle(robot: Robot, hand: FingerUnitsModel, phase: Phase, tips: np.ndarray,
+            tolerance_m: float = 0.0005, timeout_s: float = 3.0, period_s: float = 0.05) -> None:
+    """Wait (robot time) until both tips are within ``tolerance_m`` of ``tips`` (2, 3)."""
+    names = list(hand.joint_names)
+    for _ in range(int(timeout_s / period_s)):
+        positions, _ = robot.joints()
+        now = standing.joints_to_tips(hand, phase, np.array([positions[n] for n in names]))
+        if np.abs(now - tips).max() < tolerance_m:
+            return
+        robot.wait(period_s)
+    raise ValueError(f'the finger units did not reach their start within {timeout_s:.0f} s')
+
+
+def probe_back_face(robot: Robot, hand: FingerUnitsModel, point_xz: np.ndarray,
+                    front_y: float, effort_n: float, period_s: float = 0.02) -> float:
+    """World y of a standing object's back face: the finger unit on the left comes from
+    behind (its farthest reach in y) at ``point_xz`` (inside the silhouette) and advances
+    along -y, guarded, at most to ``front_y``. Raises ValueError when it touches nothing.
+    Both tips end back at their homes."""
+    probe = Phase('probe', {'f1_side': 'left', 'waypoints': []})
+    homes = np.array(hand.homes)
+    left = int(np.argmin(homes[:, 0]))
+    far_y = homes[left, 1] + hand.limits[2][1] - 0.001
+    start = homes[[left, 1 - left]].copy()
+    start[0] = [point_xz[0], far_y, point_xz[1]]
+    names = list(hand.joint_names)
+    robot.play(names, np.array([standing.tips_to_joints(hand, probe, start)]), np.array([1.5]),
+               None)
+    robot.wait(1.5)
+    _settle(robot, hand, probe, start)
+    found = _guarded(robot, hand, probe, start, np.array([[0.0, -1.0, 0.0], [0.0, 0.0, 0.0]]),
+                     (True, False), far_y - front_y, (effort_n, effort_n))[0]
+    robot.play(names, np.array([standing.tips_to_joints(hand, probe, start),
+                                np.zeros(len(names))]), np.array([0.5, 1.5]), None)
+    robot.wait(1.5 + 0.2)
+    if found is None:
+        raise ValueError(f'the probe from behind touched no back face before y = {front_y:.3f}')
+    return float(far_y - found - hand.tip_radius)
+
+
 def execute(robot: Robot, phases: list[Phase], proximal_joints: tuple[str, ...],
             settings: ExecutionSettings = ExecutionSettings(),
-            tip_drop: Callable[[dict[str, float]], float] | None = None
-            ) -> tuple[bool, str, str]:
+            tip_drop: Callable[[dict[str, float]], float] | None = None,
+            on_phase: Callable[[Phase], None] | None = None) -> tuple[bool, str, str]:
     """Run the phases; returns (success, phase reached, message).
 
     ``tip_drop(angles)`` gives the fingertips' mean drop below the palm (m) at proximal angles;
@@ -57,6 +194,8 @@ def execute(robot: Robot, phases: list[Phase], proximal_joints: tuple[str, ...],
     shift = 0.0  # how far the close phase moved the palm from its planned height
     joints: dict[str, float] = {}
     for phase in phases:
+        if on_phase is not None:
+            on_phase(phase)
         target = tuple(phase.targets['palm'])
         if phase.name == 'close':
             weights = phase.conditions.get('force_weights', {})

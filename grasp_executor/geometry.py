@@ -40,3 +40,32 @@ def directions_to_plane(pixels: np.ndarray, directions: np.ndarray, k: np.ndarra
                           rotation, plane_z)
     delta = (end - start)[:, :2]
     return delta / np.linalg.norm(delta, axis=1, keepdims=True)
+
+
+def silhouette_to_plane(pixels: np.ndarray, k: np.ndarray, position: np.ndarray,
+                        rotation: np.ndarray, lowest_px: int = 5) -> tuple[np.ndarray, float]:
+    """A standing object's outline (N, 2) pixels to its vertical plane: world points (N, 3)
+    and the plane's depth.
+
+    The camera looks side-on (its optical axis horizontal, within 0.3 rad); the silhouette
+    is taken to lie in the vertical plane facing the camera through the object's front
+    bottom edge: where the rays through the ``lowest_px`` lowest outline pixels meet the
+    table (z = 0). Error model: the depth comes from grazing rays, so a pixel error e at
+    distance Z, camera height h, gives a depth error of about e Z^2 / (f h).
+    """
+    pixels = np.asarray(pixels, float).reshape(-1, 2)
+    rotation = np.asarray(rotation, float)
+    axis = rotation[:, 2]
+    horizontal = np.array([axis[0], axis[1], 0.0])
+    if np.linalg.norm(horizontal) < np.cos(0.3):
+        raise ValueError('the camera does not look side-on at the table')
+    normal = horizontal / np.linalg.norm(horizontal)
+    lowest = pixels[np.argsort(pixels[:, 1])[-lowest_px:]]
+    base = pixels_to_plane(lowest, k, position, rotation, 0.0)
+    depth = float(np.median((base - position) @ normal))
+    rays = np.linalg.solve(np.asarray(k, float), np.column_stack(
+        [pixels, np.ones(len(pixels))]).T).T @ rotation.T
+    along = rays @ normal
+    if np.any(along <= 1e-9):
+        raise ValueError('a pixel ray does not meet the silhouette plane')
+    return position + rays * (depth / along)[:, None], depth

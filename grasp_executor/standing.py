@@ -11,7 +11,9 @@ behind the object, where it may move round the object without touching it.
 Paper B's edges: s1 = ab (the flank on the pivot's side), s2 = ac (the pushed flank), s3 =
 bc (the base). ``capture``, after :func:`grasp_executor.capture.check_capture`:
 
-1. ``approach``: F2 beside the pivot b on s1, F1 on s2 just below the top corner a;
+1. ``approach``: F2 beside the pivot b on s1, F1 on s2 just below the top corner a, each
+   ending with a guarded move onto its face (``touch``): where the tips touch corrects the
+   later waypoints for the error of the observed outline;
 2. ``tip``: F1 pushes along an arc about b (30 deg/s, the last 5 deg at 10 deg/s) while F2,
    a position stop, follows the rotating s1 just above the table, up to ``gamma = epsilon``;
 3. ``reposition``: F2 (no longer needed: the table holds b without slipping as
@@ -52,9 +54,11 @@ PUSH_MARGIN = 3.0  # F1's effort limit over the push paper B's moment balance ne
 MIN_PUSH_WEIGHTS = 0.5  # least effort limit of F1, in object weights
 MAX_PUSH_N = 8.0
 STOP_MARGIN = 2.0  # F2's effort limit while a stop, in F1's effort limits
-STOP_GAP_M = 0.0006  # F2 follows s1 this far outside it: a stop, not a pusher
+STOP_GAP_M = 0.0  # F2 follows s1 this far outside it: a stop, not a pusher
 SQUEEZE_DEPTH_M = 0.02  # pinch targets this deep: the servos saturate at the squeeze force
-PUSH_DEPTH_M = 0.0005  # F1 is driven this far into s2, so it pushes along the normal
+TOUCH_GAP_M = 0.004  # the approach stops this far from the faces, then touches them
+TOUCH_MAX_M = 0.015  # a guarded move that finds no face within this travel fails
+PUSH_DEPTH_M = 0.0001  # F1 is driven this far into s2, so it pushes along the normal
 HOLD_EFFORT_N = 15.0
 PRESS_DEPTH_M = 0.001  # final presses aim this far into the faces, with a small effort:
 PRESS_WEIGHTS = 1.5  # F1's press onto s3, in object weights (a hard press pops the object)
@@ -98,6 +102,17 @@ class _Path:
     def last(self, finger: int) -> tuple[float, float, str]:
         tip = self.points[-1][1 + finger]
         return float(tip[0]), float(tip[2]), 'in' if tip[1] == self.y['in'] else 'out'
+
+    def touch(self, f1: np.ndarray, f1_planned: float, f2: np.ndarray, f2_planned: float,
+              effort: float) -> None:
+        """Make the last phase end with guarded moves: each tip advances along its direction
+        (x, z) until it touches; the planned travels are where the plan expects the touch.
+        The executor shifts the later waypoints by the difference."""
+        scale = np.array([-1.0 if self.flip else 1.0, 1.0, 1.0])
+        self.phases[-1].targets['touch'] = {
+            'directions': [np.array([d[0], 0.0, d[1]]) * scale for d in (f1, f2)],
+            'planned_m': (f1_planned, f2_planned), 'max_m': TOUCH_MAX_M,
+            'effort_n': (effort, effort)}
 
     def mark(self, name: str, effort: tuple[float, float], conditions: dict) -> None:
         """The moves since the last mark become phase ``name`` (times from its start)."""
@@ -171,11 +186,12 @@ def _capture_phases(tri: Triangle, mass, mu, radius, contact_y, retract_y, epsil
     push_effort = (push, STOP_MARGIN * push)  # the stop F2 outlasts F1's sideways push
     keep_effort = (float(np.clip(PUSH_MARGIN * pushes[-1], least, MAX_PUSH_N)),
                    STOP_MARGIN * push)
-    f1_start, f2_start = f1_contact + n_ac * 0.003, support(0.0, 0.002)
+    f1_start = f1_contact + n_ac * (TOUCH_GAP_M + PUSH_DEPTH_M)
+    f2_start = support(0.0, STOP_GAP_M + TOUCH_GAP_M)
     path.go(1.0, (*f1_start, 'out'), (*f2_start, 'out'))
     path.go(0.8, (*f1_start, 'in'), (*f2_start, 'in'))
-    path.go(0.5, (*f1_contact, 'in'), (*support(0.0), 'in'))
     path.mark('approach', push_effort, {})
+    path.touch(-n_ac, TOUCH_GAP_M, -n_ab, TOUCH_GAP_M + STOP_GAP_M, least)
     for angle, duration in _arc(0.0, stop):
         path.go(duration, (*rotate_about(f1_contact, b, angle), 'in'), (*support(angle), 'in'))
     path.stay(0.5)
@@ -269,22 +285,43 @@ def pinch_phases(tri: Triangle, mass, mu, radius, contact_y, retract_y, max_effo
     return path.phases
 
 
-def joint_trajectory(model: FingerUnitsModel, phase: Phase
-                     ) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
-    """A phase as finger-unit joint names, positions (P, 6) in m, times (P,) in s and effort
-    limits (P, 6) in N. F1 is the unit on the phase's ``f1_side`` (by home x). Raises
-    ValueError when a waypoint is out of the units' reach."""
-    names = list(model.joint_names)
+def finger_of_unit(model: FingerUnitsModel, phase: Phase) -> list[int]:
+    """The finger (0 = F1, 1 = F2) each unit plays: F1 is the unit on the phase's
+    ``f1_side`` (by home x)."""
     homes = np.array(model.homes)
     f1_unit = int(np.argmax(homes[:, 0]) if phase.targets['f1_side'] == 'right'
                   else np.argmin(homes[:, 0]))
-    order = [0, 1] if f1_unit == 0 else [1, 0]  # finger of each unit
-    times, positions = [], []
-    for t, *tips in phase.targets['waypoints']:
-        offsets = np.asarray(tips, float)[order] - homes  # (2, 3) world x, y, z by unit
-        positions.append(offsets[:, [0, 2, 1]].ravel())  # joint order x, z, y
-        times.append(t)
-    positions = np.array(positions)
+    return [0, 1] if f1_unit == 0 else [1, 0]
+
+
+def tips_to_joints(model: FingerUnitsModel, phase: Phase, tips: np.ndarray) -> np.ndarray:
+    """Fingertip centres (2, 3) of F1, F2 (world) to the six joint positions (m)."""
+    offsets = np.asarray(tips, float)[finger_of_unit(model, phase)] - np.array(model.homes)
+    return offsets[:, [0, 2, 1]].ravel()  # joint order x, z, y per unit
+
+
+def joints_to_tips(model: FingerUnitsModel, phase: Phase, joints: np.ndarray) -> np.ndarray:
+    """The six joint positions (m) to the fingertip centres (2, 3) of F1, F2 (world)."""
+    tips = np.asarray(joints, float).reshape(2, 3)[:, [0, 2, 1]] + np.array(model.homes)
+    return tips[finger_of_unit(model, phase)]
+
+
+def shifted(phase: Phase, offsets: np.ndarray) -> Phase:
+    """The phase with each finger's waypoints moved by its offset (2, 3) (m, world)."""
+    waypoints = [(t, f1 + offsets[0], f2 + offsets[1])
+                 for t, f1, f2 in phase.targets['waypoints']]
+    return Phase(phase.name, {**phase.targets, 'waypoints': waypoints}, phase.conditions)
+
+
+def joint_trajectory(model: FingerUnitsModel, phase: Phase
+                     ) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
+    """A phase as finger-unit joint names, positions (P, 6) in m, times (P,) in s and effort
+    limits (P, 6) in N. Raises ValueError when a waypoint is out of the units' reach."""
+    names = list(model.joint_names)
+    order = finger_of_unit(model, phase)
+    times = [t for t, *_ in phase.targets['waypoints']]
+    positions = np.array([tips_to_joints(model, phase, np.array(tips))
+                          for _, *tips in phase.targets['waypoints']])
     low, high = np.array(model.limits * 2).T
     outside = (positions < low - 1e-9) | (positions > high + 1e-9)
     if outside.any():

@@ -25,7 +25,7 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, Image
@@ -208,11 +208,13 @@ def print_usage() -> None:
     print(USAGE + '\n'.join(lines))
 
 
-def run_node(factory, argv: list[str], name: str, usage, refused=()) -> None:
+def run_node(factory, argv: list[str], name: str, usage, refused=(), threads: int = 1) -> None:
     """The Jazzy ``main()`` shape shared by the package's nodes.
 
     ``--help`` prints ``usage()`` without starting ROS; exceptions in ``refused`` raised while
     building the node (bad parameters) end the process with their message and status 2.
+    ``threads`` > 1 spins a multi-threaded executor (for nodes whose service callbacks wait
+    on subscriptions).
     """
     if {'-h', '--help'} & set(rclpy.utilities.remove_ros_args(argv)[1:]):
         usage()
@@ -221,7 +223,12 @@ def run_node(factory, argv: list[str], name: str, usage, refused=()) -> None:
     node = None
     try:
         node = factory()
-        rclpy.spin(node)
+        if threads > 1:
+            executor = MultiThreadedExecutor(num_threads=threads)
+            executor.add_node(node)
+            executor.spin()
+        else:
+            rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except refused as error:

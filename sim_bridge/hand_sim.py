@@ -54,21 +54,6 @@ class ServoedHand:
     def joint_states(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
         raise NotImplementedError
 
-    def follow(self, names: list[str], positions: np.ndarray, times: np.ndarray,
-               efforts: np.ndarray | None = None, step_s: float = 0.02) -> None:
-        """Play a joint trajectory (SPEC 4 semantics, :mod:`sim_bridge.trajectories`) from the
-        current joint positions to its end, stepping the world."""
-        current = dict(zip(*self.joint_states()[:2], strict=True))
-        trajectory = Trajectory(tuple(names), np.asarray(positions, float),
-                                np.asarray(times, float), self.world.time_s,
-                                np.array([current[name] for name in names]), efforts)
-        self.set_effort_limits({name: self.max_efforts[name] for name in names})
-        end = self.world.time_s + float(times[-1])
-        while self.world.time_s < end - 1e-9:
-            self.set_targets(trajectory.at(self.world.time_s))
-            self.set_effort_limits(trajectory.efforts_at(self.world.time_s))
-            self.step(step_s)
-
     def step(self, seconds: float) -> None:
         """Advance the world, re-applying the motor commands every physics step."""
         for _ in range(int(round(seconds / self.world.time_step))):
@@ -146,3 +131,43 @@ class SimHand(ServoedHand):
                                                   physicsClientId=self.world.client)
         return (names, np.array([s[0] for s in states]), np.array([s[1] for s in states]),
                 np.array([s[3] for s in states]))
+
+
+class InProcessRobot:
+    """The planner's robot interface (:class:`grasp_executor.executor.Robot`) on a simulated
+    hand in this process: trajectories as the bridge node plays them, time by stepping the
+    world."""
+
+    def __init__(self, hand: ServoedHand) -> None:
+        self.hand = hand
+        self.trajectory: Trajectory | None = None
+
+    def move(self, palm, joints: dict[str, float]) -> None:
+        """Palm (x, y, z, yaw; facing down) and joint targets, at once."""
+        bullet = self.hand.world.bullet
+        x, y, z, yaw = palm
+        self.hand.set_palm_target([x, y, z], bullet.getQuaternionFromEuler([np.pi, 0.0, yaw]))
+        self.trajectory = None
+        self.hand.set_targets(dict(joints))
+
+    def play(self, names, positions, times, efforts) -> None:
+        current = dict(zip(*self.hand.joint_states()[:2], strict=True))
+        self.trajectory = Trajectory(
+            tuple(names), np.asarray(positions, float), np.asarray(times, float),
+            self.hand.world.time_s, np.array([current[name] for name in names]),
+            None if efforts is None else np.asarray(efforts, float))
+        self.hand.set_effort_limits({name: self.hand.max_efforts[name] for name in names})
+
+    def joints(self) -> tuple[dict[str, float], dict[str, float]]:
+        names, positions, _, efforts = self.hand.joint_states()
+        return (dict(zip(names, positions, strict=True)),
+                dict(zip(names, efforts, strict=True)))
+
+    def wait(self, seconds: float, step_s: float = 0.02) -> None:
+        world = self.hand.world
+        end = world.time_s + seconds
+        while world.time_s < end - 1e-9:
+            if self.trajectory is not None:
+                self.hand.set_targets(self.trajectory.at(world.time_s))
+                self.hand.set_effort_limits(self.trajectory.efforts_at(world.time_s))
+            self.hand.step(step_s)

@@ -1,7 +1,8 @@
 """The ``sim_bridge`` node: the PyBullet world behind a ROS graph (SPEC 4).
 
 The table, one object from a spec (parameter ``object``: a built-in name or a
-spec file), the ``overhead`` or ``side`` camera, a hand (``hand``: ``barrett``, the overhead
+spec file), the ``overhead`` or ``side`` camera (the side scene adds a table-coloured
+backdrop), a hand (``hand``: ``barrett``, the overhead
 scene's default, ``finger_units``, the side scene's default, or ``none``) and ``~/reset``.
 Publishes ``camera/image_raw`` (rgb8) and ``camera/camera_info`` at ``camera_rate_hz`` of
 simulated time, ``camera_pose`` (transient local, the optical frame in ``world``),
@@ -139,6 +140,8 @@ class SimBridgeNode(Node):
         jitter = (rng.uniform(-reach, reach), rng.uniform(-reach, reach), rng.uniform(-turn, turn))
         self.world.reset()
         self.body = self.world.add_object(spec, jitter=jitter)
+        if scene == 'side':
+            self.world.add_backdrop()
         self.trajectory = None
         if hand == 'barrett':
             self.hand = hand_sim.SimHand(self.world, model, HAND_HOME,

@@ -23,6 +23,10 @@ from sim_bridge.objects import ObjectSpec, UrdfSpec
 TIME_STEP_S = 1.0 / 240.0
 SOLVER_ITERATIONS = 50
 SPINNING_FRICTION = 0.003
+TABLE_RGBA = (0.35, 0.3, 0.25, 1.0)
+# The renderer's light falls on a vertical wall less than on the table: this colour renders
+# the backdrop like the table seen from the side camera (measured in a side render).
+BACKDROP_RGBA = (0.56, 0.48, 0.4, 1.0)
 
 
 @dataclass(frozen=True)
@@ -112,12 +116,25 @@ class SimWorld:
         plane = bullet.createCollisionShape(bullet.GEOM_PLANE, physicsClientId=client)
         visual = bullet.createVisualShape(bullet.GEOM_BOX, halfExtents=[2.0, 2.0, 0.005],
                                           visualFramePosition=[0.0, 0.0, -0.005],
-                                          rgbaColor=[0.35, 0.3, 0.25, 1.0],
+                                          rgbaColor=list(TABLE_RGBA),
                                           physicsClientId=client)
         self.table = bullet.createMultiBody(0.0, plane, visual, physicsClientId=client)
         bullet.changeDynamics(self.table, -1, lateralFriction=1.0,
                               spinningFriction=SPINNING_FRICTION, physicsClientId=client)
         self.time_s = 0.0
+
+    def add_backdrop(self, y_m: float = 0.45) -> int:
+        """A static wall across the view of :func:`side_camera` at world ``y = y_m`` (behind
+        the objects and the finger units), rendering like the table: the side camera then
+        sees objects against the table's colour everywhere, as a backdrop gives it."""
+        bullet, client = self.bullet, self.client
+        half = [2.0, 0.005, 1.0]
+        shape = bullet.createCollisionShape(bullet.GEOM_BOX, halfExtents=half,
+                                            physicsClientId=client)
+        visual = bullet.createVisualShape(bullet.GEOM_BOX, halfExtents=half,
+                                          rgbaColor=list(BACKDROP_RGBA), physicsClientId=client)
+        return bullet.createMultiBody(0.0, shape, visual, basePosition=[0.0, y_m, half[2]],
+                                      physicsClientId=client)
 
     def close(self) -> None:
         self.bullet.disconnect(self.client)

@@ -84,13 +84,16 @@ def test_capture_plan_checks_paper_b_conditions():
 
 def test_tip_phase_follows_an_arc_about_the_pivot():
     _, phases = plan(SCALENE, 0.3)
-    f1 = np.array([point[1] for point in phases[1].targets['waypoints']])[:, [0, 2]]
+    # after the restated start (where the approach's guarded move began)
+    f1 = np.array([point[1] for point in phases[1].targets['waypoints'][1:]])[:, [0, 2]]
     radii = np.linalg.norm(f1 - SCALENE.left, axis=1)
     np.testing.assert_allclose(radii, radii[0], atol=1e-9)
+    # the arc starts at F1's contact: 12 mm below a on s2, the tip centre a tip radius (less
+    # the push depth) outside s2, whose outward normal is (0.7894, 0.6140)
     flank = (SCALENE.right - SCALENE.a) / np.linalg.norm(SCALENE.right - SCALENE.a)
-    offset = f1[0] - SCALENE.a
-    depth = abs(offset[0] * flank[1] - offset[1] * flank[0])  # from the line of s2
-    assert depth == pytest.approx(UNITS.tip_radius - standing.PUSH_DEPTH_M)
+    contact = SCALENE.a + 0.012 * flank + (UNITS.tip_radius - standing.PUSH_DEPTH_M) * np.array(
+        [0.7894, 0.6140])
+    assert radii[0] == pytest.approx(np.linalg.norm(contact - SCALENE.left), abs=1e-4)
 
 
 def test_direct_pinch_force_matches_the_probe():
@@ -106,7 +109,7 @@ def test_the_pivot_follows_the_centre_of_gravity():
     assert not mirrored.pivot_is_left
     tip = plan(mirrored, 0.3)[1][1]
     assert tip.targets['f1_side'] == 'left'  # F1 pushes from the left, tipping about right
-    f1 = np.array([point[1] for point in tip.targets['waypoints']])[:, [0, 2]]
+    f1 = np.array([point[1] for point in tip.targets['waypoints'][1:]])[:, [0, 2]]
     radii = np.linalg.norm(f1 - mirrored.right, axis=1)
     np.testing.assert_allclose(radii, radii[0], atol=1e-9)
 

@@ -6,8 +6,8 @@ import pytest
 
 pytest.importorskip('pybullet')
 
-from grasp_executor import capture, cli, standing  # noqa: E402
-from sim_bridge import finger_units, hands, world  # noqa: E402
+from grasp_executor import capture, cli, executor, standing  # noqa: E402
+from sim_bridge import finger_units, hand_sim, hands, world  # noqa: E402
 from sim_bridge.objects import spec_from_document  # noqa: E402
 
 UNITS = finger_units.load_finger_units(hands.default_hand_config('finger_units'))
@@ -38,9 +38,9 @@ def run(spec, strategy=None) -> tuple[str, float]:
             chosen, phases = standing.plan_standing(triangle, spec.mass_kg, spec.friction,
                                                     UNITS.tip_radius, 0.0, retract,
                                                     UNITS.max_effort)
-        for phase in phases:
-            names, positions, times, efforts = standing.joint_trajectory(UNITS, phase)
-            units.follow(names, positions, times, efforts)
+        ok, phase, message = executor.execute_waypoints(hand_sim.InProcessRobot(units), UNITS,
+                                                        phases)
+        assert ok, f'{phase}: {message}'
         return chosen, sim.bullet.getAABB(body, physicsClientId=sim.client)[0][2]
     finally:
         sim.close()

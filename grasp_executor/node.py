@@ -1,0 +1,441 @@
+"""The ``planner`` node: grasp candidates in, a capture executed on the robot (SPEC 4).
+
+Subscribes ``grasp_candidates`` (the detector's JSON document), ``camera_info`` (K: the
+document holds pixels), ``camera_pose`` (the optical frame in ``world``; parameter
+``camera_pose`` is the fallback for a static calibration), ``joint_states`` and
+``palm/pose``. Service ``~/execute`` (``std_srvs/Trigger``) plans on the newest candidates
+and runs the capture phase by phase; publishes ``hand/joint_trajectory``, ``palm/target``
+(world frame) and ``capture/status`` (``DiagnosticStatus``: phase, strategy and the checked
+conditions as key-values) at each phase transition.
+
+Which capture follows from the camera's pose: looking down, the object lies on the table
+and the Barrett hand grasps it directly (SPEC 3.3); looking side-on along world y, the object
+stands and the two finger units pinch it directly or capture it (paper B, SPEC 3.4), from
+its silhouette's top angle and ``friction_coefficient``. Time is the robot's: phases wait
+on ``joint_states`` stamps (simulated time in the sim), and a phase that takes longer than
+its plan plus ``phase_timeout_s`` of wall time, or a robot whose ``joint_states`` stop,
+fails. On failure the hand opens and lifts clear, and ``~/execute`` answers with the phase
+and the reason. A second ``~/execute`` while one runs is refused.
+"""
+from __future__ import annotations
+
+import json
+import math
+import sys
+import threading
+import time
+
+import numpy as np
+from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from scipy.spatial.transform import Rotation
+from sensor_msgs.msg import CameraInfo, JointState
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from grasp_executor import capture, direct, executor, geometry, standing
+from grasp_executor.capture import Phase
+from grasp_vision.node import run_node
+from sim_bridge import finger_units, hands
+
+WORLD_FRAME = 'world'
+SCHEMA = 'grasp_vision/candidates/1'
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+STALL_S = 3.0  # wall seconds without a new joint_states: the robot stopped answering
+PROBE_SLACK_M = 0.03  # the back-face probe may go this far in front of the seen front face
+PROBE_BUDGET_S = 30.0  # robot seconds a phase without waypoints (the probe) may take
+
+
+class CaptureError(Exception):
+    """A capture cannot go on; the message says why."""
+
+
+def _range(description: str, low: float, high: float) -> ParameterDescriptor:
+    return ParameterDescriptor(description=description, floating_point_range=[
+        FloatingPointRange(from_value=low, to_value=high, step=0.0)])
+
+
+def _seconds(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+class RosRobot:
+    """The :class:`grasp_executor.executor.Robot` of the planner: commands go out on topics,
+    time and joint states come from ``joint_states``."""
+
+    def __init__(self, node: PlannerNode, timeout_s: float) -> None:
+        self.node, self.timeout_s = node, timeout_s
+        self.phase_started = time.monotonic()
+        self.phase_budget = timeout_s
+
+    def start_phase(self, duration_s: float) -> None:
+        self.phase_started = time.monotonic()
+        self.phase_budget = duration_s + self.timeout_s
+
+    def move(self, palm, joints) -> None:
+        x, y, z, yaw = palm
+        target = PoseStamped()
+        target.header.frame_id = WORLD_FRAME
+        target.header.stamp = self.node.get_clock().now().to_msg()
+        target.pose.position.x, target.pose.position.y, target.pose.position.z = (
+            float(x), float(y), float(z))
+        qx, qy, qz, qw = Rotation.from_euler('xyz', [math.pi, 0.0, yaw]).as_quat()
+        target.pose.orientation.x, target.pose.orientation.y = float(qx), float(qy)
+        target.pose.orientation.z, target.pose.orientation.w = float(qz), float(qw)
+        self.node.palm_pub.publish(target)
+        names = list(joints)
+        self.play(names, np.array([[joints[n] for n in names]]), np.array([0.0]), None)
+
+    def play(self, names, positions, times, efforts) -> None:
+        message = JointTrajectory(joint_names=list(names))
+        for k, t in enumerate(times):
+            whole = int(t)
+            point = JointTrajectoryPoint(
+                positions=[float(v) for v in positions[k]],
+                time_from_start=Duration(sec=whole, nanosec=int(round((t - whole) * 1e9))))
+            if efforts is not None:
+                point.effort = [float(v) for v in efforts[k]]
+            message.points.append(point)
+        self.node.trajectory_pub.publish(message)
+
+    def joints(self):
+        state = self.node.joint_state
+        efforts = list(state.effort) if len(state.effort) == len(state.name) else [0.0] * len(
+            state.name)
+        return (dict(zip(state.name, state.position, strict=True)),
+                dict(zip(state.name, efforts, strict=True)))
+
+    def wait(self, seconds: float) -> None:
+        target = self.node.robot_time() + seconds
+        last_seen = self.node.robot_time()
+        last_change = time.monotonic()
+        while True:
+            now = self.node.robot_time()
+            if now >= target - 1e-6:
+                return
+            if now != last_seen:
+                last_seen, last_change = now, time.monotonic()
+            if time.monotonic() - last_change > STALL_S:
+                raise CaptureError(f'joint_states stopped for {STALL_S:.0f} s')
+            if time.monotonic() - self.phase_started > self.phase_budget:
+                raise CaptureError(f'phase exceeded its {self.phase_budget:.1f} s budget')
+            if self.node.context_shutdown():
+                raise CaptureError('the node is shutting down')
+            time.sleep(0.002)
+
+
+class PlannerNode(Node):
+    """Thin ROS wrapper around the planning cores (:mod:`grasp_executor.direct`,
+    :mod:`grasp_executor.standing`) and the phase executor."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('planner', **kwargs)
+        self._declare_parameters()
+        self.barrett = hands.load_barrett(
+            self.get_parameter('barrett_config').value or hands.default_hand_config('barrett'))
+        self.units = finger_units.load_finger_units(
+            self.get_parameter('finger_units_config').value
+            or hands.default_hand_config('finger_units'))
+        self.document = None
+        self.document_stamp = -math.inf
+        self.camera_k = None
+        self.camera_pose = self._pose_parameter()
+        self.joint_state = JointState()
+        self.palm = None  # (x, y, z, yaw) from palm/pose
+        self.busy = threading.Lock()
+        self.reported: set[str] = set()
+        sensing = ReentrantCallbackGroup()
+        self.create_subscription(String, 'grasp_candidates', self._on_candidates, 2,
+                                 callback_group=sensing)
+        self.create_subscription(CameraInfo, 'camera_info', self._on_camera_info,
+                                 qos_profile_sensor_data, callback_group=sensing)
+        self.create_subscription(PoseStamped, 'camera_pose', self._on_camera_pose, LATCHED,
+                                 callback_group=sensing)
+        self.create_subscription(JointState, 'joint_states', self._on_joint_state, 10,
+                                 callback_group=sensing)
+        self.trajectory_pub = self.create_publisher(JointTrajectory, 'hand/joint_trajectory', 10)
+        self.palm_pub = self.create_publisher(PoseStamped, 'palm/target', 10)
+        self.status_pub = self.create_publisher(DiagnosticStatus, 'capture/status', 10)
+        self.create_subscription(PoseStamped, 'palm/pose', self._on_palm_pose, 10,
+                                 callback_group=sensing)
+        self.create_service(Trigger, '~/execute', self._on_execute,
+                            callback_group=ReentrantCallbackGroup())
+
+    def _declare_parameters(self) -> None:
+        self.declare_parameter('friction_coefficient', 0.4, _range(
+            'Assumed finger-object friction coefficient: the friction cones of the Barrett '
+            'closing directions, and direct pinch (psi <= 2 atan mu) vs capture.', 0.01, 2.0))
+        self.declare_parameter('squeeze_rad', 0.12, _range(
+            'Barrett: how far each finger is driven past the angle where it stopped on the '
+            'object (rad); with the joint effort limit this sets the grasp force.', 0.0, 0.5))
+        self.declare_parameter('object_mass_kg', 0.1, _range(
+            "Assumed object mass (kg): sizes the finger units' push and squeeze forces.",
+            0.001, 5.0))
+        self.declare_parameter('approach_height_m', 0.3, _range(
+            'Barrett: palm height above the table for the approach (m).', 0.1, 1.0))
+        self.declare_parameter('lift_height_m', 0.10, _range(
+            'Barrett: how far the palm lifts the object (m).', 0.0, 0.5))
+        self.declare_parameter('object_top_height_m', 0.02, _range(
+            "Height above the table of the plane in which a lying object's contours are seen "
+            '(its top face, m).', 0.0, 0.2))
+        self.declare_parameter('standing_depth_m', 0.04, _range(
+            "Assumed depth of a standing object along the side camera's axis (m): the "
+            'fingertips work in its middle plane and retract behind it.', 0.005, 0.1))
+        self.declare_parameter('phase_timeout_s', 10.0, _range(
+            'Wall time a phase may take beyond its planned duration before it fails (s).',
+            0.5, 600.0))
+        self.declare_parameter('candidates_max_age_s', 1.0, _range(
+            'Newest grasp candidates older than this (robot time, s) are stale.', 0.0, 60.0))
+        self.declare_parameter('barrett_config', '', ParameterDescriptor(
+            description='Barrett hand YAML (joint names, dimensions); empty: the package '
+            'config/barrett_bh8_282.yaml.', read_only=True))
+        self.declare_parameter('finger_units_config', '', ParameterDescriptor(
+            description='Two-finger-unit hand YAML; empty: the package '
+            'config/finger_units.yaml.', read_only=True))
+        self.declare_parameter('camera_pose', [0.0], ParameterDescriptor(
+            description='Fallback camera pose [x, y, z, qx, qy, qz, qw] of the optical frame '
+            'in world, used until camera_pose arrives; [0.0]: none.'))
+
+    def _pose_parameter(self):
+        values = list(self.get_parameter('camera_pose').value)
+        if len(values) != 7:
+            return None
+        if not np.isfinite(values).all() or abs(np.linalg.norm(values[3:]) - 1.0) > 1e-3:
+            raise ValueError('camera_pose must be [x, y, z, qx, qy, qz, qw] with a unit '
+                             'quaternion')
+        return np.array(values[:3]), Rotation.from_quat(values[3:]).as_matrix()
+
+    # --- subscriptions -------------------------------------------------------------------
+
+    def _report(self, key: str, message: str) -> None:
+        if key not in self.reported:
+            self.reported.add(key)
+            self.get_logger().warning(f'{message} (further ones not logged)')
+
+    def _on_candidates(self, message: String) -> None:
+        try:
+            document = json.loads(message.data)
+        except json.JSONDecodeError as error:
+            self._report('json', f'grasp_candidates ignored: not JSON ({error})')
+            return
+        if not isinstance(document, dict) or document.get('schema') != SCHEMA:
+            self._report('schema', f'grasp_candidates ignored: schema is not {SCHEMA!r}')
+            return
+        self.document = document
+        self.document_stamp = self.robot_time()
+
+    def _on_camera_info(self, message: CameraInfo) -> None:
+        k = np.array(message.k, float).reshape(3, 3)
+        if not np.isfinite(k).all() or k[0, 0] <= 0 or k[1, 1] <= 0:
+            self._report('camera_info', 'camera_info ignored: K has NaN or fx, fy <= 0')
+            return
+        self.camera_k = k
+
+    def _on_camera_pose(self, message: PoseStamped) -> None:
+        p, q = message.pose.position, message.pose.orientation
+        values = [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
+        if message.header.frame_id not in ('', WORLD_FRAME) or not np.isfinite(values).all() \
+                or abs(np.linalg.norm(values[3:]) - 1.0) > 1e-3:
+            self._report('camera_pose', 'camera_pose ignored: not a unit pose in world')
+            return
+        self.camera_pose = np.array(values[:3]), Rotation.from_quat(values[3:]).as_matrix()
+
+    def _on_joint_state(self, message: JointState) -> None:
+        if len(message.position) == len(message.name):
+            self.joint_state = message
+
+    def _on_palm_pose(self, message: PoseStamped) -> None:
+        p, q = message.pose.position, message.pose.orientation
+        values = [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
+        if np.isfinite(values).all() and abs(np.linalg.norm(values[3:]) - 1.0) < 1e-3:
+            yaw = Rotation.from_quat(values[3:]).as_euler('xyz')[2]
+            self.palm = (p.x, p.y, p.z, float(yaw))
+
+    def robot_time(self) -> float:
+        """Seconds on the robot's clock: the newest joint_states stamp."""
+        return _seconds(self.joint_state.header.stamp)
+
+    def context_shutdown(self) -> bool:
+        return not self.context.ok()
+
+    # --- execution -----------------------------------------------------------------------
+
+    def _status(self, level: bytes, strategy: str, phase: str, message: str,
+                conditions: dict | None = None) -> None:
+        values = [KeyValue(key='strategy', value=strategy), KeyValue(key='phase', value=phase)]
+        values += [KeyValue(key=str(key), value=_text(value))
+                   for key, value in (conditions or {}).items()]
+        self.status_pub.publish(DiagnosticStatus(level=level, name='planner: capture',
+                                                 message=message, hardware_id='grasp_executor',
+                                                 values=values))
+
+    def _on_execute(self, request, response):
+        if not self.busy.acquire(blocking=False):
+            response.success, response.message = False, 'refused: a capture is running'
+            return response
+        try:
+            response.success, response.message = self._execute()
+        finally:
+            self.busy.release()
+        return response
+
+    def _execute(self) -> tuple[bool, str]:
+        try:
+            hand, strategy, run = self._plan()
+        except CaptureError as error:
+            self._status(DiagnosticStatus.ERROR, 'none', 'plan', str(error))
+            return False, f'plan: {error}'
+        robot = RosRobot(self, self.get_parameter('phase_timeout_s').value)
+        current = {'phase': 'plan', 'count': 0}
+
+        def on_phase(phase):
+            current['phase'] = phase.name
+            current['count'] += 1
+            waypoints = phase.targets.get('waypoints')
+            robot.start_phase(waypoints[-1][0] if waypoints else PROBE_BUDGET_S)
+            self._status(DiagnosticStatus.OK, strategy, phase.name, 'running', phase.conditions)
+
+        try:
+            ok, phase, message = run(robot, on_phase)
+        except (CaptureError, ValueError) as error:
+            ok, phase, message = False, current['phase'], str(error)
+        if ok:
+            self._status(DiagnosticStatus.OK, strategy, phase, 'done')
+            return True, f"{strategy}: done ({current['count']} phases)"
+        self._status(DiagnosticStatus.ERROR, strategy, phase, message)
+        self._retreat(robot, hand)
+        return False, f'{strategy} failed in {phase}: {message}'
+
+    def _plan(self):
+        """(hand, strategy, run(robot, on_phase)) for the newest candidates."""
+        if self.document is None:
+            raise CaptureError('no grasp candidates received yet')
+        age = self.robot_time() - self.document_stamp
+        if age > self.get_parameter('candidates_max_age_s').value:
+            raise CaptureError(f'the newest grasp candidates are {age:.1f} s old')
+        if self.camera_k is None:
+            raise CaptureError('no valid camera_info received yet')
+        if self.camera_pose is None:
+            raise CaptureError('no camera_pose received and no camera_pose parameter')
+        position, rotation = self.camera_pose
+        look_down = -rotation[2, 2]  # optical axis (z) against world up
+        mu = self.get_parameter('friction_coefficient').value
+        if look_down > math.cos(0.5):
+            return self._plan_lying(position, rotation, mu)
+        if abs(look_down) < math.sin(0.3):
+            return self._plan_standing(position, rotation, mu)
+        raise CaptureError('the camera looks neither down at the table nor side-on')
+
+    def _require_joints(self, names) -> None:
+        missing = sorted(set(names) - set(self.joint_state.name))
+        if missing:
+            raise CaptureError(f"joint_states lack the hand's joints {missing}")
+
+    def _plan_lying(self, position, rotation, mu):
+        model = self.barrett
+        self._require_joints(model.spread_joints + model.proximal_joints)
+        plan = direct.plan_direct(self.document, self.camera_k, position, rotation, model, mu,
+                                  self.get_parameter('object_top_height_m').value,
+                                  self.get_parameter('approach_height_m').value,
+                                  self.get_parameter('lift_height_m').value)
+        if plan is None:
+            count = len(self.document.get('grasps', []))
+            raise CaptureError(f'none of the {count} grasp candidates is reachable by the '
+                                'Barrett hand')
+        settings = executor.ExecutionSettings(squeeze_rad=self.get_parameter('squeeze_rad').value)
+
+        def run(robot, on_phase):
+            return executor.execute(robot, plan.phases, model.proximal_joints, settings,
+                                    lambda angles: direct.mean_tip_drop(model, angles), on_phase)
+
+        return 'barrett', 'direct', run
+
+    def _plan_standing(self, position, rotation, mu):
+        units = self.units
+        self._require_joints(units.joint_names)
+        if abs(rotation[1, 2]) < math.cos(0.1):
+            raise CaptureError("the side camera must look along world y, the finger units' "
+                                'approach axis')
+        objects = self.document.get('objects', [])
+        if not objects:
+            raise CaptureError('no object in the grasp candidates')
+        target = max(objects, key=lambda o: o.get('area_px', 0.0))
+        outer = next((c['points_px'] for c in target.get('contours', [])
+                      if c.get('kind') == 'outer'), None)
+        try:
+            points, depth = geometry.silhouette_to_plane(np.asarray(outer, float),
+                                                         self.camera_k, position, rotation)
+            triangle = capture.triangle_of_silhouette(points[:, [0, 2]])
+        except (ValueError, TypeError) as error:
+            raise CaptureError(f'standing object: {error}') from error
+        front_y = float(points[:, 1].mean())
+        depth_m = self.get_parameter('standing_depth_m').value
+        mass = self.get_parameter('object_mass_kg').value
+        strategy = capture.choose_strategy(triangle.top_angle, mu)
+
+        def run(robot, on_phase):
+            on_phase(Phase('probe', {}, {'front_y_m': front_y}))
+            back = executor.probe_back_face(robot, units, triangle.g, front_y - PROBE_SLACK_M,
+                                            max(0.5 * mu * mass * capture.GRAVITY, 0.05))
+            _, phases = standing.plan_standing(
+                triangle, mass, mu, units.tip_radius, back - 0.5 * depth_m,
+                back + units.tip_radius + standing.RETRACT_GAP_M, units.max_effort)
+            return executor.execute_waypoints(robot, units, phases, on_phase=on_phase)
+
+        return 'finger_units', strategy, run
+
+    def _retreat(self, robot: RosRobot, hand: str) -> None:
+        """Open the hand and lift clear after a failure (best effort, logged)."""
+        robot.start_phase(5.0)
+        try:
+            if hand == 'barrett':
+                opened = {name: 0.0 for name in self.barrett.proximal_joints}
+                robot.play(list(opened), np.zeros((1, len(opened))), np.array([0.5]), None)
+                robot.wait(0.5)
+                if self.palm is not None:
+                    x, y, _, yaw = self.palm
+                    robot.move((x, y, self.get_parameter('approach_height_m').value, yaw),
+                               opened)
+                    robot.wait(1.0)
+            else:
+                names = list(self.units.joint_names)
+                positions, _ = robot.joints()
+                out = [positions.get(n, 0.0) for n in names]
+                for unit in self.units.joints:  # pull the tips back along y, then home
+                    out[names.index(unit[2])] = self.units.limits[2][1]
+                robot.play(names, np.array([out, [0.0] * len(names)]), np.array([0.8, 2.0]),
+                           None)
+                robot.wait(2.0)
+        except CaptureError as error:
+            self.get_logger().error(f'retreat after the failure failed: {error}')
+
+
+def _text(value) -> str:
+    if isinstance(value, float):
+        return f'{value:.6g}'
+    if isinstance(value, dict):
+        return json.dumps({k: round(v, 6) if isinstance(v, float) else v
+                           for k, v in value.items()})
+    if isinstance(value, (list, tuple)):
+        return json.dumps([round(float(v), 6) for v in value])
+    return str(value)
+
+
+def print_usage() -> None:
+    print('usage: planner [--ros-args -p friction_coefficient:=MU ...]\n' + __doc__)
+
+
+def main(args=None) -> None:
+    run_node(PlannerNode, sys.argv if args is None else args, 'planner', print_usage,
+             (ValueError,), threads=4)
+
+
+if __name__ == '__main__':
+    main()

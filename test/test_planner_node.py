@@ -1,0 +1,118 @@
+"""The planner node with the sim_bridge and detector nodes on one private rclpy Context:
+``~/execute`` captures what the camera sees, through the topics (SPEC 4)."""
+import threading
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+pytest.importorskip('pybullet')
+from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+from grasp_executor.node import PlannerNode  # noqa: E402
+from grasp_vision.node import DetectorNode  # noqa: E402
+from sim_bridge import bodies  # noqa: E402
+from sim_bridge.node import SimBridgeNode  # noqa: E402
+
+CAMERA = ['--ros-args', '-r', 'image:=camera/image_raw', '-r', 'camera_info:=camera/camera_info']
+
+
+@pytest.fixture()
+def graph(request):
+    scene, sim_params, planner_params = request.param
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    sim = SimBridgeNode(context=context, parameter_overrides=[
+        Parameter('real_time_factor', value=10.0), Parameter('camera_rate_hz', value=2.0),
+        Parameter('scene', value=scene),
+        *sim_params])
+    depth = 0.58 if scene == 'overhead' else 0.6
+    detector = DetectorNode(context=context, cli_args=CAMERA, parameter_overrides=[
+        Parameter('object_plane_depth_m', value=depth)])
+    planner = PlannerNode(context=context, cli_args=CAMERA, parameter_overrides=planner_params)
+    helper = rclpy.create_node('planner_test_helper', context=context)
+    statuses = []
+    helper.create_subscription(DiagnosticStatus, 'capture/status', statuses.append, 50)
+    client = helper.create_client(Trigger, 'planner/execute')
+    # The planner's service waits on its subscriptions: it needs a multi-threaded executor;
+    # the simulator and the detector spin apart from it (rclpy's multi-threaded executor
+    # would slow the simulator's fast timer several-fold).
+    world_executor = SingleThreadedExecutor(context=context)
+    planner_executor = MultiThreadedExecutor(num_threads=3, context=context)
+    for node, executor in ((sim, world_executor), (detector, world_executor),
+                           (planner, planner_executor), (helper, planner_executor)):
+        executor.add_node(node)
+    spinners = [threading.Thread(target=executor.spin, daemon=True)
+                for executor in (world_executor, planner_executor)]
+    for spinner in spinners:
+        spinner.start()
+
+    def wait_for(condition, timeout):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and not condition():
+            time.sleep(0.01)
+        return condition()
+
+    def execute(timeout=240.0):
+        assert wait_for(lambda: planner.document is not None and planner.camera_k is not None
+                        and planner.camera_pose is not None, 60.0)
+        future = client.call_async(Trigger.Request())
+        assert wait_for(future.done, timeout)
+        return future.result()
+
+    yield sim, planner, statuses, execute, wait_for
+    for executor in (world_executor, planner_executor):
+        executor.shutdown()
+    for spinner in spinners:
+        spinner.join(timeout=10.0)
+    for node in (sim, detector, planner, helper):
+        node.destroy_node()
+    rclpy.try_shutdown(context=context)
+
+
+def lowest_point(sim) -> float:
+    return sim.world.bullet.getAABB(sim.body, physicsClientId=sim.world.client)[0][2]
+
+
+@pytest.mark.parametrize('graph', [('overhead', [Parameter('object', value='box')], [])],
+                         indirect=True)
+def test_execute_lifts_a_box_with_the_barrett_hand(graph):
+    sim, _, statuses, execute, wait_for = graph
+    response = execute()
+    assert response.success, response.message
+    assert lowest_point(sim) > 0.08
+    phases = [s.values[1].value for s in statuses if s.level == DiagnosticStatus.OK]
+    assert phases[:5] == ['approach', 'descend', 'close', 'lift', 'hold']
+    assert statuses[-1].message == 'done'
+
+
+@pytest.mark.parametrize('graph', [('side', [Parameter('object', value='equilateral')],
+                                    [Parameter('friction_coefficient', value=0.3)])],
+                         indirect=True)
+def test_execute_captures_an_upright_equilateral_prism_by_paper_b(graph):
+    sim, planner, statuses, execute, _ = graph
+    response = execute()
+    assert response.success, response.message
+    assert response.message.startswith('capture')
+    assert lowest_point(sim) > 0.08
+    tip = next(s for s in statuses if s.values[1].value == 'tip')
+    values = {v.key: v.value for v in tip.values}
+    assert values['m_b_positive'] == 'True' and values['gamma_positive'] == 'True'
+    held = bodies.body_pose(sim.world.bullet, sim.world.client, sim.body)[0]
+    assert np.isfinite(held).all()
+
+
+@pytest.mark.parametrize('graph', [('overhead', [Parameter('object', value='box')], [])],
+                         indirect=True)
+def test_a_second_execute_while_one_runs_is_refused(graph):
+    _, planner, _, execute, wait_for = graph
+    planner.busy.acquire()
+    try:
+        response = execute()
+    finally:
+        planner.busy.release()
+    assert not response.success and 'running' in response.message
