@@ -248,8 +248,11 @@ class PlannerNode(Node):
         self.camera_pose = np.array(values[:3]), Rotation.from_quat(values[3:]).as_matrix()
 
     def _on_joint_state(self, message: JointState) -> None:
-        if len(message.position) == len(message.name):
-            self.joint_state = message
+        if len(message.position) != len(message.name):
+            return
+        if _seconds(message.header.stamp) < self.robot_time() - 1e-6:
+            self.document = None  # the robot's clock restarted (a sim reset): stale candidates
+        self.joint_state = message
 
     def _on_palm_pose(self, message: PoseStamped) -> None:
         p, q = message.pose.position, message.pose.orientation

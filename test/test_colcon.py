@@ -31,7 +31,9 @@ def test_colcon_build_gives_the_ros2_run_layout(tmp_path):
     assert (share / 'grasp_vision' / 'package.xml').exists()
     assert (share / 'grasp_vision' / 'config' / 'detector.yaml').exists()
     assert (share / 'grasp_vision' / 'urdf' / 'barrett_bh8_282.urdf').exists()
-    assert (install / 'lib' / 'grasp_vision' / 'sim_bridge').exists()
+    for name in ('sim_bridge', 'planner', 'plan_capture'):
+        assert (install / 'lib' / 'grasp_vision' / name).exists()
+    assert (share / 'grasp_vision' / 'config' / 'finger_units.yaml').exists()
     assert (share / 'ament_index' / 'resource_index' / 'packages' / 'grasp_vision').exists()
     (site,) = install.glob('lib/python3*/site-packages')
     sourced = dict(os.environ, PYTHONPATH=str(site))  # what sourcing install/setup.bash does
@@ -42,3 +44,7 @@ def test_colcon_build_gives_the_ros2_run_layout(tmp_path):
     done = subprocess.run([str(executable), '--help'], capture_output=True, text=True,
                           timeout=120, check=True, env=sourced, cwd=tmp_path)
     assert 'friction_coefficient' in done.stdout and 'grasp_candidates' in done.stdout
+    planner = subprocess.run([str(install / 'lib' / 'grasp_vision' / 'planner'), '--help'],
+                             capture_output=True, text=True, timeout=120, check=True,
+                             env=sourced, cwd=tmp_path)
+    assert '~/execute' in planner.stdout

@@ -3,7 +3,6 @@
 import threading
 import time
 
-import numpy as np
 import pytest
 
 rclpy = pytest.importorskip('rclpy')
@@ -11,11 +10,11 @@ pytest.importorskip('pybullet')
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from grasp_executor.node import PlannerNode  # noqa: E402
 from grasp_vision.node import DetectorNode  # noqa: E402
-from sim_bridge import bodies  # noqa: E402
 from sim_bridge.node import SimBridgeNode  # noqa: E402
 
 CAMERA = ['--ros-args', '-r', 'image:=camera/image_raw', '-r', 'camera_info:=camera/camera_info']
@@ -102,8 +101,7 @@ def test_execute_captures_an_upright_equilateral_prism_by_paper_b(graph):
     tip = next(s for s in statuses if s.values[1].value == 'tip')
     values = {v.key: v.value for v in tip.values}
     assert values['m_b_positive'] == 'True' and values['gamma_positive'] == 'True'
-    held = bodies.body_pose(sim.world.bullet, sim.world.client, sim.body)[0]
-    assert np.isfinite(held).all()
+    assert [s.values[1].value for s in statuses][:2] == ['probe', 'approach']
 
 
 @pytest.mark.parametrize('graph', [('overhead', [Parameter('object', value='box')], [])],
@@ -116,3 +114,37 @@ def test_a_second_execute_while_one_runs_is_refused(graph):
     finally:
         planner.busy.release()
     assert not response.success and 'running' in response.message
+
+
+def test_without_candidates_execute_refuses_and_bad_documents_are_ignored():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    planner = PlannerNode(context=context)
+    helper = rclpy.create_node('planner_refusal_helper', context=context)
+    publisher = helper.create_publisher(String, 'grasp_candidates', 10)
+    client = helper.create_client(Trigger, 'planner/execute')
+    executor = MultiThreadedExecutor(num_threads=3, context=context)
+    executor.add_node(planner)
+    executor.add_node(helper)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    try:
+        deadline = time.monotonic() + 20.0
+        while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        for text in ('not json', '{"schema": "grasp_vision/candidates/0", "grasps": []}'):
+            publisher.publish(String(data=text))
+        while len(planner.reported) < 2 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert planner.reported == {'json', 'schema'} and planner.document is None
+        future = client.call_async(Trigger.Request())
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        response = future.result()
+        assert not response.success and 'no grasp candidates' in response.message
+    finally:
+        executor.shutdown()
+        spinner.join(timeout=10.0)
+        planner.destroy_node()
+        helper.destroy_node()
+        rclpy.try_shutdown(context=context)
