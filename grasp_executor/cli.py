@@ -5,9 +5,11 @@
 For a standing object (``standing: true``) it prints the strategy (``direct`` iff
 psi <= 2 atan(mu)), the phases with the fingertip waypoints of the two-finger-unit hand
 (world frame, the object placed at the spec's pose), their effort limits and every condition
-checked, as one JSON document with ``--json`` or as text. ``--mu`` is the assumed friction
-coefficient (default: the spec's ``friction``). Lying objects are planned from camera images
-by the planner node (SPEC 3.3); here they are refused with that reason (exit 2).
+checked, as one JSON document with ``--json`` or as text; ``within_reach`` says whether the
+finger units can follow every waypoint (``reach_problems`` says where not). ``--mu`` is the
+assumed friction coefficient (default: the spec's ``friction``). Lying objects are planned
+from camera images by the planner node (SPEC 3.3); here they are refused with that reason
+(exit 2).
 """
 from __future__ import annotations
 
@@ -53,9 +55,14 @@ def plan_document(spec: ObjectSpec, mu: float, hand: FingerUnitsModel) -> dict:
     retract_y = contact_y + 0.5 * spec.thickness_m + hand.tip_radius + standing.RETRACT_GAP_M
     strategy, phases = standing.plan_standing(triangle, spec.mass_kg, mu, hand.tip_radius,
                                               contact_y, retract_y, hand.max_effort)
+    problems = []
     for phase in phases:
-        standing.joint_trajectory(hand, phase)  # raises ValueError when out of reach
+        try:
+            standing.joint_trajectory(hand, phase)
+        except ValueError as error:
+            problems.append(str(error))
     return _plain({'object': spec.name, 'mu': mu, 'strategy': strategy,
+                   'within_reach': not problems, 'reach_problems': problems,
                    'top_angle_deg': math.degrees(triangle.top_angle),
                    'two_alpha_deg': math.degrees(2 * math.atan(mu)),
                    'phases': [{'name': p.name, 'targets': p.targets, 'conditions': p.conditions}

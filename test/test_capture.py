@@ -139,3 +139,22 @@ def test_plan_capture_cli(tmp_path, capsys):
                                                           [0, 0.05]]}))
     assert cli.main(['--object', str(lying)]) == 2
     assert 'lying' in capsys.readouterr().err
+
+
+@pytest.mark.parametrize('mu', [0.2, 0.3, 0.6])
+def test_plan_capture_chooses_direct_exactly_up_to_twice_the_friction_angle(tmp_path, capsys,
+                                                                            mu):
+    boundary = math.degrees(2 * math.atan(mu))
+    for top in (boundary - 1.0, boundary + 1.0, 50.0, 80.0):
+        half = 0.08 * math.tan(math.radians(top) / 2)
+        spec = tmp_path / 'prism.json'
+        spec.write_text(json.dumps({'name': 'p', 'outer': [[-half, 0], [half, 0], [0, 0.08]],
+                                    'friction': mu, 'standing': True}))
+        assert cli.main(['--object', str(spec), '--json']) == 0
+        document = json.loads(capsys.readouterr().out)
+        assert document['strategy'] == ('direct' if top <= boundary else 'capture')
+        assert isinstance(document['within_reach'], bool)
+        if document['strategy'] == 'capture':
+            checked = document['phases'][1]['conditions']
+            assert checked['m_b_positive'] and checked['gamma_positive']
+            assert {'m_b_min', 'gamma_start', 'gamma_min', 'epsilon'} <= set(checked)
