@@ -54,11 +54,12 @@ class Graph:
     """The three nodes on one context: the world and the detector on one executor, the
     planner (whose service waits on its subscriptions) on a multi-threaded one."""
 
-    def __init__(self) -> None:
+    def __init__(self, real_time_factor: float) -> None:
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.sim = SimBridgeNode(context=self.context, parameter_overrides=[
-            Parameter('real_time_factor', value=10.0), Parameter('camera_rate_hz', value=2.0)])
+            Parameter('real_time_factor', value=real_time_factor),
+            Parameter('camera_rate_hz', value=2.0)])
         self.detector = DetectorNode(context=self.context, cli_args=CAMERA)
         self.planner = PlannerNode(context=self.context, cli_args=CAMERA)
         self.helper = rclpy.create_node('planner_trials', context=self.context)
@@ -122,6 +123,8 @@ def main() -> None:
     parser.add_argument('--lying', type=int, default=16)
     parser.add_argument('--standing', type=int, default=16)
     parser.add_argument('--seed', type=int, default=2026)
+    parser.add_argument('--rtf', type=float, default=3.0,
+                        help="the sim's real_time_factor (about 3 is what this machine keeps)")
     arguments = parser.parse_args()
     rng = np.random.default_rng(arguments.seed)
     folder = tempfile.mkdtemp(prefix='planner_trials_')
@@ -131,7 +134,7 @@ def main() -> None:
         jobs.append(('lying', spec, 'overhead', 0.5, 0.6 - spec['thickness_m']))
     for k in range(arguments.standing):
         jobs.append(('standing', library.random_standing_prism(rng, k), 'side', 0.3, 0.6))
-    graph = Graph()
+    graph = Graph(arguments.rtf)
     results: dict[str, list[bool]] = {'lying': [], 'standing': []}
     try:
         for kind, spec, scene, mu, depth in jobs:

@@ -54,51 +54,57 @@ def execute_waypoints(robot: Robot, hand: FingerUnitsModel, phases: list[Phase],
                       settle_s: float = 0.3,
                       on_phase: Callable[[Phase], None] | None = None) -> tuple[bool, str, str]:
     """Run fingertip-waypoint phases (:mod:`grasp_executor.standing`) on the finger units;
-    returns (success, phase reached, message). A phase's ``touch`` ends it with guarded
-    moves; the later phases are shifted by where the tips touched."""
+    returns (success, phase reached, message). A phase with a ``touch`` plays up to its
+    next-to-last waypoint, makes the guarded moves, and goes to its last waypoint shifted by
+    where the tips touched; so are all later phases."""
     offsets = np.zeros((2, 3))
     for planned in phases:
         phase = standing.shifted(planned, offsets)
         if on_phase is not None:
             on_phase(phase)
+        touch = phase.targets.get('touch')
         try:
             names, positions, times, efforts = standing.joint_trajectory(hand, phase)
         except ValueError as error:
             return False, phase.name, str(error)
-        robot.play(names, positions, times, efforts)
-        robot.wait(float(times[-1]) + settle_s)
-        if 'touch' in phase.targets:
-            ok, message, found = _touch(robot, hand, phase)
-            if not ok:
-                return False, phase.name, message
+        played = slice(None, -1) if touch else slice(None)
+        robot.play(names, positions[played], times[played], efforts[played])
+        robot.wait(float(times[played][-1]) + settle_s)
+        if touch:
+            found = _touch(robot, hand, phase)
+            if found is None:
+                return False, phase.name, (f"a fingertip touched nothing within "
+                                           f"{touch['max_m'] * 1e3:.0f} mm of where the outline "
+                                           'puts its face')
             offsets = offsets + found
+            final = np.array(phase.targets['waypoints'][-1][1:], float) + found
+            _command(robot, hand, phase, final, phase.targets['effort_n'], times[-1] - times[-2])
+            robot.wait(float(times[-1] - times[-2]) + settle_s)
     return True, phases[-1].name, 'done'
 
 
-def _touch(robot: Robot, hand: FingerUnitsModel, phase: Phase):
-    """Guarded moves of both tips from the phase's last waypoint along its ``touch``
-    directions, with the touch's effort limits. Returns (ok, message, offsets (2, 3) of the
-    faces from where the plan put them, m)."""
+def _touch(robot: Robot, hand: FingerUnitsModel, phase: Phase) -> np.ndarray | None:
+    """The guarded moves of a phase's ``touch`` from its next-to-last waypoint; returns the
+    offsets (2, 3) of the faces from where the plan put them (m), or None when a moving tip
+    touched nothing."""
     touch = phase.targets['touch']
-    start = np.array(phase.targets['waypoints'][-1][1:], float)
+    start = np.array(phase.targets['waypoints'][-2][1:], float)
     directions = np.array(touch['directions'], float)
-    found = _guarded(robot, hand, phase, start, directions, (True, True), touch['max_m'],
+    active = tuple(bool(np.linalg.norm(d) > 0.0) for d in directions)
+    found = _guarded(robot, hand, phase, start, directions, active, touch['max_m'],
                      touch['effort_n'])
-    for k in range(2):
-        if found[k] is None:
-            return False, (f"F{k + 1} touched nothing within {touch['max_m'] * 1e3:.0f} mm of "
-                           'where the outline puts its face'), None
-    offsets = np.array([(found[k] - touch['planned_m'][k]) * directions[k] for k in range(2)])
-    _command(robot, hand, phase, start + offsets, touch['effort_n'])
-    robot.wait(0.02)
-    return True, 'touched', offsets
+    if any(a and f is None for a, f in zip(active, found, strict=True)):
+        return None
+    return np.array([(found[k] - touch['planned_m'][k]) * directions[k] if active[k]
+                     else np.zeros(3) for k in range(2)])
 
 
-def _command(robot, hand, phase, tips, effort_n) -> None:
+def _command(robot, hand, phase, tips, effort_n, duration_s: float = 0.0) -> None:
+    """Both tips (2, 3) to ``tips`` in ``duration_s`` with effort limits (F1, F2)."""
     efforts = np.repeat(np.minimum(effort_n, hand.max_effort)[
         standing.finger_of_unit(hand, phase)], 3)
     robot.play(list(hand.joint_names), standing.tips_to_joints(hand, phase, tips)[None, :],
-               np.array([0.0]), efforts[None, :])
+               np.array([duration_s]), efforts[None, :])
 
 
 def _guarded(robot: Robot, hand: FingerUnitsModel, phase: Phase, start: np.ndarray,

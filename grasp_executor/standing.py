@@ -105,9 +105,10 @@ class _Path:
 
     def touch(self, f1: np.ndarray, f1_planned: float, f2: np.ndarray, f2_planned: float,
               effort: float) -> None:
-        """Make the last phase end with guarded moves: each tip advances along its direction
-        (x, z) until it touches; the planned travels are where the plan expects the touch.
-        The executor shifts the later waypoints by the difference."""
+        """Make the last phase end with guarded moves: from its next-to-last waypoint each
+        tip advances along its direction (x, z; zero: it stays) until it touches; the planned
+        travels are where the plan expects the touch. The executor then sends the tips to the
+        phase's last waypoint, and shifts it and all later waypoints, by the difference."""
         scale = np.array([-1.0 if self.flip else 1.0, 1.0, 1.0])
         self.phases[-1].targets['touch'] = {
             'directions': [np.array([d[0], 0.0, d[1]]) * scale for d in (f1, f2)],
@@ -190,6 +191,7 @@ def _capture_phases(tri: Triangle, mass, mu, radius, contact_y, retract_y, epsil
     f2_start = support(0.0, STOP_GAP_M + TOUCH_GAP_M)
     path.go(1.0, (*f1_start, 'out'), (*f2_start, 'out'))
     path.go(0.8, (*f1_start, 'in'), (*f2_start, 'in'))
+    path.go(0.3, (*f1_contact, 'in'), (*support(0.0), 'in'))
     path.mark('approach', push_effort, {})
     path.touch(-n_ac, TOUCH_GAP_M, -n_ab, TOUCH_GAP_M + STOP_GAP_M, least)
     for angle, duration in _arc(0.0, stop):
