@@ -83,7 +83,11 @@ def triangle_of_silhouette(points: np.ndarray, min_fill: float = 0.9) -> Triangl
     triangle (it is not pyramidal-like) or the top angle is not below pi/2."""
     points = np.asarray(points, float).reshape(-1, 2)
     points = points - [0.0, points[:, 1].min()]
-    area, corners = cv2.minEnclosingTriangle(points.astype(np.float32).reshape(-1, 1, 2))
+    hull = cv2.convexHull(points.astype(np.float32).reshape(-1, 1, 2))
+    try:
+        area, corners = cv2.minEnclosingTriangle(hull)
+    except cv2.error as error:
+        raise ValueError(f'no enclosing triangle of the silhouette ({error.err})') from error
     corners = corners.reshape(3, 2).astype(float)
     x, y = points[:, 0], points[:, 1]
     shoelace = x * np.roll(y, -1) - np.roll(x, -1) * y

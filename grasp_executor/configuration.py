@@ -27,6 +27,7 @@ friction and reach margins.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -132,12 +133,14 @@ def _evaluate(model, unknowns, segments, normals, fingers, limit):
 
 def find_configuration(model: BarrettModel, points: np.ndarray, normals: np.ndarray,
                        mu: float, margin_rad: float = 0.035,
-                       segments: np.ndarray | None = None) -> Configuration | None:
+                       segments: np.ndarray | None = None,
+                       accept: Callable[[Configuration], bool] | None = None
+                       ) -> Configuration | None:
     """The best reachable configuration for contacts (3, 2) with force directions (3, 2).
 
     ``segments`` (3, 2, 2), when given, are the stretches of boundary where each contact may
     be placed (the detector's robust regions); a closing line then only has to cross its
-    segment, and the contact is where it does.
+    segment, and the contact is where it does. ``accept`` vetoes configurations (collisions).
     """
     points = np.asarray(points, float)
     segments = (np.repeat(points[:, None], 2, axis=1) if segments is None
@@ -165,9 +168,12 @@ def find_configuration(model: BarrettModel, points: np.ndarray, normals: np.ndar
                                          bounds=bounds)
                 ok, contacts, reach, margin, senses = _evaluate(model, solution.x, segments,
                                                                 normals, fingers, limit)
-                if ok and (best is None or margin > best.margin):
-                    best = Configuration(tuple(float(v) for v in solution.x[:3]),
-                                         float(solution.x[3]), tuple(fingers),
-                                         tuple(float(r) for r in reach), margin,
-                                         tuple(int(v) for v in senses), contacts)
+                if not ok or (best is not None and margin <= best.margin):
+                    continue
+                found = Configuration(tuple(float(v) for v in solution.x[:3]),
+                                      float(solution.x[3]), tuple(fingers),
+                                      tuple(float(r) for r in reach), margin,
+                                      tuple(int(v) for v in senses), contacts)
+                if accept is None or accept(found):
+                    best = found
     return best

@@ -32,12 +32,14 @@ from grasp_executor.capture import Phase
 from grasp_executor.configuration import Configuration, closing_lines, find_configuration
 from grasp_executor.geometry import directions_to_plane, pixels_to_plane
 from sim_bridge.hands import BarrettModel
+from sim_bridge.objects import point_in_polygon, segments_cross
 
 SQUEEZE_RAD = 0.5  # planned closing limit past the expected contact angle
 REGION_FRACTION = 0.6  # part of each robust region the planner may move a contact in
 MARGIN_WEIGHT = 2.0  # reachability margin (rad or reach fraction) against detector score
 PRESHAPE_CLEARANCE_M = 0.012  # fingers descend this far from their contacts along the lines
 TABLE_CLEARANCE_M = 0.003  # lowest fingertip point above the table
+TIP_GAP_M = 0.005  # least gap between two fingertips at their contacts
 
 
 @dataclass(frozen=True)
@@ -94,7 +96,10 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
                                                         camera_rotation, object_height_m)
         except (ValueError, KeyError, TypeError):
             continue
-        found = find_configuration(model, points, normals, mu, segments=segments)
+        rings = _object_rings(document, grasp, k, camera_position, camera_rotation,
+                              object_height_m)
+        found = find_configuration(model, points, normals, mu, segments=segments,
+                                   accept=lambda c, rings=rings: fingers_clear(model, c, rings))
         if found is None:
             continue
         value = float(grasp.get('score', 0.0)) + MARGIN_WEIGHT * found.margin
@@ -105,6 +110,48 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
     rank, found = best
     return DirectPlan(rank, found.points, found,
                       _phases(model, found, object_height_m, approach_height_m, lift_m))
+
+
+def _object_rings(document: dict, grasp: dict, k, position, rotation, height
+                  ) -> list[np.ndarray]:
+    """The contours (outer and holes) of the grasp's object on the plane ``height``."""
+    for obj in document.get('objects', []):
+        if obj.get('id') == grasp.get('object_id'):
+            return [pixels_to_plane(np.asarray(c['points_px'], float), k, position, rotation,
+                                    height)[:, :2] for c in obj.get('contours', [])]
+    return []
+
+
+def fingers_clear(model: BarrettModel, found: Configuration, rings: list[np.ndarray]) -> bool:
+    """Whether the fingers (seen from above: joint-to-tip segments, tips discs of the tip
+    radius) keep clear of each other at their contacts, and each fingertip descends clear of
+    the object's material and closes along its line to its contact without crossing it."""
+    starts, directions = closing_lines(model, found.palm, found.spread)
+    radius = model.link_width / 2
+    tips = np.array([found.points[c] - found.senses[c] * radius * directions[f]
+                     for c, f in enumerate(found.fingers)])
+    joints = starts[list(found.fingers)]
+    for i, j in ((0, 1), (0, 2), (1, 2)):  # fingers crossing each other or tips touching
+        if np.linalg.norm(tips[i] - tips[j]) < 2 * radius + TIP_GAP_M or segments_cross(
+                joints[i:i + 1], tips[i:i + 1], joints[j:j + 1], tips[j:j + 1])[0]:
+            return False
+    ring = radius * 0.9 * np.array([[math.cos(a), math.sin(a)]
+                                    for a in np.linspace(0.0, 2 * math.pi, 8, endpoint=False)])
+    for contact, finger in enumerate(found.fingers):
+        sense, point = found.senses[contact], found.points[contact]
+        back = np.linspace(PRESHAPE_CLEARANCE_M + radius, 1.1 * radius, 6)
+        centres = point - sense * back[:, None] * directions[finger]
+        samples = (centres[:, None] + ring[None]).reshape(-1, 2)
+        if _in_material(np.vstack([centres, samples]), rings).any():
+            return False
+    return True
+
+
+def _in_material(points: np.ndarray, rings: list[np.ndarray]) -> np.ndarray:
+    """Even-odd rule over all of an object's contours: inside the outer, outside the holes."""
+    crossings = sum((point_in_polygon(points, ring).astype(int) for ring in rings),
+                    np.zeros(len(points), int))
+    return crossings % 2 == 1
 
 
 def _grasp_on_plane(grasp: dict, k, position, rotation, height):

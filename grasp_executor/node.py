@@ -285,6 +285,10 @@ class PlannerNode(Node):
             return response
         try:
             response.success, response.message = self._execute()
+        except Exception as error:  # a bug must not take the node down: report it
+            self.get_logger().error(f'~/execute failed unexpectedly: {error!r}')
+            self._status(DiagnosticStatus.ERROR, 'none', 'internal', repr(error))
+            response.success, response.message = False, f'internal error: {error!r}'
         finally:
             self.busy.release()
         return response

@@ -158,3 +158,19 @@ def test_plan_capture_chooses_direct_exactly_up_to_twice_the_friction_angle(tmp_
             checked = document['phases'][1]['conditions']
             assert checked['m_b_positive'] and checked['gamma_positive']
             assert {'m_b_min', 'gamma_start', 'gamma_min', 'epsilon'} <= set(checked)
+
+
+def test_triangle_of_an_observed_silhouette():
+    rng = np.random.default_rng(3)
+    corners = np.array([[-0.04, 0.0], [0.05, 0.0], [0.01, 0.07]])
+    edges = [corners[k] + np.linspace(0, 1, 60, endpoint=False)[:, None]
+             * (corners[(k + 1) % 3] - corners[k]) for k in range(3)]
+    outline = np.vstack(edges) + rng.normal(0.0, 2e-4, (180, 2)) + [0.2, 0.013]
+    triangle = capture.triangle_of_silhouette(outline)
+    np.testing.assert_allclose(triangle.a, corners[2] + [0.2, 0.0], atol=2e-3)
+    np.testing.assert_allclose([triangle.left[0], triangle.right[0]], [0.16, 0.25], atol=2e-3)
+    assert triangle.left[1] == triangle.right[1] == 0.0  # standing on the table
+    np.testing.assert_allclose(triangle.g, corners.mean(axis=0) + [0.2, 0.0], atol=1e-3)
+    square = np.array([[0.0, 0.0], [0.05, 0.0], [0.05, 0.05], [0.0, 0.05]])
+    with pytest.raises(ValueError, match='not a pyramidal'):
+        capture.triangle_of_silhouette(square)

@@ -23,10 +23,12 @@ CAMERA = ['--ros-args', '-r', 'image:=camera/image_raw', '-r', 'camera_info:=cam
 @pytest.fixture()
 def graph(request):
     scene, sim_params, planner_params = request.param
+    # A real-time factor this machine keeps: an always-overdue simulator timer delays the
+    # planner's commands in rclpy's executor by several ticks, which guarded moves notice.
     context = rclpy.Context()
     rclpy.init(context=context)
     sim = SimBridgeNode(context=context, parameter_overrides=[
-        Parameter('real_time_factor', value=10.0), Parameter('camera_rate_hz', value=2.0),
+        Parameter('real_time_factor', value=2.5), Parameter('camera_rate_hz', value=2.0),
         Parameter('scene', value=scene),
         *sim_params])
     depth = 0.58 if scene == 'overhead' else 0.6
