@@ -86,9 +86,10 @@ def triangle_of_silhouette(points: np.ndarray, min_fill: float = 0.9) -> Triangl
     hull = cv2.convexHull(points.astype(np.float32).reshape(-1, 1, 2))
     try:
         area, corners = cv2.minEnclosingTriangle(hull)
-    except cv2.error as error:
-        raise ValueError(f'no enclosing triangle of the silhouette ({error.err})') from error
-    corners = corners.reshape(3, 2).astype(float)
+        corners = corners.reshape(3, 2).astype(float)
+    except cv2.error:  # OpenCV's search fails on some hulls: simplify the hull instead
+        corners = _three_corners(hull.reshape(-1, 2).astype(float))
+        area = 0.5 * abs(cross(corners[1] - corners[0], corners[2] - corners[0]))
     x, y = points[:, 0], points[:, 1]
     shoelace = x * np.roll(y, -1) - np.roll(x, -1) * y
     own = 0.5 * shoelace.sum()
@@ -103,6 +104,19 @@ def triangle_of_silhouette(points: np.ndarray, min_fill: float = 0.9) -> Triangl
     base[:, 1] = 0.0
     outline = np.vstack([base, corners[top]])
     return triangle_of_outline(outline, centroid)
+
+
+def _three_corners(hull: np.ndarray) -> np.ndarray:
+    """The hull (N, 2) simplified (Douglas-Peucker, growing tolerance) to three corners."""
+    scale = float(np.ptp(hull, axis=0).max())
+    for fraction in np.geomspace(0.005, 0.5, 40):
+        simplified = cv2.approxPolyDP(hull.astype(np.float32).reshape(-1, 1, 2),
+                                      fraction * scale, True).reshape(-1, 2)
+        if len(simplified) <= 3:
+            break
+    if len(simplified) != 3:
+        raise ValueError('the silhouette does not simplify to a triangle')
+    return simplified.astype(float)
 
 
 def choose_strategy(top_angle: float, mu: float) -> str:

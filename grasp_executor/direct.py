@@ -38,7 +38,7 @@ SQUEEZE_RAD = 0.5  # planned closing limit past the expected contact angle
 REGION_FRACTION = 0.6  # part of each robust region the planner may move a contact in
 MARGIN_WEIGHT = 2.0  # reachability margin (rad or reach fraction) against detector score
 PRESHAPE_CLEARANCE_M = 0.012  # fingers descend this far from their contacts along the lines
-TABLE_CLEARANCE_M = 0.003  # lowest fingertip point above the table
+TABLE_CLEARANCE_M = 0.001  # lowest fingertip point above the table
 TIP_GAP_M = 0.005  # least gap between two fingertips at their contacts
 
 

@@ -171,6 +171,10 @@ def test_triangle_of_an_observed_silhouette():
     np.testing.assert_allclose([triangle.left[0], triangle.right[0]], [0.16, 0.25], atol=2e-3)
     assert triangle.left[1] == triangle.right[1] == 0.0  # standing on the table
     np.testing.assert_allclose(triangle.g, corners.mean(axis=0) + [0.2, 0.0], atol=1e-3)
+    # the fallback when OpenCV's enclosing-triangle search fails: the simplified hull
+    found = capture._three_corners(outline - [0.2, 0.013])
+    for corner in corners:
+        assert np.linalg.norm(found - corner, axis=1).min() < 2e-3
     square = np.array([[0.0, 0.0], [0.05, 0.0], [0.05, 0.05], [0.0, 0.05]])
     with pytest.raises(ValueError, match='not a pyramidal'):
         capture.triangle_of_silhouette(square)
