@@ -86,10 +86,12 @@ def triangle_of_silhouette(points: np.ndarray, min_fill: float = 0.9) -> Triangl
     hull = cv2.convexHull(points.astype(np.float32).reshape(-1, 1, 2))
     try:
         area, corners = cv2.minEnclosingTriangle(hull)
-        corners = corners.reshape(3, 2).astype(float)
     except cv2.error:  # OpenCV's search fails on some hulls: simplify the hull instead
+        corners = None
+    if corners is None:
         corners = _three_corners(hull.reshape(-1, 2).astype(float))
         area = 0.5 * abs(cross(corners[1] - corners[0], corners[2] - corners[0]))
+    corners = np.asarray(corners, float).reshape(3, 2)
     x, y = points[:, 0], points[:, 1]
     shoelace = x * np.roll(y, -1) - np.roll(x, -1) * y
     own = 0.5 * shoelace.sum()
