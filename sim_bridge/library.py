@@ -25,6 +25,8 @@ BUILT_IN = {
                 'thickness_m': 0.01, 'mass_kg': 0.06, 'friction': 0.6},
     'prism': {'name': 'prism', 'outer': [[-0.04, 0.0], [0.04, 0.0], [0.0, 0.09]],
               'thickness_m': 0.04, 'mass_kg': 0.1, 'friction': 0.3, 'standing': True},
+    'wedge': {'name': 'wedge', 'outer': [[-0.0177, 0.0], [0.0177, 0.0], [0.0, 0.08]],
+              'thickness_m': 0.04, 'mass_kg': 0.1, 'friction': 0.3, 'standing': True},
     'equilateral': {'name': 'equilateral', 'outer': [[-0.04, 0.0], [0.04, 0.0],
                                                      [0.0, 0.04 * 3 ** 0.5]],
                     'thickness_m': 0.04, 'mass_kg': 0.1, 'friction': 0.3, 'standing': True},
