@@ -252,11 +252,12 @@ def _arc(start: float, end: float, rate: float = TIP_RATE):
 def _grip_distance(edge: np.ndarray, lean: float, b: np.ndarray, g: np.ndarray,
                    length: float) -> float:
     """Distance from b along an edge, after the lean, of a grip 1 cm above the centre of
-    gravity (the pendulum grasp), kept within 35-90 % of the edge."""
+    gravity (the pendulum grasp), kept within 35-75 % of the edge (nearer the corners the
+    outline's errors and the lean's turn miss the face)."""
     rise = _turn(edge, lean)[1]
     height = rotate_about(g, b, lean)[1] - b[1] + 0.01
     wanted = height / rise if rise > 1e-6 else length
-    return float(np.clip(wanted, 0.35 * length, 0.9 * length))
+    return float(np.clip(wanted, 0.35 * length, 0.75 * length))
 
 
 def pinch_phases(tri: Triangle, mass, mu, radius, contact_y, retract_y, max_effort) -> list[Phase]:
