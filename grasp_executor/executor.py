@@ -21,6 +21,8 @@ from grasp_executor import standing
 from grasp_executor.capture import Phase
 from sim_bridge.finger_units import FingerUnitsModel
 
+PROBE_MIN_TRAVEL_M = 0.01  # a back face within this of the units' far reach leaves no room
+
 
 class Robot(Protocol):
     def move(self, palm: tuple[float, float, float, float], joints: dict[str, float]) -> None:
@@ -110,14 +112,14 @@ def _command(robot, hand, phase, tips, effort_n, duration_s: float = 0.0) -> Non
 def _guarded(robot: Robot, hand: FingerUnitsModel, phase: Phase, start: np.ndarray,
              directions: np.ndarray, active: tuple[bool, bool], max_m: float,
              effort_n: tuple[float, float], step_m: float = 0.00015, period_s: float = 0.02,
-             window: int = 6) -> list[float | None]:
+             window: int = 6, min_m: float = 0.0) -> list[float | None]:
     """Guarded moves of the ``active`` tips (F1, F2) from ``start`` (2, 3) along
     ``directions`` (2, 3), at ``step_m`` per ``period_s``, with effort limits ``effort_n``: a
     tip has touched when over the last ``window`` steps it advanced less than a third of its
     commands and it trails its command by more than ``window`` steps (it stalled; a delay in
     the robot's reports or commands does neither for long). Returns each tip's
-    travel where it touched (None: inactive or nothing within ``max_m``); the tips stay
-    there."""
+    travel where it touched (None: inactive or nothing within ``max_m``; stalls before
+    ``min_m`` do not count); the tips stay there."""
     travel = np.zeros(2)
     found: list[float | None] = [None, None]
     moving = list(active)
@@ -138,7 +140,7 @@ def _guarded(robot: Robot, hand: FingerUnitsModel, phase: Phase, start: np.ndarr
             continue
         progress = history[-1] - history[-1 - window]
         for k in range(2):
-            if moving[k] and progress[k] < window * step_m / 3:
+            if moving[k] and progress[k] < window * step_m / 3 and travel[k] >= min_m:
                 if travel[k] - history[-1][k] < window * step_m:
                     continue  # the tip keeps up with its commands: only a delay
                 found[k] = float(history[-1][k])
@@ -177,7 +179,8 @@ def probe_back_face(robot: Robot, hand: FingerUnitsModel, point_xz: np.ndarray,
     robot.wait(1.5)
     _settle(robot, hand, probe, start)
     found = _guarded(robot, hand, probe, start, np.array([[0.0, -1.0, 0.0], [0.0, 0.0, 0.0]]),
-                     (True, False), far_y - front_y, (effort_n, effort_n))[0]
+                     (True, False), far_y - front_y, (effort_n, effort_n),
+                     min_m=PROBE_MIN_TRAVEL_M)[0]
     robot.play(names, np.array([standing.tips_to_joints(hand, probe, start),
                                 np.zeros(len(names))]), np.array([0.5, 1.5]), None)
     robot.wait(1.5 + 0.2)
