@@ -37,7 +37,7 @@ def trial(document: dict) -> tuple[bool, str, float]:
         back = 0.5 * spec.thickness_m
         strategy, phases = standing.plan_standing(
             cli.spec_triangle(spec), spec.mass_kg, spec.friction, UNITS.tip_radius, 0.0,
-            back + UNITS.tip_radius + standing.RETRACT_GAP_M, UNITS.max_effort)
+            standing.retract_y(back, UNITS.tip_radius), UNITS.max_effort)
         ok, phase, message = executor.execute_waypoints(hand_sim.InProcessRobot(units), UNITS,
                                                         phases)
         rise = float(bodies.body_pose(sim.bullet, sim.client, body)[0][2] - start)

@@ -52,7 +52,7 @@ def plan_document(spec: ObjectSpec, mu: float, hand: FingerUnitsModel) -> dict:
     """The plan of a standing spec as a JSON-ready document."""
     triangle = spec_triangle(spec)
     contact_y = spec.pose[1]
-    retract_y = contact_y + 0.5 * spec.thickness_m + hand.tip_radius + standing.RETRACT_GAP_M
+    retract_y = standing.retract_y(contact_y + 0.5 * spec.thickness_m, hand.tip_radius)
     strategy, phases = standing.plan_standing(triangle, spec.mass_kg, mu, hand.tip_radius,
                                               contact_y, retract_y, hand.max_effort)
     problems = []

@@ -93,42 +93,57 @@ def _on_segments(starts: np.ndarray, directions: np.ndarray, segments: np.ndarra
     return points, np.where(crossing, 0.0, np.abs(ends).min(axis=1))
 
 
-def _residuals(unknowns, model, segments, normals, fingers, limit):
-    """Distances of the contact segments from their lines, then, weighted by
-    :data:`SOFT_WEIGHT`, how far each fingertip is outside its comfortable reach
-    (:data:`FLEX_SOFT` or :data:`EXTEND_SOFT` of the finger length) and each closing
-    direction outside :data:`SOFT_CONE` of the friction cone: the line residuals alone are
-    zero wherever the lines cross the segments."""
-    starts, directions = closing_lines(model, tuple(unknowns[:3]), unknowns[3])
-    starts, directions = starts[list(fingers)], directions[list(fingers)]
-    points, distance = _on_segments(starts, directions, segments)
-    cosine = np.clip((directions * normals).sum(axis=1), -1.0, 1.0)
-    senses = np.where(cosine >= 0.0, 1.0, -1.0)
-    tip = (((points - starts) * directions).sum(axis=1) - senses * model.link_width / 2) / (
-        model.proximal + model.distal)
-    low = np.where(senses > 0, FLEX_SOFT[0], EXTEND_SOFT[0])
-    high = np.where(senses > 0, FLEX_SOFT[1], EXTEND_SOFT[1])
-    outside = np.maximum(low - tip, 0.0) + np.maximum(tip - high, 0.0)
-    beyond = np.maximum(np.arccos(np.abs(cosine)) - SOFT_CONE * limit, 0.0)
-    return np.concatenate([distance, SOFT_WEIGHT * outside, SOFT_WEIGHT * beyond])
+@dataclass(frozen=True)
+class _Fit:
+    """A palm pose and spread against a triplet: where each finger's line meets its contact
+    segment (points (3, 2), distances (3,)), the reach along the line (3,), the push sense
+    (3,), the angle from the force direction (3,) and the fingertip centre's reach as a
+    fraction of the finger length (3,)."""
+
+    points: np.ndarray
+    distance: np.ndarray
+    reach: np.ndarray
+    senses: np.ndarray
+    angle: np.ndarray
+    tip: np.ndarray
 
 
-def _evaluate(model, unknowns, segments, normals, fingers, limit):
+def _fit(unknowns, model, segments, normals, fingers) -> _Fit:
     starts, directions = closing_lines(model, tuple(unknowns[:3]), unknowns[3])
     starts, directions = starts[list(fingers)], directions[list(fingers)]
     points, distance = _on_segments(starts, directions, segments)
     reach = ((points - starts) * directions).sum(axis=1)
     cosine = np.clip((directions * normals).sum(axis=1), -1.0, 1.0)
     senses = np.where(cosine >= 0.0, 1, -1)
-    angle = np.arccos(np.abs(cosine))
     tip = (reach - senses * model.link_width / 2) / (model.proximal + model.distal)
+    return _Fit(points, distance, reach, senses, np.arccos(np.abs(cosine)), tip)
+
+
+def _residuals(unknowns, model, segments, normals, fingers, limit):
+    """Distances of the contact segments from their lines, then, weighted by
+    :data:`SOFT_WEIGHT`, how far each fingertip is outside its comfortable reach
+    (:data:`FLEX_SOFT` or :data:`EXTEND_SOFT` of the finger length) and each closing
+    direction outside :data:`SOFT_CONE` of the friction cone: the line residuals alone are
+    zero wherever the lines cross the segments."""
+    fit = _fit(unknowns, model, segments, normals, fingers)
+    low = np.where(fit.senses > 0, FLEX_SOFT[0], EXTEND_SOFT[0])
+    high = np.where(fit.senses > 0, FLEX_SOFT[1], EXTEND_SOFT[1])
+    outside = np.maximum(low - fit.tip, 0.0) + np.maximum(fit.tip - high, 0.0)
+    beyond = np.maximum(fit.angle - SOFT_CONE * limit, 0.0)
+    return np.concatenate([fit.distance, SOFT_WEIGHT * outside, SOFT_WEIGHT * beyond])
+
+
+def _evaluate(model, unknowns, segments, normals, fingers, limit):
+    fit = _fit(unknowns, model, segments, normals, fingers)
     low, high = model.spread_limits
-    least = np.where(senses > 0, MIN_REACH, EXTEND_MIN_REACH)
-    most = np.where(senses > 0, MAX_REACH, EXTEND_MAX_REACH)
-    ok = (distance.max() < LINE_TOLERANCE_M and (angle < limit).all()
-          and (tip > least).all() and (tip < most).all() and low <= unknowns[3] <= high)
-    margin = min(float((limit - angle).min()), float(np.minimum(tip - least, most - tip).min()))
-    return ok, points, reach, margin, senses
+    least = np.where(fit.senses > 0, MIN_REACH, EXTEND_MIN_REACH)
+    most = np.where(fit.senses > 0, MAX_REACH, EXTEND_MAX_REACH)
+    ok = (fit.distance.max() < LINE_TOLERANCE_M and (fit.angle < limit).all()
+          and (fit.tip > least).all() and (fit.tip < most).all()
+          and low <= unknowns[3] <= high)
+    margin = min(float((limit - fit.angle).min()),
+                 float(np.minimum(fit.tip - least, most - fit.tip).min()))
+    return ok, fit.points, fit.reach, margin, fit.senses
 
 
 def find_configuration(model: BarrettModel, points: np.ndarray, normals: np.ndarray,

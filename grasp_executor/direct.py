@@ -90,14 +90,15 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
     :data:`MARGIN_WEIGHT` times its reachability margin is planned.
     """
     best, best_value = None, -math.inf
+    outlines = _objects_on_plane(document, k, camera_position, camera_rotation,
+                                 object_height_m)
     for grasp in document.get('grasps', []):
         try:
             points, normals, segments = _grasp_on_plane(grasp, k, camera_position,
                                                         camera_rotation, object_height_m)
         except (ValueError, KeyError, TypeError):
             continue
-        rings = _object_rings(document, grasp, k, camera_position, camera_rotation,
-                              object_height_m)
+        rings = outlines.get(grasp.get('object_id'), [])
         found = find_configuration(model, points, normals, mu, segments=segments,
                                    accept=lambda c, rings=rings: fingers_clear(model, c, rings))
         if found is None:
@@ -112,14 +113,19 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
                       _phases(model, found, object_height_m, approach_height_m, lift_m))
 
 
-def _object_rings(document: dict, grasp: dict, k, position, rotation, height
-                  ) -> list[np.ndarray]:
-    """The contours (outer and holes) of the grasp's object on the plane ``height``."""
+def _objects_on_plane(document: dict, k, position, rotation, height
+                      ) -> dict[int, list[np.ndarray]]:
+    """Each object's contours (outer and holes) on the plane ``height``, by object id;
+    objects whose contours do not project are left out (not checked for collisions)."""
+    outlines = {}
     for obj in document.get('objects', []):
-        if obj.get('id') == grasp.get('object_id'):
-            return [pixels_to_plane(np.asarray(c['points_px'], float), k, position, rotation,
-                                    height)[:, :2] for c in obj.get('contours', [])]
-    return []
+        try:
+            outlines[obj['id']] = [
+                pixels_to_plane(np.asarray(c['points_px'], float), k, position, rotation,
+                                height)[:, :2] for c in obj.get('contours', [])]
+        except (ValueError, KeyError, TypeError):
+            continue
+    return outlines
 
 
 def fingers_clear(model: BarrettModel, found: Configuration, rings: list[np.ndarray]) -> bool:

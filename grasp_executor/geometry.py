@@ -16,15 +16,20 @@ from __future__ import annotations
 import numpy as np
 
 
+def _rays(pixels: np.ndarray, k: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+    """World directions (N, 3) of the rays through pixels (N, 2): R K^-1 (u, v, 1)."""
+    pixels = np.asarray(pixels, float).reshape(-1, 2)
+    return np.linalg.solve(np.asarray(k, float), np.column_stack(
+        [pixels, np.ones(len(pixels))]).T).T @ np.asarray(rotation, float).T
+
+
 def pixels_to_plane(pixels: np.ndarray, k: np.ndarray, position: np.ndarray,
                     rotation: np.ndarray, plane_z: float) -> np.ndarray:
     """World points (N, 3) where the rays through pixels (N, 2) meet the plane z = plane_z.
 
     Raises ValueError for rays parallel to the plane or pointing away from it.
     """
-    pixels = np.asarray(pixels, float).reshape(-1, 2)
-    rays = np.linalg.solve(np.asarray(k, float), np.column_stack(
-        [pixels, np.ones(len(pixels))]).T).T @ np.asarray(rotation, float).T
+    rays = _rays(pixels, k, rotation)
     height = plane_z - position[2]
     if np.any(np.abs(rays[:, 2]) < 1e-9) or np.any(height / rays[:, 2] <= 0):
         raise ValueError('a pixel ray does not meet the table plane in front of the camera')
@@ -63,8 +68,7 @@ def silhouette_to_plane(pixels: np.ndarray, k: np.ndarray, position: np.ndarray,
     lowest = pixels[np.argsort(pixels[:, 1])[-lowest_px:]]
     base = pixels_to_plane(lowest, k, position, rotation, 0.0)
     depth = float(np.median((base - position) @ normal))
-    rays = np.linalg.solve(np.asarray(k, float), np.column_stack(
-        [pixels, np.ones(len(pixels))]).T).T @ rotation.T
+    rays = _rays(pixels, k, rotation)
     along = rays @ normal
     if np.any(along <= 1e-9):
         raise ValueError('a pixel ray does not meet the silhouette plane')

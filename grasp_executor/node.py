@@ -29,7 +29,7 @@ import numpy as np
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -41,7 +41,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from grasp_executor import capture, direct, executor, geometry, standing
 from grasp_executor.capture import Phase
-from grasp_vision.node import run_node
+from grasp_vision.node import float_range, run_node
 from sim_bridge import finger_units, hands
 
 WORLD_FRAME = 'world'
@@ -55,11 +55,6 @@ PROBE_BUDGET_S = 30.0  # robot seconds a phase without waypoints (the probe) may
 
 class CaptureError(Exception):
     """A capture cannot go on; the message says why."""
-
-
-def _range(description: str, low: float, high: float) -> ParameterDescriptor:
-    return ParameterDescriptor(description=description, floating_point_range=[
-        FloatingPointRange(from_value=low, to_value=high, step=0.0)])
 
 
 def _seconds(stamp) -> float:
@@ -169,29 +164,29 @@ class PlannerNode(Node):
                             callback_group=ReentrantCallbackGroup())
 
     def _declare_parameters(self) -> None:
-        self.declare_parameter('friction_coefficient', 0.4, _range(
+        self.declare_parameter('friction_coefficient', 0.4, float_range(
             'Assumed finger-object friction coefficient: the friction cones of the Barrett '
             'closing directions, and direct pinch (psi <= 2 atan mu) vs capture.', 0.01, 2.0))
-        self.declare_parameter('squeeze_rad', 0.12, _range(
+        self.declare_parameter('squeeze_rad', 0.12, float_range(
             'Barrett: how far each finger is driven past the angle where it stopped on the '
             'object (rad); with the joint effort limit this sets the grasp force.', 0.0, 0.5))
-        self.declare_parameter('object_mass_kg', 0.1, _range(
+        self.declare_parameter('object_mass_kg', 0.1, float_range(
             "Assumed object mass (kg): sizes the finger units' push and squeeze forces.",
             0.001, 5.0))
-        self.declare_parameter('approach_height_m', 0.3, _range(
+        self.declare_parameter('approach_height_m', 0.3, float_range(
             'Barrett: palm height above the table for the approach (m).', 0.1, 1.0))
-        self.declare_parameter('lift_height_m', 0.10, _range(
+        self.declare_parameter('lift_height_m', 0.10, float_range(
             'Barrett: how far the palm lifts the object (m).', 0.0, 0.5))
-        self.declare_parameter('object_top_height_m', 0.02, _range(
+        self.declare_parameter('object_top_height_m', 0.02, float_range(
             "Height above the table of the plane in which a lying object's contours are seen "
             '(its top face, m).', 0.0, 0.2))
-        self.declare_parameter('standing_depth_m', 0.04, _range(
+        self.declare_parameter('standing_depth_m', 0.04, float_range(
             "Assumed depth of a standing object along the side camera's axis (m): the "
             'fingertips work in its middle plane and retract behind it.', 0.005, 0.1))
-        self.declare_parameter('phase_timeout_s', 10.0, _range(
+        self.declare_parameter('phase_timeout_s', 10.0, float_range(
             'Wall time a phase may take beyond its planned duration before it fails (s).',
             0.5, 600.0))
-        self.declare_parameter('candidates_max_age_s', 1.0, _range(
+        self.declare_parameter('candidates_max_age_s', 1.0, float_range(
             'Newest grasp candidates older than this (robot time, s) are stale.', 0.0, 60.0))
         self.declare_parameter('barrett_config', '', ParameterDescriptor(
             description='Barrett hand YAML (joint names, dimensions); empty: the package '
@@ -207,10 +202,11 @@ class PlannerNode(Node):
         values = list(self.get_parameter('camera_pose').value)
         if len(values) != 7:
             return None
-        if not np.isfinite(values).all() or abs(np.linalg.norm(values[3:]) - 1.0) > 1e-3:
+        pose = _unit_pose(values)
+        if pose is None:
             raise ValueError('camera_pose must be [x, y, z, qx, qy, qz, qw] with a unit '
                              'quaternion')
-        return np.array(values[:3]), Rotation.from_quat(values[3:]).as_matrix()
+        return pose
 
     # --- subscriptions -------------------------------------------------------------------
 
@@ -239,13 +235,11 @@ class PlannerNode(Node):
         self.camera_k = k
 
     def _on_camera_pose(self, message: PoseStamped) -> None:
-        p, q = message.pose.position, message.pose.orientation
-        values = [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
-        if message.header.frame_id not in ('', WORLD_FRAME) or not np.isfinite(values).all() \
-                or abs(np.linalg.norm(values[3:]) - 1.0) > 1e-3:
+        pose = _unit_pose(_pose_values(message))
+        if message.header.frame_id not in ('', WORLD_FRAME) or pose is None:
             self._report('camera_pose', 'camera_pose ignored: not a unit pose in world')
             return
-        self.camera_pose = np.array(values[:3]), Rotation.from_quat(values[3:]).as_matrix()
+        self.camera_pose = pose
 
     def _on_joint_state(self, message: JointState) -> None:
         if len(message.position) != len(message.name):
@@ -255,11 +249,11 @@ class PlannerNode(Node):
         self.joint_state = message
 
     def _on_palm_pose(self, message: PoseStamped) -> None:
-        p, q = message.pose.position, message.pose.orientation
-        values = [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
-        if np.isfinite(values).all() and abs(np.linalg.norm(values[3:]) - 1.0) < 1e-3:
-            yaw = Rotation.from_quat(values[3:]).as_euler('xyz')[2]
-            self.palm = (p.x, p.y, p.z, float(yaw))
+        pose = _unit_pose(_pose_values(message))
+        if pose is not None:
+            position, rotation = pose
+            yaw = Rotation.from_matrix(rotation).as_euler('xyz')[2]
+            self.palm = (*(float(v) for v in position), float(yaw))
 
     def robot_time(self) -> float:
         """Seconds on the robot's clock: the newest joint_states stamp."""
@@ -393,7 +387,7 @@ class PlannerNode(Node):
                                             max(0.5 * mu * mass * capture.GRAVITY, 0.05))
             _, phases = standing.plan_standing(
                 triangle, mass, mu, units.tip_radius, back - 0.5 * depth_m,
-                back + units.tip_radius + standing.RETRACT_GAP_M, units.max_effort)
+                standing.retract_y(back, units.tip_radius), units.max_effort)
             return executor.execute_waypoints(robot, units, phases, on_phase=on_phase)
 
         return 'finger_units', strategy, run
@@ -422,6 +416,19 @@ class PlannerNode(Node):
                 robot.wait(2.0)
         except CaptureError as error:
             self.get_logger().error(f'retreat after the failure failed: {error}')
+
+
+def _pose_values(message: PoseStamped) -> list[float]:
+    p, q = message.pose.position, message.pose.orientation
+    return [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
+
+
+def _unit_pose(values: list[float]) -> tuple[np.ndarray, np.ndarray] | None:
+    """Position (3,) and rotation matrix (3, 3) of [x, y, z, qx, qy, qz, qw]; None when a
+    value is not finite or the quaternion is not of unit length."""
+    if not np.isfinite(values).all() or abs(np.linalg.norm(values[3:]) - 1.0) > 1e-3:
+        return None
+    return np.array(values[:3]), Rotation.from_quat(values[3:]).as_matrix()
 
 
 def _text(value) -> str:

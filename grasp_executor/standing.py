@@ -145,6 +145,11 @@ def _detour(path: _Path, finger: int, away: np.ndarray, target: np.ndarray,
         path.go(duration, *pair)
 
 
+def retract_y(back_face_y: float, tip_radius: float) -> float:
+    """Where a retracted tip centre clears the object's back face (world y, m)."""
+    return back_face_y + tip_radius + RETRACT_GAP_M
+
+
 def plan_standing(triangle: Triangle, mass: float, mu: float, tip_radius: float,
                   contact_y: float, retract_y: float, max_effort: float,
                   epsilon: float | None = None) -> tuple[str, list[Phase]]:

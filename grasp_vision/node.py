@@ -55,6 +55,12 @@ def _descriptor(spec) -> ParameterDescriptor:
     return descriptor
 
 
+def float_range(description: str, low: float, high: float) -> ParameterDescriptor:
+    """A float parameter's descriptor with its description and [low, high] range."""
+    return ParameterDescriptor(description=description, floating_point_range=[
+        FloatingPointRange(from_value=low, to_value=high, step=0.0)])
+
+
 class ProblemLog:
     """Logs each distinct problem once, counts all occurrences, remembers the last one."""
 

@@ -54,6 +54,20 @@ class ServoedHand:
     def joint_states(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
         raise NotImplementedError
 
+    def start_trajectory(self, names, positions, times, efforts=None) -> Trajectory:
+        """A trajectory (:mod:`sim_bridge.trajectories`) starting now from the measured joint
+        positions; its joints get their maximum efforts back until its efforts say else."""
+        current = dict(zip(*self.joint_states()[:2], strict=True))
+        self.set_effort_limits({name: self.max_efforts[name] for name in names})
+        return Trajectory(tuple(names), np.asarray(positions, float), np.asarray(times, float),
+                          self.world.time_s, np.array([current[name] for name in names]),
+                          None if efforts is None else np.asarray(efforts, float))
+
+    def follow(self, trajectory: Trajectory) -> None:
+        """Targets and effort limits of ``trajectory`` at the world's time."""
+        self.set_targets(trajectory.at(self.world.time_s))
+        self.set_effort_limits(trajectory.efforts_at(self.world.time_s))
+
     def step(self, seconds: float) -> None:
         """Advance the world, re-applying the motor commands every physics step."""
         for _ in range(int(round(seconds / self.world.time_step))):
@@ -151,12 +165,7 @@ class InProcessRobot:
         self.hand.set_targets(dict(joints))
 
     def play(self, names, positions, times, efforts) -> None:
-        current = dict(zip(*self.hand.joint_states()[:2], strict=True))
-        self.trajectory = Trajectory(
-            tuple(names), np.asarray(positions, float), np.asarray(times, float),
-            self.hand.world.time_s, np.array([current[name] for name in names]),
-            None if efforts is None else np.asarray(efforts, float))
-        self.hand.set_effort_limits({name: self.hand.max_efforts[name] for name in names})
+        self.trajectory = self.hand.start_trajectory(names, positions, times, efforts)
 
     def joints(self) -> tuple[dict[str, float], dict[str, float]]:
         names, positions, _, efforts = self.hand.joint_states()
@@ -168,6 +177,5 @@ class InProcessRobot:
         end = world.time_s + seconds
         while world.time_s < end - 1e-9:
             if self.trajectory is not None:
-                self.hand.set_targets(self.trajectory.at(world.time_s))
-                self.hand.set_effort_limits(self.trajectory.efforts_at(world.time_s))
+                self.hand.follow(self.trajectory)
             self.hand.step(step_s)

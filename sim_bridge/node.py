@@ -19,7 +19,7 @@ import sys
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
@@ -30,7 +30,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from grasp_vision.conversions import rgb_to_image
-from grasp_vision.node import run_node
+from grasp_vision.node import float_range, run_node
 from sim_bridge import bodies, finger_units, hand_sim, hands, library, trajectories, world
 
 WORLD_FRAME = 'world'
@@ -40,11 +40,6 @@ SCENE_HANDS = {'overhead': 'barrett', 'side': 'finger_units'}
 TICK_S = 0.02  # simulated seconds advanced per timer tick
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-
-def _float_range(description: str, low: float, high: float) -> ParameterDescriptor:
-    return ParameterDescriptor(description=description, floating_point_range=[
-        FloatingPointRange(from_value=low, to_value=high, step=0.0)])
 
 
 def _stamp(seconds: float) -> Time:
@@ -62,9 +57,9 @@ class SimBridgeNode(Node):
             + ') or path of an object spec JSON file; applied by ~/reset.'))
         self.declare_parameter('scene', 'overhead', ParameterDescriptor(
             description='Camera set-up: overhead (looking down) or side (looking along +y).'))
-        self.declare_parameter('camera_rate_hz', 5.0, _float_range(
+        self.declare_parameter('camera_rate_hz', 5.0, float_range(
             'Camera frames per second of simulated time.', 0.5, 60.0))
-        self.declare_parameter('real_time_factor', 1.0, _float_range(
+        self.declare_parameter('real_time_factor', 1.0, float_range(
             'Simulated seconds per wall-clock second.', 0.1, 100.0))
         self.declare_parameter('hand', '', ParameterDescriptor(
             description='barrett, finger_units or none; empty: the scene default (barrett '
@@ -76,16 +71,16 @@ class SimBridgeNode(Node):
             read_only=True))
         self.declare_parameter('seed', 0, ParameterDescriptor(
             description='Seed of the pose jitter applied at each reset (same seed, same run).'))
-        self.declare_parameter('pose_jitter_m', 0.0, _float_range(
+        self.declare_parameter('pose_jitter_m', 0.0, float_range(
             'Uniform jitter of the object position at reset, +- this much (m).', 0.0, 0.1))
-        self.declare_parameter('pose_jitter_rad', 0.0, _float_range(
+        self.declare_parameter('pose_jitter_rad', 0.0, float_range(
             'Uniform jitter of the object yaw at reset, +- this much (rad).', 0.0, 3.2))
         self.declare_parameter('image_encoding', 'rgb8', ParameterDescriptor(
             description='Encoding of the published images: rgb8 or bgr8.'))
         self.declare_parameter('stereo', False, ParameterDescriptor(
             description='Also publish a stereo pair on stereo/left|right/image_raw and '
             'camera_info.'))
-        self.declare_parameter('stereo_baseline_m', 0.06, _float_range(
+        self.declare_parameter('stereo_baseline_m', 0.06, float_range(
             'Distance between the stereo cameras (m).', 0.01, 0.5))
         self.world = world.SimWorld(gui=self.get_parameter('gui').value)
         self.stereo_pubs = {}
@@ -178,13 +173,8 @@ class SimBridgeNode(Node):
         if reason:
             self._report(f'trajectory:{reason.split(" ")[0]}', f'trajectory refused: {reason}')
             return
-        names = tuple(message.joint_names)
-        current = dict(zip(*self.hand.joint_states()[:2], strict=True))
-        self.trajectory = trajectories.Trajectory(
-            names, np.asarray(positions, float), np.asarray(times, float), self.world.time_s,
-            np.array([current[name] for name in names]),
-            np.asarray(efforts, float) if any(efforts) else None)
-        self.hand.set_effort_limits({name: self.hand.max_efforts[name] for name in names})
+        self.trajectory = self.hand.start_trajectory(list(message.joint_names), positions,
+                                                     times, efforts if any(efforts) else None)
 
     def _on_palm_target(self, message: PoseStamped) -> None:
         if not isinstance(self.hand, hand_sim.SimHand):
@@ -233,8 +223,7 @@ class SimBridgeNode(Node):
             self.world.step(TICK_S)
         else:
             if self.trajectory is not None:
-                self.hand.set_targets(self.trajectory.at(self.world.time_s))
-                self.hand.set_effort_limits(self.trajectory.efforts_at(self.world.time_s))
+                self.hand.follow(self.trajectory)
             self.hand.step(TICK_S)
         self.clock_pub.publish(Clock(clock=_stamp(self.world.time_s)))
         self.object_pose_pub.publish(self._pose(self.body))

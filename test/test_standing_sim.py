@@ -29,7 +29,7 @@ def run(spec, strategy=None) -> tuple[str, float]:
         units = finger_units.SimFingerUnits(sim, UNITS)
         sim.step(0.3)
         triangle = cli.spec_triangle(spec)
-        retract = 0.5 * spec.thickness_m + UNITS.tip_radius + standing.RETRACT_GAP_M
+        retract = standing.retract_y(0.5 * spec.thickness_m, UNITS.tip_radius)
         if strategy == 'direct':
             chosen = 'direct'
             phases = standing.pinch_phases(triangle, spec.mass_kg, spec.friction,
