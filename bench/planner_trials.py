@@ -41,6 +41,8 @@ from sim_bridge import bodies, library  # noqa: E402
 from sim_bridge.node import SimBridgeNode  # noqa: E402
 
 CAMERA = ['--ros-args', '-r', 'image:=camera/image_raw', '-r', 'camera_info:=camera/camera_info']
+DETECTOR_PARAMS = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'config',
+                               'detector.yaml')
 
 
 def wait_for(condition, timeout: float) -> bool:
@@ -60,7 +62,8 @@ class Graph:
         self.sim = SimBridgeNode(context=self.context, parameter_overrides=[
             Parameter('real_time_factor', value=real_time_factor),
             Parameter('camera_rate_hz', value=2.0)])
-        self.detector = DetectorNode(context=self.context, cli_args=CAMERA)
+        self.detector = DetectorNode(context=self.context,
+                                     cli_args=CAMERA + ['--params-file', DETECTOR_PARAMS])
         self.planner = PlannerNode(context=self.context, cli_args=CAMERA)
         self.helper = rclpy.create_node('planner_trials', context=self.context)
         self.execute = self.helper.create_client(Trigger, 'planner/execute')

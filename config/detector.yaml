@@ -15,6 +15,9 @@
     object_plane_depth_m: 0.5
     # Largest number of grasp triplets published per object, best first. Range [1, 200].
     max_grasps: 10
+    # Largest distance between the middles of two contact regions of one triplet: the hand's span (m); 0 for no limit. Range [0.0, 10.0].
+    # 0.12 suits the default Barrett BH8-282 (two fingers against one reach contacts about 11 cm apart).
+    max_span_m: 0.12
     # Smallest segmented blob (px^2) treated as an object. Range [16, 100000000].
     min_object_area_px: 400
     # Angular safety margin subtracted from every friction cone half-angle for the error of the estimated contour normals (rad). Range [0.0, 0.5].

@@ -17,7 +17,10 @@ table coordinates, metres) is reachable by a palm pose (x, y, yaw) and spread s 
   line) is within the finger's reach: between :data:`MIN_REACH` and :data:`MAX_REACH` of
   the extended finger length ahead of the joint when flexing, between
   :data:`EXTEND_MIN_REACH` and :data:`EXTEND_MAX_REACH` when extending,
-- the spread is within its limits.
+- the spread is within its limits,
+- the fingertip centres at contact lie within ``max_tip_spread`` (m) of each other in height
+  (the palm is rigid, so fingers reaching different distances hold their tips at different
+  heights; on a thin object the highest tip would pass over its edge).
 
 Every assignment of F3 to one of the contacts (and F1/F2 to the other two, both orders) is
 solved by least squares from three starting spreads (palm over the contacts' centroid, F3's
@@ -50,6 +53,24 @@ FLEX_SOFT = (0.15, 0.7)
 EXTEND_SOFT = (0.05, 0.3)
 SOFT_CONE = 0.7
 SOFT_WEIGHT = 0.1
+
+
+def tip_centre(model: BarrettModel, angle: float) -> tuple[float, float]:
+    """Fingertip-sphere centre at proximal angle ``angle`` (rad): its reach along the closing
+    line from the proximal joint and its drop below the palm (m)."""
+    distal = model.distal - model.link_width / 2
+    bend = angle * (1 + model.distal_coupling)
+    return (model.proximal * math.sin(angle) + distal * math.sin(bend),
+            model.proximal * math.cos(angle) + distal * math.cos(bend))
+
+
+def _drop_table(model: BarrettModel) -> tuple[np.ndarray, np.ndarray]:
+    """Tip-centre reach (increasing) and drop (m) over the proximal angles up to the reach's
+    maximum, for interpolating the drop at a reach."""
+    reach, drop = np.array([tip_centre(model, a) for a in np.linspace(
+        0.0, model.proximal_limits[1], 200)]).T
+    end = int(np.argmax(reach)) + 1
+    return reach[:end], drop[:end]
 
 
 @dataclass(frozen=True)
@@ -97,8 +118,8 @@ def _on_segments(starts: np.ndarray, directions: np.ndarray, segments: np.ndarra
 class _Fit:
     """A palm pose and spread against a triplet: where each finger's line meets its contact
     segment (points (3, 2), distances (3,)), the reach along the line (3,), the push sense
-    (3,), the angle from the force direction (3,) and the fingertip centre's reach as a
-    fraction of the finger length (3,)."""
+    (3,), the angle from the force direction (3,), the fingertip centre's reach as a
+    fraction of the finger length (3,) and the spread of the tip centres' heights (m)."""
 
     points: np.ndarray
     distance: np.ndarray
@@ -106,41 +127,47 @@ class _Fit:
     senses: np.ndarray
     angle: np.ndarray
     tip: np.ndarray
+    tip_spread: float
 
 
-def _fit(unknowns, model, segments, normals, fingers) -> _Fit:
+def _fit(unknowns, model, segments, normals, fingers, drops) -> _Fit:
     starts, directions = closing_lines(model, tuple(unknowns[:3]), unknowns[3])
     starts, directions = starts[list(fingers)], directions[list(fingers)]
     points, distance = _on_segments(starts, directions, segments)
     reach = ((points - starts) * directions).sum(axis=1)
     cosine = np.clip((directions * normals).sum(axis=1), -1.0, 1.0)
     senses = np.where(cosine >= 0.0, 1, -1)
-    tip = (reach - senses * model.link_width / 2) / (model.proximal + model.distal)
-    return _Fit(points, distance, reach, senses, np.arccos(np.abs(cosine)), tip)
+    centre = reach - senses * model.link_width / 2
+    heights = np.interp(centre, *drops)
+    return _Fit(points, distance, reach, senses, np.arccos(np.abs(cosine)),
+                centre / (model.proximal + model.distal), float(np.ptp(heights)))
 
 
-def _residuals(unknowns, model, segments, normals, fingers, limit):
+def _residuals(unknowns, model, segments, normals, fingers, limit, drops, max_tip_spread):
     """Distances of the contact segments from their lines, then, weighted by
     :data:`SOFT_WEIGHT`, how far each fingertip is outside its comfortable reach
     (:data:`FLEX_SOFT` or :data:`EXTEND_SOFT` of the finger length) and each closing
-    direction outside :data:`SOFT_CONE` of the friction cone: the line residuals alone are
-    zero wherever the lines cross the segments."""
-    fit = _fit(unknowns, model, segments, normals, fingers)
+    direction outside :data:`SOFT_CONE` of the friction cone and the tips' height spread
+    beyond ``max_tip_spread``: the line residuals alone are zero wherever the lines cross the
+    segments."""
+    fit = _fit(unknowns, model, segments, normals, fingers, drops)
     low = np.where(fit.senses > 0, FLEX_SOFT[0], EXTEND_SOFT[0])
     high = np.where(fit.senses > 0, FLEX_SOFT[1], EXTEND_SOFT[1])
     outside = np.maximum(low - fit.tip, 0.0) + np.maximum(fit.tip - high, 0.0)
     beyond = np.maximum(fit.angle - SOFT_CONE * limit, 0.0)
-    return np.concatenate([fit.distance, SOFT_WEIGHT * outside, SOFT_WEIGHT * beyond])
+    spread = max(fit.tip_spread - max_tip_spread, 0.0)
+    return np.concatenate([fit.distance, SOFT_WEIGHT * outside, SOFT_WEIGHT * beyond,
+                           [spread]])
 
 
-def _evaluate(model, unknowns, segments, normals, fingers, limit):
-    fit = _fit(unknowns, model, segments, normals, fingers)
+def _evaluate(model, unknowns, segments, normals, fingers, limit, drops, max_tip_spread):
+    fit = _fit(unknowns, model, segments, normals, fingers, drops)
     low, high = model.spread_limits
     least = np.where(fit.senses > 0, MIN_REACH, EXTEND_MIN_REACH)
     most = np.where(fit.senses > 0, MAX_REACH, EXTEND_MAX_REACH)
     ok = (fit.distance.max() < LINE_TOLERANCE_M and (fit.angle < limit).all()
           and (fit.tip > least).all() and (fit.tip < most).all()
-          and low <= unknowns[3] <= high)
+          and low <= unknowns[3] <= high and fit.tip_spread <= max_tip_spread)
     margin = min(float((limit - fit.angle).min()),
                  float(np.minimum(fit.tip - least, most - fit.tip).min()))
     return ok, fit.points, fit.reach, margin, fit.senses
@@ -149,13 +176,14 @@ def _evaluate(model, unknowns, segments, normals, fingers, limit):
 def find_configuration(model: BarrettModel, points: np.ndarray, normals: np.ndarray,
                        mu: float, margin_rad: float = 0.035,
                        segments: np.ndarray | None = None,
-                       accept: Callable[[Configuration], bool] | None = None
-                       ) -> Configuration | None:
+                       accept: Callable[[Configuration], bool] | None = None,
+                       max_tip_spread: float = np.inf) -> Configuration | None:
     """The best reachable configuration for contacts (3, 2) with force directions (3, 2).
 
     ``segments`` (3, 2, 2), when given, are the stretches of boundary where each contact may
     be placed (the detector's robust regions); a closing line then only has to cross its
     segment, and the contact is where it does. ``accept`` vetoes configurations (collisions).
+    ``max_tip_spread`` (m) bounds the height differences of the tip centres at contact.
     """
     points = np.asarray(points, float)
     segments = (np.repeat(points[:, None], 2, axis=1) if segments is None
@@ -163,6 +191,7 @@ def find_configuration(model: BarrettModel, points: np.ndarray, normals: np.ndar
     normals = np.asarray(normals, float)
     normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
     limit = math.atan(mu) - margin_rad
+    drops = _drop_table(model)
     centre = points.mean(axis=0)
     bounds = ([-np.inf, -np.inf, -np.inf, model.spread_limits[0]],
               [np.inf, np.inf, np.inf, model.spread_limits[1]])
@@ -179,10 +208,11 @@ def find_configuration(model: BarrettModel, points: np.ndarray, normals: np.ndar
             for spread in (0.2, 0.8, 1.4):
                 guess = np.array([centre[0], centre[1], yaw0, spread])
                 solution = least_squares(_residuals, guess,
-                                         args=(model, segments, normals, fingers, limit),
+                                         args=(model, segments, normals, fingers, limit,
+                                               drops, max_tip_spread),
                                          bounds=bounds)
-                ok, contacts, reach, margin, senses = _evaluate(model, solution.x, segments,
-                                                                normals, fingers, limit)
+                ok, contacts, reach, margin, senses = _evaluate(
+                    model, solution.x, segments, normals, fingers, limit, drops, max_tip_spread)
                 if not ok or (best is not None and margin <= best.margin):
                     continue
                 found = Configuration(tuple(float(v) for v in solution.x[:3]),

@@ -29,7 +29,12 @@ import numpy as np
 from scipy.optimize import brentq
 
 from grasp_executor.capture import Phase
-from grasp_executor.configuration import Configuration, closing_lines, find_configuration
+from grasp_executor.configuration import (
+    Configuration,
+    closing_lines,
+    find_configuration,
+    tip_centre,
+)
 from grasp_executor.geometry import directions_to_plane, pixels_to_plane
 from sim_bridge.hands import BarrettModel
 from sim_bridge.objects import point_in_polygon, segments_cross
@@ -40,6 +45,8 @@ MARGIN_WEIGHT = 2.0  # reachability margin (rad or reach fraction) against detec
 PRESHAPE_CLEARANCE_M = 0.012  # fingers descend this far from their contacts along the lines
 TABLE_CLEARANCE_M = 0.001  # lowest fingertip point above the table
 TIP_GAP_M = 0.005  # least gap between two fingertips at their contacts
+TOP_MARGIN_M = 0.0065  # highest fingertip centre at contact below the object's top face
+MIN_TIP_SPREAD_M = 0.003  # tip-height spread allowed however thin the object
 
 
 @dataclass(frozen=True)
@@ -50,19 +57,13 @@ class DirectPlan:
     phases: list[Phase]
 
 
-def tip_centre(model: BarrettModel, angle: float) -> tuple[float, float]:
-    """Fingertip-sphere centre at proximal angle ``angle`` (rad): its reach along the closing
-    line from the proximal joint and its drop below the palm (m)."""
-    distal = model.distal - model.link_width / 2
-    bend = angle * (1 + model.distal_coupling)
-    return (model.proximal * math.sin(angle) + distal * math.sin(bend),
-            model.proximal * math.cos(angle) + distal * math.cos(bend))
-
-
-def mean_tip_drop(model: BarrettModel, angles: dict[str, float]) -> float:
-    """Mean drop (m) of the three fingertip centres below the palm at proximal ``angles``."""
-    return float(np.mean([tip_centre(model, angles.get(name, 0.0))[1]
-                          for name in model.proximal_joints]))
+def palm_height(model: BarrettModel, angles: dict[str, float], tip_height: float) -> float:
+    """Palm height (m) that puts the mean of the three fingertip centres at ``tip_height``
+    for proximal ``angles``, raised where needed so the lowest tip keeps
+    :data:`TABLE_CLEARANCE_M` above the table."""
+    drops = [tip_centre(model, angles.get(name, 0.0))[1] for name in model.proximal_joints]
+    floor = model.link_width / 2 + TABLE_CLEARANCE_M
+    return max(tip_height + float(np.mean(drops)), floor + max(drops))
 
 
 def contact_angle(model: BarrettModel, reach: float, sense: int = 1) -> float:
@@ -87,11 +88,15 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
     Contacts are seen on the object's top face, the plane ``object_height_m`` above the
     table. Each triplet's contacts may move within the middle :data:`REGION_FRACTION` of their
     robust regions; among the reachable triplets the one with the best detector score plus
-    :data:`MARGIN_WEIGHT` times its reachability margin is planned.
+    :data:`MARGIN_WEIGHT` times its reachability margin is planned. The fingertip centres at
+    contact must fit, in height, between the table (plus clearance) and
+    :data:`TOP_MARGIN_M` below the top face.
     """
     best, best_value = None, -math.inf
     outlines = _objects_on_plane(document, k, camera_position, camera_rotation,
                                  object_height_m)
+    floor = model.link_width / 2 + TABLE_CLEARANCE_M
+    max_tip_spread = max(object_height_m - TOP_MARGIN_M - floor, MIN_TIP_SPREAD_M)
     for grasp in document.get('grasps', []):
         try:
             points, normals, segments = _grasp_on_plane(grasp, k, camera_position,
@@ -100,7 +105,8 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
             continue
         rings = outlines.get(grasp.get('object_id'), [])
         found = find_configuration(model, points, normals, mu, segments=segments,
-                                   accept=lambda c, rings=rings: fingers_clear(model, c, rings))
+                                   accept=lambda c, rings=rings: fingers_clear(model, c, rings),
+                                   max_tip_spread=max_tip_spread)
         if found is None:
             continue
         value = float(grasp.get('score', 0.0)) + MARGIN_WEIGHT * found.margin
@@ -201,10 +207,8 @@ def _phases(model: BarrettModel, found: Configuration, height: float, approach: 
         closed[finger] = float(np.clip(angles[finger] + sense * SQUEEZE_RAD, low, high))
     radius = model.link_width / 2
     tip_z = max(height / 2, radius + TABLE_CLEARANCE_M)
-    palm_z = tip_z + mean_tip_drop(model, dict(zip(model.proximal_joints, angles, strict=True)))
-    low_z = tip_z + mean_tip_drop(model, dict(zip(model.proximal_joints, preshape, strict=True)))
-    lowest = max(tip_centre(model, a)[1] for a in preshape) + radius
-    low_z = max(low_z, lowest + TABLE_CLEARANCE_M)
+    palm_z = palm_height(model, dict(zip(model.proximal_joints, angles, strict=True)), tip_z)
+    low_z = palm_height(model, dict(zip(model.proximal_joints, preshape, strict=True)), tip_z)
     spread = {name: found.spread for name in model.spread_joints}
     opened = dict(zip(model.proximal_joints, preshape, strict=True))
     limits = dict(zip(model.proximal_joints, closed, strict=True))

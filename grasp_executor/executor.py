@@ -191,13 +191,14 @@ def probe_back_face(robot: Robot, hand: FingerUnitsModel, point_xz: np.ndarray,
 
 def execute(robot: Robot, phases: list[Phase], proximal_joints: tuple[str, ...],
             settings: ExecutionSettings = ExecutionSettings(),
-            tip_drop: Callable[[dict[str, float]], float] | None = None,
+            palm_height: Callable[[dict[str, float], float], float] | None = None,
             on_phase: Callable[[Phase], None] | None = None) -> tuple[bool, str, str]:
     """Run the phases; returns (success, phase reached, message).
 
-    ``tip_drop(angles)`` gives the fingertips' mean drop below the palm (m) at proximal angles;
-    with it, the palm follows the closing fingers so the tips stay at the close phase's
-    ``tip_height_m``, and the later phases keep the palm height reached.
+    ``palm_height(angles, tip_height)`` gives the palm height (m) that puts the fingertips at
+    ``tip_height`` for proximal angles; with it, the palm follows the closing fingers so the
+    tips stay at the close phase's ``tip_height_m``, and the later phases keep the palm height
+    reached.
     """
     palm = None
     shift = 0.0  # how far the close phase moved the palm from its planned height
@@ -210,8 +211,8 @@ def execute(robot: Robot, phases: list[Phase], proximal_joints: tuple[str, ...],
             weights = phase.conditions.get('force_weights', {})
             senses = phase.conditions.get('senses', {})
             height = phase.conditions.get('tip_height_m')
-            follow = None if tip_drop is None or height is None else (
-                lambda command, height=height: height + tip_drop(command))
+            follow = None if palm_height is None or height is None else (
+                lambda command, height=height: palm_height(command, height))
             ok, message, joints, target = _close(robot, target, joints, phase.targets['joints'],
                                                  proximal_joints, weights, senses, settings,
                                                  follow)

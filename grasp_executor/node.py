@@ -353,8 +353,9 @@ class PlannerNode(Node):
         settings = executor.ExecutionSettings(squeeze_rad=self.get_parameter('squeeze_rad').value)
 
         def run(robot, on_phase):
-            return executor.execute(robot, plan.phases, model.proximal_joints, settings,
-                                    lambda angles: direct.mean_tip_drop(model, angles), on_phase)
+            return executor.execute(
+                robot, plan.phases, model.proximal_joints, settings,
+                lambda angles, tip: direct.palm_height(model, angles, tip), on_phase)
 
         return 'barrett', 'direct', run
 

@@ -45,6 +45,9 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
                   0.01, 20.0),
     ParameterSpec('max_grasps', 10,
                   'Largest number of grasp triplets published per object, best first.', 1, 200),
+    ParameterSpec('max_span_m', 0.12,
+                  "Largest distance between the middles of two contact regions of one triplet: "
+                  "the hand's span (m); 0 for no limit.", 0.0, 10.0),
     ParameterSpec('min_object_area_px', 400,
                   'Smallest segmented blob (px^2) treated as an object.', 16, 100_000_000),
     ParameterSpec('normal_margin_rad', 0.035,
@@ -74,6 +77,7 @@ class DetectorConfig:
     curvature_threshold: float = 25.0
     object_plane_depth_m: float = 0.5
     max_grasps: int = 10
+    max_span_m: float = 0.12
     min_object_area_px: int = 400
     normal_margin_rad: float = 0.035
     smoothing_fraction: float = 0.25

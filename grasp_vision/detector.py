@@ -127,7 +127,7 @@ def _contacts(windows: region_ops.Windows, index: int) -> Contact:
 
 
 def _search_objects(objects: list[DetectedObject], config: DetectorConfig,
-                    min_length_px: float, finger_px: float) -> list[Grasp]:
+                    min_length_px: float, finger_px: float, span_px: float) -> list[Grasp]:
     """Ranked grasps of all objects, searched with two window lengths.
 
     Windows of the full minimal region length (finger plus tolerance on both sides) first.
@@ -136,7 +136,7 @@ def _search_objects(objects: list[DetectedObject], config: DetectorConfig,
     regions only. Per object the best of both searches are kept.
     """
     found = _window_search(objects, [o.regions for o in objects], min_length_px, config,
-                           min_length_px)
+                           min_length_px, span_px)
     retry = {}
     for obj, grasps in zip(objects, found, strict=True):
         holes = [r for r in obj.regions if obj.contours[r.contour].kind == 'hole']
@@ -147,18 +147,19 @@ def _search_objects(objects: list[DetectedObject], config: DetectorConfig,
     again = [o for o in objects if o.object_id in retry]
     for obj, grasps in zip(again, _window_search(again, [retry[o.object_id] for o in again],
                                                  1.05 * finger_px + 1.0, config,
-                                                 min_length_px), strict=True):
+                                                 min_length_px, span_px), strict=True):
         found[objects.index(obj)] = triplet_ops.select(found[objects.index(obj)] + grasps,
                                                        config.max_grasps)
     return [grasp for grasps in found for grasp in grasps]
 
 
 def _window_search(objects: list[DetectedObject], regions: list[list[region_ops.Region]],
-                   window_px: float, config: DetectorConfig, min_length_px: float
-                   ) -> list[list[Grasp]]:
+                   window_px: float, config: DetectorConfig, min_length_px: float,
+                   span_px: float) -> list[list[Grasp]]:
     windows = [region_ops.build_windows(o.contours, r, window_px)
                for o, r in zip(objects, regions, strict=True)]
-    problems = [triplet_ops.Problem(w, o.centroid, max(np.sqrt(o.area_px / np.pi), 1.0))
+    problems = [triplet_ops.Problem(w, o.centroid, max(np.sqrt(o.area_px / np.pi), 1.0),
+                                    span_px)
                 for o, w in zip(objects, windows, strict=True)]
     found = triplet_ops.search_many(problems, config.friction_coefficient,
                                     config.normal_margin_rad, min_length_px, config.max_grasps)
@@ -193,7 +194,9 @@ def detect(image: np.ndarray, camera: PinholeCamera, config: DetectorConfig) -> 
                                                 contours, regions,
                                                 bool(contours[0].on_border.any())))
     searching = time.perf_counter()
-    detection.grasps = _search_objects(detection.objects, config, min_length_px, finger_px)
+    span_px = config.max_span_m / metres_per_px if config.max_span_m > 0 else np.inf
+    detection.grasps = _search_objects(detection.objects, config, min_length_px, finger_px,
+                                       span_px)
     detection.grasps.sort(key=lambda g: -g.score)
     finished = time.perf_counter()
     detection.timing_ms = {

@@ -31,8 +31,9 @@ def _to_rgb8(image: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(canvas[..., :3]).copy()
 
 
-def annotate(image: np.ndarray, detection: Detection) -> np.ndarray:
-    """An RGB uint8 copy of ``image`` with the detection drawn on it."""
+def annotate(image: np.ndarray, detection: Detection, chosen: int | None = None) -> np.ndarray:
+    """An RGB uint8 copy of ``image`` with the detection drawn on it: contours, regions and
+    each object's best triplet, or only the triplet of rank ``chosen`` when given."""
     canvas = _to_rgb8(image)
     for obj in detection.objects:
         for contour in obj.contours:
@@ -46,7 +47,7 @@ def annotate(image: np.ndarray, detection: Detection) -> np.ndarray:
                           cv2.LINE_AA, _SHIFT)
     drawn = set()
     for rank, grasp in enumerate(detection.grasps):
-        if grasp.object_id in drawn:
+        if grasp.object_id in drawn or chosen not in (None, rank):
             continue
         drawn.add(grasp.object_id)
         for contact in grasp.contacts:

@@ -43,7 +43,8 @@ from grasp_vision.force_closure import is_force_closure
 from grasp_vision.regions import SAMPLES_PER_WINDOW as SAMPLES
 from grasp_vision.regions import Windows
 
-MAX_WINDOWS = 21  # per object; more are subsampled evenly (C(27, 3) = 2925 triplets)
+MAX_POOL_WINDOWS = 60  # windows per object; more are subsampled evenly
+MAX_POOL = 1000  # triplets per object after the cheap culls; more are subsampled evenly
 BALANCE_MARGIN = 0.02  # least |barycentric coordinate| of a balanced focus
 PARALLEL_FOCUS = 4.0  # a focus this many contact spreads away means near-parallel forces
 _FAR_FOCI = (12.0, 300.0)  # distances of the far candidate foci, in contact spreads
@@ -271,18 +272,27 @@ def _robust_needs(points: np.ndarray, normals: np.ndarray
     return need, focus, signs
 
 
-def _triplet_pool(windows: Windows, limit: float) -> np.ndarray:
-    """Window triplets (T, 3) that survive the cheap necessary conditions."""
+def _triplet_pool(windows: Windows, limit: float, max_span: float) -> np.ndarray:
+    """Window triplets (T, 3) that survive the cheap necessary conditions: no two windows
+    overlapping, no two middles farther apart than ``max_span`` (px), normals able to
+    positively span. At most :data:`MAX_POOL_WINDOWS` windows and :data:`MAX_POOL` triplets,
+    both subsampled evenly."""
     chosen = np.arange(windows.count)
-    if windows.count > MAX_WINDOWS:
-        chosen = np.unique(np.linspace(0, windows.count - 1, MAX_WINDOWS).round().astype(int))
+    if windows.count > MAX_POOL_WINDOWS:
+        chosen = np.unique(np.linspace(0, windows.count - 1, MAX_POOL_WINDOWS).round()
+                           .astype(int))
     combos = chosen[_combinations(len(chosen))]
-    compatible = compatible_pairs(windows)
+    middles = windows.points[:, _MIDDLE]
+    near = np.linalg.norm(middles[:, None] - middles[None], axis=-1) <= max_span
+    usable = compatible_pairs(windows) & near
     i, j, k = combos.T
-    combos = combos[compatible[i, j] & compatible[i, k] & compatible[j, k]]
+    combos = combos[usable[i, j] & usable[i, k] & usable[j, k]]
     angles = np.arctan2(windows.normals[:, _MIDDLE, 1], windows.normals[:, _MIDDLE, 0])
     half = limit + windows.turning / 2.0
-    return combos[spanning_candidates(angles[combos], half[combos])]
+    combos = combos[spanning_candidates(angles[combos], half[combos])]
+    if len(combos) > MAX_POOL:
+        combos = combos[np.linspace(0, len(combos) - 1, MAX_POOL).round().astype(int)]
+    return combos
 
 
 def _best_per_group(need: np.ndarray, groups: np.ndarray, limit: float, per_group: int
@@ -314,11 +324,13 @@ def _shortlist(points: np.ndarray, normals: np.ndarray, owners: np.ndarray, limi
 
 @dataclass(frozen=True)
 class Problem:
-    """The windows of one object with the centroid (px) and radius (px) used in its score."""
+    """The windows of one object with the centroid (px) and radius (px) used in its score,
+    and the largest distance (px) between two contacts of a triplet (the hand's span)."""
 
     windows: Windows
     centroid: np.ndarray
     radius: float
+    max_span: float = np.inf
 
 
 def search(windows: Windows, mu: float, normal_margin: float, centroid: np.ndarray,
@@ -340,8 +352,8 @@ def search_many(problems: list[Problem], mu: float, normal_margin: float,
     limit = np.arctan(mu) - normal_margin
     if limit <= 0 or not problems:
         return results
-    pools = [_triplet_pool(p.windows, limit) if p.windows.count >= 3 else np.zeros((0, 3), int)
-             for p in problems]
+    pools = [_triplet_pool(p.windows, limit, p.max_span) if p.windows.count >= 3
+             else np.zeros((0, 3), int) for p in problems]
     owners = np.concatenate([np.full(len(pool), k) for k, pool in enumerate(pools)]).astype(int)
     if len(owners) == 0:
         return results

@@ -43,15 +43,19 @@ def resolve(name_or_path: str) -> ObjectSpec | UrdfSpec:
 def random_lying(rng: np.random.Generator, index: int) -> dict:
     """A random lying object spec document (SPEC 5) sized for the Barrett hand: kind by
     ``index`` (rectangle, convex polygon, ellipse, L, T, ring, plate with an off-centre hole,
-    square frame), dimensions, thickness (1.2-3 cm), mass and pose from ``rng``."""
+    square frame), dimensions, thickness (1.2-3 cm), mass and pose from ``rng``. Sizes reach
+    up to about the hand's span: rings up to 13 cm across (the three fingers' tripod
+    encloses a circle of at most about 12.6 cm), frames up to 13 cm; polygon corners are
+    spread all round (jittered even angles) rather than clustered into slivers."""
     kind = ('rect', 'poly', 'ellipse', 'l', 't', 'ring', 'plate', 'frame')[index % 8]
     holes: list = []
     if kind == 'rect':
         w, h = rng.uniform(0.08, 0.13), rng.uniform(0.06, 0.1)
         outer = _box(w, h)
     elif kind == 'poly':
-        angles = np.sort(rng.uniform(0.0, 2.0 * np.pi, int(rng.integers(5, 9))))
-        radii = rng.uniform(0.045, 0.07, len(angles))
+        count = int(rng.integers(5, 9))
+        angles = (np.arange(count) + rng.uniform(-0.35, 0.35, count)) * 2.0 * np.pi / count
+        radii = rng.uniform(0.045, 0.07, count)
         outer = _convex_hull(np.column_stack([radii * np.cos(angles), radii * np.sin(angles)]))
     elif kind == 'ellipse':
         a, b = rng.uniform(0.045, 0.065), rng.uniform(0.035, 0.055)
@@ -65,7 +69,7 @@ def random_lying(rng: np.random.Generator, index: int) -> dict:
         outer = (np.array([[-s / 2, 0], [s / 2, 0], [s / 2, w], [w / 2, w], [w / 2, s],
                            [-w / 2, s], [-w / 2, w], [-s / 2, w]]) - [0, s / 3]).tolist()
     elif kind == 'ring':
-        radius = rng.uniform(0.065, 0.09)
+        radius = rng.uniform(0.045, 0.065)
         outer = _circle(radius, 48)
         holes = [_circle(radius - rng.uniform(0.015, 0.025), 40)]
     elif kind == 'plate':
@@ -73,7 +77,7 @@ def random_lying(rng: np.random.Generator, index: int) -> dict:
         holes = [_circle(rng.uniform(0.012, 0.02), 32,
                          (rng.uniform(-0.015, 0.015), rng.uniform(-0.01, 0.01)))]
     else:
-        w, band = rng.uniform(0.12, 0.16), rng.uniform(0.02, 0.03)
+        w, band = rng.uniform(0.09, 0.13), rng.uniform(0.02, 0.03)
         outer, holes = _box(w, w), [_box(w - 2 * band, w - 2 * band)]
     return {'name': f'{kind}{index}', 'outer': outer, 'holes': holes,
             'thickness_m': float(rng.uniform(0.012, 0.03)),

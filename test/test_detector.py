@@ -6,7 +6,7 @@ from grasp_vision import detector, groundtruth, synthetic
 from grasp_vision.camera import PinholeCamera
 from grasp_vision.config import DetectorConfig
 
-CONFIG = DetectorConfig()
+CONFIG = DetectorConfig(max_span_m=0.0)  # the synthetic objects are hand-agnostic: no span limit
 CAMERA = PinholeCamera.default_for(640, 480)
 FINGER_PX = 0.02 / (0.5 / 600)
 LIBRARY = synthetic.shape_library()

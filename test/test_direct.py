@@ -58,10 +58,13 @@ def test_a_plan_from_a_document_built_on_a_known_configuration():
     assert lift[2] - close[2] == pytest.approx(0.10)
     angles = dict(zip(MODEL.proximal_joints, plan.phases[1].conditions['contact_angles'],
                       strict=True))
-    # a 2 cm object: the tip centres at contact as low as the table allows, on average
-    tip_height = close[2] - direct.mean_tip_drop(MODEL, angles)
-    assert tip_height == pytest.approx(plan.phases[2].conditions['tip_height_m'])
-    assert tip_height == pytest.approx(MODEL.link_width / 2 + direct.TABLE_CLEARANCE_M)
+    # a 2 cm object: the lowest tip centre at contact as low as the table allows, the others
+    # at most the allowed spread above it
+    drops = [direct.tip_centre(MODEL, a)[1] for a in angles.values()]
+    floor = MODEL.link_width / 2 + direct.TABLE_CLEARANCE_M
+    assert close[2] - max(drops) == pytest.approx(floor)
+    assert plan.phases[2].conditions['tip_height_m'] == pytest.approx(floor)
+    assert max(drops) - min(drops) <= top - direct.TOP_MARGIN_M - floor + 1e-6
     preshape = plan.phases[1].targets
     lowest = max(direct.tip_centre(MODEL, preshape['joints'][name])[1]
                  for name in MODEL.proximal_joints) + MODEL.link_width / 2

@@ -69,6 +69,15 @@ def test_two_fingers_against_one_across_a_slab_is_a_squeeze():
     assert found and found[0].kind == 'squeeze' and found[0].mu_min < 0.1
 
 
+def test_contacts_farther_apart_than_the_span_are_not_combined():
+    # the slab's windows: 80 px between the pair, 89.4 px from each to the third
+    specs = [((-40.0, 0.0), (0.0, 1.0)), ((40.0, 0.0), (0.0, 1.0)), ((0.0, 80.0), (0.0, -1.0))]
+    windows = windows_of(specs, 20.0)
+    for span, expected in ((90.0, 1), (89.0, 0)):
+        problem = triplets.Problem(windows, np.zeros(2), 100.0, span)
+        assert len(triplets.search_many([problem], 0.4, 0.035, 30.0, 10)[0]) == expected
+
+
 def test_every_reported_triplet_passes_the_exact_test_at_mu_min():
     windows = triangle_windows(30.0)
     for found in search(windows):

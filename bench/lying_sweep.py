@@ -1,0 +1,108 @@
+"""Direct captures of random lying objects in PyBullet, vision in the loop, no ROS.
+
+    .venv/bin/python bench/lying_sweep.py [--count N] [--seed S] [--kinds ring,frame] [--save DIR]
+
+Each object (:func:`sim_bridge.library.random_lying`) is rendered by the overhead camera, run
+through the detector's core (``config/detector.yaml`` with the true object-plane depth and
+mu 0.5), planned by :func:`grasp_executor.direct.plan_direct` and played on the simulated
+Barrett hand by the same executor the planner node uses. Success: the centre of mass ends at
+least 0.08 m higher. ``--save`` writes each frame with the executed triplet drawn. This is
+the loop of ``bench/planner_trials.py`` without the middleware, about ten times faster.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+import yaml  # noqa: E402
+
+from grasp_executor import direct, executor  # noqa: E402
+from grasp_vision import detector, drawing  # noqa: E402
+from grasp_vision.camera import PinholeCamera  # noqa: E402
+from grasp_vision.config import config_from_mapping, load_params_file  # noqa: E402
+from sim_bridge import bodies, hand_sim, hands, library, world  # noqa: E402
+from sim_bridge.objects import spec_from_document  # noqa: E402
+
+ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..')
+MODEL = hands.load_barrett(hands.default_hand_config('barrett'))
+MU = 0.5
+HOME = (0.0, 0.4, 0.3)  # the bridge's hand home, out of the camera's view
+
+
+def trial(document: dict, config, save: str | None) -> tuple[bool, str, float]:
+    spec = spec_from_document(document)
+    sim = world.SimWorld()
+    try:
+        body = sim.add_object(spec)
+        sim.step(0.3)
+        camera = world.overhead_camera()
+        image, _ = sim.render(camera)
+        depth = camera.position[2] - spec.thickness_m
+        found = detector.detect(image, PinholeCamera.from_k(camera.k),
+                                dataclasses.replace(config, object_plane_depth_m=depth,
+                                                    friction_coefficient=MU))
+        plan = direct.plan_direct(found.to_document(), camera.k, np.array(camera.position),
+                                  camera.optical_rotation(), MODEL, MU, 0.02)
+        if save:
+            _save(save, document['name'], image, found, plan)
+        if plan is None:
+            return False, f'plan: none of {len(found.grasps)} triplets reachable', 0.0
+        hand = hand_sim.SimHand(sim, MODEL, HOME,
+                                sim.bullet.getQuaternionFromEuler([np.pi, 0, 0]))
+        start = bodies.body_pose(sim.bullet, sim.client, body)[0][2]
+        ok, phase, message = executor.execute(
+            hand_sim.InProcessRobot(hand), plan.phases, MODEL.proximal_joints,
+            palm_height=lambda angles, tip: direct.palm_height(MODEL, angles, tip))
+        rise = float(bodies.body_pose(sim.bullet, sim.client, body)[0][2] - start)
+        kind = found.grasps[plan.rank].kind
+        return ok and rise >= 0.08, f'rank {plan.rank} {kind} {phase}: {message}', rise
+    finally:
+        sim.close()
+
+
+def _save(folder: str, name: str, image, found, plan) -> None:
+    canvas = drawing.annotate(image, found, None if plan is None else plan.rank)
+    os.makedirs(folder, exist_ok=True)
+    cv2.imwrite(os.path.join(folder, f'{name}.png'), cv2.cvtColor(canvas, cv2.COLOR_RGB2BGR))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--count', type=int, default=24)
+    parser.add_argument('--seed', type=int, default=1)
+    parser.add_argument('--kinds', default='', help='comma-separated kinds to keep (e.g. ring)')
+    parser.add_argument('--save', default='', help='folder for the annotated frames')
+    parser.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
+                        help='override a detector parameter of config/detector.yaml')
+    arguments = parser.parse_args()
+    config = load_params_file(os.path.join(ROOT, 'config', 'detector.yaml'))
+    overrides = dict(item.split('=', 1) for item in arguments.set)
+    config = config_from_mapping({**dataclasses.asdict(config),
+                                  **{k: yaml.safe_load(v) for k, v in overrides.items()}})
+    rng = np.random.default_rng(arguments.seed)
+    kinds = {k for k in arguments.kinds.split(',') if k}
+    results: dict[str, list[bool]] = {}
+    started = time.monotonic()
+    for k in range(arguments.count):
+        document = library.random_lying(rng, k)
+        kind = document['name'].rstrip('0123456789')
+        if kinds and kind not in kinds:
+            continue
+        ok, message, rise = trial(document, config, arguments.save or None)
+        results.setdefault(kind, []).append(ok)
+        print(f"{document['name']}: {'lifted' if ok else 'FAILED'} rise {rise:+.3f} m  {message}",
+              flush=True)
+    total = [ok for outcomes in results.values() for ok in outcomes]
+    print(' '.join(f'{kind} {sum(v)}/{len(v)}' for kind, v in results.items()))
+    print(f'lying: {sum(total)}/{len(total)} lifted, {time.monotonic() - started:.0f} s wall')
+
+
+if __name__ == '__main__':
+    main()
