@@ -1,11 +1,13 @@
 """Direct captures of random lying objects in PyBullet, vision in the loop, no ROS.
 
-    .venv/bin/python bench/lying_sweep.py [--count N] [--seed S] [--kinds ring,frame] [--save DIR]
+    .venv/bin/python bench/lying_sweep.py [--count N] [--seed S] [--mu MU] [--kinds ring,frame]
+        [--save DIR] [--set NAME=VALUE ...]
 
 Each object (:func:`sim_bridge.library.random_lying`) is rendered by the overhead camera, run
 through the detector's core (``config/detector.yaml`` with the true object-plane depth and
-mu 0.5), planned by :func:`grasp_executor.direct.plan_direct` and played on the simulated
-Barrett hand by the same executor the planner node uses. Success: the centre of mass ends at
+``--mu``, default 0.5; the sim's finger-object friction is 0.6), planned by
+:func:`grasp_executor.direct.plan_direct` and played on the simulated Barrett hand by the
+same executor the planner node uses. Success: the centre of mass ends at
 least 0.08 m higher. ``--save`` writes each frame with the executed triplet drawn. This is
 the loop of ``bench/planner_trials.py`` without the middleware, about ten times faster.
 """
@@ -32,11 +34,10 @@ from sim_bridge.objects import spec_from_document  # noqa: E402
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..')
 MODEL = hands.load_barrett(hands.default_hand_config('barrett'))
-MU = 0.5
 HOME = (0.0, 0.4, 0.3)  # the bridge's hand home, out of the camera's view
 
 
-def trial(document: dict, config, save: str | None) -> tuple[bool, str, float]:
+def trial(document: dict, config, mu: float, save: str | None) -> tuple[bool, str, float]:
     spec = spec_from_document(document)
     sim = world.SimWorld()
     try:
@@ -47,9 +48,9 @@ def trial(document: dict, config, save: str | None) -> tuple[bool, str, float]:
         depth = camera.position[2] - spec.thickness_m
         found = detector.detect(image, PinholeCamera.from_k(camera.k),
                                 dataclasses.replace(config, object_plane_depth_m=depth,
-                                                    friction_coefficient=MU))
+                                                    friction_coefficient=mu))
         plan = direct.plan_direct(found.to_document(), camera.k, np.array(camera.position),
-                                  camera.optical_rotation(), MODEL, MU, 0.02)
+                                  camera.optical_rotation(), MODEL, mu, 0.02)
         if save:
             _save(save, document['name'], image, found, plan)
         if plan is None:
@@ -77,6 +78,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--count', type=int, default=24)
     parser.add_argument('--seed', type=int, default=1)
+    parser.add_argument('--mu', type=float, default=0.5,
+                        help='friction assumed by detector and planner (the sim has 0.6)')
     parser.add_argument('--kinds', default='', help='comma-separated kinds to keep (e.g. ring)')
     parser.add_argument('--save', default='', help='folder for the annotated frames')
     parser.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
@@ -95,7 +98,7 @@ def main() -> None:
         kind = document['name'].rstrip('0123456789')
         if kinds and kind not in kinds:
             continue
-        ok, message, rise = trial(document, config, arguments.save or None)
+        ok, message, rise = trial(document, config, arguments.mu, arguments.save or None)
         results.setdefault(kind, []).append(ok)
         print(f"{document['name']}: {'lifted' if ok else 'FAILED'} rise {rise:+.3f} m  {message}",
               flush=True)
