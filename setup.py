@@ -13,6 +13,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml') + glob('config/*.xml')),
+        ('share/' + PACKAGE + '/config/objects', glob('config/objects/*.json')),
         ('share/' + PACKAGE + '/urdf', glob('urdf/*.urdf')),
     ],
     install_requires=['setuptools'],
@@ -28,6 +29,7 @@ setup(
             'sim_bridge = sim_bridge.node:main',
             'plan_capture = grasp_executor.cli:main',
             'planner = grasp_executor.node:main',
+            'run_trials = sim_bridge.trials:main',
         ],
     },
 )

@@ -45,6 +45,7 @@ from grasp_vision.node import float_range, run_node
 from sim_bridge import finger_units, hands
 
 WORLD_FRAME = 'world'
+FUTURE_TOLERANCE_S = 1.0  # candidates stamped this far after the robot's time are stale
 SCHEMA = 'grasp_vision/candidates/1'
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -225,7 +226,11 @@ class PlannerNode(Node):
             self._report('schema', f'grasp_candidates ignored: schema is not {SCHEMA!r}')
             return
         self.document = document
-        self.document_stamp = self.robot_time()
+        stamp = document.get('stamp')
+        try:  # the image's time when stamped, else the robot's time of arrival
+            self.document_stamp = float(stamp['sec']) + 1e-9 * float(stamp['nanosec'])
+        except (TypeError, KeyError, ValueError):
+            self.document_stamp = self.robot_time()
 
     def _on_camera_info(self, message: CameraInfo) -> None:
         k = np.array(message.k, float).reshape(3, 3)
@@ -244,7 +249,8 @@ class PlannerNode(Node):
     def _on_joint_state(self, message: JointState) -> None:
         if len(message.position) != len(message.name):
             return
-        if _seconds(message.header.stamp) < self.robot_time() - 1e-6:
+        now = _seconds(message.header.stamp)
+        if now < self.robot_time() - 1e-6 and self.document_stamp > now + 1e-6:
             self.document = None  # the robot's clock restarted (a sim reset): stale candidates
         self.joint_state = message
 
@@ -289,10 +295,14 @@ class PlannerNode(Node):
 
     def _execute(self) -> tuple[bool, str]:
         try:
-            hand, strategy, run = self._plan()
+            hand, strategy, run, chosen = self._plan()
         except CaptureError as error:
             self._status(DiagnosticStatus.ERROR, 'none', 'plan', str(error))
             return False, f'plan: {error}'
+        stamp = self.document.get('stamp', {})
+        self._status(DiagnosticStatus.OK, strategy, 'plan', 'planned', {
+            'candidates_stamp': f"{stamp.get('sec', 0)}.{stamp.get('nanosec', 0):09d}",
+            **chosen})
         robot = RosRobot(self, self.get_parameter('phase_timeout_s').value)
         current = {'phase': 'plan', 'count': 0}
 
@@ -315,12 +325,17 @@ class PlannerNode(Node):
         return False, f'{strategy} failed in {phase}: {message}'
 
     def _plan(self):
-        """(hand, strategy, run(robot, on_phase)) for the newest candidates."""
+        """(hand, strategy, run(robot, on_phase), what was chosen) for the newest candidates:
+        the executed grasp's rank in the document for the Barrett, the object's for the
+        finger units."""
         if self.document is None:
             raise CaptureError('no grasp candidates received yet')
         age = self.robot_time() - self.document_stamp
         if age > self.get_parameter('candidates_max_age_s').value:
             raise CaptureError(f'the newest grasp candidates are {age:.1f} s old')
+        if age < -FUTURE_TOLERANCE_S:
+            raise CaptureError(f"the newest grasp candidates are stamped {-age:.1f} s after "
+                               "the robot's time (its clock restarted)")
         if self.camera_k is None:
             raise CaptureError('no valid camera_info received yet')
         if self.camera_pose is None:
@@ -357,7 +372,7 @@ class PlannerNode(Node):
                 robot, plan.phases, model.proximal_joints, settings,
                 lambda angles, tip: direct.palm_height(model, angles, tip), on_phase)
 
-        return 'barrett', 'direct', run
+        return 'barrett', 'direct', run, {'rank': plan.rank}
 
     def _plan_standing(self, position, rotation, mu):
         units = self.units
@@ -391,7 +406,7 @@ class PlannerNode(Node):
                 standing.retract_y(back, units.tip_radius), units.max_effort)
             return executor.execute_waypoints(robot, units, phases, on_phase=on_phase)
 
-        return 'finger_units', strategy, run
+        return 'finger_units', strategy, run, {'object_id': target.get('id', 0)}
 
     def _retreat(self, robot: RosRobot, hand: str) -> None:
         """Open the hand and lift clear after a failure (best effort, logged)."""

@@ -50,23 +50,49 @@ def annotate(image: np.ndarray, detection: Detection, chosen: int | None = None)
         if grasp.object_id in drawn or chosen not in (None, rank):
             continue
         drawn.add(grasp.object_id)
-        for contact in grasp.contacts:
-            cv2.line(canvas, *(tuple(int(c) for c in _fixed(p).ravel()) for p in contact.region),
-                     _GRASP, 3, cv2.LINE_AA, _SHIFT)
-            tip = contact.point + 25.0 * contact.direction
-            cv2.arrowedLine(canvas, tuple(int(c) for c in contact.point),
-                            tuple(int(c) for c in tip), _CONTACT, 2, cv2.LINE_AA,
-                            tipLength=0.3)
-            cv2.circle(canvas, tuple(int(c) for c in contact.point), 4, _CONTACT, -1,
-                       cv2.LINE_AA)
-        u, v = grasp.focus
-        if 0 <= u < canvas.shape[1] and 0 <= v < canvas.shape[0]:
-            cv2.drawMarker(canvas, (int(u), int(v)), _FOCUS, cv2.MARKER_CROSS, 12, 2)
-        label = f'#{rank} {grasp.kind} mu_min={grasp.mu_min:.2f}'
-        anchor = tuple(int(c) for c in np.min([c.point for c in grasp.contacts], axis=0)
-                       + [0, -10])
-        cv2.putText(canvas, label, anchor, cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 3,
-                    cv2.LINE_AA)
-        cv2.putText(canvas, label, anchor, cv2.FONT_HERSHEY_SIMPLEX, 0.45, _CONTACT, 1,
-                    cv2.LINE_AA)
+        _draw_grasp(canvas, [(c.point, c.direction, c.region) for c in grasp.contacts],
+                    grasp.focus, f'#{rank} {grasp.kind} mu_min={grasp.mu_min:.2f}')
     return canvas
+
+
+def annotate_document(image: np.ndarray, document: dict, chosen: int | None) -> np.ndarray:
+    """An RGB uint8 copy of ``image`` with a candidates document (SPEC 5) drawn on it: the
+    objects' contours, every published grasp's regions (yellow) and the grasp of rank
+    ``chosen`` (as :func:`annotate` draws a grasp)."""
+    canvas = _to_rgb8(image)
+    for obj in document.get('objects', []):
+        for contour in obj.get('contours', []):
+            colour = _OUTER if contour.get('kind') == 'outer' else _HOLE
+            cv2.polylines(canvas, [_fixed(np.asarray(contour['points_px'], float))], True,
+                          colour, 1, cv2.LINE_AA, _SHIFT)
+    for grasp in document.get('grasps', []):
+        contacts = [(np.asarray(c['point_px'], float), np.asarray(c['direction'], float),
+                     np.asarray(c['region_px'], float)) for c in grasp['contacts']]
+        if grasp.get('rank') == chosen:
+            _draw_grasp(canvas, contacts, np.asarray(grasp['focus_px'], float),
+                        f"#{chosen} {grasp['kind']} mu_min={grasp['mu_min']:.2f}")
+        else:
+            for _, _, region in contacts:
+                cv2.line(canvas, *(tuple(int(v) for v in _fixed(p).ravel()) for p in region),
+                         _REGION, 2, cv2.LINE_AA, _SHIFT)
+    return canvas
+
+
+def _draw_grasp(canvas: np.ndarray, contacts, focus: np.ndarray, label: str) -> None:
+    """One triplet: regions, contact points with force directions, focus and label;
+    ``contacts`` are (point, direction, region ends (2, 2)) in px."""
+    for point, direction, region in contacts:
+        cv2.line(canvas, *(tuple(int(c) for c in _fixed(p).ravel()) for p in region),
+                 _GRASP, 3, cv2.LINE_AA, _SHIFT)
+        tip = point + 25.0 * direction
+        cv2.arrowedLine(canvas, tuple(int(c) for c in point), tuple(int(c) for c in tip),
+                        _CONTACT, 2, cv2.LINE_AA, tipLength=0.3)
+        cv2.circle(canvas, tuple(int(c) for c in point), 4, _CONTACT, -1, cv2.LINE_AA)
+    u, v = focus
+    if 0 <= u < canvas.shape[1] and 0 <= v < canvas.shape[0]:
+        cv2.drawMarker(canvas, (int(u), int(v)), _FOCUS, cv2.MARKER_CROSS, 12, 2)
+    anchor = tuple(int(c) for c in np.min([c[0] for c in contacts], axis=0) + [0, -10])
+    cv2.putText(canvas, label, anchor, cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 3,
+                cv2.LINE_AA)
+    cv2.putText(canvas, label, anchor, cv2.FONT_HERSHEY_SIMPLEX, 0.45, _CONTACT, 1,
+                cv2.LINE_AA)

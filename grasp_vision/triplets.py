@@ -312,14 +312,14 @@ def _shortlist(points: np.ndarray, normals: np.ndarray, owners: np.ndarray, limi
     """Indices of the most promising ``per_kind`` triplets of each kind of each owner.
 
     First every triplet's middle combination, then for the best ``4 per_kind`` of each kind
-    the worst of the middle and the eight end-sample combinations (no refinement). The kind
-    is that of the middle combination.
+    the worst of the middle and the eight end-sample combinations (no refinement, so it
+    overestimates: it ranks, it does not reject). The kind is that of the middle combination.
     """
     need, focus, signs = combination_needs(points, normals, COARSE_CHOICES[:1], False)
     groups = owners * 3 + _kind_codes(parallel_signs(points, normals, focus[:, 0], signs[:, 0]))
     first = _best_per_group(need[:, 0], groups, limit, 4 * per_kind)
     need, _, _ = combination_needs(points[first], normals[first], COARSE_CHOICES, False)
-    return first[_best_per_group(need.max(axis=1), groups[first], limit, per_kind)]
+    return first[_best_per_group(need.max(axis=1), groups[first], np.inf, per_kind)]
 
 
 @dataclass(frozen=True)

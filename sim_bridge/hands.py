@@ -25,15 +25,19 @@ import yaml
 HAND_FILES = {'barrett': 'barrett_bh8_282.yaml', 'finger_units': 'finger_units.yaml'}
 
 
-def default_hand_config(hand: str) -> str:
-    """Path of a hand's YAML (``barrett`` or ``finger_units``): the installed package's
-    share/config, else the source tree's config/."""
+def config_path(*parts: str) -> str:
+    """Path of a file under the package's config folder: the installed package's
+    share/grasp_vision/config, else the source tree's config/."""
     try:
         from ament_index_python.packages import get_package_share_directory
-        return os.path.join(get_package_share_directory('grasp_vision'), 'config',
-                            HAND_FILES[hand])
+        return os.path.join(get_package_share_directory('grasp_vision'), 'config', *parts)
     except (ImportError, LookupError, OSError):
-        return str(pathlib.Path(__file__).resolve().parents[1] / 'config' / HAND_FILES[hand])
+        return str(pathlib.Path(__file__).resolve().parents[1].joinpath('config', *parts))
+
+
+def default_hand_config(hand: str) -> str:
+    """Path of a hand's YAML (``barrett`` or ``finger_units``) in the package config."""
+    return config_path(HAND_FILES[hand])
 
 
 @dataclass(frozen=True)

@@ -14,20 +14,25 @@ is refused whole) and ``palm/target`` (in ``world``).
 """
 from __future__ import annotations
 
+import json
 import sys
+import threading
 
 import numpy as np
-from builtin_interfaces.msg import Time
+from builtin_interfaces.msg import Duration, Time
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.srv import SetParameters
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import CameraInfo, Image, JointState
-from std_msgs.msg import Header
+from std_msgs.msg import Header, String
 from std_srvs.srv import Trigger
-from trajectory_msgs.msg import JointTrajectory
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from grasp_vision.conversions import rgb_to_image
 from grasp_vision.node import float_range, run_node
@@ -38,13 +43,14 @@ CAMERA_FRAME = 'camera_optical_frame'
 HAND_HOME = (0.0, 0.4, 0.3)  # out of the overhead camera's view, palm facing down
 SCENE_HANDS = {'overhead': 'barrett', 'side': 'finger_units'}
 TICK_S = 0.02  # simulated seconds advanced per timer tick
+KEPT_IMAGES = 40  # camera frames run_trials keeps, to find the one a plan came from
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def _stamp(seconds: float) -> Time:
-    whole = int(seconds)
-    return Time(sec=whole, nanosec=int(round((seconds - whole) * 1e9)))
+    whole, nanoseconds = divmod(int(round(seconds * 1e9)), 1_000_000_000)
+    return Time(sec=whole, nanosec=nanoseconds)
 
 
 class SimBridgeNode(Node):
@@ -289,3 +295,112 @@ def main(args=None) -> None:
 
 if __name__ == '__main__':
     main()
+
+
+class TrialsClient(Node):
+    """The ROS side of ``run_trials`` (:mod:`sim_bridge.trials`): keeps the newest message of
+    each topic it watches, calls the nodes' services and publishes the shake's commands.
+    Spun on its own thread; the trial logic polls it."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('run_trials', **kwargs)
+        self.latest: dict[str, object] = {}
+        self.counts: dict[str, int] = {}
+        self.statuses: list[DiagnosticStatus] = []
+        self.documents: list[dict] = []
+        self.images: list[Image] = []
+        self.lock = threading.Lock()
+        for topic, kind in (('object_pose', PoseStamped), ('palm/pose', PoseStamped),
+                            ('joint_states', JointState),
+                            ('hand/joint_trajectory', JointTrajectory),
+                            ('palm/target', PoseStamped)):
+            self.create_subscription(kind, topic, lambda m, t=topic: self._keep(t, m), 10)
+        self.create_subscription(Image, 'camera/image_raw', self._on_image,
+                                 qos_profile_sensor_data)
+        self.create_subscription(String, 'grasp_candidates', self._on_candidates, 10)
+        self.create_subscription(DiagnosticStatus, 'capture/status', self._on_status, 50)
+        self.palm_pub = self.create_publisher(PoseStamped, 'palm/target', 10)
+        self.trajectory_pub = self.create_publisher(JointTrajectory, 'hand/joint_trajectory', 10)
+        self.triggers = {name: self.create_client(Trigger, name)
+                         for name in ('sim_bridge/reset', 'planner/execute')}
+        self.parameter_clients = {name: self.create_client(SetParameters,
+                                                           f'{name}/set_parameters')
+                                  for name in ('sim_bridge', 'detector', 'planner')}
+
+    def _keep(self, topic: str, message) -> None:
+        with self.lock:
+            self.latest[topic] = message
+            self.counts[topic] = self.counts.get(topic, 0) + 1
+
+    def _on_candidates(self, message: String) -> None:
+        try:
+            document = json.loads(message.data)
+        except json.JSONDecodeError:
+            return
+        with self.lock:
+            self.documents.append(document)
+            del self.documents[:-50]
+        self._keep('grasp_candidates', message)
+
+    def _on_image(self, message: Image) -> None:
+        with self.lock:
+            self.images.append(message)
+            del self.images[:-KEPT_IMAGES]
+
+    def _on_status(self, message: DiagnosticStatus) -> None:
+        with self.lock:
+            self.statuses.append(message)
+
+    def ready(self) -> bool:
+        """Whether every service the trials use has a server."""
+        return all(c.service_is_ready() for c in (*self.triggers.values(),
+                                                   *self.parameter_clients.values()))
+
+    def trigger(self, name: str):
+        """Start a ``std_srvs/Trigger`` call; returns its future."""
+        return self.triggers[name].call_async(Trigger.Request())
+
+    def set_parameters(self, node: str, values: dict):
+        """Start setting parameters of ``node``; returns the future."""
+        request = SetParameters.Request(parameters=[
+            Parameter(name, value=value).to_parameter_msg() for name, value in values.items()])
+        return self.parameter_clients[node].call_async(request)
+
+    def sim_time(self) -> float | None:
+        """Simulated time (s) of the newest object pose."""
+        pose = self.latest.get('object_pose')
+        return None if pose is None else _seconds(pose.header.stamp)
+
+    def position(self, topic: str) -> np.ndarray | None:
+        pose = self.latest.get(topic)
+        if pose is None:
+            return None
+        p = pose.pose.position
+        return np.array([p.x, p.y, p.z])
+
+    def joint_positions(self) -> dict[str, float]:
+        state = self.latest.get('joint_states')
+        return {} if state is None else dict(zip(state.name, state.position, strict=False))
+
+    def publish_palm(self, base: PoseStamped, offset) -> None:
+        """``base`` (a palm target) moved by ``offset`` (m, world)."""
+        pose = PoseStamped(header=Header(frame_id=WORLD_FRAME))
+        pose.pose.orientation = base.pose.orientation
+        pose.pose.position.x = base.pose.position.x + float(offset[0])
+        pose.pose.position.y = base.pose.position.y + float(offset[1])
+        pose.pose.position.z = base.pose.position.z + float(offset[2])
+        self.palm_pub.publish(pose)
+
+    def publish_joints(self, base: JointTrajectory, offsets: dict[str, float]) -> None:
+        """The final point of ``base`` (its positions and efforts) with ``offsets`` added,
+        reached in one control tick."""
+        point = base.points[-1]
+        positions = [p + offsets.get(n, 0.0) for n, p in zip(base.joint_names, point.positions,
+                                                            strict=True)]
+        self.trajectory_pub.publish(JointTrajectory(joint_names=list(base.joint_names), points=[
+            JointTrajectoryPoint(positions=positions, effort=list(point.effort),
+                                 time_from_start=Duration(nanosec=int(TICK_S * 1e9)))]))
+
+
+def _seconds(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9

@@ -87,7 +87,9 @@ def test_execute_lifts_a_box_with_the_barrett_hand(graph):
     assert response.success, response.message
     assert lowest_point(sim) > 0.08
     phases = [s.values[1].value for s in statuses if s.level == DiagnosticStatus.OK]
-    assert phases[:5] == ['approach', 'descend', 'close', 'lift', 'hold']
+    assert phases[:6] == ['plan', 'approach', 'descend', 'close', 'lift', 'hold']
+    planned = {v.key: v.value for v in statuses[0].values}
+    assert statuses[0].message == 'planned' and int(planned['rank']) >= 0
     assert statuses[-1].message == 'done'
 
 
@@ -103,7 +105,7 @@ def test_execute_captures_an_upright_equilateral_prism_by_paper_b(graph):
     tip = next(s for s in statuses if s.values[1].value == 'tip')
     values = {v.key: v.value for v in tip.values}
     assert values['m_b_positive'] == 'True' and values['gamma_positive'] == 'True'
-    assert [s.values[1].value for s in statuses][:2] == ['probe', 'approach']
+    assert [s.values[1].value for s in statuses][:3] == ['plan', 'probe', 'approach']
 
 
 @pytest.mark.parametrize('graph', [('overhead', [Parameter('object', value='box')], [])],

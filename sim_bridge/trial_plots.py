@@ -1,0 +1,60 @@
+"""Pictures of one ``run_trials`` trial: the camera frame the executed plan came from, and
+the capture's fingertip and object trajectories (matplotlib, headless)."""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from grasp_vision import conversions, drawing
+
+
+def _stamp_text(stamp) -> str:
+    return f'{stamp.sec}.{stamp.nanosec:09d}'
+
+
+def save_frame(path: str, client, plan: dict) -> bool:
+    """The camera frame whose stamp is the executed candidates' (``plan`` from the planner's
+    ``capture/status``), with that document's regions and the chosen triplet drawn; False
+    when the frame or the document is no longer kept."""
+    stamp = plan.get('candidates_stamp')
+    image = next((m for m in reversed(client.images)
+                  if _stamp_text(m.header.stamp) == stamp), None)
+    document = next((d for d in reversed(client.documents)
+                     if d.get('stamp') and f"{d['stamp']['sec']}.{d['stamp']['nanosec']:09d}"
+                     == stamp), None)
+    if image is None or document is None:
+        return False
+    rank = int(plan['rank']) if 'rank' in plan else None
+    canvas = drawing.annotate_document(conversions.image_to_array(image), document, rank)
+    return bool(cv2.imwrite(path, cv2.cvtColor(canvas, cv2.COLOR_RGB2BGR)))
+
+
+def save_phases(path: str, name: str, scene: str, recording) -> None:
+    """Two panels: the fingertips' and the object's paths in the x-z plane, and their
+    heights over simulated time with the phases marked."""
+    import matplotlib
+    matplotlib.use('Agg')
+    from matplotlib import pyplot
+
+    times = np.array(recording.times)
+    objects = np.array(recording.object)
+    tips = np.array(recording.tips)
+    figure, (path_axes, time_axes) = pyplot.subplots(1, 2, figsize=(11, 4.2))
+    for k in range(tips.shape[1]):
+        label = f'F{k + 1} tip' if scene == 'overhead' else f'unit {k + 1} tip'
+        path_axes.plot(tips[:, k, 0], tips[:, k, 2], lw=1.2, label=label)
+        time_axes.plot(times, tips[:, k, 2], lw=1.0, label=label)
+    path_axes.plot(objects[:, 0], objects[:, 2], 'k-', lw=2.0, label='object centre')
+    time_axes.plot(times, objects[:, 2], 'k-', lw=2.0, label='object centre')
+    for start, phase in recording.phases:
+        time_axes.axvline(start, color='0.7', lw=0.8)
+        time_axes.text(start, time_axes.get_ylim()[1], f' {phase}', rotation=90, va='top',
+                       fontsize=7, color='0.3')
+    path_axes.set(xlabel='world x (m)', ylabel='world z (m)', title=f'{name}: paths (x-z)')
+    path_axes.set_aspect('equal', adjustable='datalim')
+    time_axes.set(xlabel='simulated time (s)', ylabel='height z (m)',
+                  title='heights and capture phases')
+    path_axes.legend(fontsize=7, loc='best')
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    pyplot.close(figure)

@@ -1,0 +1,479 @@
+"""``run_trials``: closed-loop trials of the three nodes on a private localhost graph (SPEC 5).
+
+    run_trials [--objects SPEC.json ...] [--scene overhead|side] [--json] [--seed N]
+               [--rtf X] [--out FOLDER] [--log-dir DIR]
+
+Starts ``sim_bridge``, ``detector`` and ``planner`` as separate processes -- the executables
+``ros2 run grasp_vision ...`` starts, with the parameter files in ``config/`` -- on a
+``ROS_DOMAIN_ID`` of its own, discovery LOCALHOST and the shared-memory Fast DDS profile
+(set here for every process, never taken from the caller's shell). For each object spec
+(default: every ``config/objects/*.json``): the scene's set-up parameters
+(``config/trials.yaml``), the sim's ``object`` and ``scene`` (standing specs: side),
+``sim_bridge/reset``, two fresh grasp-candidate documents, ``planner/execute``. Then the
+judge, in the sim: the object's centre at least :data:`MIN_LIFT_M` above where it rested,
+still so after a :data:`HOLD_S` hold, and through a shake of the palm (the finger units'
+tips) of :data:`SHAKE_AMPLITUDE_M` up and down at :data:`SHAKE_HZ` for :data:`SHAKE_S`,
+with the object's slip relative to the palm (the tips' midpoint) below :data:`MAX_SLIP_M`.
+Times are simulated (the sim's stamps).
+
+Prints one JSON line per trial (``object``, ``success``, ``strategy``, ``phase_reached``,
+``lift_height_m``, ``slip_m``, ``time_s``, ``error``) and a summary line (success rate, per
+strategy, median wall time per trial); a progress bar goes to stderr. ``--out`` also writes
+``trials.jsonl`` there, and per trial the camera frame the executed plan came from with the
+detected regions and the chosen triplet drawn (``<object>_frame.png``) and a plot of the
+capture (fingertip and object trajectories, ``<object>_phases.png``). A node that exits
+mid-run is reported and ends the run; nodes are stopped with SIGINT at the end.
+"""
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+import math
+import os
+import shutil
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import yaml
+
+from sim_bridge import finger_units, hands
+from sim_bridge.objects import load_spec
+
+MIN_LIFT_M = 0.08
+HOLD_S = 2.0
+SHAKE_AMPLITUDE_M = 0.02
+SHAKE_HZ = 2.0
+SHAKE_S = 2.0
+MAX_SLIP_M = 0.01
+NODES = ('sim_bridge', 'detector', 'planner')
+REMAPS = {'detector': ['-r', 'image:=camera/image_raw', '-r', 'camera_info:=camera/camera_info'],
+          'planner': ['-r', 'camera_info:=camera/camera_info']}
+STARTUP_S = 60.0  # wall time for the nodes to offer their services
+RESET_S = 60.0
+CANDIDATES_S = 60.0
+EXECUTE_S = 240.0
+POLL_S = 0.01
+
+
+class NodeDiedError(RuntimeError):
+    """A node process exited while trials were running."""
+
+
+def environment(domain_id: int) -> dict[str, str]:
+    """This process's environment with DDS kept on this machine and on ``domain_id``."""
+    env = dict(os.environ)
+    env.update(ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_DOMAIN_ID=str(domain_id),
+               RMW_IMPLEMENTATION='rmw_fastrtps_cpp',
+               FASTRTPS_DEFAULT_PROFILES_FILE=hands.config_path('fastdds_localhost.xml'))
+    return env
+
+
+def executable(name: str) -> str:
+    """Path of a package executable: next to this one (``lib/grasp_vision`` of a colcon
+    install or of the venv), else on PATH."""
+    for folder in (os.path.dirname(os.path.abspath(sys.argv[0])),
+                   os.path.join(sys.prefix, 'lib', 'grasp_vision')):
+        path = os.path.join(folder, name)
+        if os.path.isfile(path) and os.access(path, os.X_OK):
+            return path
+    found = shutil.which(name)
+    if found is None:
+        raise FileNotFoundError(f'executable {name!r} of grasp_vision not found')
+    return found
+
+
+def node_command(name: str, overrides: dict) -> list[str]:
+    """The command line of one node: its YAML in config/, remaps, ``-p`` overrides."""
+    command = [executable(name), '--ros-args', '--params-file', hands.config_path(f'{name}.yaml')]
+    command += REMAPS.get(name, [])
+    for key, value in overrides.items():
+        command += ['-p', f'{key}:={value}']
+    return command
+
+
+def slip(object_positions: np.ndarray, palm_positions: np.ndarray) -> float:
+    """Largest displacement (m) of the object relative to the palm from the first sample:
+    positions (N, 3) sampled at the same times."""
+    relative = np.asarray(object_positions, float) - np.asarray(palm_positions, float)
+    return float(np.linalg.norm(relative - relative[0], axis=1).max()) if len(relative) else 0.0
+
+
+def summarise(results: list[dict]) -> dict:
+    """Success rate overall and per strategy, median wall time per trial."""
+    strategies: dict[str, list[bool]] = {}
+    for result in results:
+        strategies.setdefault(result['strategy'], []).append(result['success'])
+    rate = (sum(r['success'] for r in results) / len(results)) if results else 0.0
+    return {'summary': True, 'trials': len(results), 'success_rate': round(rate, 3),
+            'per_strategy': {k: {'trials': len(v), 'success_rate': round(sum(v) / len(v), 3)}
+                             for k, v in sorted(strategies.items())},
+            'median_time_s': round(statistics.median([r['time_s'] for r in results]), 1)
+            if results else 0.0}
+
+
+def progress(done: int, total: int, label: str) -> None:
+    """One progress-bar line on stderr."""
+    width = 30
+    filled = int(width * done / max(total, 1))
+    print(f"[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {label}", file=sys.stderr,
+          flush=True)
+
+
+@dataclass
+class Recording:
+    """Samples taken while a trial runs: simulated time (s), object position (m), palm or
+    finger-unit tip positions (m), the phase running."""
+
+    times: list[float] = field(default_factory=list)
+    object: list[np.ndarray] = field(default_factory=list)
+    tips: list[np.ndarray] = field(default_factory=list)
+    phases: list[tuple[float, str]] = field(default_factory=list)
+
+
+class Trials:
+    """The node processes and the trial logic on a :class:`sim_bridge.node.TrialsClient`."""
+
+    def __init__(self, setup: dict, domain_id: int, log_dir: str, seed: int) -> None:
+        self.setup = setup
+        self.log_dir = log_dir
+        self.env = environment(domain_id)
+        os.environ.update(self.env)
+        self.processes: dict[str, subprocess.Popen] = {}
+        self.logs = []
+        sim = {**setup.get('sim_bridge', {}), 'seed': seed}
+        for name in NODES:
+            log = open(os.path.join(log_dir, f'{name}.log'), 'w', encoding='utf-8')  # noqa: SIM115
+            self.logs.append(log)
+            self.processes[name] = subprocess.Popen(
+                node_command(name, sim if name == 'sim_bridge' else {}), env=self.env,
+                stdout=log, stderr=subprocess.STDOUT)
+        import rclpy
+        from rclpy.executors import MultiThreadedExecutor
+
+        from sim_bridge.node import TrialsClient
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.client = TrialsClient(context=self.context)
+        self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
+        self.executor.add_node(self.client)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+        self.units = finger_units.load_finger_units(hands.default_hand_config('finger_units'))
+        self.plan: dict = {}
+        self.barrett = hands.load_barrett(hands.default_hand_config('barrett'))
+        self.wait(self.client.ready, STARTUP_S, 'the nodes did not offer their services')
+
+    # --- plumbing ------------------------------------------------------------------------
+
+    def check_nodes(self) -> None:
+        for name, process in self.processes.items():
+            code = process.poll()
+            if code is not None:
+                raise NodeDiedError(f'node {name} exited with code {code} (log: '
+                                    f'{os.path.join(self.log_dir, name + ".log")})')
+
+    def wait(self, condition, timeout: float, what: str, tick=None) -> None:
+        deadline = time.monotonic() + timeout
+        while not condition():
+            self.check_nodes()
+            if time.monotonic() > deadline:
+                raise TimeoutError(what)
+            if tick is not None:
+                tick()
+            time.sleep(POLL_S)
+
+    def call(self, future, timeout: float, what: str, tick=None):
+        self.wait(future.done, timeout, f'{what}: no answer in {timeout:.0f} s', tick)
+        return future.result()
+
+    def wait_sim(self, seconds: float, tick=None) -> None:
+        start = self.client.sim_time()
+        self.wait(lambda: (self.client.sim_time() or 0.0) >= (start or 0.0) + seconds,
+                  10.0 + 5.0 * seconds, 'the simulation stopped', tick)
+
+    def set_parameters(self, node: str, values: dict) -> None:
+        if not values:
+            return
+        answer = self.call(self.client.set_parameters(node, values), 10.0,
+                           f'{node} set_parameters')
+        refused = [r.reason for r in answer.results if not r.successful]
+        if refused:
+            raise ValueError(f'{node} refused parameters: {"; ".join(refused)}')
+
+    def close(self) -> None:
+        for process in self.processes.values():
+            if process.poll() is None:
+                process.send_signal(signal.SIGINT)
+        for process in self.processes.values():
+            try:
+                process.wait(timeout=10.0)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+        self.executor.shutdown()
+        self.thread.join(timeout=5.0)
+        self.client.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+        for log in self.logs:
+            log.close()
+
+    # --- one trial -----------------------------------------------------------------------
+
+    def run(self, path: str, scene: str | None, out: str | None) -> dict:
+        started = time.monotonic()
+        spec = load_spec(path)
+        scene = scene or ('side' if getattr(spec, 'standing', False) else 'overhead')
+        result = {'object': spec.name, 'success': False, 'strategy': 'none',
+                  'phase_reached': 'none', 'lift_height_m': 0.0, 'slip_m': None,
+                  'time_s': 0.0, 'error': ''}
+        recording = Recording()
+        self.plan = {}
+        try:
+            self._trial(path, scene, result, recording)
+        except (TimeoutError, ValueError) as error:
+            result['error'] = str(error)
+        result['time_s'] = round(time.monotonic() - started, 1)
+        if out:
+            self._save(out, spec.name, scene, recording)
+        return result
+
+    def _trial(self, path: str, scene: str, result: dict, recording: Recording) -> None:
+        client = self.client
+        for node in NODES:
+            self.set_parameters(node, self.setup.get(scene, {}).get(node, {}))
+        self.set_parameters('sim_bridge', {'object': os.path.abspath(path), 'scene': scene})
+        reset = self.call(client.trigger('sim_bridge/reset'), RESET_S, 'sim_bridge/reset')
+        if not reset.success:
+            raise ValueError(f'reset refused: {reset.message}')
+        seen = client.counts.get('grasp_candidates', 0)
+        self.wait(lambda: client.counts.get('grasp_candidates', 0) >= seen + 2, CANDIDATES_S,
+                  'no grasp candidates after the reset')
+        rest = client.position('object_pose')
+        client.statuses.clear()
+        sample = self._sampler(scene, recording)
+        answer = self.call(client.trigger('planner/execute'), EXECUTE_S, 'planner/execute',
+                           sample)
+        statuses = list(client.statuses)
+        if statuses:
+            last = {v.key: v.value for v in statuses[-1].values}
+            result['strategy'] = last.get('strategy', 'none')
+            result['phase_reached'] = last.get('phase', 'none')
+            self.plan = next(({v.key: v.value for v in s.values} for s in statuses
+                              if s.message == 'planned'), {})
+        if not answer.success:
+            result['error'] = answer.message
+            return
+        self.wait_sim(HOLD_S, sample)
+        lift = float(client.position('object_pose')[2] - rest[2])
+        result['lift_height_m'] = round(lift, 4)
+        if lift < MIN_LIFT_M:
+            result['error'] = f'object {lift:.3f} m above its rest after the hold'
+            return
+        result['slip_m'] = round(self._shake(scene, sample), 4)
+        lift = float(client.position('object_pose')[2] - rest[2])
+        if result['slip_m'] >= MAX_SLIP_M or lift < MIN_LIFT_M:
+            result['error'] = (f"slip {result['slip_m']:.3f} m in the shake, object "
+                               f'{lift:.3f} m above its rest')
+            return
+        result['success'] = True
+
+    def _grip_sample(self, scene: str) -> tuple[np.ndarray, np.ndarray] | None:
+        """The object's position and the palm's (Barrett) or the finger units' tips'
+        midpoint (m, world), both from the same simulation step, or None."""
+        client = self.client
+        grip_topic = 'palm/pose' if scene == 'overhead' else 'joint_states'
+        with client.lock:
+            pose, grip = client.latest.get('object_pose'), client.latest.get(grip_topic)
+        if pose is None or grip is None or pose.header.stamp != grip.header.stamp:
+            return None
+        if scene == 'overhead':
+            p = grip.pose.position
+            middle = np.array([p.x, p.y, p.z])
+        else:
+            tips = self._unit_tips(dict(zip(grip.name, grip.position, strict=False)))
+            if tips is None:
+                return None
+            middle = tips.mean(axis=0)
+        p = pose.pose.position
+        return np.array([p.x, p.y, p.z]), middle
+
+    def _unit_tips(self, joints: dict[str, float] | None = None) -> np.ndarray | None:
+        joints = self.client.joint_positions() if joints is None else joints
+        if not all(n in joints for n in self.units.joint_names):
+            return None
+        return np.array([np.array(home) + [joints[x], joints[y], joints[z]]
+                         for home, (x, z, y) in zip(self.units.homes, self.units.joints,
+                                                    strict=True)])
+
+    def _tips(self, scene: str) -> np.ndarray | None:
+        """Fingertip centres (k, 3) now: the units' tips, or the Barrett's from its palm pose
+        and joint angles."""
+        if scene != 'overhead':
+            return self._unit_tips()
+        from grasp_executor.configuration import closing_lines, tip_centre
+        palm = self.client.latest.get('palm/pose')
+        joints = self.client.joint_positions()
+        if palm is None or not joints:
+            return None
+        q = palm.pose.orientation
+        yaw = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+        position = self.client.position('palm/pose')
+        model = self.barrett
+        spread = joints.get(model.spread_joints[0], 0.0)
+        starts, directions = closing_lines(model, (position[0], position[1], yaw), spread)
+        tips = []
+        for start, direction, name in zip(starts, directions, model.proximal_joints,
+                                          strict=True):
+            reach, drop = tip_centre(model, joints.get(name, 0.0))
+            tips.append([*(start + reach * direction), position[2] - drop])
+        return np.array(tips)
+
+    def _sampler(self, scene: str, recording: Recording):
+        def sample():
+            now = self.client.sim_time()
+            if now is None or (recording.times and now <= recording.times[-1]):
+                return
+            tips, position = self._tips(scene), self.client.position('object_pose')
+            if tips is None or position is None:
+                return
+            recording.times.append(now)
+            recording.object.append(position)
+            recording.tips.append(tips)
+            if self.client.statuses:
+                phase = {v.key: v.value for v in self.client.statuses[-1].values}.get('phase')
+                if not recording.phases or recording.phases[-1][1] != phase:
+                    recording.phases.append((now, phase))
+        return sample
+
+    def _shake(self, scene: str, sample) -> float:
+        """Shake the grip up and down; the object's largest slip relative to it (m)."""
+        client = self.client
+        base = client.latest.get('palm/target' if scene == 'overhead'
+                                 else 'hand/joint_trajectory')
+        if base is None:
+            raise ValueError('no command of the planner to shake from')
+        z_joints = {unit[1] for unit in self.units.joints}
+        start = client.sim_time()
+        objects, grips = [], []
+        while client.sim_time() - start < SHAKE_S:
+            self.check_nodes()
+            offset = SHAKE_AMPLITUDE_M * math.sin(2 * math.pi * SHAKE_HZ
+                                                  * (client.sim_time() - start))
+            if scene == 'overhead':
+                client.publish_palm(base, (0.0, 0.0, offset))
+            else:
+                client.publish_joints(base, {name: offset for name in z_joints})
+            pair = self._grip_sample(scene)
+            if pair is not None:
+                objects.append(pair[0])
+                grips.append(pair[1])
+            sample()
+            time.sleep(POLL_S)
+        if scene == 'overhead':
+            client.publish_palm(base, (0.0, 0.0, 0.0))
+        else:
+            client.publish_joints(base, {})
+        self.wait_sim(0.3, sample)
+        return slip(np.array(objects), np.array(grips))
+
+    def _save(self, out: str, name: str, scene: str, recording: Recording) -> None:
+        from sim_bridge import trial_plots
+        trial_plots.save_frame(os.path.join(out, f'{name}_frame.png'), self.client, self.plan)
+        if recording.times:
+            trial_plots.save_phases(os.path.join(out, f'{name}_phases.png'), name, scene,
+                                    recording)
+
+
+def _text(result: dict) -> str:
+    outcome = 'ok  ' if result['success'] else 'FAIL'
+    slip_m = '-' if result['slip_m'] is None else f"{result['slip_m']:.4f}"
+    return (f"{outcome} {result['object']:<18} {result['strategy']:<8} "
+            f"phase {result['phase_reached']:<10} lift {result['lift_height_m']:+.3f} m "
+            f"slip {slip_m} m  {result['time_s']:.1f} s  {result['error']}")
+
+
+def _summary_text(summary: dict) -> str:
+    parts = [f"{k} {v['success_rate'] * 100:.0f} % of {v['trials']}"
+             for k, v in summary['per_strategy'].items()]
+    return (f"{summary['success_rate'] * 100:.0f} % of {summary['trials']} trials succeeded "
+            f"({', '.join(parts)}); median {summary['median_time_s']} s per trial")
+
+
+def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog='run_trials', description=__doc__.splitlines()[0])
+    parser.add_argument('--objects', nargs='+', metavar='SPEC.json',
+                        help='object spec files (default: config/objects/*.json)')
+    parser.add_argument('--scene', choices=('overhead', 'side'),
+                        help='force a scene (default: side for standing specs, else overhead)')
+    parser.add_argument('--json', action='store_true', help='JSON lines only (no text)')
+    parser.add_argument('--seed', type=int, default=0, help="the sim's pose-jitter seed")
+    parser.add_argument('--rtf', type=float, help="the sim's real_time_factor (default: "
+                        'config/trials.yaml)')
+    parser.add_argument('--out', help='folder for trials.jsonl, frames and plots')
+    parser.add_argument('--log-dir', help="folder for the nodes' logs (default: a temp folder)")
+    parser.add_argument('--domain-id', type=int, default=1 + os.getpid() % 200,
+                        help='ROS_DOMAIN_ID of the private graph (default: from the pid)')
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    arguments = parse_arguments(argv)
+    paths = arguments.objects or sorted(glob.glob(hands.config_path('objects', '*.json')))
+    if not paths:
+        print('run_trials: no object specs', file=sys.stderr)
+        return 2
+    for path in paths:
+        try:
+            load_spec(path)
+        except (OSError, ValueError) as error:
+            print(f'run_trials: {path}: {error}', file=sys.stderr)
+            return 2
+    with open(hands.config_path('trials.yaml'), encoding='utf-8') as stream:
+        setup = yaml.safe_load(stream)
+    if arguments.rtf:
+        setup.setdefault('sim_bridge', {})['real_time_factor'] = arguments.rtf
+    log_dir = arguments.log_dir or tempfile.mkdtemp(prefix='run_trials_')
+    os.makedirs(log_dir, exist_ok=True)
+    if arguments.out:
+        os.makedirs(arguments.out, exist_ok=True)
+    results: list[dict] = []
+    trials = None
+    try:
+        trials = Trials(setup, arguments.domain_id, log_dir, arguments.seed)
+        for k, path in enumerate(paths):
+            progress(k, len(paths), f'running {os.path.basename(path)}')
+            result = trials.run(path, arguments.scene, arguments.out)
+            results.append(result)
+            print(json.dumps(result) if arguments.json else _text(result), flush=True)
+        progress(len(paths), len(paths), 'done')
+    except (NodeDiedError, TimeoutError, FileNotFoundError) as error:
+        print(f'\nrun_trials: {error}', file=sys.stderr)
+        results.append({'object': 'run', 'success': False, 'strategy': 'none',
+                        'phase_reached': 'none', 'lift_height_m': 0.0, 'slip_m': None,
+                        'time_s': 0.0, 'error': str(error)})
+        print(json.dumps(results[-1]), flush=True)
+    except KeyboardInterrupt:
+        print('\nrun_trials: interrupted', file=sys.stderr)
+    finally:
+        if trials is not None:
+            trials.close()
+    summary = summarise([r for r in results if r['object'] != 'run'])
+    print(json.dumps(summary) if arguments.json else _summary_text(summary), flush=True)
+    if arguments.out:
+        with open(os.path.join(arguments.out, 'trials.jsonl'), 'w', encoding='utf-8') as stream:
+            for line in (*results, summary):
+                stream.write(json.dumps(line) + '\n')
+    return 0 if results and all(r['object'] != 'run' for r in results) else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
