@@ -27,8 +27,12 @@ lint: install
 test: install lint
 	$(PY) -m pytest -q test
 
+# The closed loop on one lying object with a hole and one upright prism that needs paper B's
+# capture: three node processes, frames, phase plots and trial JSON in out/.
+DEMO_OBJECTS := config/objects/plate_hole_off.json config/objects/prism_75.json
+
 demo: install
-	$(PY) -m grasp_vision.cli --demo --out out
+	$(VENV)/lib/grasp_vision/run_trials --objects $(DEMO_OBJECTS) --out out --log-dir out/logs
 
 bench: install
 	$(PY) bench/detector_bench.py

@@ -5,7 +5,7 @@
     # Assumed finger-object friction coefficient: the Barrett closing directions' friction cones, and direct pinch (psi <= 2 atan mu) vs capture. Range [0.01, 2.0].
     friction_coefficient: 0.4
     # Barrett: how far each finger is driven past the angle where it stopped on the object (rad). Range [0.0, 0.5].
-    squeeze_rad: 0.12
+    squeeze_rad: 0.35
     # Assumed object mass (kg): sizes the finger units' push and squeeze forces. Range [0.001, 5.0].
     object_mass_kg: 0.1
     # Barrett: palm height above the table for the approach (m). Range [0.1, 1.0].

@@ -48,7 +48,7 @@ class ExecutionSettings:
     close_period_s: float = 0.02
     contact_effort: float = 0.8
     stall_rad: float = 0.3
-    squeeze_rad: float = 0.12
+    squeeze_rad: float = 0.35
     settle_s: float = 0.3
 
 

@@ -168,7 +168,7 @@ class PlannerNode(Node):
         self.declare_parameter('friction_coefficient', 0.4, float_range(
             'Assumed finger-object friction coefficient: the friction cones of the Barrett '
             'closing directions, and direct pinch (psi <= 2 atan mu) vs capture.', 0.01, 2.0))
-        self.declare_parameter('squeeze_rad', 0.12, float_range(
+        self.declare_parameter('squeeze_rad', 0.35, float_range(
             'Barrett: how far each finger is driven past the angle where it stopped on the '
             'object (rad); with the joint effort limit this sets the grasp force.', 0.0, 0.5))
         self.declare_parameter('object_mass_kg', 0.1, float_range(
@@ -250,7 +250,7 @@ class PlannerNode(Node):
         if len(message.position) != len(message.name):
             return
         now = _seconds(message.header.stamp)
-        if now < self.robot_time() - 1e-6 and self.document_stamp > now + 1e-6:
+        if now < self.robot_time() - 1e-6 and self.document_stamp > now + FUTURE_TOLERANCE_S:
             self.document = None  # the robot's clock restarted (a sim reset): stale candidates
         self.joint_state = message
 

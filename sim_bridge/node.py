@@ -352,9 +352,12 @@ class TrialsClient(Node):
             self.statuses.append(message)
 
     def ready(self) -> bool:
-        """Whether every service the trials use has a server."""
-        return all(c.service_is_ready() for c in (*self.triggers.values(),
-                                                   *self.parameter_clients.values()))
+        """Whether every service the trials use has a server and the nodes' subscriptions
+        to each other's topics are in the graph (besides this node's own)."""
+        services = all(c.service_is_ready() for c in (*self.triggers.values(),
+                                                       *self.parameter_clients.values()))
+        return services and all(self.count_subscribers(topic) >= 2 for topic in (
+            'grasp_candidates', 'camera/image_raw', 'joint_states', 'hand/joint_trajectory'))
 
     def trigger(self, name: str):
         """Start a ``std_srvs/Trigger`` call; returns its future."""

@@ -9,7 +9,9 @@ Starts ``sim_bridge``, ``detector`` and ``planner`` as separate processes -- the
 (set here for every process, never taken from the caller's shell). For each object spec
 (default: every ``config/objects/*.json``): the scene's set-up parameters
 (``config/trials.yaml``), the sim's ``object`` and ``scene`` (standing specs: side),
-``sim_bridge/reset``, two fresh grasp-candidate documents, ``planner/execute``. Then the
+``sim_bridge/reset``, :data:`FRESH_DOCUMENTS` fresh grasp-candidate documents,
+``planner/execute`` (called again, a simulated second later, while the planner answers that
+it has no candidates yet: right after start-up its subscription may still be matching). Then the
 judge, in the sim: the object's centre at least :data:`MIN_LIFT_M` above where it rested,
 still so after a :data:`HOLD_S` hold, and through a shake of the palm (the finger units'
 tips) of :data:`SHAKE_AMPLITUDE_M` up and down at :data:`SHAKE_HZ` for :data:`SHAKE_S`,
@@ -19,10 +21,12 @@ Times are simulated (the sim's stamps).
 Prints one JSON line per trial (``object``, ``success``, ``strategy``, ``phase_reached``,
 ``lift_height_m``, ``slip_m``, ``time_s``, ``error``) and a summary line (success rate, per
 strategy, median wall time per trial); a progress bar goes to stderr. ``--out`` also writes
-``trials.jsonl`` there, and per trial the camera frame the executed plan came from with the
-detected regions and the chosen triplet drawn (``<object>_frame.png``) and a plot of the
-capture (fingertip and object trajectories, ``<object>_phases.png``). A node that exits
-mid-run is reported and ends the run; nodes are stopped with SIGINT at the end.
+``trials.jsonl`` there, and per trial the candidates document the executed plan came from
+with the planner's choice (``<object>_candidates.json``), that camera frame with the detected
+regions and the chosen triplet drawn (``<object>_frame.png``) and a plot of the capture
+(fingertip and object trajectories, ``<object>_phases.png``). A node that exits
+mid-run is reported and ends the run; nodes are stopped with SIGINT at the end. Each node's
+log (its command line first) goes to ``--log-dir``.
 """
 from __future__ import annotations
 
@@ -61,6 +65,9 @@ RESET_S = 60.0
 CANDIDATES_S = 60.0
 EXECUTE_S = 240.0
 POLL_S = 0.01
+FRESH_DOCUMENTS = 3  # candidate documents to see after a reset before executing
+NOT_YET = 'no grasp candidates received yet'  # the planner's answer before its first document
+EXECUTE_RETRIES = 5
 
 
 class NodeDiedError(RuntimeError):
@@ -150,11 +157,13 @@ class Trials:
         self.logs = []
         sim = {**setup.get('sim_bridge', {}), 'seed': seed}
         for name in NODES:
+            command = node_command(name, sim if name == 'sim_bridge' else {})
             log = open(os.path.join(log_dir, f'{name}.log'), 'w', encoding='utf-8')  # noqa: SIM115
+            log.write(' '.join(command) + '\n')
+            log.flush()
             self.logs.append(log)
-            self.processes[name] = subprocess.Popen(
-                node_command(name, sim if name == 'sim_bridge' else {}), env=self.env,
-                stdout=log, stderr=subprocess.STDOUT)
+            self.processes[name] = subprocess.Popen(command, env=self.env, stdout=log,
+                                                    stderr=subprocess.STDOUT)
         import rclpy
         from rclpy.executors import MultiThreadedExecutor
 
@@ -255,13 +264,18 @@ class Trials:
         if not reset.success:
             raise ValueError(f'reset refused: {reset.message}')
         seen = client.counts.get('grasp_candidates', 0)
-        self.wait(lambda: client.counts.get('grasp_candidates', 0) >= seen + 2, CANDIDATES_S,
+        self.wait(lambda: client.counts.get('grasp_candidates', 0) >= seen + FRESH_DOCUMENTS,
+                  CANDIDATES_S,
                   'no grasp candidates after the reset')
         rest = client.position('object_pose')
-        client.statuses.clear()
         sample = self._sampler(scene, recording)
-        answer = self.call(client.trigger('planner/execute'), EXECUTE_S, 'planner/execute',
-                           sample)
+        for _ in range(EXECUTE_RETRIES):
+            client.statuses.clear()
+            answer = self.call(client.trigger('planner/execute'), EXECUTE_S,
+                               'planner/execute', sample)
+            if NOT_YET not in answer.message:
+                break
+            self.wait_sim(1.0)  # the planner has not matched the detector yet (discovery)
         statuses = list(client.statuses)
         if statuses:
             last = {v.key: v.value for v in statuses[-1].values}
@@ -387,7 +401,13 @@ class Trials:
 
     def _save(self, out: str, name: str, scene: str, recording: Recording) -> None:
         from sim_bridge import trial_plots
-        trial_plots.save_frame(os.path.join(out, f'{name}_frame.png'), self.client, self.plan)
+        document = trial_plots.executed_document(self.client, self.plan)
+        if document is not None:
+            with open(os.path.join(out, f'{name}_candidates.json'), 'w',
+                      encoding='utf-8') as stream:
+                json.dump({'executed': self.plan, 'document': document}, stream)
+            trial_plots.save_frame(os.path.join(out, f'{name}_frame.png'), self.client,
+                                   self.plan, document)
         if recording.times:
             trial_plots.save_phases(os.path.join(out, f'{name}_phases.png'), name, scene,
                                     recording)
@@ -472,6 +492,9 @@ def main(argv: list[str] | None = None) -> int:
         with open(os.path.join(arguments.out, 'trials.jsonl'), 'w', encoding='utf-8') as stream:
             for line in (*results, summary):
                 stream.write(json.dumps(line) + '\n')
+        if not arguments.json:
+            written = sorted(os.listdir(arguments.out))
+            print(f"wrote {len(written)} files to {arguments.out}/: {', '.join(written)}")
     return 0 if results and all(r['object'] != 'run' for r in results) else 1
 
 

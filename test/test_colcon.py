@@ -1,16 +1,25 @@
-"""The ament layout: colcon builds the package and ``ros2 run`` finds its executables."""
+"""The ament layout: colcon builds the package, ``ros2 run`` finds its executables, and the
+closed loop runs from the install: three node processes started from
+``lib/grasp_vision`` with the YAML files of ``share/grasp_vision/config`` and the camera topic
+remapped by ``--ros-args -r``."""
+import json
 import os
 import pathlib
 import shutil
 import subprocess
 import sys
 
+import pytest
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PACKAGE_FILES = ['package.xml', 'setup.py', 'setup.cfg', 'resource', 'config', 'urdf',
                  'grasp_vision', 'grasp_executor', 'sim_bridge']
 
 
-def test_colcon_build_gives_the_ros2_run_layout(tmp_path):
+@pytest.fixture(scope='module')
+def built(tmp_path_factory):
+    """(workspace, install prefix, environment of a sourced workspace)."""
+    tmp_path = tmp_path_factory.mktemp('colcon')
     source = tmp_path / 'src' / 'grasp_vision'
     source.mkdir(parents=True)
     for name in PACKAGE_FILES:
@@ -24,6 +33,14 @@ def test_colcon_build_gives_the_ros2_run_layout(tmp_path):
     subprocess.run([str(colcon), 'build', '--base-paths', 'src'], cwd=tmp_path, check=True,
                    capture_output=True, text=True, timeout=600, env=environment)
     install = tmp_path / 'install' / 'grasp_vision'
+    (site,) = install.glob('lib/python3*/site-packages')
+    # what sourcing install/setup.bash does
+    sourced = dict(os.environ, PYTHONPATH=str(site), AMENT_PREFIX_PATH=str(install))
+    return tmp_path, install, sourced
+
+
+def test_colcon_build_gives_the_ros2_run_layout(built):
+    tmp_path, install, sourced = built
     executable = install / 'lib' / 'grasp_vision' / 'detector'
     assert executable.exists() and os.access(executable, os.X_OK)
     assert (install / 'lib' / 'grasp_vision' / 'detect_image').exists()
@@ -36,7 +53,7 @@ def test_colcon_build_gives_the_ros2_run_layout(tmp_path):
     assert (share / 'grasp_vision' / 'config' / 'finger_units.yaml').exists()
     assert (share / 'ament_index' / 'resource_index' / 'packages' / 'grasp_vision').exists()
     (site,) = install.glob('lib/python3*/site-packages')
-    sourced = dict(os.environ, PYTHONPATH=str(site))  # what sourcing install/setup.bash does
+    assert len(list((share / 'grasp_vision' / 'config' / 'objects').glob('*.json'))) >= 24
     probe = 'import grasp_vision; print(grasp_vision.__file__)'
     where = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,
                            timeout=120, check=True, env=sourced, cwd=tmp_path)
@@ -48,3 +65,33 @@ def test_colcon_build_gives_the_ros2_run_layout(tmp_path):
                              capture_output=True, text=True, timeout=120, check=True,
                              env=sourced, cwd=tmp_path)
     assert '~/execute' in planner.stdout
+
+
+def test_a_closed_loop_trial_runs_from_the_install(built):
+    tmp_path, install, sourced = built
+    config = install / 'share' / 'grasp_vision' / 'config'
+    out, logs = tmp_path / 'out', tmp_path / 'logs'
+    done = subprocess.run([str(install / 'lib' / 'grasp_vision' / 'run_trials'), '--json',
+                           '--objects', str(config / 'objects' / 'box_11x7.json'),
+                           '--out', str(out), '--log-dir', str(logs)],
+                          capture_output=True, text=True, timeout=400, env=sourced, cwd=tmp_path)
+    lines = [json.loads(line) for line in done.stdout.splitlines() if line.startswith('{')]
+    assert done.returncode == 0, done.stdout + done.stderr
+    trial, summary = lines
+    assert trial['success'], trial
+    assert trial['strategy'] == 'direct' and trial['lift_height_m'] >= 0.08
+    assert trial['slip_m'] < 0.01
+    assert summary['success_rate'] == 1.0
+    # the nodes were the installed executables, with the installed YAML files and remaps
+    detector = (logs / 'detector.log').read_text().splitlines()[0]
+    assert detector.startswith(str(install / 'lib' / 'grasp_vision' / 'detector'))
+    assert f'--params-file {config / "detector.yaml"}' in detector
+    assert '-r image:=camera/image_raw' in detector
+    # the executed triplet is one the detector published for the frame the plan used
+    executed = json.loads((out / 'box_11x7_candidates.json').read_text())
+    stamp = executed['document']['stamp']
+    assert executed['executed']['candidates_stamp'] == f"{stamp['sec']}.{stamp['nanosec']:09d}"
+    rank = int(executed['executed']['rank'])
+    assert executed['document']['grasps'][rank]['rank'] == rank
+    assert (out / 'box_11x7_frame.png').stat().st_size > 0
+    assert (out / 'box_11x7_phases.png').stat().st_size > 0
