@@ -394,15 +394,21 @@ class TrialsClient(Node):
         pose.pose.position.z = base.pose.position.z + float(offset[2])
         self.palm_pub.publish(pose)
 
-    def publish_joints(self, base: JointTrajectory, offsets: dict[str, float]) -> None:
-        """The final point of ``base`` (its positions and efforts) with ``offsets`` added,
-        reached in one control tick."""
+    def publish_joints(self, base: JointTrajectory, times: list[float],
+                       offsets: list[dict[str, float]]) -> None:
+        """A trajectory through the final point of ``base`` (its positions and efforts) with
+        ``offsets[k]`` added at ``times[k]`` (s from now, increasing, the first tiny: the sim
+        starts a trajectory from the measured positions, which a squeeze is not at)."""
         point = base.points[-1]
-        positions = [p + offsets.get(n, 0.0) for n, p in zip(base.joint_names, point.positions,
-                                                            strict=True)]
-        self.trajectory_pub.publish(JointTrajectory(joint_names=list(base.joint_names), points=[
-            JointTrajectoryPoint(positions=positions, effort=list(point.effort),
-                                 time_from_start=Duration(nanosec=int(TICK_S * 1e9)))]))
+        message = JointTrajectory(joint_names=list(base.joint_names))
+        for at, offset in zip(times, offsets, strict=True):
+            whole, nanoseconds = divmod(int(round(at * 1e9)), 1_000_000_000)
+            message.points.append(JointTrajectoryPoint(
+                positions=[p + offset.get(n, 0.0) for n, p in zip(base.joint_names,
+                                                                 point.positions, strict=True)],
+                effort=list(point.effort), time_from_start=Duration(sec=whole,
+                                                                    nanosec=nanoseconds)))
+        self.trajectory_pub.publish(message)
 
 
 def _seconds(stamp) -> float:

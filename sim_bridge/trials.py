@@ -57,6 +57,8 @@ SHAKE_AMPLITUDE_M = 0.02
 SHAKE_HZ = 2.0
 SHAKE_S = 2.0
 MAX_SLIP_M = 0.01
+SHAKE_STEP_S = 0.02  # waypoint spacing of the finger units' shake trajectory
+SHAKE_LEAD_S = 0.001  # its first waypoint: the squeeze restated at once
 NODES = ('sim_bridge', 'detector', 'planner')
 REMAPS = {'detector': ['-r', 'image:=camera/image_raw', '-r', 'camera_info:=camera/camera_info'],
           'planner': ['-r', 'camera_info:=camera/camera_info']}
@@ -67,7 +69,7 @@ EXECUTE_S = 240.0
 POLL_S = 0.01
 FRESH_DOCUMENTS = 3  # candidate documents to see after a reset before executing
 NOT_YET = 'no grasp candidates received yet'  # the planner's answer before its first document
-EXECUTE_RETRIES = 5
+EXECUTE_RETRIES = 20
 
 
 class NodeDiedError(RuntimeError):
@@ -104,6 +106,11 @@ def node_command(name: str, overrides: dict) -> list[str]:
     for key, value in overrides.items():
         command += ['-p', f'{key}:={value}']
     return command
+
+
+def _shake_offset(elapsed_s: float) -> float:
+    """Vertical offset (m) of the shake ``elapsed_s`` after its start."""
+    return SHAKE_AMPLITUDE_M * math.sin(2.0 * math.pi * SHAKE_HZ * elapsed_s)
 
 
 def slip(object_positions: np.ndarray, palm_positions: np.ndarray) -> float:
@@ -369,23 +376,27 @@ class Trials:
         return sample
 
     def _shake(self, scene: str, sample) -> float:
-        """Shake the grip up and down; the object's largest slip relative to it (m)."""
+        """Shake the grip up and down; the object's largest slip relative to it (m). The
+        palm follows a target per poll; the finger units get the whole shake as one
+        trajectory (each new one would start from the measured positions, easing the
+        squeeze)."""
         client = self.client
         base = client.latest.get('palm/target' if scene == 'overhead'
                                  else 'hand/joint_trajectory')
         if base is None:
             raise ValueError('no command of the planner to shake from')
-        z_joints = {unit[1] for unit in self.units.joints}
+        if scene != 'overhead':
+            times = [SHAKE_LEAD_S + k * SHAKE_STEP_S
+                     for k in range(int(round(SHAKE_S / SHAKE_STEP_S)) + 1)]
+            z_joints = [unit[1] for unit in self.units.joints]
+            client.publish_joints(base, times, [{n: _shake_offset(t - SHAKE_LEAD_S)
+                                                 for n in z_joints} for t in times])
         start = client.sim_time()
         objects, grips = [], []
         while client.sim_time() - start < SHAKE_S:
             self.check_nodes()
-            offset = SHAKE_AMPLITUDE_M * math.sin(2 * math.pi * SHAKE_HZ
-                                                  * (client.sim_time() - start))
             if scene == 'overhead':
-                client.publish_palm(base, (0.0, 0.0, offset))
-            else:
-                client.publish_joints(base, {name: offset for name in z_joints})
+                client.publish_palm(base, (0.0, 0.0, _shake_offset(client.sim_time() - start)))
             pair = self._grip_sample(scene)
             if pair is not None:
                 objects.append(pair[0])
@@ -394,8 +405,6 @@ class Trials:
             time.sleep(POLL_S)
         if scene == 'overhead':
             client.publish_palm(base, (0.0, 0.0, 0.0))
-        else:
-            client.publish_joints(base, {})
         self.wait_sim(0.3, sample)
         return slip(np.array(objects), np.array(grips))
 
