@@ -34,7 +34,10 @@ def graph(request):
     depth = 0.58 if scene == 'overhead' else 0.6
     detector = DetectorNode(context=context, cli_args=CAMERA, parameter_overrides=[
         Parameter('object_plane_depth_m', value=depth)])
-    planner = PlannerNode(context=context, cli_args=CAMERA, parameter_overrides=planner_params)
+    # Phase budgets are wall time (a real robot's watchdog); a loaded CI machine slows the
+    # simulator, so they are wide here.
+    planner = PlannerNode(context=context, cli_args=CAMERA, parameter_overrides=[
+        Parameter('phase_timeout_s', value=120.0), *planner_params])
     helper = rclpy.create_node('planner_test_helper', context=context)
     statuses = []
     helper.create_subscription(DiagnosticStatus, 'capture/status', statuses.append, 50)
