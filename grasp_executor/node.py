@@ -299,10 +299,8 @@ class PlannerNode(Node):
         except CaptureError as error:
             self._status(DiagnosticStatus.ERROR, 'none', 'plan', str(error))
             return False, f'plan: {error}'
-        stamp = self.document.get('stamp', {})
         self._status(DiagnosticStatus.OK, strategy, 'plan', 'planned', {
-            'candidates_stamp': f"{stamp.get('sec', 0)}.{stamp.get('nanosec', 0):09d}",
-            **chosen})
+            'candidates_stamp': _stamp_text(self.document.get('stamp')), **chosen})
         robot = RosRobot(self, self.get_parameter('phase_timeout_s').value)
         current = {'phase': 'plan', 'count': 0}
 
@@ -445,6 +443,14 @@ def _unit_pose(values: list[float]) -> tuple[np.ndarray, np.ndarray] | None:
     if not np.isfinite(values).all() or abs(np.linalg.norm(values[3:]) - 1.0) > 1e-3:
         return None
     return np.array(values[:3]), Rotation.from_quat(values[3:]).as_matrix()
+
+
+def _stamp_text(stamp) -> str:
+    """A candidates document's image stamp as 'sec.nanosec' (9 digits), or 'none'."""
+    try:
+        return f"{int(stamp['sec'])}.{int(stamp['nanosec']):09d}"
+    except (TypeError, KeyError, ValueError):
+        return 'none'
 
 
 def _text(value) -> str:
