@@ -20,3 +20,5 @@
     phase_timeout_s: 10.0
     # Newest grasp candidates older than this (robot time, s) are stale. Range [0.0, 60.0].
     candidates_max_age_s: 1.0
+    # Lying objects: detector (the published triplets), or a benchmark baseline without them: centroid (three fingers at 120 degrees round the silhouette's centroid) or antipodal (the outline's best antipodal pinch).
+    grasp_source: detector

@@ -93,7 +93,7 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
     :data:`TOP_MARGIN_M` below the top face.
     """
     best, best_value = None, -math.inf
-    outlines = _objects_on_plane(document, k, camera_position, camera_rotation,
+    outlines = objects_on_plane(document, k, camera_position, camera_rotation,
                                  object_height_m)
     floor = model.link_width / 2 + TABLE_CLEARANCE_M
     max_tip_spread = max(object_height_m - TOP_MARGIN_M - floor, MIN_TIP_SPREAD_M)
@@ -116,10 +116,10 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
         return None
     rank, found = best
     return DirectPlan(rank, found.points, found,
-                      _phases(model, found, object_height_m, approach_height_m, lift_m))
+                      capture_phases(model, found, object_height_m, approach_height_m, lift_m))
 
 
-def _objects_on_plane(document: dict, k, position, rotation, height
+def objects_on_plane(document: dict, k, position, rotation, height
                       ) -> dict[int, list[np.ndarray]]:
     """Each object's contours (outer and holes) on the plane ``height``, by object id;
     objects whose contours do not project are left out (not checked for collisions)."""
@@ -194,7 +194,7 @@ def force_weights(model: BarrettModel, found: Configuration) -> dict[str, float]
     return dict(zip(model.proximal_joints, (float(w) for w in weights), strict=True))
 
 
-def _phases(model: BarrettModel, found: Configuration, height: float, approach: float,
+def capture_phases(model: BarrettModel, found: Configuration, height: float, approach: float,
             lift: float) -> list[Phase]:
     x, y, yaw = found.palm
     angles, preshape, closed = [0.0] * 3, [0.0] * 3, [0.0] * 3

@@ -39,7 +39,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from grasp_executor import capture, direct, executor, geometry, standing
+from grasp_executor import baselines, capture, direct, executor, geometry, standing
 from grasp_executor.capture import Phase
 from grasp_vision.node import float_range, run_node
 from sim_bridge import finger_units, hands
@@ -195,6 +195,10 @@ class PlannerNode(Node):
         self.declare_parameter('finger_units_config', '', ParameterDescriptor(
             description='Two-finger-unit hand YAML; empty: the package '
             'config/finger_units.yaml.', read_only=True))
+        self.declare_parameter('grasp_source', 'detector', ParameterDescriptor(
+            description='Lying objects: detector (the published triplets) or a benchmark '
+            'baseline without them: centroid (three fingers at 120 degrees round the '
+            "silhouette's centroid) or antipodal (the outline's best antipodal pinch)."))
         self.declare_parameter('camera_pose', [0.0], ParameterDescriptor(
             description='Fallback camera pose [x, y, z, qx, qy, qz, qw] of the optical frame '
             'in world, used until camera_pose arrives; [0.0]: none.'))
@@ -355,14 +359,23 @@ class PlannerNode(Node):
     def _plan_lying(self, position, rotation, mu):
         model = self.barrett
         self._require_joints(model.spread_joints + model.proximal_joints)
-        plan = direct.plan_direct(self.document, self.camera_k, position, rotation, model, mu,
-                                  self.get_parameter('object_top_height_m').value,
-                                  self.get_parameter('approach_height_m').value,
-                                  self.get_parameter('lift_height_m').value)
+        source = self.get_parameter('grasp_source').value
+        heights = (self.get_parameter('object_top_height_m').value,
+                   self.get_parameter('approach_height_m').value,
+                   self.get_parameter('lift_height_m').value)
+        if source not in baselines.SOURCES:
+            raise CaptureError(f'grasp_source must be one of {baselines.SOURCES}, got {source!r}')
+        if source == 'detector':
+            plan = direct.plan_direct(self.document, self.camera_k, position, rotation, model,
+                                      mu, *heights)
+        else:
+            plan = baselines.plan_baseline(source, self.document, self.camera_k, position,
+                                           rotation, model, mu, *heights)
         if plan is None:
             count = len(self.document.get('grasps', []))
             raise CaptureError(f'none of the {count} grasp candidates is reachable by the '
-                                'Barrett hand')
+                                'Barrett hand' if source == 'detector' else
+                                f'the {source} baseline found no grasp the hand reaches')
         settings = executor.ExecutionSettings(squeeze_rad=self.get_parameter('squeeze_rad').value)
 
         def run(robot, on_phase):

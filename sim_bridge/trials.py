@@ -447,6 +447,9 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument('--seed', type=int, default=0, help="the sim's pose-jitter seed")
     parser.add_argument('--rtf', type=float, help="the sim's real_time_factor (default: "
                         'config/trials.yaml)')
+    parser.add_argument('--baseline', choices=('centroid', 'antipodal'),
+                        help="lying objects: the planner's grasp_source baseline instead of "
+                        "the detector's triplets")
     parser.add_argument('--out', help='folder for trials.jsonl, frames and plots')
     parser.add_argument('--log-dir', help="folder for the nodes' logs (default: a temp folder)")
     parser.add_argument('--domain-id', type=int, default=1 + os.getpid() % 200,
@@ -470,6 +473,9 @@ def main(argv: list[str] | None = None) -> int:
         setup = yaml.safe_load(stream)
     if arguments.rtf:
         setup.setdefault('sim_bridge', {})['real_time_factor'] = arguments.rtf
+    if arguments.baseline:
+        setup.setdefault('overhead', {}).setdefault('planner', {})['grasp_source'] = (
+            arguments.baseline)
     log_dir = arguments.log_dir or tempfile.mkdtemp(prefix='run_trials_')
     os.makedirs(log_dir, exist_ok=True)
     if arguments.out:

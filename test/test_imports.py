@@ -7,7 +7,7 @@ import pytest
 
 CORES = ['grasp_vision.detector', 'grasp_vision.cli', 'grasp_vision.drawing', 'grasp_executor.cli',
          'grasp_vision.groundtruth', 'grasp_executor.configuration', 'grasp_executor.direct',
-         'grasp_executor.executor', 'sim_bridge.objects',
+         'grasp_executor.executor', 'grasp_executor.baselines', 'sim_bridge.objects',
          'sim_bridge.bodies', 'sim_bridge.world', 'sim_bridge.library']
 
 
