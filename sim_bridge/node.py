@@ -309,6 +309,7 @@ class TrialsClient(Node):
         self.statuses: list[DiagnosticStatus] = []
         self.documents: list[dict] = []
         self.images: list[Image] = []
+        self.executed: tuple[dict, dict | None, Image | None] = ({}, None, None)
         self.lock = threading.Lock()
         for topic, kind in (('object_pose', PoseStamped), ('palm/pose', PoseStamped),
                             ('joint_states', JointState),
@@ -350,6 +351,14 @@ class TrialsClient(Node):
     def _on_status(self, message: DiagnosticStatus) -> None:
         with self.lock:
             self.statuses.append(message)
+            if message.message == 'planned':  # keep what the plan came from before it ages out
+                plan = {v.key: v.value for v in message.values}
+                stamp = plan.get('candidates_stamp')
+                self.executed = (
+                    plan,
+                    next((d for d in reversed(self.documents) if _stamp_of(d) == stamp), None),
+                    next((m for m in reversed(self.images)
+                          if _stamp_text(m.header.stamp) == stamp), None))
 
     def ready(self) -> bool:
         """Whether every service the trials use has a server and the nodes' subscriptions
@@ -413,3 +422,17 @@ class TrialsClient(Node):
 
 def _seconds(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
+
+
+def _stamp_text(stamp) -> str:
+    """A message stamp as the planner reports candidates' stamps: 'sec.nanosec'."""
+    return f'{stamp.sec}.{stamp.nanosec:09d}'
+
+
+def _stamp_of(document: dict) -> str | None:
+    """A candidates document's image stamp as 'sec.nanosec', or None."""
+    stamp = document.get('stamp')
+    try:
+        return f"{int(stamp['sec'])}.{int(stamp['nanosec']):09d}"
+    except (TypeError, KeyError, ValueError):
+        return None

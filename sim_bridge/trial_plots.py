@@ -8,27 +8,9 @@ import numpy as np
 from grasp_vision import conversions, drawing
 
 
-def _stamp_text(stamp) -> str:
-    return f'{stamp.sec}.{stamp.nanosec:09d}'
-
-
-def executed_document(client, plan: dict) -> dict | None:
-    """The candidates document the executed plan came from (``plan``: the planner's
-    ``capture/status`` at planning), matched by its image stamp; None when not kept."""
-    stamp = plan.get('candidates_stamp')
-    return next((d for d in reversed(client.documents) if isinstance(d.get('stamp'), dict)
-                 and f"{d['stamp'].get('sec')}.{d['stamp'].get('nanosec', 0):09d}" == stamp),
-                None)
-
-
-def save_frame(path: str, client, plan: dict, document: dict) -> bool:
-    """The camera frame with the executed ``document``'s stamp, its regions and the chosen
-    triplet drawn; False when the frame is no longer kept."""
-    stamp = plan.get('candidates_stamp')
-    image = next((m for m in reversed(client.images)
-                  if _stamp_text(m.header.stamp) == stamp), None)
-    if image is None:
-        return False
+def save_frame(path: str, image, document: dict, plan: dict) -> bool:
+    """The camera ``image`` (a ``sensor_msgs/Image``) with the executed candidates
+    ``document``'s regions and the chosen triplet (``plan['rank']``) drawn."""
     rank = int(plan['rank']) if 'rank' in plan else None
     canvas = drawing.annotate_document(conversions.image_to_array(image), document, rank)
     return bool(cv2.imwrite(path, cv2.cvtColor(canvas, cv2.COLOR_RGB2BGR)))

@@ -184,7 +184,6 @@ class Trials:
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
         self.thread.start()
         self.units = finger_units.load_finger_units(hands.default_hand_config('finger_units'))
-        self.plan: dict = {}
         self.barrett = hands.load_barrett(hands.default_hand_config('barrett'))
         self.wait(self.client.ready, STARTUP_S, 'the nodes did not offer their services')
 
@@ -252,7 +251,7 @@ class Trials:
                   'phase_reached': 'none', 'lift_height_m': 0.0, 'slip_m': None,
                   'time_s': 0.0, 'error': ''}
         recording = Recording()
-        self.plan = {}
+        self.client.executed = ({}, None, None)
         try:
             self._trial(path, scene, result, recording)
         except (TimeoutError, ValueError) as error:
@@ -288,8 +287,6 @@ class Trials:
             last = {v.key: v.value for v in statuses[-1].values}
             result['strategy'] = last.get('strategy', 'none')
             result['phase_reached'] = last.get('phase', 'none')
-            self.plan = next(({v.key: v.value for v in s.values} for s in statuses
-                              if s.message == 'planned'), {})
         if not answer.success:
             result['error'] = answer.message
             return
@@ -410,13 +407,14 @@ class Trials:
 
     def _save(self, out: str, name: str, scene: str, recording: Recording) -> None:
         from sim_bridge import trial_plots
-        document = trial_plots.executed_document(self.client, self.plan)
-        if document is not None:
+        plan, document, image = self.client.executed
+        if plan and document is not None:
             with open(os.path.join(out, f'{name}_candidates.json'), 'w',
                       encoding='utf-8') as stream:
-                json.dump({'executed': self.plan, 'document': document}, stream)
-            trial_plots.save_frame(os.path.join(out, f'{name}_frame.png'), self.client,
-                                   self.plan, document)
+                json.dump({'executed': plan, 'document': document}, stream)
+            if image is not None:
+                trial_plots.save_frame(os.path.join(out, f'{name}_frame.png'), image,
+                                       document, plan)
         if recording.times:
             trial_plots.save_phases(os.path.join(out, f'{name}_phases.png'), name, scene,
                                     recording)
