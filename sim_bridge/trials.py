@@ -171,6 +171,18 @@ class Trials:
             self.logs.append(log)
             self.processes[name] = subprocess.Popen(command, env=self.env, stdout=log,
                                                     stderr=subprocess.STDOUT)
+        self.client = None
+        try:
+            self._start_client()
+            self.units = finger_units.load_finger_units(
+                hands.default_hand_config('finger_units'))
+            self.barrett = hands.load_barrett(hands.default_hand_config('barrett'))
+            self.wait(self.client.ready, STARTUP_S, 'the nodes did not offer their services')
+        except BaseException:
+            self.close()
+            raise
+
+    def _start_client(self) -> None:
         import rclpy
         from rclpy.executors import MultiThreadedExecutor
 
@@ -183,9 +195,6 @@ class Trials:
         self.executor.add_node(self.client)
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
         self.thread.start()
-        self.units = finger_units.load_finger_units(hands.default_hand_config('finger_units'))
-        self.barrett = hands.load_barrett(hands.default_hand_config('barrett'))
-        self.wait(self.client.ready, STARTUP_S, 'the nodes did not offer their services')
 
     # --- plumbing ------------------------------------------------------------------------
 
@@ -225,6 +234,7 @@ class Trials:
             raise ValueError(f'{node} refused parameters: {"; ".join(refused)}')
 
     def close(self) -> None:
+        """Stop the nodes (SIGINT, then kill after 10 s) and this process's ROS client."""
         for process in self.processes.values():
             if process.poll() is None:
                 process.send_signal(signal.SIGINT)
@@ -234,10 +244,11 @@ class Trials:
             except subprocess.TimeoutExpired:
                 process.kill()
                 process.wait()
-        self.executor.shutdown()
-        self.thread.join(timeout=5.0)
-        self.client.destroy_node()
-        self.rclpy.try_shutdown(context=self.context)
+        if self.client is not None:
+            self.executor.shutdown()
+            self.thread.join(timeout=5.0)
+            self.client.destroy_node()
+            self.rclpy.try_shutdown(context=self.context)
         for log in self.logs:
             log.close()
 
