@@ -41,6 +41,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from grasp_executor import baselines, capture, direct, executor, geometry, standing
 from grasp_executor.capture import Phase
+from grasp_vision.detector import document_stamp
 from grasp_vision.node import float_range, run_node
 from sim_bridge import finger_units, hands
 
@@ -304,7 +305,7 @@ class PlannerNode(Node):
             self._status(DiagnosticStatus.ERROR, 'none', 'plan', str(error))
             return False, f'plan: {error}'
         self._status(DiagnosticStatus.OK, strategy, 'plan', 'planned', {
-            'candidates_stamp': _stamp_text(self.document.get('stamp')), **chosen})
+            'candidates_stamp': document_stamp(self.document) or 'none', **chosen})
         robot = RosRobot(self, self.get_parameter('phase_timeout_s').value)
         current = {'phase': 'plan', 'count': 0}
 
@@ -456,14 +457,6 @@ def _unit_pose(values: list[float]) -> tuple[np.ndarray, np.ndarray] | None:
     if not np.isfinite(values).all() or abs(np.linalg.norm(values[3:]) - 1.0) > 1e-3:
         return None
     return np.array(values[:3]), Rotation.from_quat(values[3:]).as_matrix()
-
-
-def _stamp_text(stamp) -> str:
-    """A candidates document's image stamp as 'sec.nanosec' (9 digits), or 'none'."""
-    try:
-        return f"{int(stamp['sec'])}.{int(stamp['nanosec']):09d}"
-    except (TypeError, KeyError, ValueError):
-        return 'none'
 
 
 def _text(value) -> str:

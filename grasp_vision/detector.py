@@ -78,6 +78,16 @@ class Detection:
         }
 
 
+def document_stamp(document: dict) -> str | None:
+    """A candidates document's image stamp (the ``stamp`` the node adds) as
+    ``'sec.nanosec'`` with nine digits of nanoseconds, or None when it has none."""
+    stamp = document.get('stamp') if isinstance(document, dict) else None
+    try:
+        return f"{int(stamp['sec'])}.{int(stamp['nanosec']):09d}"
+    except (TypeError, KeyError, ValueError):
+        return None
+
+
 def _round(values: np.ndarray, digits: int = 2) -> list:
     return np.round(np.asarray(values, dtype=float), digits).tolist()
 

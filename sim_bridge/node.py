@@ -35,6 +35,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from grasp_vision.conversions import rgb_to_image
+from grasp_vision.detector import document_stamp
 from grasp_vision.node import float_range, run_node
 from sim_bridge import bodies, finger_units, hand_sim, hands, library, trajectories, world
 
@@ -356,7 +357,8 @@ class TrialsClient(Node):
                 stamp = plan.get('candidates_stamp')
                 self.executed = (
                     plan,
-                    next((d for d in reversed(self.documents) if _stamp_of(d) == stamp), None),
+                    next((d for d in reversed(self.documents)
+                          if document_stamp(d) == stamp), None),
                     next((m for m in reversed(self.images)
                           if _stamp_text(m.header.stamp) == stamp), None))
 
@@ -425,14 +427,5 @@ def _seconds(stamp) -> float:
 
 
 def _stamp_text(stamp) -> str:
-    """A message stamp as the planner reports candidates' stamps: 'sec.nanosec'."""
+    """A message stamp as :func:`grasp_vision.detector.document_stamp` writes one."""
     return f'{stamp.sec}.{stamp.nanosec:09d}'
-
-
-def _stamp_of(document: dict) -> str | None:
-    """A candidates document's image stamp as 'sec.nanosec', or None."""
-    stamp = document.get('stamp')
-    try:
-        return f"{int(stamp['sec'])}.{int(stamp['nanosec']):09d}"
-    except (TypeError, KeyError, ValueError):
-        return None

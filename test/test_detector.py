@@ -145,3 +145,9 @@ def test_nothing_is_found_on_empty_textured_tables():
 def test_uniform_frames_give_no_objects_and_no_error(value):
     frame = np.full((480, 640, 3), value, np.uint8)
     assert detector.detect(frame, CAMERA, CONFIG).objects == []
+
+
+def test_document_stamps_are_written_with_nine_nanosecond_digits():
+    assert detector.document_stamp({'stamp': {'sec': 3, 'nanosec': 5000}}) == '3.000005000'
+    for bad in ({}, {'stamp': 'now'}, {'stamp': {'sec': 1}}, None):
+        assert detector.document_stamp(bad) is None
