@@ -19,7 +19,9 @@ import numpy as np
 
 from grasp_executor import direct
 from grasp_executor.configuration import Configuration, closing_lines, find_configuration
+from grasp_executor.geometry import area_centroid
 from sim_bridge.hands import BarrettModel
+from sim_bridge.objects import signed_area
 
 SOURCES = ('detector', 'centroid', 'antipodal')
 
@@ -27,17 +29,6 @@ TRIPOD_SPREAD = math.pi / 3
 SAMPLE_SPACING_M = 0.004  # outline resampling for the antipodal search
 PAIR_OFFSET_M = 0.025  # F1 and F2 straddle their contact by this much each side
 MAX_SPAN_M = 0.11
-
-
-def area_centroid(outline: np.ndarray) -> np.ndarray:
-    """Area centroid (2,) of a simple polygon (N, 2)."""
-    x, y = outline[:, 0], outline[:, 1]
-    xn, yn = np.roll(x, -1), np.roll(y, -1)
-    cross = x * yn - xn * y
-    area = cross.sum() / 2.0
-    if abs(area) < 1e-12:
-        return outline.mean(axis=0)
-    return np.array([((x + xn) * cross).sum(), ((y + yn) * cross).sum()]) / (6.0 * area)
 
 
 def _ray_entry(start: np.ndarray, direction: np.ndarray, outline: np.ndarray) -> float | None:
@@ -108,8 +99,7 @@ def _resampled(outline: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Points every :data:`SAMPLE_SPACING_M` along a closed outline and their inward
     normals (the outline made counter-clockwise)."""
     outline = np.asarray(outline, float)
-    x, y = outline[:, 0], outline[:, 1]
-    if (x * np.roll(y, -1) - np.roll(x, -1) * y).sum() < 0:
+    if signed_area(outline) < 0:
         outline = outline[::-1]
     closed = np.vstack([outline, outline[:1]])
     steps = np.linalg.norm(np.diff(closed, axis=0), axis=1)

@@ -24,6 +24,9 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from grasp_executor.geometry import area_centroid
+from sim_bridge.objects import signed_area
+
 GRAVITY = 9.81
 
 
@@ -92,14 +95,11 @@ def triangle_of_silhouette(points: np.ndarray, min_fill: float = 0.9) -> Triangl
         corners = _three_corners(hull.reshape(-1, 2).astype(float))
         area = 0.5 * abs(cross(corners[1] - corners[0], corners[2] - corners[0]))
     corners = np.asarray(corners, float).reshape(3, 2)
-    x, y = points[:, 0], points[:, 1]
-    shoelace = x * np.roll(y, -1) - np.roll(x, -1) * y
-    own = 0.5 * shoelace.sum()
+    own = signed_area(points)
     if abs(own) < min_fill * area:
         raise ValueError(f'the silhouette fills {abs(own) / area:.0%} of its enclosing '
                          'triangle: not a pyramidal-like object')
-    centroid = np.array([((x + np.roll(x, -1)) * shoelace).sum(),
-                         ((y + np.roll(y, -1)) * shoelace).sum()]) / (6.0 * own)
+    centroid = area_centroid(points)
     top = int(np.argmax(corners[:, 1]))
     base = corners[[k for k in range(3) if k != top]]
     base = base[np.argsort(base[:, 0])]

@@ -57,13 +57,17 @@ class DirectPlan:
     phases: list[Phase]
 
 
+def tip_floor(model: BarrettModel) -> float:
+    """Lowest fingertip-centre height (m): a tip radius plus :data:`TABLE_CLEARANCE_M`."""
+    return model.link_width / 2 + TABLE_CLEARANCE_M
+
+
 def palm_height(model: BarrettModel, angles: dict[str, float], tip_height: float) -> float:
     """Palm height (m) that puts the mean of the three fingertip centres at ``tip_height``
     for proximal ``angles``, raised where needed so the lowest tip keeps
     :data:`TABLE_CLEARANCE_M` above the table."""
     drops = [tip_centre(model, angles.get(name, 0.0))[1] for name in model.proximal_joints]
-    floor = model.link_width / 2 + TABLE_CLEARANCE_M
-    return max(tip_height + float(np.mean(drops)), floor + max(drops))
+    return max(tip_height + float(np.mean(drops)), tip_floor(model) + max(drops))
 
 
 def contact_angle(model: BarrettModel, reach: float, sense: int = 1) -> float:
@@ -95,8 +99,7 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
     best, best_value = None, -math.inf
     outlines = objects_on_plane(document, k, camera_position, camera_rotation,
                                  object_height_m)
-    floor = model.link_width / 2 + TABLE_CLEARANCE_M
-    max_tip_spread = max(object_height_m - TOP_MARGIN_M - floor, MIN_TIP_SPREAD_M)
+    max_tip_spread = max(object_height_m - TOP_MARGIN_M - tip_floor(model), MIN_TIP_SPREAD_M)
     for grasp in document.get('grasps', []):
         try:
             points, normals, segments = _grasp_on_plane(grasp, k, camera_position,
@@ -205,8 +208,7 @@ def capture_phases(model: BarrettModel, found: Configuration, height: float, app
         # Preshape just short of the contact (flexing) or beyond it inside a hole (extending).
         preshape[finger] = contact_angle(model, reach - sense * PRESHAPE_CLEARANCE_M, sense)
         closed[finger] = float(np.clip(angles[finger] + sense * SQUEEZE_RAD, low, high))
-    radius = model.link_width / 2
-    tip_z = max(height / 2, radius + TABLE_CLEARANCE_M)
+    tip_z = max(height / 2, tip_floor(model))
     palm_z = palm_height(model, dict(zip(model.proximal_joints, angles, strict=True)), tip_z)
     low_z = palm_height(model, dict(zip(model.proximal_joints, preshape, strict=True)), tip_z)
     spread = {name: found.spread for name in model.spread_joints}

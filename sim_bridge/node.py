@@ -38,6 +38,7 @@ from grasp_vision.conversions import rgb_to_image
 from grasp_vision.detector import document_stamp
 from grasp_vision.node import float_range, run_node
 from sim_bridge import bodies, finger_units, hand_sim, hands, library, trajectories, world
+from sim_bridge.trials import status_values
 
 WORLD_FRAME = 'world'
 CAMERA_FRAME = 'camera_optical_frame'
@@ -353,7 +354,7 @@ class TrialsClient(Node):
         with self.lock:
             self.statuses.append(message)
             if message.message == 'planned':  # keep what the plan came from before it ages out
-                plan = {v.key: v.value for v in message.values}
+                plan = status_values(message)
                 stamp = plan.get('candidates_stamp')
                 self.executed = (
                     plan,

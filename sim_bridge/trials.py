@@ -47,6 +47,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import yaml
+from scipy.spatial.transform import Rotation
 
 from sim_bridge import finger_units, hands
 from sim_bridge.objects import load_spec
@@ -106,6 +107,11 @@ def node_command(name: str, overrides: dict) -> list[str]:
     for key, value in overrides.items():
         command += ['-p', f'{key}:={value}']
     return command
+
+
+def status_values(status) -> dict[str, str]:
+    """A ``diagnostic_msgs/DiagnosticStatus``'s key-values as a dict."""
+    return {value.key: value.value for value in status.values}
 
 
 def _shake_offset(elapsed_s: float) -> float:
@@ -295,7 +301,7 @@ class Trials:
             self.wait_sim(1.0)  # the planner has not matched the detector yet (discovery)
         statuses = list(client.statuses)
         if statuses:
-            last = {v.key: v.value for v in statuses[-1].values}
+            last = status_values(statuses[-1])
             result['strategy'] = last.get('strategy', 'none')
             result['phase_reached'] = last.get('phase', 'none')
         if not answer.success:
@@ -354,7 +360,7 @@ class Trials:
         if palm is None or not joints:
             return None
         q = palm.pose.orientation
-        yaw = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+        yaw = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_euler('xyz')[2]  # as the planner
         position = self.client.position('palm/pose')
         model = self.barrett
         spread = joints.get(model.spread_joints[0], 0.0)
@@ -378,7 +384,7 @@ class Trials:
             recording.object.append(position)
             recording.tips.append(tips)
             if self.client.statuses:
-                phase = {v.key: v.value for v in self.client.statuses[-1].values}.get('phase')
+                phase = status_values(self.client.statuses[-1]).get('phase')
                 if not recording.phases or recording.phases[-1][1] != phase:
                     recording.phases.append((now, phase))
         return sample

@@ -5,7 +5,7 @@ import pathlib
 import numpy as np
 import pytest
 
-from grasp_executor import baselines, configuration
+from grasp_executor import baselines, configuration, geometry
 from sim_bridge import hands
 
 MODEL = hands.load_barrett(str(pathlib.Path(__file__).resolve().parents[1] / 'config'
@@ -20,7 +20,7 @@ def box(width, height, centre=(0.0, 0.0)):
 def test_area_centroid_of_an_l_shape():
     outline = np.array([[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]], float)
     # squares of area 1 at (0.5, 0.5), (1.5, 0.5), (0.5, 1.5)
-    np.testing.assert_allclose(baselines.area_centroid(outline), [5 / 6, 5 / 6])
+    np.testing.assert_allclose(geometry.area_centroid(outline), [5 / 6, 5 / 6])
 
 
 def test_tripod_meets_at_the_centroid_and_touches_the_outline():
