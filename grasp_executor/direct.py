@@ -45,7 +45,7 @@ MARGIN_WEIGHT = 2.0  # reachability margin (rad or reach fraction) against detec
 PRESHAPE_CLEARANCE_M = 0.012  # fingers descend this far from their contacts along the lines
 TABLE_CLEARANCE_M = 0.001  # lowest fingertip point above the table
 TIP_GAP_M = 0.005  # least gap between two fingertips at their contacts
-TOP_MARGIN_M = 0.0065  # highest fingertip centre at contact below the object's top face
+TOP_MARGIN_M = 0.002  # highest fingertip centre at contact below the object's top face
 MIN_TIP_SPREAD_M = 0.003  # tip-height spread allowed however thin the object
 
 

@@ -19,6 +19,8 @@ from grasp_vision import triplets as triplet_ops
 from grasp_vision.camera import PinholeCamera
 from grasp_vision.config import DetectorConfig
 
+WINDOW_PITCH = 0.5  # spacing of the windows along a region, as a fraction of their length
+
 SCHEMA = 'grasp_vision/candidates/1'
 
 
@@ -140,13 +142,15 @@ def _search_objects(objects: list[DetectedObject], config: DetectorConfig,
                     min_length_px: float, finger_px: float, span_px: float) -> list[Grasp]:
     """Ranked grasps of all objects, searched with two window lengths.
 
-    Windows of the full minimal region length (finger plus tolerance on both sides) first.
-    Objects that get no grasp are searched again with windows of one finger width (plus a
-    pixel) on all their regions; objects with holes but no expanding grasp, on the holes'
-    regions only. Per object the best of both searches are kept.
+    Windows of the full minimal region length (finger plus tolerance on both sides) first,
+    their contacts over the finger's width (plus a pixel) in their middle. Objects that get
+    no grasp are searched again with windows of one finger width (plus a pixel) on all their
+    regions; objects with holes but no expanding grasp, on the holes' regions only. Per
+    object the best of both searches are kept.
     """
-    found = _window_search(objects, [o.regions for o in objects], min_length_px, config,
-                           min_length_px, span_px)
+    contact_px = finger_px + 1.0
+    found = _window_search(objects, [o.regions for o in objects], min_length_px, contact_px,
+                           config, min_length_px, span_px)
     retry = {}
     for obj, grasps in zip(objects, found, strict=True):
         holes = [r for r in obj.regions if obj.contours[r.contour].kind == 'hole']
@@ -156,17 +160,21 @@ def _search_objects(objects: list[DetectedObject], config: DetectorConfig,
             retry[obj.object_id] = holes
     again = [o for o in objects if o.object_id in retry]
     for obj, grasps in zip(again, _window_search(again, [retry[o.object_id] for o in again],
-                                                 1.05 * finger_px + 1.0, config,
-                                                 min_length_px, span_px), strict=True):
+                                                 1.05 * finger_px + 1.0, contact_px,
+                                                 config, min_length_px, span_px),
+                                  strict=True):
         found[objects.index(obj)] = triplet_ops.select(found[objects.index(obj)] + grasps,
                                                        config.max_grasps)
     return [grasp for grasps in found for grasp in grasps]
 
 
 def _window_search(objects: list[DetectedObject], regions: list[list[region_ops.Region]],
-                   window_px: float, config: DetectorConfig, min_length_px: float,
-                   span_px: float) -> list[list[Grasp]]:
-    windows = [region_ops.build_windows(o.contours, r, window_px)
+                   window_px: float, contact_px: float, config: DetectorConfig,
+                   min_length_px: float, span_px: float) -> list[list[Grasp]]:
+    """Grasps of each object from windows of ``window_px`` with contacts over their middle
+    ``contact_px`` (see :func:`grasp_vision.regions.build_windows`)."""
+    windows = [region_ops.build_windows(o.contours, r, window_px, contact_px,
+                                        WINDOW_PITCH * window_px)
                for o, r in zip(objects, regions, strict=True)]
     problems = [triplet_ops.Problem(w, o.centroid, max(np.sqrt(o.area_px / np.pi), 1.0),
                                     span_px)

@@ -85,3 +85,23 @@ def is_force_closure(points: np.ndarray, directions: np.ndarray, mu: float | np.
                      ) -> np.ndarray:
     """Force closure of contacts (..., K, 2) with directions (..., K, 2) at friction mu."""
     return positively_spans(edge_wrenches(points, directions, mu))
+
+
+def closure_angle(points: np.ndarray, directions: np.ndarray, iterations: int = 14
+                  ) -> np.ndarray:
+    """Smallest friction half-angle (rad) at which contacts (..., K, 2) are force-closure.
+
+    Bisection on the exact test over [0, pi/2] (force closure only grows with the cones),
+    to ``pi / 2 ** (iterations + 1)``; pi/2 when the contacts are not force-closure at any
+    friction. Returns the upper end of the final bracket, so the contacts are force-closure
+    at the returned angle (below pi/2).
+    """
+    points = np.asarray(points, dtype=float)
+    low = np.zeros(points.shape[:-2])
+    high = np.full(points.shape[:-2], np.pi / 2)
+    for _ in range(iterations):
+        middle = 0.5 * (low + high)
+        closed = is_force_closure(points, directions, np.tan(middle))
+        high = np.where(closed, middle, high)
+        low = np.where(closed, low, middle)
+    return high

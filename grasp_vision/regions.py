@@ -3,8 +3,10 @@
 A grasp region is a stretch of contour whose curvature magnitude stays below the threshold
 and that is at least one finger width plus the positioning tolerance on both sides long, and
 that does not follow the image border. Long regions are cut into *windows* (see
-:func:`window_starts`): a window is the stretch one finger is given, and the triplet search
-(:mod:`grasp_vision.triplets`) combines windows.
+:func:`window_starts`): a window is the stretch one finger is given (its width plus the
+positioning tolerance on both sides), and the triplet search (:mod:`grasp_vision.triplets`)
+combines windows. A window's contact points are taken over the finger's width in its middle
+(see :func:`build_windows`).
 """
 from __future__ import annotations
 
@@ -30,9 +32,10 @@ class Region:
 class Windows:
     """Candidate finger windows of one object, as parallel arrays over R windows.
 
-    ``points``/``normals`` (R, S, 2) are S samples evenly spread from the window's start to its
-    end (contour order); ``turning`` (R,) is the range of normal angles inside the window
-    (rad); ``contour``/``start``/``length`` (R,) locate it (samples, wrap-around).
+    ``points``/``normals`` (R, S, 2) are S samples evenly spread over the window's contact
+    stretch (its middle, contour order); ``turning`` (R,) is the range of normal angles over
+    that stretch (rad); ``contour``/``start``/``length`` (R,) locate the whole window
+    (samples, wrap-around).
     """
 
     points: np.ndarray
@@ -65,20 +68,23 @@ def find_regions(contour: Contour, contour_index: int, curvature_limit_px: float
             for s, e in zip(starts, ends, strict=True) if e - s >= min_length_px]
 
 
-def window_starts(region: Region, window: int, closed_loop: bool) -> list[int]:
+def window_starts(region: Region, window: int, closed_loop: bool, pitch: int | None = None
+                  ) -> list[int]:
     """Start offsets of windows inside a region.
 
-    Windows tile the region symmetrically about its centre, one of them centred on it (the
-    spot symmetric objects are best grasped at); two more sit flush with the region's ends
-    when the tiling leaves room there. A closed loop is tiled all round.
+    Windows tile the region every ``pitch`` samples (default: one window) symmetrically
+    about its centre, one of them centred on it (the spot symmetric objects are best grasped
+    at); two more sit flush with the region's ends when the tiling leaves at least half a
+    pitch there. A closed loop is tiled all round.
     """
+    pitch = pitch or window
     if closed_loop:
-        return list(range(0, region.length - window // 2, window))
+        return list(range(0, region.length - pitch // 2, pitch))
     middle = (region.length - window) // 2
-    reach = middle // window
-    offsets = [middle + k * window for k in range(-reach, reach + 1)]
+    reach = middle // pitch
+    offsets = [middle + k * pitch for k in range(-reach, reach + 1)]
     for end in (0, region.length - window):
-        if all(abs(end - offset) >= window // 2 for offset in offsets):
+        if all(abs(end - offset) >= pitch // 2 for offset in offsets):
             offsets.append(end)
     return sorted(offsets)
 
@@ -93,19 +99,34 @@ def _turning_ranges(contour: Contour, window: int) -> np.ndarray:
     return views.max(axis=1) - views.min(axis=1)
 
 
-def build_windows(contours: list[Contour], regions: list[Region], window_px: float) -> Windows:
-    """Cut regions into windows of ``window_px`` samples and sample each window."""
+def build_windows(contours: list[Contour], regions: list[Region], window_px: float,
+                  contact_px: float | None = None, pitch_px: float | None = None) -> Windows:
+    """Cut regions into windows of ``window_px`` samples, every ``pitch_px`` (default: one
+    window), and sample the middle ``contact_px`` of each (default: all of it; the first and
+    last samples at least ``contact_px`` apart).
+
+    The contacts: a rounded fingertip aimed at a window's middle touches a straight stretch
+    within the positioning tolerance plus ``r sin(cone half-angle)`` of its aim (r the tip
+    radius; the contact slides round the tip as the closing direction tilts in the cone),
+    less than the finger's half-width. The window's length keeps the whole finger, with its
+    tolerance, on the region; the contact points (``points``/``normals``, ``turning``) span
+    the middle ``contact_px``. ``start``/``length`` locate the whole window.
+    """
     window = max(2, int(np.ceil(window_px)))
-    picks = np.linspace(0, window - 1, SAMPLES_PER_WINDOW).round().astype(int)
+    contact = window if contact_px is None else max(2, min(window, int(np.ceil(contact_px)) + 1))
+    pitch = None if pitch_px is None else max(1, int(round(pitch_px)))
+    picks = ((window - contact) // 2
+             + np.linspace(0, contact - 1, SAMPLES_PER_WINDOW).round().astype(int))
     ranges = {}
-    indices, owner = [], []
+    indices, owner, starts = [], [], []
     for region in regions:
         contour = contours[region.contour]
         count = len(contour.points)
         if region.contour not in ranges:
-            ranges[region.contour] = _turning_ranges(contour, window)
-        for offset in window_starts(region, window, region.length == count):
+            ranges[region.contour] = _turning_ranges(contour, contact)
+        for offset in window_starts(region, window, region.length == count, pitch):
             indices.append((region.start + offset + picks) % count)
+            starts.append((region.start + offset) % count)
             owner.append(region.contour)
     count = len(indices)
     indices = np.asarray(indices, int).reshape(count, SAMPLES_PER_WINDOW)
@@ -119,5 +140,5 @@ def build_windows(contours: list[Contour], regions: list[Region], window_px: flo
         normals[rows] = contours[index].normals[indices[rows]]
         turning[rows] = ranges[index][indices[rows, 0]]
     return Windows(points=points, normals=normals, turning=turning, contour=owner,
-                   start=indices[:, 0].copy(), length=np.full(count, window, int),
+                   start=np.asarray(starts, int), length=np.full(count, window, int),
                    contour_lengths=np.asarray([len(c.points) for c in contours], int))

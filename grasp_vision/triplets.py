@@ -1,16 +1,18 @@
 """Robust three-finger force-closure triplets of grasp windows (SPEC 3.2).
 
 Robust test. A triplet of windows is accepted when *every combination* of contact points
-taken from the windows' start, middle and end points (27 combinations) is
-force-closure at the friction half-angle ``atan(mu) - normal_margin`` (the margin absorbs the
-error of the estimated normals). Three planar contacts are force-closure when their lines of
-action meet at a focus x from which every force lies strictly inside its friction cone and
-the forces balance: with s_i = +1 when finger i's force points from its contact towards x
-and -1 when away, the barycentric coordinates of x in the contact triangle have the signs
-of s or of -s. For each combination the focus minimising the largest cone angle is found by
-evaluating sixteen candidate foci and refining the best by a pattern search; ``mu_min`` is
-``tan(worst combination's angle + normal_margin)``. The start/middle/end combinations are
-finally re-checked with the exact wrench test of :mod:`grasp_vision.force_closure`.
+taken from the windows' start, middle and end points (27 combinations) is force-closure at
+the friction half-angle ``atan(mu) - normal_margin`` (the margin absorbs the error of the
+estimated normals), by the exact wrench test of :mod:`grasp_vision.force_closure`. Each
+combination's closure angle (the least half-angle at which it is force-closure) is found by
+bisection; ``mu_min`` is ``tan(worst combination's angle + normal_margin)``.
+
+The focus. Three planar contacts are force-closure when their lines of action meet at a
+focus x from which every force lies strictly inside its friction cone and the forces
+balance: with s_i = +1 when finger i's force points from its contact towards x and -1 when
+away, the barycentric coordinates of x in the contact triangle have the signs of s or of -s.
+The focus of the middle combination, the one minimising its largest cone angle over a set
+of candidate foci refined by a pattern search, gives the kind and the score's focus term.
 
 (A single focus shared by all combinations, the Ponce-Faverjon style certificate, would be
 a sufficient test too, but on rectangles and squares at mu = 0.4 with finger-sized windows it
@@ -22,14 +24,16 @@ nearly parallel (two fingers against one across a rectangle, whose lines meet fa
 signs say whether each force points towards the contacts' centroid (see
 :func:`parallel_signs`).
 
-Speed: triplets whose normals cannot positively span the plane are culled, then the eight
-end-sample combinations and the middle one of every triplet are evaluated on the candidate
-foci at once (numpy); only the best triplets of each kind get the full 27-combination test.
+Speed: triplets whose normals cannot positively span the plane are culled, then the middle
+combination of every triplet and the eight end-sample combinations of the best of each kind
+are tested (numpy, all triplets of all objects at once); only the best triplets of each kind
+get the full 27-combination test.
 
 Score (higher is better, in [0, 1]): ``0.6 (1 - mu_min / mu) + 0.25 focus + 0.15 length``,
-with ``focus = max(0, 1 - |x - centroid| / r)`` (x the middle combination's focus,
-r = sqrt(area / pi)) and ``length`` the shortest window over twice the minimal region length,
-capped at 1.
+with ``focus = max(0, 1 - |x - centroid| / r)`` (x the middle combination's focus, or for
+near-parallel forces the nearest point of the line they squeeze along, see
+:func:`focus_offsets`; r = sqrt(area / pi)) and ``length`` the shortest window over twice
+the minimal region length, capped at 1.
 """
 from __future__ import annotations
 
@@ -39,7 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grasp_vision.force_closure import is_force_closure
+from grasp_vision.force_closure import closure_angle, cross2
 from grasp_vision.regions import SAMPLES_PER_WINDOW as SAMPLES
 from grasp_vision.regions import Windows
 
@@ -48,8 +52,8 @@ MAX_POOL = 1000  # triplets per object after the cheap culls; more are subsample
 BALANCE_MARGIN = 0.02  # least |barycentric coordinate| of a balanced focus
 PARALLEL_FOCUS = 4.0  # a focus this many contact spreads away means near-parallel forces
 _FAR_FOCI = (12.0, 300.0)  # distances of the far candidate foci, in contact spreads
-_REFINE_ITERATIONS = 4  # pattern-search steps on the worst combinations
-_REFINED_COMBINATIONS = 4  # worst combinations per triplet that are refined
+_REFINE_ITERATIONS = 4  # pattern-search steps of the middle combination's focus
+_EDGE_FRACTIONS = (0.05, 0.2)  # candidate foci from a pair's midpoint towards the third
 _DIRECTIONS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1],
                         [0.7071, 0.7071], [-0.7071, 0.7071], [0.7071, -0.7071],
                         [-0.7071, -0.7071]])
@@ -88,7 +92,6 @@ def _sample_choices(picks: tuple[int, ...]) -> np.ndarray:
 
 
 ALL_CHOICES = _sample_choices(tuple(range(SAMPLES)))
-EDGE_CHOICES = _sample_choices((0, _MIDDLE, SAMPLES - 1))
 COARSE_CHOICES = np.vstack([np.full((1, 3), _MIDDLE), _sample_choices((0, SAMPLES - 1))])
 
 
@@ -113,10 +116,12 @@ def spanning_candidates(angles: np.ndarray, half_widths: np.ndarray) -> np.ndarr
 
 def candidate_foci(points: np.ndarray, normals: np.ndarray, far_normals: int = 3,
                    reaches: tuple[float, ...] = _FAR_FOCI) -> np.ndarray:
-    """Candidate foci (N, 4 + 2 far_normals len(reaches), 2) for contact triplets (N, 3, 2).
+    """Candidate foci (N, 10 + 2 far_normals len(reaches), 2) for contact triplets (N, 3, 2).
 
     The centroid of the contacts, the pairwise crossings of their normal lines (the pair's
-    midpoint when the normals are near-parallel) and far points along +-the first
+    midpoint when the normals are near-parallel), points a little way from each pair's
+    midpoint towards the third contact (two fingers across a slab and one pushing along it
+    meet there) and far points along +-the first
     ``far_normals`` normals from the centroid, at ``reaches`` times the contacts' spread:
     nearly parallel forces meet far away, parallel ones at infinity.
     """
@@ -131,6 +136,11 @@ def candidate_foci(points: np.ndarray, normals: np.ndarray, far_normals: int = 3
             parallel, 1.0, denominator)
         us.append(np.where(parallel, 0.5 * (pu[:, i] + pu[:, j]), pu[:, i] + t * nu[:, i]))
         vs.append(np.where(parallel, 0.5 * (pv[:, i] + pv[:, j]), pv[:, i] + t * nv[:, i]))
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (0, 2, 1)):
+        middle_u, middle_v = 0.5 * (pu[:, i] + pu[:, j]), 0.5 * (pv[:, i] + pv[:, j])
+        for fraction in _EDGE_FRACTIONS:
+            us.append(middle_u + fraction * (pu[:, k] - middle_u))
+            vs.append(middle_v + fraction * (pv[:, k] - middle_v))
     spread = np.sqrt(np.maximum(np.maximum((pu[:, 0] - cu) ** 2 + (pv[:, 0] - cv) ** 2,
                                            (pu[:, 1] - cu) ** 2 + (pv[:, 1] - cv) ** 2),
                                 (pu[:, 2] - cu) ** 2 + (pv[:, 2] - cv) ** 2))
@@ -206,28 +216,15 @@ def best_foci(points: np.ndarray, normals: np.ndarray, thorough: bool, refine: b
     return np.arctan(worst), focus, sign
 
 
-def combination_needs(points: np.ndarray, normals: np.ndarray, choices: np.ndarray,
-                      thorough: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Needed cone angle of sample combinations of window triplets (T, 3, S, 2).
+def combination_angles(points: np.ndarray, normals: np.ndarray, choices: np.ndarray
+                       ) -> np.ndarray:
+    """Exact closure angle (rad) of sample combinations of window triplets (T, 3, S, 2).
 
-    ``choices`` (C, 3) holds one sample index per window for each combination. Returns
-    need (T, C), focus (T, C, 2) and signs (T, C, 3).
+    ``choices`` (C, 3) holds one sample index per window for each combination; returns
+    (T, C), pi/2 where a combination is not force-closure at any friction.
     """
     fingers = np.arange(3)
-    contact_points = points[:, fingers, choices].reshape(-1, 3, 2)
-    contact_normals = normals[:, fingers, choices].reshape(-1, 3, 2)
-    need, focus, signs = best_foci(contact_points, contact_normals, thorough, False)
-    count = len(choices)
-    return (need.reshape(-1, count), focus.reshape(-1, count, 2),
-            signs.reshape(-1, count, 3))
-
-
-def verify(points: np.ndarray, normals: np.ndarray, mu: float) -> np.ndarray:
-    """Exact wrench test on every start/middle/end combination: (T, 3, S, 2) -> bool (T,)."""
-    fingers = np.arange(3)
-    ok = is_force_closure(points[:, fingers, EDGE_CHOICES], normals[:, fingers, EDGE_CHOICES],
-                          mu)
-    return ok.all(axis=1)
+    return closure_angle(points[:, fingers, choices], normals[:, fingers, choices])
 
 
 def parallel_signs(points: np.ndarray, normals: np.ndarray, focus: np.ndarray,
@@ -247,29 +244,23 @@ def parallel_signs(points: np.ndarray, normals: np.ndarray, focus: np.ndarray,
     return np.where(far[:, None], inward, signs)
 
 
-def _robust_needs(points: np.ndarray, normals: np.ndarray
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Needs (T, C), foci and signs of all sample combinations of each triplet.
+def focus_offsets(points: np.ndarray, focus: np.ndarray, centroids: np.ndarray) -> np.ndarray:
+    """Distance (T,) of each object centroid (T, 2) from the middle combination's focus.
 
-    Every combination is evaluated on all candidate foci (an upper bound of its need); the
-    :data:`_REFINED_COMBINATIONS` worst of each triplet, and the middle one, are refined.
+    When the focus is more than :data:`PARALLEL_FOCUS` contact spreads away (near-parallel
+    forces, e.g. two fingers against one across a slab) its position along the lines is
+    arbitrary; then the distance is from the line through the contacts' centroid towards the
+    focus, the line the squeeze acts along.
     """
-    need, focus, signs = combination_needs(points, normals, ALL_CHOICES, True)
-    rows = np.arange(len(points))[:, None]
-    worst = np.argsort(-need, axis=1)[:, :_REFINED_COMBINATIONS]
-    middle = int(np.flatnonzero((ALL_CHOICES == _MIDDLE).all(axis=1))[0])
-    picks = np.concatenate([worst, np.full((len(points), 1), middle)], axis=1)
-    fingers = np.arange(3)
-    choice = ALL_CHOICES[picks]  # (T, k, 3)
-    contact_points = points[rows[..., None], fingers, choice].reshape(-1, 3, 2)
-    contact_normals = normals[rows[..., None], fingers, choice].reshape(-1, 3, 2)
-    refined, refined_focus, refined_signs = best_foci(contact_points, contact_normals, True,
-                                                      True)
-    shape = picks.shape
-    need[rows, picks] = np.minimum(need[rows, picks], refined.reshape(shape))
-    focus[rows, picks] = refined_focus.reshape(shape + (2,))
-    signs[rows, picks] = refined_signs.reshape(shape + (3,))
-    return need, focus, signs
+    contacts = points[:, :, _MIDDLE]
+    centre = contacts.mean(axis=1)
+    spread = np.linalg.norm(contacts - centre[:, None], axis=-1).max(axis=1)
+    towards = focus - centre
+    length = np.linalg.norm(towards, axis=-1)
+    far = length > PARALLEL_FOCUS * spread
+    axis = towards / np.maximum(length, 1e-12)[:, None]
+    off_axis = np.abs(cross2(centroids - centre, axis))
+    return np.where(far, off_axis, np.linalg.norm(focus - centroids, axis=-1))
 
 
 def _triplet_pool(windows: Windows, limit: float, max_span: float) -> np.ndarray:
@@ -307,19 +298,29 @@ def _best_per_group(need: np.ndarray, groups: np.ndarray, limit: float, per_grou
     return order[rank < per_group]
 
 
+def _middle_foci(points: np.ndarray, normals: np.ndarray, thorough: bool
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Focus (T, 2) and force signs (T, 3) of each triplet's middle combination, the signs
+    made meaningful for near-parallel forces (:func:`parallel_signs`)."""
+    _, focus, signs = best_foci(points[:, :, _MIDDLE], normals[:, :, _MIDDLE], thorough,
+                                thorough)
+    return focus, parallel_signs(points, normals, focus, signs)
+
+
 def _shortlist(points: np.ndarray, normals: np.ndarray, owners: np.ndarray, limit: float,
                per_kind: int) -> np.ndarray:
     """Indices of the most promising ``per_kind`` triplets of each kind of each owner.
 
-    First every triplet's middle combination, then for the best ``4 per_kind`` of each kind
-    the worst of the middle and the eight end-sample combinations (no refinement, so it
-    overestimates: it ranks, it does not reject). The kind is that of the middle combination.
+    First the middle combination of every triplet, then for the best ``4 per_kind`` of each
+    kind the worst of the middle and the eight end-sample combinations, both by their exact
+    closure angle below ``limit``. The kind is that of the middle combination.
     """
-    need, focus, signs = combination_needs(points, normals, COARSE_CHOICES[:1], False)
-    groups = owners * 3 + _kind_codes(parallel_signs(points, normals, focus[:, 0], signs[:, 0]))
-    first = _best_per_group(need[:, 0], groups, limit, 4 * per_kind)
-    need, _, _ = combination_needs(points[first], normals[first], COARSE_CHOICES, False)
-    return first[_best_per_group(need.max(axis=1), groups[first], np.inf, per_kind)]
+    _, signs = _middle_foci(points, normals, False)
+    groups = owners * 3 + _kind_codes(signs)
+    first = _best_per_group(combination_angles(points, normals, COARSE_CHOICES[:1])[:, 0],
+                            groups, limit, 4 * per_kind)
+    worst = combination_angles(points[first], normals[first], COARSE_CHOICES).max(axis=1)
+    return first[_best_per_group(worst, groups[first], limit, per_kind)]
 
 
 @dataclass(frozen=True)
@@ -364,19 +365,15 @@ def search_many(problems: list[Problem], mu: float, normal_margin: float,
     combos = np.concatenate(pools)
     keep = _shortlist(points, normals, owners, limit, max(4, max_grasps // 2 + 2))
     points, normals, combos, owners = points[keep], normals[keep], combos[keep], owners[keep]
-    need, focus, signs = _robust_needs(points, normals)
-    worst = need.max(axis=1)
-    middle = int(np.flatnonzero((ALL_CHOICES == _MIDDLE).all(axis=1))[0])
+    worst = combination_angles(points, normals, ALL_CHOICES).max(axis=1)
     mu_min = np.tan(worst + normal_margin)
     accepted = np.flatnonzero(worst < limit)
-    accepted = accepted[verify(points[accepted], normals[accepted], float(np.tan(limit)))]
-    focus, signs = focus[:, middle], parallel_signs(points, normals, focus[:, middle],
-                                                    signs[:, middle])
+    focus, signs = _middle_foci(points, normals, True)
     lengths = [p.windows.length for p in problems]
     length = np.array([lengths[o][c].min() for o, c in zip(owners, combos, strict=True)])
     centroids = np.array([problems[o].centroid for o in owners]).reshape(-1, 2)
     radii = np.array([problems[o].radius for o in owners])
-    focus_term = np.clip(1.0 - np.linalg.norm(focus - centroids, axis=1) / radii, 0.0, 1.0)
+    focus_term = np.clip(1.0 - focus_offsets(points, focus, centroids) / radii, 0.0, 1.0)
     score = (0.6 * (1.0 - mu_min / mu) + 0.25 * focus_term
              + 0.15 * np.minimum(length / (2.0 * min_length_px), 1.0))
     kinds = _kind_codes(signs)

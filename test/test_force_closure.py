@@ -2,7 +2,12 @@
 import numpy as np
 import pytest
 
-from grasp_vision.force_closure import edge_wrenches, is_force_closure, positively_spans
+from grasp_vision.force_closure import (
+    closure_angle,
+    edge_wrenches,
+    is_force_closure,
+    positively_spans,
+)
 
 MU = 0.4
 ALPHA = np.arctan(MU)
@@ -80,3 +85,20 @@ def test_edge_wrenches_lie_on_the_cone_edges():
     angles = np.degrees(np.arctan2(wrenches[:, 1], wrenches[:, 0]))
     assert sorted(np.round(angles, 6)) == sorted(np.round([90 - np.degrees(ALPHA)] * 2
                                                           + [90 + np.degrees(ALPHA)] * 2, 6))
+
+
+def test_closure_angle_of_hand_checkable_cases():
+    resolution = np.pi / 2 ** 15
+    width, offset = 40.0, 12.0  # antipodal pair: force-closure iff atan(d / w) < alpha
+    pair = closure_angle(np.array([[0.0, 0.0], [width, offset]]),
+                         np.array([[1.0, 0.0], [-1.0, 0.0]]))
+    assert abs(pair - np.arctan(offset / width)) < 2 * resolution
+    apex = np.radians(50.0)  # wedge flanks: force-closure iff psi < 2 alpha
+    flanks = np.array([[-np.sin(apex / 2), -np.cos(apex / 2)],
+                       [np.sin(apex / 2), -np.cos(apex / 2)]])
+    normals = np.array([[np.cos(apex / 2), -np.sin(apex / 2)],
+                        [-np.cos(apex / 2), -np.sin(apex / 2)]])
+    assert abs(closure_angle(flanks, normals) - apex / 2) < 2 * resolution
+    same_way = closure_angle(np.array([[0.0, 0.0], [10.0, 0.0]]),
+                             np.array([[0.0, 1.0], [0.0, 1.0]]))
+    assert same_way == np.pi / 2  # two fingers pushing the same way: never force-closure

@@ -44,3 +44,22 @@ def test_windows_tile_a_region_symmetrically_about_its_centre():
     assert starts == [0, 15, 45, 75, 90]
     assert regions.window_starts(regions.Region(0, 0, 100), 30, closed_loop=False) == [5, 35, 65]
     assert all(b - a >= 15 for a, b in zip(starts, starts[1:], strict=False))
+
+
+def test_windows_at_half_a_pitch_keep_their_ends_half_a_pitch_apart():
+    assert regions.window_starts(regions.Region(0, 0, 100), 30, False, 15) == [5, 20, 35, 50, 65]
+    assert regions.window_starts(regions.Region(0, 0, 120), 30, True, 15) == list(
+        range(0, 120 - 7, 15))
+
+
+def test_contacts_are_sampled_over_the_middle_of_each_window():
+    found, result = regions_of(LIBRARY['rectangle'])
+    windows = regions.build_windows(found, result, 34.0, contact_px=24.0)
+    whole = regions.build_windows(found, result, 34.0)
+    np.testing.assert_array_equal(windows.start, whole.start)
+    contact = np.linalg.norm(windows.points[:, -1] - windows.points[:, 0], axis=-1)
+    window = np.linalg.norm(whole.points[:, -1] - whole.points[:, 0], axis=-1)
+    assert np.all(np.abs(contact - 24.0) < 1.5) and np.all(np.abs(window - 33.0) < 1.5)
+    middles = 0.5 * (windows.points[:, -1] + windows.points[:, 0])
+    assert np.all(np.linalg.norm(middles - 0.5 * (whole.points[:, -1] + whole.points[:, 0]),
+                                 axis=-1) < 1.5)

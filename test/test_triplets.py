@@ -1,7 +1,7 @@
 """The robust triplet search on hand-made windows with known answers (SPEC 3.2)."""
 import numpy as np
 
-from grasp_vision import triplets
+from grasp_vision import force_closure, triplets
 from grasp_vision.regions import SAMPLES_PER_WINDOW, Windows
 
 
@@ -80,10 +80,15 @@ def test_contacts_farther_apart_than_the_span_are_not_combined():
 
 def test_every_reported_triplet_passes_the_exact_test_at_mu_min():
     windows = triangle_windows(30.0)
+    fingers = np.arange(3)
     for found in search(windows):
         index = list(found.windows)
-        assert triplets.verify(windows.points[index][None], windows.normals[index][None],
-                               found.mu_min)[0]
+        points = windows.points[index][fingers, triplets.ALL_CHOICES]
+        normals = windows.normals[index][fingers, triplets.ALL_CHOICES]
+        assert force_closure.is_force_closure(points, normals, found.mu_min).all()
+        closure = np.tan(np.arctan(found.mu_min) - 0.035)  # mu_min less the normal margin
+        assert force_closure.is_force_closure(points, normals, closure * 1.01).all()
+        assert not force_closure.is_force_closure(points, normals, closure * 0.99).all()
 
 
 def test_batched_problems_give_the_same_triplets_as_one_by_one():
@@ -98,3 +103,14 @@ def test_batched_problems_give_the_same_triplets_as_one_by_one():
         alone = search(windows)
         assert [(t.windows, t.kind) for t in found] == [(t.windows, t.kind) for t in alone]
         np.testing.assert_allclose([t.mu_min for t in found], [t.mu_min for t in alone])
+
+
+def test_a_squeeze_across_a_slab_is_centred_when_its_line_crosses_the_centroid():
+    specs = [((-40.0, 0.0), (0.0, 1.0)), ((40.0, 0.0), (0.0, 1.0)), ((0.0, 60.0), (0.0, -1.0))]
+    windows = windows_of(specs, 10.0)
+    points = windows.points[[0, 1, 2]][None]
+    far = np.array([[0.0, 5000.0]])  # the parallel forces' focus, far along the normals
+    centred = triplets.focus_offsets(points, far, np.array([[0.0, 30.0]]))
+    aside = triplets.focus_offsets(points, far, np.array([[25.0, 30.0]]))
+    near = triplets.focus_offsets(points, np.array([[0.0, 20.0]]), np.array([[0.0, 30.0]]))
+    assert centred[0] < 1.0 and abs(aside[0] - 25.0) < 1.0 and abs(near[0] - 10.0) < 1e-9
