@@ -58,6 +58,8 @@ def main() -> None:
     parser.add_argument('--baseline', type=int, default=3)
     parser.add_argument('--seed', type=int, default=2024)
     arguments = parser.parse_args()
+    if arguments.baseline < 1:
+        parser.error('--baseline needs at least one scene (the speed-up is taken on them)')
     rng = np.random.default_rng(arguments.seed)
     scenes = [synthetic.random_scene(rng)[0] for _ in range(arguments.scenes)]
     camera = PinholeCamera.default_for(640, 480)

@@ -87,21 +87,30 @@ def is_force_closure(points: np.ndarray, directions: np.ndarray, mu: float | np.
     return positively_spans(edge_wrenches(points, directions, mu))
 
 
-def closure_angle(points: np.ndarray, directions: np.ndarray, iterations: int = 14
-                  ) -> np.ndarray:
+def closure_angle(points: np.ndarray, directions: np.ndarray, upper: float = np.pi / 2,
+                  iterations: int = 10) -> np.ndarray:
     """Smallest friction half-angle (rad) at which contacts (..., K, 2) are force-closure.
 
-    Bisection on the exact test over [0, pi/2] (force closure only grows with the cones),
-    to ``pi / 2 ** (iterations + 1)``; pi/2 when the contacts are not force-closure at any
-    friction. Returns the upper end of the final bracket, so the contacts are force-closure
-    at the returned angle (below pi/2).
+    Bisection on the exact test over [0, ``upper``] (force closure only grows with the
+    cones), to ``upper / 2 ** iterations``; pi/2 for contacts that are not force-closure at
+    ``upper``. Returns the upper end of the final bracket, so the contacts are force-closure
+    at the returned angle (when it is below pi/2). Only the contacts that close at ``upper``
+    are bisected.
     """
     points = np.asarray(points, dtype=float)
-    low = np.zeros(points.shape[:-2])
-    high = np.full(points.shape[:-2], np.pi / 2)
+    directions = np.asarray(directions, dtype=float)
+    shape = points.shape[:-2]
+    points = points.reshape(-1, *points.shape[-2:])
+    directions = directions.reshape(-1, *directions.shape[-2:])
+    angle = np.full(len(points), np.pi / 2)
+    closing = (np.flatnonzero(is_force_closure(points, directions, np.tan(upper)))
+               if upper < np.pi / 2 else np.arange(len(points)))
+    points, directions = points[closing], directions[closing]
+    low, high = np.zeros(len(closing)), np.full(len(closing), float(upper))
     for _ in range(iterations):
         middle = 0.5 * (low + high)
         closed = is_force_closure(points, directions, np.tan(middle))
         high = np.where(closed, middle, high)
         low = np.where(closed, low, middle)
-    return high
+    angle[closing] = high
+    return angle.reshape(shape)

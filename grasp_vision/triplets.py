@@ -25,14 +25,14 @@ signs say whether each force points towards the contacts' centroid (see
 :func:`parallel_signs`).
 
 Speed: triplets whose normals cannot positively span the plane are culled, then the middle
-combination of every triplet and the eight end-sample combinations of the best of each kind
-are tested (numpy, all triplets of all objects at once); only the best triplets of each kind
-get the full 27-combination test.
+combination of every triplet is roughly bisected (ranking), the eight end-sample combinations
+of the best of each kind are bisected (numpy, all triplets of all objects at once); only the
+best triplets of each kind get the full 27-combination test.
 
 Score (higher is better, in [0, 1]): ``0.6 (1 - mu_min / mu) + 0.25 focus + 0.15 length``,
 with ``focus = max(0, 1 - |x - centroid| / r)`` (x the middle combination's focus, or for
-near-parallel forces the nearest point of the line they squeeze along, see
-:func:`focus_offsets`; r = sqrt(area / pi)) and ``length`` the shortest window over twice
+near-parallel forces the nearest point of the contacts' triangle, see :func:`focus_offsets`;
+r = sqrt(area / pi)) and ``length`` the shortest window over twice
 the minimal region length, capped at 1.
 """
 from __future__ import annotations
@@ -43,7 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grasp_vision.force_closure import closure_angle, cross2
+from grasp_vision.force_closure import closure_angle, cross2, is_force_closure
 from grasp_vision.regions import SAMPLES_PER_WINDOW as SAMPLES
 from grasp_vision.regions import Windows
 
@@ -54,6 +54,7 @@ PARALLEL_FOCUS = 4.0  # a focus this many contact spreads away means near-parall
 _FAR_FOCI = (12.0, 300.0)  # distances of the far candidate foci, in contact spreads
 _REFINE_ITERATIONS = 4  # pattern-search steps of the middle combination's focus
 _EDGE_FRACTIONS = (0.05, 0.2)  # candidate foci from a pair's midpoint towards the third
+RANKING_ITERATIONS = 4  # bisection steps of the closure angles that only rank the pool
 _DIRECTIONS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1],
                         [0.7071, 0.7071], [-0.7071, 0.7071], [0.7071, -0.7071],
                         [-0.7071, -0.7071]])
@@ -216,15 +217,20 @@ def best_foci(points: np.ndarray, normals: np.ndarray, thorough: bool, refine: b
     return np.arctan(worst), focus, sign
 
 
-def combination_angles(points: np.ndarray, normals: np.ndarray, choices: np.ndarray
-                       ) -> np.ndarray:
+def combination_angles(points: np.ndarray, normals: np.ndarray, choices: np.ndarray,
+                       limit: float, iterations: int = 10) -> np.ndarray:
     """Exact closure angle (rad) of sample combinations of window triplets (T, 3, S, 2).
 
     ``choices`` (C, 3) holds one sample index per window for each combination; returns
-    (T, C), pi/2 where a combination is not force-closure at any friction.
+    (T, C), bisected ``iterations`` times. Only triplets whose every combination is
+    force-closure at the half-angle ``limit`` are bisected; the others get pi/2 throughout.
     """
     fingers = np.arange(3)
-    return closure_angle(points[:, fingers, choices], normals[:, fingers, choices])
+    points, normals = points[:, fingers, choices], normals[:, fingers, choices]
+    angles = np.full(points.shape[:2], np.pi / 2)
+    closing = is_force_closure(points, normals, np.tan(limit)).all(axis=1)
+    angles[closing] = closure_angle(points[closing], normals[closing], limit, iterations)
+    return angles
 
 
 def parallel_signs(points: np.ndarray, normals: np.ndarray, focus: np.ndarray,
@@ -249,18 +255,28 @@ def focus_offsets(points: np.ndarray, focus: np.ndarray, centroids: np.ndarray) 
 
     When the focus is more than :data:`PARALLEL_FOCUS` contact spreads away (near-parallel
     forces, e.g. two fingers against one across a slab) its position along the lines is
-    arbitrary; then the distance is from the line through the contacts' centroid towards the
-    focus, the line the squeeze acts along.
+    arbitrary; then the distance is from the triangle of the contacts (zero inside it): a
+    squeeze across a slab with the centroid between its fingers holds the object's weight
+    when lifted, one across a frame's band with the centroid far aside twists it.
     """
     contacts = points[:, :, _MIDDLE]
     centre = contacts.mean(axis=1)
     spread = np.linalg.norm(contacts - centre[:, None], axis=-1).max(axis=1)
-    towards = focus - centre
-    length = np.linalg.norm(towards, axis=-1)
-    far = length > PARALLEL_FOCUS * spread
-    axis = towards / np.maximum(length, 1e-12)[:, None]
-    off_axis = np.abs(cross2(centroids - centre, axis))
-    return np.where(far, off_axis, np.linalg.norm(focus - centroids, axis=-1))
+    far = np.linalg.norm(focus - centre, axis=-1) > PARALLEL_FOCUS * spread
+    return np.where(far, _triangle_distance(contacts, centroids),
+                    np.linalg.norm(focus - centroids, axis=-1))
+
+
+def _triangle_distance(corners: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Distance (T,) of points (T, 2) from the triangles (T, 3, 2), zero inside."""
+    start, end = corners, np.roll(corners, -1, axis=1)
+    edge = end - start
+    t = np.clip(((points[:, None] - start) * edge).sum(axis=-1)
+                / np.maximum((edge * edge).sum(axis=-1), 1e-12), 0.0, 1.0)
+    nearest = np.linalg.norm(start + t[..., None] * edge - points[:, None], axis=-1).min(axis=1)
+    sides = cross2(edge, points[:, None] - start)
+    inside = (sides >= 0).all(axis=1) | (sides <= 0).all(axis=1)
+    return np.where(inside, 0.0, nearest)
 
 
 def _triplet_pool(windows: Windows, limit: float, max_span: float) -> np.ndarray:
@@ -299,12 +315,13 @@ def _best_per_group(need: np.ndarray, groups: np.ndarray, limit: float, per_grou
 
 
 def _middle_foci(points: np.ndarray, normals: np.ndarray, thorough: bool
-                 ) -> tuple[np.ndarray, np.ndarray]:
-    """Focus (T, 2) and force signs (T, 3) of each triplet's middle combination, the signs
-    made meaningful for near-parallel forces (:func:`parallel_signs`)."""
-    _, focus, signs = best_foci(points[:, :, _MIDDLE], normals[:, :, _MIDDLE], thorough,
-                                thorough)
-    return focus, parallel_signs(points, normals, focus, signs)
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Largest cone angle needed at the best focus found (T,), that focus (T, 2) and the
+    force signs (T, 3) of each triplet's middle combination, the signs made meaningful for
+    near-parallel forces (:func:`parallel_signs`)."""
+    need, focus, signs = best_foci(points[:, :, _MIDDLE], normals[:, :, _MIDDLE], thorough,
+                                   thorough)
+    return need, focus, parallel_signs(points, normals, focus, signs)
 
 
 def _shortlist(points: np.ndarray, normals: np.ndarray, owners: np.ndarray, limit: float,
@@ -312,15 +329,33 @@ def _shortlist(points: np.ndarray, normals: np.ndarray, owners: np.ndarray, limi
     """Indices of the most promising ``per_kind`` triplets of each kind of each owner.
 
     First the middle combination of every triplet, then for the best ``4 per_kind`` of each
-    kind the worst of the middle and the eight end-sample combinations, both by their exact
-    closure angle below ``limit``. The kind is that of the middle combination.
+    kind the worst of the middle and the eight end-sample combinations, both by closure
+    angles below ``limit`` to :data:`RANKING_ITERATIONS` bisection steps. The kind is that
+    of the middle combination.
     """
-    _, signs = _middle_foci(points, normals, False)
+    _, _, signs = _middle_foci(points, normals, False)
     groups = owners * 3 + _kind_codes(signs)
-    first = _best_per_group(combination_angles(points, normals, COARSE_CHOICES[:1])[:, 0],
-                            groups, limit, 4 * per_kind)
-    worst = combination_angles(points[first], normals[first], COARSE_CHOICES).max(axis=1)
+    fingers, middle = np.arange(3), COARSE_CHOICES[0]
+    rough = closure_angle(points[:, fingers, middle], normals[:, fingers, middle], limit,
+                          RANKING_ITERATIONS)
+    first = _best_per_group(rough, groups, limit, 4 * per_kind)
+    worst = combination_angles(points[first], normals[first], COARSE_CHOICES, limit,
+                               RANKING_ITERATIONS).max(axis=1)
     return first[_best_per_group(worst, groups[first], limit, per_kind)]
+
+
+def _worst_angles(points: np.ndarray, normals: np.ndarray, coarse: np.ndarray, limit: float
+                  ) -> np.ndarray:
+    """Worst exact closure angle (T,) over all sample combinations, given the worst over the
+    coarse ones: the others are only bisected where they do not close at that angle."""
+    fingers = np.arange(3)
+    closes = is_force_closure(points[:, fingers, ALL_CHOICES], normals[:, fingers, ALL_CHOICES],
+                              np.tan(coarse)[:, None]).all(axis=1)
+    worst = coarse.copy()
+    if not closes.all():
+        worst[~closes] = combination_angles(points[~closes], normals[~closes], ALL_CHOICES,
+                                            limit).max(axis=1)
+    return worst
 
 
 @dataclass(frozen=True)
@@ -365,10 +400,11 @@ def search_many(problems: list[Problem], mu: float, normal_margin: float,
     combos = np.concatenate(pools)
     keep = _shortlist(points, normals, owners, limit, max(4, max_grasps // 2 + 2))
     points, normals, combos, owners = points[keep], normals[keep], combos[keep], owners[keep]
-    worst = combination_angles(points, normals, ALL_CHOICES).max(axis=1)
+    coarse = combination_angles(points, normals, COARSE_CHOICES, limit).max(axis=1)
+    worst = _worst_angles(points, normals, coarse, limit)
     mu_min = np.tan(worst + normal_margin)
     accepted = np.flatnonzero(worst < limit)
-    focus, signs = _middle_foci(points, normals, True)
+    _, focus, signs = _middle_foci(points, normals, True)
     lengths = [p.windows.length for p in problems]
     length = np.array([lengths[o][c].min() for o, c in zip(owners, combos, strict=True)])
     centroids = np.array([problems[o].centroid for o in owners]).reshape(-1, 2)

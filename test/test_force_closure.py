@@ -88,7 +88,7 @@ def test_edge_wrenches_lie_on_the_cone_edges():
 
 
 def test_closure_angle_of_hand_checkable_cases():
-    resolution = np.pi / 2 ** 15
+    resolution = np.pi / 2 ** 11  # pi/2 over 2 ** 10 bisection steps
     width, offset = 40.0, 12.0  # antipodal pair: force-closure iff atan(d / w) < alpha
     pair = closure_angle(np.array([[0.0, 0.0], [width, offset]]),
                          np.array([[1.0, 0.0], [-1.0, 0.0]]))

@@ -105,12 +105,12 @@ def test_batched_problems_give_the_same_triplets_as_one_by_one():
         np.testing.assert_allclose([t.mu_min for t in found], [t.mu_min for t in alone])
 
 
-def test_a_squeeze_across_a_slab_is_centred_when_its_line_crosses_the_centroid():
+def test_a_squeeze_across_a_slab_is_centred_when_the_centroid_is_between_its_fingers():
     specs = [((-40.0, 0.0), (0.0, 1.0)), ((40.0, 0.0), (0.0, 1.0)), ((0.0, 60.0), (0.0, -1.0))]
     windows = windows_of(specs, 10.0)
     points = windows.points[[0, 1, 2]][None]
     far = np.array([[0.0, 5000.0]])  # the parallel forces' focus, far along the normals
-    centred = triplets.focus_offsets(points, far, np.array([[0.0, 30.0]]))
-    aside = triplets.focus_offsets(points, far, np.array([[25.0, 30.0]]))
+    inside = triplets.focus_offsets(points, far, np.array([[0.0, 30.0]]))
+    aside = triplets.focus_offsets(points, far, np.array([[0.0, -25.0]]))  # beyond the pair
     near = triplets.focus_offsets(points, np.array([[0.0, 20.0]]), np.array([[0.0, 30.0]]))
-    assert centred[0] < 1.0 and abs(aside[0] - 25.0) < 1.0 and abs(near[0] - 10.0) < 1e-9
+    assert inside[0] == 0.0 and abs(aside[0] - 25.0) < 1e-9 and abs(near[0] - 10.0) < 1e-9
