@@ -48,7 +48,7 @@ from grasp_vision.regions import SAMPLES_PER_WINDOW as SAMPLES
 from grasp_vision.regions import Windows
 
 MAX_POOL_WINDOWS = 60  # windows per object; more are subsampled evenly
-MAX_POOL = 1000  # triplets per object after the cheap culls; more are subsampled evenly
+MAX_POOL = 500  # triplets per object after the cheap culls; more are subsampled evenly
 BALANCE_MARGIN = 0.02  # least |barycentric coordinate| of a balanced focus
 PARALLEL_FOCUS = 4.0  # a focus this many contact spreads away means near-parallel forces
 _FAR_FOCI = (12.0, 300.0)  # distances of the far candidate foci, in contact spreads
@@ -328,7 +328,7 @@ def _shortlist(points: np.ndarray, normals: np.ndarray, owners: np.ndarray, limi
                per_kind: int) -> np.ndarray:
     """Indices of the most promising ``per_kind`` triplets of each kind of each owner.
 
-    First the middle combination of every triplet, then for the best ``4 per_kind`` of each
+    First the middle combination of every triplet, then for the best ``2 per_kind`` of each
     kind the worst of the middle and the eight end-sample combinations, both by closure
     angles below ``limit`` to :data:`RANKING_ITERATIONS` bisection steps. The kind is that
     of the middle combination.
@@ -338,7 +338,7 @@ def _shortlist(points: np.ndarray, normals: np.ndarray, owners: np.ndarray, limi
     fingers, middle = np.arange(3), COARSE_CHOICES[0]
     rough = closure_angle(points[:, fingers, middle], normals[:, fingers, middle], limit,
                           RANKING_ITERATIONS)
-    first = _best_per_group(rough, groups, limit, 4 * per_kind)
+    first = _best_per_group(rough, groups, limit, 2 * per_kind)
     worst = combination_angles(points[first], normals[first], COARSE_CHOICES, limit,
                                RANKING_ITERATIONS).max(axis=1)
     return first[_best_per_group(worst, groups[first], limit, per_kind)]
