@@ -9,7 +9,8 @@ Starts ``sim_bridge``, ``detector`` and ``planner`` as separate processes -- the
 (set here for every process, never taken from the caller's shell). For each object spec
 (default: every ``config/objects/*.json``): the scene's set-up parameters
 (``config/trials.yaml``), the sim's ``object`` and ``scene`` (standing specs: side),
-``sim_bridge/reset``, :data:`FRESH_DOCUMENTS` fresh grasp-candidate documents,
+``sim_bridge/reset``, :data:`FRESH_DOCUMENTS` fresh grasp-candidate documents (of frames
+taken at least :data:`SETTLE_S` after the reset),
 ``planner/execute`` (called again, a simulated second later, while the planner answers that
 it has no candidates yet: right after start-up its subscription may still be matching). Then the
 judge, in the sim: the object's centre at least :data:`MIN_LIFT_M` above where it rested,
@@ -49,6 +50,7 @@ import numpy as np
 import yaml
 from scipy.spatial.transform import Rotation
 
+from grasp_vision.detector import document_stamp
 from sim_bridge import finger_units, hands
 from sim_bridge.objects import load_spec
 
@@ -69,6 +71,7 @@ CANDIDATES_S = 60.0
 EXECUTE_S = 240.0
 POLL_S = 0.01
 FRESH_DOCUMENTS = 3  # candidate documents to see after a reset before executing
+SETTLE_S = 1.0  # only documents of images this long (sim time) after a reset are fresh
 NOT_YET = 'no grasp candidates received yet'  # the planner's answer before its first document
 EXECUTE_RETRIES = 20
 
@@ -225,6 +228,19 @@ class Trials:
         self.wait(future.done, timeout, f'{what}: no answer in {timeout:.0f} s', tick)
         return future.result()
 
+    def _settled_documents(self, seen: int) -> int:
+        """Candidate documents received since the count was ``seen`` whose image was taken
+        at least :data:`SETTLE_S` after the reset and not after the sim's present (the reset
+        restarts the sim clock: documents of frames from before it, still arriving, carry
+        stamps of the old clock)."""
+        client = self.client
+        now = client.sim_time()
+        with client.lock:
+            arrived = client.counts.get('grasp_candidates', 0) - seen
+            documents = client.documents[-arrived:] if arrived > 0 else []
+        stamps = [float(document_stamp(d) or 'nan') for d in documents]
+        return 0 if now is None else sum(SETTLE_S <= stamp <= now for stamp in stamps)
+
     def wait_sim(self, seconds: float, tick=None) -> None:
         start = self.client.sim_time()
         self.wait(lambda: (self.client.sim_time() or 0.0) >= (start or 0.0) + seconds,
@@ -287,8 +303,7 @@ class Trials:
         if not reset.success:
             raise ValueError(f'reset refused: {reset.message}')
         seen = client.counts.get('grasp_candidates', 0)
-        self.wait(lambda: client.counts.get('grasp_candidates', 0) >= seen + FRESH_DOCUMENTS,
-                  CANDIDATES_S,
+        self.wait(lambda: self._settled_documents(seen) >= FRESH_DOCUMENTS, CANDIDATES_S,
                   'no grasp candidates after the reset')
         rest = client.position('object_pose')
         sample = self._sampler(scene, recording)
