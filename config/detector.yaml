@@ -10,7 +10,7 @@
     # Finger positioning error to tolerate on each side of a contact (m). Range [0.0, 0.05].
     position_tolerance_m: 0.004
     # Finger adaptation criterion: largest contour curvature magnitude inside a grasp region (1/m). Range [0.1, 10000.0].
-    curvature_threshold: 25.0
+    curvature_threshold: 40.0
     # Distance from the camera to the object plane along the optical axis (m). Range [0.01, 20.0].
     object_plane_depth_m: 0.5
     # Largest number of grasp triplets published per object, best first. Range [1, 200].

@@ -37,7 +37,7 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec('position_tolerance_m', 0.004,
                   'Finger positioning error to tolerate on each side of a contact (m).',
                   0.0, 0.05),
-    ParameterSpec('curvature_threshold', 25.0,
+    ParameterSpec('curvature_threshold', 40.0,
                   'Finger adaptation criterion: largest contour curvature magnitude inside a '
                   'grasp region (1/m).', 0.1, 10000.0),
     ParameterSpec('object_plane_depth_m', 0.5,
@@ -74,7 +74,7 @@ class DetectorConfig:
     friction_coefficient: float = 0.4
     finger_width_m: float = 0.02
     position_tolerance_m: float = 0.004
-    curvature_threshold: float = 25.0
+    curvature_threshold: float = 40.0
     object_plane_depth_m: float = 0.5
     max_grasps: int = 10
     max_span_m: float = 0.12
