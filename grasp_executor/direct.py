@@ -2,8 +2,10 @@
 
 From a candidates document (SPEC 5) and the camera (K and its pose in the world), each
 ranked triplet's contacts go to the object's top plane, then to a finger configuration
-(:mod:`grasp_executor.configuration`); the first reachable triplet gives the plan. Phases, in
-world coordinates (metres, radians), palm facing down:
+(:mod:`grasp_executor.configuration`); the best reachable one (detector score,
+reachability margin, and how evenly the contacts can share the weight in the lift:
+:func:`plan_direct`) gives the plan. Phases, in world coordinates (metres, radians), palm
+facing down:
 
 1. ``approach``: palm above the grasp centre at ``approach_height_m``, spread set, fingers open;
 2. ``descend``: palm lowered so the fingertips reach the contacts at mid-thickness;
@@ -47,6 +49,7 @@ TABLE_CLEARANCE_M = 0.001  # lowest fingertip point above the table
 TIP_GAP_M = 0.005  # least gap between two fingertips at their contacts
 TOP_MARGIN_M = 0.002  # highest fingertip centre at contact below the object's top face
 MIN_TIP_SPREAD_M = 0.003  # tip-height spread allowed however thin the object
+LOAD_WEIGHT = 1.0  # value lost per unit of the largest weight share beyond 1
 
 
 @dataclass(frozen=True)
@@ -92,13 +95,16 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
     Contacts are seen on the object's top face, the plane ``object_height_m`` above the
     table. Each triplet's contacts may move within the middle :data:`REGION_FRACTION` of their
     robust regions; among the reachable triplets the one with the best detector score plus
-    :data:`MARGIN_WEIGHT` times its reachability margin is planned. The fingertip centres at
-    contact must fit, in height, between the table (plus clearance) and
+    :data:`MARGIN_WEIGHT` times its reachability margin, less :data:`LOAD_WEIGHT` times its
+    largest weight share (:func:`weight_shares`) beyond 1, is planned. The fingertip centres
+    at contact must fit, in height, between the table (plus clearance) and
     :data:`TOP_MARGIN_M` below the top face.
     """
     best, best_value = None, -math.inf
     outlines = objects_on_plane(document, k, camera_position, camera_rotation,
                                  object_height_m)
+    centroids = centroids_on_plane(document, k, camera_position, camera_rotation,
+                                   object_height_m)
     max_tip_spread = max(object_height_m - TOP_MARGIN_M - tip_floor(model), MIN_TIP_SPREAD_M)
     for grasp in document.get('grasps', []):
         try:
@@ -113,6 +119,10 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
         if found is None:
             continue
         value = float(grasp.get('score', 0.0)) + MARGIN_WEIGHT * found.margin
+        centroid = centroids.get(grasp.get('object_id'))
+        if centroid is not None:
+            largest = float(np.abs(weight_shares(found.points, centroid)).max())
+            value -= LOAD_WEIGHT * max(largest - 1.0, 0.0)
         if value > best_value:
             best, best_value = (grasp['rank'], found), value
     if best is None:
@@ -135,6 +145,33 @@ def objects_on_plane(document: dict, k, position, rotation, height
         except (ValueError, KeyError, TypeError):
             continue
     return outlines
+
+
+def centroids_on_plane(document: dict, k, position, rotation, height
+                       ) -> dict[int, np.ndarray]:
+    """Each object's area centroid (2,) on the plane ``height``, by object id (the centre of
+    mass's top view for a uniform plate); objects without a usable centroid are left out."""
+    centroids = {}
+    for obj in document.get('objects', []):
+        try:
+            centroids[obj['id']] = pixels_to_plane(np.asarray(obj['centroid_px'], float), k,
+                                                   position, rotation, height)[0, :2]
+        except (ValueError, KeyError, TypeError):
+            continue
+    return centroids
+
+
+def weight_shares(contacts: np.ndarray, centroid: np.ndarray) -> np.ndarray:
+    """Share of the object's weight carried by each contact's vertical friction in a lift
+    (3,): the barycentric coordinates of the centre of mass in the contacts' triangle (top
+    view). Three point contacts at one height balance the weight w and its moments about the
+    horizontal axes only with vertical forces w * share; inside the triangle every share is
+    in [0, 1], outside one is negative (friction pressing down) and another above 1, and for
+    collinear contacts they are unbounded (inf)."""
+    system = np.vstack([np.asarray(contacts, float).T, np.ones(3)])
+    if abs(np.linalg.det(system)) < 1e-12:
+        return np.full(3, np.inf)
+    return np.linalg.solve(system, np.r_[np.asarray(centroid, float), 1.0])
 
 
 def fingers_clear(model: BarrettModel, found: Configuration, rings: list[np.ndarray]) -> bool:

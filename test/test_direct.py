@@ -31,20 +31,50 @@ def test_two_fingers_against_one_share_the_squeeze():
     assert [weights[n] for n in MODEL.proximal_joints] == pytest.approx([0.5, 0.5, 1.0])
 
 
-def test_a_plan_from_a_document_built_on_a_known_configuration():
-    camera = world.overhead_camera()
+def _known_grasp(camera, top):
+    """Contacts (3, 2) of a known reachable configuration and its candidates-document grasp
+    (rank 0, score 0.8, object 0) seen by ``camera`` on the plane ``top``."""
     palm, spread, reach = (0.01, -0.02, 0.4), math.pi / 3, (0.06, 0.06, 0.06)
     starts, directions = configuration.closing_lines(MODEL, palm, spread)
     points = starts + np.array(reach)[:, None] * directions
-    top = 0.02
     pixels = camera.project(np.column_stack([points, np.full(3, top)]))
     ahead = camera.project(np.column_stack([points + 0.005 * directions, np.full(3, top)]))
     image_directions = (ahead - pixels) / np.linalg.norm(ahead - pixels, axis=1, keepdims=True)
     sideways = np.column_stack([-image_directions[:, 1], image_directions[:, 0]])
-    document = {'grasps': [{'rank': 0, 'score': 0.8, 'contacts': [
+    return points, directions, {'rank': 0, 'score': 0.8, 'object_id': 0, 'contacts': [
         {'point_px': p.tolist(), 'direction': d.tolist(),
          'region_px': [(p - 10 * t).tolist(), (p + 10 * t).tolist()]}
-        for p, d, t in zip(pixels, image_directions, sideways, strict=True)]}]}
+        for p, d, t in zip(pixels, image_directions, sideways, strict=True)]}
+
+
+def test_weight_shares_are_the_centroids_barycentric_coordinates():
+    corners = np.array([[0.0, 0.0], [0.1, 0.0], [0.0, 0.1]])
+    assert direct.weight_shares(corners, [0.1 / 3, 0.1 / 3]) == pytest.approx([1 / 3] * 3)
+    # beyond the hypotenuse: the right-angle corner's friction presses down
+    assert direct.weight_shares(corners, [0.1, 0.1]) == pytest.approx([-1.0, 1.0, 1.0])
+    in_line = np.array([[0.0, 0.0], [0.05, 0.0], [0.1, 0.0]])
+    assert np.isinf(direct.weight_shares(in_line, [0.05, 0.05])).all()
+
+
+def test_the_plan_prefers_a_triplet_around_the_centre_of_mass():
+    camera, top = world.overhead_camera(), 0.02
+    points, _, grasp = _known_grasp(camera, top)
+    inside = camera.project(np.array([[*points.mean(axis=0), top]]))[0]
+    outside = camera.project(np.array([[*(points[0] + 3 * (points[0] - points.mean(axis=0))),
+                                        top]]))[0]
+    document = {'objects': [{'id': 0, 'centroid_px': outside.tolist(), 'contours': []},
+                            {'id': 1, 'centroid_px': inside.tolist(), 'contours': []}],
+                'grasps': [grasp, {**grasp, 'rank': 1, 'score': 0.5, 'object_id': 1}]}
+    plan = direct.plan_direct(document, camera.k, np.array(camera.position),
+                              camera.optical_rotation(), MODEL, 0.4, top)
+    assert plan is not None and plan.rank == 1
+
+
+def test_a_plan_from_a_document_built_on_a_known_configuration():
+    camera = world.overhead_camera()
+    top = 0.02
+    points, directions, grasp = _known_grasp(camera, top)
+    document = {'grasps': [grasp]}
     plan = direct.plan_direct(document, camera.k, np.array(camera.position),
                               camera.optical_rotation(), MODEL, 0.4, top)
     assert plan is not None and plan.rank == 0
