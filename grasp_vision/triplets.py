@@ -302,11 +302,12 @@ def _triplet_pool(windows: Windows, limit: float, max_span: float) -> np.ndarray
     return combos
 
 
-def _best_per_group(need: np.ndarray, groups: np.ndarray, limit: float, per_group: int
-                    ) -> np.ndarray:
-    """Indices of the ``per_group`` lowest needs below ``limit`` in each group label."""
+def _best_per_group(need: np.ndarray, groups: np.ndarray, limit: float, per_group: int,
+                    tie: np.ndarray) -> np.ndarray:
+    """Indices of the ``per_group`` lowest needs below ``limit`` in each group label, equal
+    needs (rough bisection gives many) ordered by ``tie``, lowest first."""
     candidates = np.flatnonzero(need < limit)
-    order = candidates[np.lexsort((need[candidates], groups[candidates]))]
+    order = candidates[np.lexsort((tie[candidates], need[candidates], groups[candidates]))]
     labels = groups[order]
     first_of_group = np.r_[0, np.flatnonzero(np.diff(labels)) + 1]
     rank = np.arange(len(order)) - np.repeat(first_of_group, np.diff(np.r_[first_of_group,
@@ -324,24 +325,27 @@ def _middle_foci(points: np.ndarray, normals: np.ndarray, thorough: bool
     return need, focus, parallel_signs(points, normals, focus, signs)
 
 
-def _shortlist(points: np.ndarray, normals: np.ndarray, owners: np.ndarray, limit: float,
-               per_kind: int) -> np.ndarray:
+def _shortlist(points: np.ndarray, normals: np.ndarray, owners: np.ndarray,
+               centroids: np.ndarray, limit: float, per_kind: int) -> np.ndarray:
     """Indices of the most promising ``per_kind`` triplets of each kind of each owner.
 
     First the middle combination of every triplet, then for the best ``2 per_kind`` of each
     kind the worst of the middle and the eight end-sample combinations, both by closure
-    angles below ``limit`` to :data:`RANKING_ITERATIONS` bisection steps. The kind is that
-    of the middle combination.
+    angles below ``limit`` to :data:`RANKING_ITERATIONS` bisection steps; equal angles by the
+    focus's offset from the owner's centroid (T, 2) (:func:`focus_offsets`; without it the
+    pool's order would decide, all on one pair of edges). The kind is that of the middle
+    combination.
     """
-    _, _, signs = _middle_foci(points, normals, False)
+    _, focus, signs = _middle_foci(points, normals, False)
     groups = owners * 3 + _kind_codes(signs)
+    offsets = focus_offsets(points, focus, centroids)
     fingers, middle = np.arange(3), COARSE_CHOICES[0]
     rough = closure_angle(points[:, fingers, middle], normals[:, fingers, middle], limit,
                           RANKING_ITERATIONS)
-    first = _best_per_group(rough, groups, limit, 2 * per_kind)
+    first = _best_per_group(rough, groups, limit, 2 * per_kind, offsets)
     worst = combination_angles(points[first], normals[first], COARSE_CHOICES, limit,
                                RANKING_ITERATIONS).max(axis=1)
-    return first[_best_per_group(worst, groups[first], limit, per_kind)]
+    return first[_best_per_group(worst, groups[first], limit, per_kind, offsets[first])]
 
 
 def _worst_angles(points: np.ndarray, normals: np.ndarray, coarse: np.ndarray, limit: float
@@ -398,8 +402,10 @@ def search_many(problems: list[Problem], mu: float, normal_margin: float,
     normals = np.concatenate([p.windows.normals[pool] for p, pool in zip(problems, pools,
                                                                           strict=True)])
     combos = np.concatenate(pools)
-    keep = _shortlist(points, normals, owners, limit, max(4, max_grasps // 2 + 2))
+    centroids = np.array([problems[o].centroid for o in owners]).reshape(-1, 2)
+    keep = _shortlist(points, normals, owners, centroids, limit, max(4, max_grasps // 2 + 2))
     points, normals, combos, owners = points[keep], normals[keep], combos[keep], owners[keep]
+    centroids = centroids[keep]
     coarse = combination_angles(points, normals, COARSE_CHOICES, limit).max(axis=1)
     worst = _worst_angles(points, normals, coarse, limit)
     mu_min = np.tan(worst + normal_margin)
@@ -407,7 +413,6 @@ def search_many(problems: list[Problem], mu: float, normal_margin: float,
     _, focus, signs = _middle_foci(points, normals, True)
     lengths = [p.windows.length for p in problems]
     length = np.array([lengths[o][c].min() for o, c in zip(owners, combos, strict=True)])
-    centroids = np.array([problems[o].centroid for o in owners]).reshape(-1, 2)
     radii = np.array([problems[o].radius for o in owners])
     focus_term = np.clip(1.0 - focus_offsets(points, focus, centroids) / radii, 0.0, 1.0)
     score = (0.6 * (1.0 - mu_min / mu) + 0.25 * focus_term

@@ -151,3 +151,18 @@ def test_document_stamps_are_written_with_nine_nanosecond_digits():
     assert detector.document_stamp({'stamp': {'sec': 3, 'nanosec': 5000}}) == '3.000005000'
     for bad in ({}, {'stamp': 'now'}, {'stamp': {'sec': 1}}, None):
         assert detector.document_stamp(bad) is None
+
+
+def test_a_plate_is_squeezed_across_both_its_sides():
+    """Nearly every two-against-one on a rectangle closes at the normal margin alone; the
+    published ones must not all cross the same pair of sides."""
+    shape = synthetic.Shape('plate', synthetic.rectangle(138.0, 108.0, (320.0, 240.0)))
+    _, document = run([shape])
+    assert_all_valid(document, [shape])
+    across = set()
+    for grasp in document['grasps']:
+        points = np.array([c['point_px'] for c in grasp['contacts']]) - [320.0, 240.0]
+        on_long_sides = np.abs(np.abs(points[:, 1]) - 54.0) < 3.0
+        across.add('height' if on_long_sides.all() else
+                   'width' if not on_long_sides.any() else 'mixed')
+    assert {'height', 'width'} <= across
