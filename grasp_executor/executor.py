@@ -7,7 +7,11 @@ phase each proximal joint advances in small steps (flexing, or opening for a fin
 ``contact_effort`` or it lags its command by ``stall_rad`` (motion stopped) -- and is then
 held ``squeeze_rad`` (times the phase's ``force_weights``, which balance the closing forces)
 past the angle where it stopped, like the Barrett's TorqueSwitch; fingers that reach their
-planned angle without contact fail the phase.
+planned angle without contact fail the phase. After each later phase (lift, hold) at least
+two fingers must still press on something: an effort above :data:`HOLD_EFFORT` or a lag
+behind the squeeze command of :data:`HOLD_LAG_FRACTION` of the squeeze. Fingers that
+closed onto their commands without effort hold nothing, and the phase fails (the object
+slipped out or stayed on the table).
 """
 from __future__ import annotations
 
@@ -22,6 +26,8 @@ from grasp_executor.capture import Phase
 from sim_bridge.finger_units import FingerUnitsModel
 
 PROBE_MIN_TRAVEL_M = 0.01  # a back face within this of the units' far reach leaves no room
+HOLD_EFFORT = 0.25  # N m (a tenth of the Barrett's): a finger pressing on the object
+HOLD_LAG_FRACTION = 0.3  # of its squeeze a finger pressing on the object trails its command
 
 
 class Robot(Protocol):
@@ -203,6 +209,7 @@ def execute(robot: Robot, phases: list[Phase], proximal_joints: tuple[str, ...],
     palm = None
     shift = 0.0  # how far the close phase moved the palm from its planned height
     joints: dict[str, float] = {}
+    squeezes: dict[str, float] = {}  # signed squeeze of each finger once closed (rad)
     for phase in phases:
         if on_phase is not None:
             on_phase(phase)
@@ -219,6 +226,8 @@ def execute(robot: Robot, phases: list[Phase], proximal_joints: tuple[str, ...],
             if not ok:
                 return False, phase.name, message
             shift = target[2] - phase.targets['palm'][2]
+            squeezes = {name: senses.get(name, 1) * settings.squeeze_rad * weights.get(name, 1.0)
+                        for name in proximal_joints}
         else:
             joints = {**joints, **{k: v for k, v in phase.targets['joints'].items()
                                    if phase.name in ('approach', 'descend')
@@ -228,7 +237,24 @@ def execute(robot: Robot, phases: list[Phase], proximal_joints: tuple[str, ...],
             _move(robot, palm, target, joints, settings)
         palm = target
         robot.wait(settings.settle_s)
+        if squeezes and phase.name != 'close':
+            free = _not_pressing(robot, joints, squeezes)
+            if len(free) > 1:
+                return False, phase.name, (f"{', '.join(free)} closed onto their squeeze "
+                                           'targets without effort: the object is no longer '
+                                           'held')
     return True, phases[-1].name, 'done'
+
+
+def _not_pressing(robot: Robot, commands: dict[str, float], squeezes: dict[str, float]
+                  ) -> list[str]:
+    """Fingers (names) with an effort below :data:`HOLD_EFFORT` that trail their commands by
+    less than :data:`HOLD_LAG_FRACTION` of their signed ``squeezes``: nothing stops them."""
+    positions, efforts = robot.joints()
+    return [name for name, squeeze in squeezes.items()
+            if abs(efforts[name]) < HOLD_EFFORT
+            and (commands[name] - positions[name]) * np.sign(squeeze)
+            < HOLD_LAG_FRACTION * abs(squeeze)]
 
 
 def _move(robot, start, target, joints, settings) -> None:

@@ -151,3 +151,19 @@ def test_a_finger_without_contact_fails_the_close_phase():
     ok, phase, message = executor.execute(robot, phases(closing_limit=0.6),
                                           MODEL.proximal_joints)
     assert not ok and phase == 'close' and 'bh_j32_joint' in message
+
+
+def test_a_lift_that_leaves_the_object_behind_fails():
+    robot = FakeRobot({'bh_j12_joint': 0.2, 'bh_j22_joint': 0.3, 'bh_j32_joint': 0.25})
+    moves, lowered = robot.move, []
+
+    def lift_without_the_object(palm, joints):
+        if palm[2] <= 0.13 + 1e-9:
+            lowered.append(palm)
+        elif lowered:  # rising from the grasp height, the object stays behind
+            robot.stops = {}
+        moves(palm, joints)
+
+    robot.move = lift_without_the_object
+    ok, phase, message = executor.execute(robot, phases(), MODEL.proximal_joints)
+    assert not ok and phase == 'lift' and 'no longer held' in message
