@@ -207,7 +207,8 @@ def detect(image: np.ndarray, camera: PinholeCamera, config: DetectorConfig) -> 
         centroid, area = _centroid(contours)
         regions = [region for k, contour in enumerate(contours)
                    for region in region_ops.find_regions(contour, k, curvature_limit_px,
-                                                         min_length_px)]
+                                                         min_length_px,
+                                                         int(np.ceil(2 * sigma_px)))]
         detection.objects.append(DetectedObject(len(detection.objects), area, centroid,
                                                 contours, regions,
                                                 bool(contours[0].on_border.any())))

@@ -14,9 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grasp_vision.contours import Contour
+from grasp_vision.contours import Contour, smooth_closed
 
 SAMPLES_PER_WINDOW = 3
+END_SIGMA_PX = 2.0  # scale of the normals that place the regions' ends (px)
+END_TURN_RAD = 0.05  # an end grows while the fine normal stays this close to the edge's
 
 
 @dataclass(frozen=True)
@@ -52,20 +54,54 @@ class Windows:
 
 
 def find_regions(contour: Contour, contour_index: int, curvature_limit_px: float,
-                 min_length_px: float) -> list[Region]:
-    """Maximal runs of |curvature| < limit off the image border, at least min_length long."""
+                 min_length_px: float, end_growth_px: int = 0) -> list[Region]:
+    """Maximal runs of |curvature| < limit off the image border, at least min_length long.
+
+    The curvature is estimated at the contour's smoothing scale, which spreads a corner's
+    turn over about two scales either side: straight edges read as curved up to 7-9 mm
+    short of a 90-degree corner at a 5 mm scale. With ``end_growth_px`` each run grows at
+    both ends, by at most that many samples, while the normal at the fine scale
+    :data:`END_SIGMA_PX` stays within :data:`END_TURN_RAD` of the normal ``end_growth_px``
+    samples inside the run (the edge's own; an arc's normal has already turned there, so
+    curved runs barely grow) -- coarse scale to find regions, fine scale to place their ends.
+    """
     good = (np.abs(contour.curvature) < curvature_limit_px) & ~contour.on_border
     count = len(good)
     if good.all():
         return [Region(contour_index, 0, count)]
     if not good.any():
         return []
+    if end_growth_px > 0:
+        good = _grown_ends(good, contour, end_growth_px)
     first_bad = int(np.argmin(good))
     rolled = np.roll(good, -first_bad)
     edges = np.diff(np.concatenate([[0], rolled.astype(np.int8), [0]]))
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
     return [Region(contour_index, int((s + first_bad) % count), int(e - s))
             for s, e in zip(starts, ends, strict=True) if e - s >= min_length_px]
+
+
+def _grown_ends(good: np.ndarray, contour: Contour, reach: int) -> np.ndarray:
+    """``good`` (N,) with each run's ends grown (see :func:`find_regions`)."""
+    count = len(good)
+    _, first = smooth_closed(contour.points, END_SIGMA_PX, derivatives=1)
+    tangents = first / np.maximum(np.linalg.norm(first, axis=1, keepdims=True), 1e-9)
+    first_bad = int(np.argmin(good))
+    rolled = np.roll(good, -first_bad)
+    edges = np.diff(np.concatenate([[0], rolled.astype(np.int8), [0]]))
+    grown = good.copy()
+    for start, end in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1),
+                          strict=True):
+        inside = min(reach, (end - start) // 2)
+        for edge, step in ((start, -1), (end - 1, 1)):
+            reference = tangents[(edge - step * inside + first_bad) % count]
+            for k in range(1, reach + 1):
+                index = (edge + step * k + first_bad) % count
+                if contour.on_border[index] or float(np.dot(tangents[index], reference)) < \
+                        np.cos(END_TURN_RAD):
+                    break
+                grown[index] = True
+    return grown
 
 
 def window_starts(region: Region, window: int, closed_loop: bool, pitch: int | None = None

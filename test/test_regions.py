@@ -8,12 +8,12 @@ LIMIT_PX = 25.0 * 0.5 / 600  # curvature_threshold 25 1/m at 0.5 m, fx 600
 MIN_LENGTH_PX = 0.028 / (0.5 / 600)
 
 
-def regions_of(shape):
+def regions_of(shape, end_growth_px=0):
     image = synthetic.render([shape.moved(np.array([320.0, 240.0]), 0.4)], seed=5)
     seg = segmentation.segment(image, 0.2, 0.3, 400)
     found = contours.object_contours(seg, 0, 6.0, 576)
     return found, [r for k, c in enumerate(found)
-                   for r in regions.find_regions(c, k, LIMIT_PX, MIN_LENGTH_PX)]
+                   for r in regions.find_regions(c, k, LIMIT_PX, MIN_LENGTH_PX, end_growth_px)]
 
 
 def test_rectangle_has_one_region_per_side_ending_before_the_corners():
@@ -21,6 +21,29 @@ def test_rectangle_has_one_region_per_side_ending_before_the_corners():
     assert len(result) == 4
     lengths = sorted(r.length for r in result)
     assert 130 < lengths[-1] < 170 and 60 < lengths[0] < 100
+
+
+def test_fine_normals_bring_a_sides_region_ends_nearer_its_corners():
+    """At the 6 px scale a 90-degree corner reads as curved up to about 9 px from it (the
+    threshold at 1.5 scales); the 2 px normals stay on the edge's to about 4 px from it."""
+    found, coarse = regions_of(LIBRARY['rectangle'])
+    _, grown = regions_of(LIBRARY['rectangle'], end_growth_px=12)
+    assert len(grown) == 4
+    points = found[0].points
+    corners = LIBRARY['rectangle'].moved(np.array([320.0, 240.0]), 0.4).outer
+    for before, after in zip(sorted(coarse, key=lambda r: r.start),
+                             sorted(grown, key=lambda r: r.start), strict=True):
+        assert 6 <= after.length - before.length <= 24
+        ends = points[[after.start, (after.start + after.length - 1) % len(points)]]
+        nearest = np.linalg.norm(ends[:, None] - corners[None], axis=-1).min(axis=1)
+        assert (nearest > 2.0).all() and (nearest < 8.0).all()
+
+
+def test_curved_regions_barely_grow_at_their_ends():
+    _, coarse = regions_of(LIBRARY['ellipse'])
+    _, grown = regions_of(LIBRARY['ellipse'], end_growth_px=12)
+    growth = sum(r.length for r in grown) - sum(r.length for r in coarse)
+    assert coarse and growth <= 4 * len(coarse)
 
 
 def test_disk_too_curved_for_the_threshold_has_no_region():
