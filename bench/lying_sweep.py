@@ -7,9 +7,11 @@ Each object (:func:`sim_bridge.library.random_lying`) is rendered by the overhea
 through the detector's core (``config/detector.yaml`` with the true object-plane depth and
 ``--mu``, default 0.5; the sim's finger-object friction is 0.6), planned by
 :func:`grasp_executor.direct.plan_direct` and played on the simulated Barrett hand by the
-same executor the planner node uses. Success: the centre of mass ends at
-least 0.08 m higher. ``--save`` writes each frame with the executed triplet drawn. This is
-the loop of ``bench/planner_trials.py`` without the middleware, about ten times faster.
+same executor the planner node uses. Success: the centre of mass ends at least 0.08 m
+higher; with ``--shake`` also after ``run_trials``' judge (a 2 s hold, then the palm shaken
++-2 cm at 2 Hz for 2 s, the object's slip relative to the palm under 1 cm). ``--save`` writes
+each frame with the executed triplet drawn. This is the loop of ``bench/planner_trials.py``
+without the middleware, about ten times faster.
 """
 from __future__ import annotations
 
@@ -29,7 +31,7 @@ from grasp_executor import direct, executor  # noqa: E402
 from grasp_vision import detector, drawing  # noqa: E402
 from grasp_vision.camera import PinholeCamera  # noqa: E402
 from grasp_vision.config import config_from_mapping, load_params_file  # noqa: E402
-from sim_bridge import bodies, hand_sim, hands, library, world  # noqa: E402
+from sim_bridge import bodies, hand_sim, hands, library, trials, world  # noqa: E402
 from sim_bridge.objects import spec_from_document  # noqa: E402
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..')
@@ -37,7 +39,28 @@ MODEL = hands.load_barrett(hands.default_hand_config('barrett'))
 HOME = (0.0, 0.4, 0.3)  # the bridge's hand home, out of the camera's view
 
 
-def trial(document: dict, config, mu: float, save: str | None) -> tuple[bool, str, float]:
+def shaken(sim: world.SimWorld, hand: hand_sim.SimHand, body: int) -> tuple[float, float]:
+    """The judge's hold and shake (:mod:`sim_bridge.trials`) of the palm where it is; returns
+    the object's largest slip relative to the palm (m) and its height change over them."""
+    robot = hand_sim.InProcessRobot(hand)
+    start = bodies.body_pose(sim.bullet, sim.client, body)[0][2]
+    robot.wait(trials.HOLD_S)
+    position, orientation = bodies.body_pose(sim.bullet, sim.client, hand.body)
+    objects, palms, began = [], [], sim.time_s
+    while sim.time_s - began < trials.SHAKE_S:
+        offset = trials._shake_offset(sim.time_s - began)
+        hand.set_palm_target(np.add(position, [0.0, 0.0, offset]), orientation)
+        robot.wait(trials.POLL_S)
+        objects.append(bodies.body_pose(sim.bullet, sim.client, body)[0])
+        palms.append(bodies.body_pose(sim.bullet, sim.client, hand.body)[0])
+    hand.set_palm_target(position, orientation)
+    robot.wait(0.3)
+    drop = float(bodies.body_pose(sim.bullet, sim.client, body)[0][2] - start)
+    return trials.slip(np.array(objects), np.array(palms)), drop
+
+
+def trial(document: dict, config, mu: float, save: str | None, shake: bool = False
+          ) -> tuple[bool, str, float]:
     spec = spec_from_document(document)
     sim = world.SimWorld()
     try:
@@ -62,8 +85,12 @@ def trial(document: dict, config, mu: float, save: str | None) -> tuple[bool, st
             hand_sim.InProcessRobot(hand), plan.phases, MODEL.proximal_joints,
             palm_height=lambda angles, tip: direct.palm_height(MODEL, angles, tip))
         rise = float(bodies.body_pose(sim.bullet, sim.client, body)[0][2] - start)
-        kind = found.grasps[plan.rank].kind
-        return ok and rise >= 0.08, f'rank {plan.rank} {kind} {phase}: {message}', rise
+        outcome = f'rank {plan.rank} {found.grasps[plan.rank].kind} {phase}: {message}'
+        if not (shake and ok and rise >= 0.08):
+            return ok and rise >= 0.08, outcome, rise
+        slip, change = shaken(sim, hand, body)
+        held = slip < trials.MAX_SLIP_M and rise + change >= 0.08
+        return held, f'{outcome}; shake: slip {slip:.3f} m, height {change:+.3f} m', rise
     finally:
         sim.close()
 
@@ -82,6 +109,8 @@ def main() -> None:
                         help='friction assumed by detector and planner (the sim has 0.6)')
     parser.add_argument('--kinds', default='', help='comma-separated kinds to keep (e.g. ring)')
     parser.add_argument('--save', default='', help='folder for the annotated frames')
+    parser.add_argument('--shake', action='store_true',
+                        help='also judge like run_trials: 2 s hold, then the shake')
     parser.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
                         help='override a detector parameter of config/detector.yaml')
     arguments = parser.parse_args()
@@ -98,7 +127,8 @@ def main() -> None:
         kind = document['name'].rstrip('0123456789')
         if kinds and kind not in kinds:
             continue
-        ok, message, rise = trial(document, config, arguments.mu, arguments.save or None)
+        ok, message, rise = trial(document, config, arguments.mu, arguments.save or None,
+                                  arguments.shake)
         results.setdefault(kind, []).append(ok)
         print(f"{document['name']}: {'lifted' if ok else 'FAILED'} rise {rise:+.3f} m  {message}",
               flush=True)

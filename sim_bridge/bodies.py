@@ -152,5 +152,6 @@ def create_object(bullet, client: int, spec: ObjectSpec, position: np.ndarray,
         physicsClientId=client)
     bullet.changeDynamics(body, -1, localInertiaDiagonal=list(moments),
                           lateralFriction=spec.friction, spinningFriction=0.003,
-                          collisionMargin=COLLISION_MARGIN_M, physicsClientId=client)
+                          collisionMargin=COLLISION_MARGIN_M, frictionAnchor=1,
+                          physicsClientId=client)
     return body
