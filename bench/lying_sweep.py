@@ -48,7 +48,7 @@ def shaken(sim: world.SimWorld, hand: hand_sim.SimHand, body: int) -> tuple[floa
     position, orientation = bodies.body_pose(sim.bullet, sim.client, hand.body)
     objects, palms, began = [], [], sim.time_s
     while sim.time_s - began < trials.SHAKE_S:
-        offset = trials._shake_offset(sim.time_s - began)
+        offset = trials.shake_offset(sim.time_s - began)
         hand.set_palm_target(np.add(position, [0.0, 0.0, offset]), orientation)
         robot.wait(trials.POLL_S)
         objects.append(bodies.body_pose(sim.bullet, sim.client, body)[0])

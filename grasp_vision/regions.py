@@ -73,12 +73,19 @@ def find_regions(contour: Contour, contour_index: int, curvature_limit_px: float
         return []
     if end_growth_px > 0:
         good = _grown_ends(good, contour, end_growth_px)
+    return [Region(contour_index, start, length) for start, length in _runs(good)
+            if length >= min_length_px]
+
+
+def _runs(good: np.ndarray) -> list[tuple[int, int]]:
+    """(start, length) of each maximal run of True in the circular ``good`` (N,), which
+    holds at least one False."""
+    count = len(good)
     first_bad = int(np.argmin(good))
     rolled = np.roll(good, -first_bad)
     edges = np.diff(np.concatenate([[0], rolled.astype(np.int8), [0]]))
-    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-    return [Region(contour_index, int((s + first_bad) % count), int(e - s))
-            for s, e in zip(starts, ends, strict=True) if e - s >= min_length_px]
+    return [(int((s + first_bad) % count), int(e - s)) for s, e in
+            zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True)]
 
 
 def _grown_ends(good: np.ndarray, contour: Contour, reach: int) -> np.ndarray:
@@ -86,19 +93,15 @@ def _grown_ends(good: np.ndarray, contour: Contour, reach: int) -> np.ndarray:
     count = len(good)
     _, first = smooth_closed(contour.points, END_SIGMA_PX, derivatives=1)
     tangents = first / np.maximum(np.linalg.norm(first, axis=1, keepdims=True), 1e-9)
-    first_bad = int(np.argmin(good))
-    rolled = np.roll(good, -first_bad)
-    edges = np.diff(np.concatenate([[0], rolled.astype(np.int8), [0]]))
+    least_cosine = np.cos(END_TURN_RAD)
     grown = good.copy()
-    for start, end in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1),
-                          strict=True):
-        inside = min(reach, (end - start) // 2)
-        for edge, step in ((start, -1), (end - 1, 1)):
-            reference = tangents[(edge - step * inside + first_bad) % count]
+    for start, length in _runs(good):
+        inside = min(reach, length // 2)
+        for edge, step in ((start, -1), (start + length - 1, 1)):
+            reference = tangents[(edge - step * inside) % count]
             for k in range(1, reach + 1):
-                index = (edge + step * k + first_bad) % count
-                if contour.on_border[index] or float(np.dot(tangents[index], reference)) < \
-                        np.cos(END_TURN_RAD):
+                index = (edge + step * k) % count
+                if contour.on_border[index] or tangents[index] @ reference < least_cosine:
                     break
                 grown[index] = True
     return grown

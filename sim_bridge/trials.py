@@ -117,7 +117,7 @@ def status_values(status) -> dict[str, str]:
     return {value.key: value.value for value in status.values}
 
 
-def _shake_offset(elapsed_s: float) -> float:
+def shake_offset(elapsed_s: float) -> float:
     """Vertical offset (m) of the shake ``elapsed_s`` after its start."""
     return SHAKE_AMPLITUDE_M * math.sin(2.0 * math.pi * SHAKE_HZ * elapsed_s)
 
@@ -418,14 +418,14 @@ class Trials:
             times = [SHAKE_LEAD_S + k * SHAKE_STEP_S
                      for k in range(int(round(SHAKE_S / SHAKE_STEP_S)) + 1)]
             z_joints = [unit[1] for unit in self.units.joints]
-            client.publish_joints(base, times, [{n: _shake_offset(t - SHAKE_LEAD_S)
+            client.publish_joints(base, times, [{n: shake_offset(t - SHAKE_LEAD_S)
                                                  for n in z_joints} for t in times])
         start = client.sim_time()
         objects, grips = [], []
         while client.sim_time() - start < SHAKE_S:
             self.check_nodes()
             if scene == 'overhead':
-                client.publish_palm(base, (0.0, 0.0, _shake_offset(client.sim_time() - start)))
+                client.publish_palm(base, (0.0, 0.0, shake_offset(client.sim_time() - start)))
             pair = self._grip_sample(scene)
             if pair is not None:
                 objects.append(pair[0])
