@@ -54,11 +54,16 @@ PARALLEL_FOCUS = 4.0  # a focus this many contact spreads away means near-parall
 _FAR_FOCI = (12.0, 300.0)  # distances of the far candidate foci, in contact spreads
 _REFINE_ITERATIONS = 4  # pattern-search steps of the middle combination's focus
 _EDGE_FRACTIONS = (0.05, 0.2)  # candidate foci from a pair's midpoint towards the third
+# Published triplets differ by at least this fraction of the minimal region length at
+# one contact or more.
+DISTINCT_FRACTION = 0.5
+DISTINCT_DEPTH = 4  # near-duplicates are looked for among this many times the triplets kept
 RANKING_ITERATIONS = 4  # bisection steps of the closure angles that only rank the pool
 _DIRECTIONS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1],
                         [0.7071, 0.7071], [-0.7071, 0.7071], [0.7071, -0.7071],
                         [-0.7071, -0.7071]])
 _MIDDLE = SAMPLES // 2
+_PERMUTATIONS = np.array(list(itertools.permutations(range(3))))
 
 
 _KIND_NAMES = ('squeeze', 'expand', 'mixed')
@@ -306,13 +311,48 @@ def _best_per_group(need: np.ndarray, groups: np.ndarray, limit: float, per_grou
                     tie: np.ndarray) -> np.ndarray:
     """Indices of the ``per_group`` lowest needs below ``limit`` in each group label, equal
     needs (rough bisection gives many) ordered by ``tie``, lowest first."""
+    order = _ranked(need, groups, limit, tie)
+    return order[_rank_in_group(groups[order]) < per_group]
+
+
+def _distinct_per_group(need: np.ndarray, groups: np.ndarray, limit: float, per_group: int,
+                        tie: np.ndarray, contacts: np.ndarray, separation: float
+                        ) -> np.ndarray:
+    """Like :func:`_best_per_group`, skipping near-duplicates: a triplet whose three contacts
+    (T, 3, 2) all lie within ``separation`` (px) of those of a better one kept, matched in
+    their best order. Each group's best ``DISTINCT_DEPTH * per_group`` are looked at."""
+    order = _ranked(need, groups, limit, tie)
+    order = order[_rank_in_group(groups[order]) < DISTINCT_DEPTH * per_group]
+    labels, near = groups[order], contacts[order][:, _PERMUTATIONS]
+    alive = np.ones(len(order), bool)
+    kept = []
+    for _ in range(per_group):
+        if not alive.any():
+            break
+        rows = np.flatnonzero(alive)
+        _, first = np.unique(labels[rows], return_index=True)
+        best = rows[first]
+        kept.append(order[best])
+        alive[best] = False
+        rows = np.flatnonzero(alive)
+        picked = contacts[order[best]][np.searchsorted(labels[best], labels[rows])]
+        gaps = ((near[rows] - picked[:, None]) ** 2).sum(axis=-1)
+        alive[rows] = gaps.max(axis=-1).min(axis=-1) >= separation ** 2
+    return np.concatenate(kept) if kept else np.zeros(0, int)
+
+
+def _ranked(need: np.ndarray, groups: np.ndarray, limit: float, tie: np.ndarray
+            ) -> np.ndarray:
+    """Indices with ``need`` below ``limit`` by group, then need, then ``tie``."""
     candidates = np.flatnonzero(need < limit)
-    order = candidates[np.lexsort((tie[candidates], need[candidates], groups[candidates]))]
-    labels = groups[order]
+    return candidates[np.lexsort((tie[candidates], need[candidates], groups[candidates]))]
+
+
+def _rank_in_group(labels: np.ndarray) -> np.ndarray:
+    """Position of each entry within its run of equal (sorted) labels."""
     first_of_group = np.r_[0, np.flatnonzero(np.diff(labels)) + 1]
-    rank = np.arange(len(order)) - np.repeat(first_of_group, np.diff(np.r_[first_of_group,
-                                                                           len(order)]))
-    return order[rank < per_group]
+    sizes = np.diff(np.r_[first_of_group, len(labels)])
+    return np.arange(len(labels)) - np.repeat(first_of_group, sizes)
 
 
 def _middle_foci(points: np.ndarray, normals: np.ndarray, thorough: bool
@@ -326,14 +366,17 @@ def _middle_foci(points: np.ndarray, normals: np.ndarray, thorough: bool
 
 
 def _shortlist(points: np.ndarray, normals: np.ndarray, owners: np.ndarray,
-               centroids: np.ndarray, limit: float, per_kind: int) -> np.ndarray:
-    """Indices of the most promising ``per_kind`` triplets of each kind of each owner.
+               centroids: np.ndarray, limit: float, per_kind: int, separation: float
+               ) -> np.ndarray:
+    """Indices of the most promising ``per_kind`` distinct triplets of each kind of each owner.
 
     First the middle combination of every triplet, then for the best ``2 per_kind`` of each
     kind the worst of the middle and the eight end-sample combinations, both by closure
     angles below ``limit`` to :data:`RANKING_ITERATIONS` bisection steps; equal angles by the
     focus's offset from the owner's centroid (T, 2) (:func:`focus_offsets`; without it the
-    pool's order would decide, all on one pair of edges). The kind is that of the middle
+    pool's order would decide, all on one pair of edges). Triplets whose middle contacts
+    all lie within ``separation`` (px) of a better one's are skipped (on a T the best dozen
+    are one grasp across the bar, shifted a few millimetres). The kind is that of the middle
     combination.
     """
     _, focus, signs = _middle_foci(points, normals, False)
@@ -342,7 +385,8 @@ def _shortlist(points: np.ndarray, normals: np.ndarray, owners: np.ndarray,
     fingers, middle = np.arange(3), COARSE_CHOICES[0]
     rough = closure_angle(points[:, fingers, middle], normals[:, fingers, middle], limit,
                           RANKING_ITERATIONS)
-    first = _best_per_group(rough, groups, limit, 2 * per_kind, offsets)
+    first = _distinct_per_group(rough, groups, limit, 2 * per_kind, offsets,
+                                points[:, :, _MIDDLE], separation)
     worst = combination_angles(points[first], normals[first], COARSE_CHOICES, limit,
                                RANKING_ITERATIONS).max(axis=1)
     return first[_best_per_group(worst, groups[first], limit, per_kind, offsets[first])]
@@ -403,7 +447,8 @@ def search_many(problems: list[Problem], mu: float, normal_margin: float,
                                                                           strict=True)])
     combos = np.concatenate(pools)
     centroids = np.array([problems[o].centroid for o in owners]).reshape(-1, 2)
-    keep = _shortlist(points, normals, owners, centroids, limit, max(4, max_grasps // 2 + 2))
+    keep = _shortlist(points, normals, owners, centroids, limit, max(4, max_grasps // 2 + 2),
+                      min_length_px * DISTINCT_FRACTION)
     points, normals, combos, owners = points[keep], normals[keep], combos[keep], owners[keep]
     centroids = centroids[keep]
     coarse = combination_angles(points, normals, COARSE_CHOICES, limit).max(axis=1)

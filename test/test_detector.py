@@ -1,8 +1,10 @@
 """The whole detector core on synthetic scenes with known outlines (SPEC 3.1, 3.2, 5)."""
+import itertools
+
 import numpy as np
 import pytest
 
-from grasp_vision import detector, groundtruth, synthetic
+from grasp_vision import detector, groundtruth, synthetic, triplets
 from grasp_vision.camera import PinholeCamera
 from grasp_vision.config import DetectorConfig
 
@@ -166,3 +168,19 @@ def test_a_plate_is_squeezed_across_both_its_sides():
         across.add('height' if on_long_sides.all() else
                    'width' if not on_long_sides.any() else 'mixed')
     assert {'height', 'width'} <= across
+
+
+def test_published_grasps_of_an_l_are_distinct():
+    """Many triplets of an L tie on friction, shifted a few millimetres along the same edges;
+    the published ones must offer different grasps (a hand reaches few of them)."""
+    shape = LIBRARY['letter_l'].moved(np.array([320.0, 240.0]), 0.3)
+    _, document = run([shape])
+    assert len(document['grasps']) >= 5
+    assert_all_valid(document, [shape])
+    contacts = [np.array([c['point_px'] for c in g['contacts']]) for g in document['grasps']]
+    separation = CONFIG.min_region_length_m / (0.5 / 600) * triplets.DISTINCT_FRACTION
+    for i, first in enumerate(contacts):
+        for second in contacts[i + 1:]:
+            gaps = [np.linalg.norm(first[list(order)] - second, axis=1).max()
+                    for order in itertools.permutations(range(3))]
+            assert min(gaps) >= separation - 1.0
