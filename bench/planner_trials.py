@@ -1,15 +1,20 @@
-"""Planner success through ``~/execute``: random held-out objects in the sim (issue 4).
+"""Planner success through ``~/execute``: random held-out lying objects in the sim (issue 4).
 
-    .venv/bin/python bench/planner_trials.py [--lying N] [--standing N] [--seed S]
+    .venv/bin/python bench/planner_trials.py [--lying N] [--seed S] [--rtf RTF]
 
 Runs the sim_bridge, detector and planner nodes in this process on a private localhost
-graph; for each object: set the sim's ``object`` and ``scene``, ``~/reset``, wait for grasp
+graph; for each object (:func:`sim_bridge.library.random_lying`: eight kinds, with and
+without holes): set the sim's ``object`` and ``scene``, ``~/reset``, wait for grasp
 candidates of the new scene, call ``planner/execute``, and judge in the sim: success when
-the object's centre of mass ends at least 0.08 m above where it started. Lying objects come
-from :func:`sim_bridge.library.random_lying` (eight kinds, with and without holes), standing
-ones from :func:`sim_bridge.library.random_standing_prism` (psi > 2 atan 0.3, mu = 0.3).
-Detector and planner assume mu = 0.5 for lying objects (the sim's finger-object friction is
-0.6) and 0.3 for standing ones. Prints one line per trial and the rates per set.
+the object's centre of mass ends at least 0.08 m above where it started. Detector and planner
+assume mu = 0.5 (the sim's finger-object friction is 0.6). Prints one line per trial and the
+rate.
+
+Upright prisms go through ``run_trials`` instead (``bench/heldout_specs.py`` writes random
+ones): in one process the finger units' guarded moves (a command and a 20 ms wait per
+0.15 mm step) share one interpreter with the sim and the detector and overrun their phase
+budgets (0 of 3 captured at a real-time factor of 1, against 6 of 6 built-ins through
+``run_trials``).
 """
 from __future__ import annotations
 
@@ -124,35 +129,28 @@ class Graph:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--lying', type=int, default=16)
-    parser.add_argument('--standing', type=int, default=16)
     parser.add_argument('--seed', type=int, default=2026)
     parser.add_argument('--rtf', type=float, default=3.0,
                         help="the sim's real_time_factor (about 3 is what this machine keeps)")
     arguments = parser.parse_args()
     rng = np.random.default_rng(arguments.seed)
     folder = tempfile.mkdtemp(prefix='planner_trials_')
-    jobs = []
-    for k in range(arguments.lying):
-        spec = library.random_lying(rng, k)
-        jobs.append(('lying', spec, 'overhead', 0.5, 0.6 - spec['thickness_m']))
-    for k in range(arguments.standing):
-        jobs.append(('standing', library.random_standing_prism(rng, k), 'side', 0.3, 0.6))
+    specs = [library.random_lying(rng, k) for k in range(arguments.lying)]
     graph = Graph(arguments.rtf)
-    results: dict[str, list[bool]] = {'lying': [], 'standing': []}
+    outcomes = []
     try:
-        for kind, spec, scene, mu, depth in jobs:
+        for spec in specs:
             path = os.path.join(folder, spec['name'] + '.json')
             with open(path, 'w', encoding='utf-8') as stream:
                 json.dump(spec, stream)
-            outcome = graph.trial(path, scene, mu, depth)
-            results[kind].append(outcome['success'])
-            print(json.dumps({'object': spec['name'], 'set': kind, **outcome}), flush=True)
+            outcome = graph.trial(path, 'overhead', 0.5, 0.6 - spec['thickness_m'])
+            outcomes.append(outcome['success'])
+            print(json.dumps({'object': spec['name'], 'set': 'lying', **outcome}), flush=True)
     finally:
         graph.close()
-    for kind, outcomes in results.items():
-        if outcomes:
-            print(f'{kind}: {sum(outcomes)}/{len(outcomes)} '
-                  f'({100.0 * sum(outcomes) / len(outcomes):.0f} %) lifted')
+    if outcomes:
+        print(f'lying: {sum(outcomes)}/{len(outcomes)} '
+              f'({100.0 * sum(outcomes) / len(outcomes):.0f} %) lifted')
 
 
 if __name__ == '__main__':

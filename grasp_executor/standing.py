@@ -62,6 +62,11 @@ SQUEEZE_DEPTH_M = 0.02  # pinch targets this deep: the servos saturate at the sq
 TOUCH_GAP_M = 0.004  # the approach stops this far from the faces, then touches them
 TOUCH_MAX_M = 0.015  # a guarded move that finds no face within this travel fails
 PUSH_DEPTH_M = 0.0001  # F1 is driven this far into s2, so it pushes along the normal
+# On wide prisms the arc about b leaves s2 nearly along it (over the apex a): F1 then goes up
+# to GRAZE_DEPTH_M deeper, fully when the arc's angle into s2 is zero or less, none from
+# GRAZE_ANGLE (psi 80-84 degrees gave -3..0 degrees; F1 slid off without tipping them).
+GRAZE_DEPTH_M = 0.003
+GRAZE_ANGLE = math.radians(10.0)
 HOLD_EFFORT_N = 15.0
 PRESS_DEPTH_M = 0.001  # final presses aim this far into the faces, with a small effort:
 PRESS_WEIGHTS = 1.5  # F1's press onto s3, in object weights (a hard press pops the object)
@@ -177,7 +182,8 @@ def _capture_phases(tri: Triangle, mass, mu, radius, contact_y, retract_y, epsil
     u_ab, u_ac, u_bc = _unit(a - b), _unit(c - a), _unit(c - b)
     n_ab, n_ac, n_bc = _outward(u_ab, g, b), _outward(u_ac, g, a), _outward(u_bc, g, b)
     below_a = min(0.012, 0.2 * np.linalg.norm(c - a))
-    f1_contact = a + u_ac * below_a + n_ac * (radius - PUSH_DEPTH_M)
+    depth = push_depth(b, a + u_ac * below_a, n_ac)
+    f1_contact = a + u_ac * below_a + n_ac * (radius - depth)
 
     def on_edge(u, n, angle, distance, gap):
         return b + _turn(u, angle) * distance + _turn(n, angle) * (radius + gap)
@@ -195,7 +201,7 @@ def _capture_phases(tri: Triangle, mass, mu, radius, contact_y, retract_y, epsil
     push_effort = (push, STOP_MARGIN * push)  # the stop F2 outlasts F1's sideways push
     keep_effort = (float(np.clip(PUSH_MARGIN * pushes[-1], least, MAX_PUSH_N)),
                    STOP_MARGIN * push)
-    f1_start = f1_contact + n_ac * (TOUCH_GAP_M + PUSH_DEPTH_M)
+    f1_start = f1_contact + n_ac * (TOUCH_GAP_M + depth)
     f2_start = support(0.0, STOP_GAP_M + TOUCH_GAP_M)
     path.go(1.0, (*f1_start, 'out'), (*f2_start, 'out'))
     path.go(0.8, (*f1_start, 'in'), (*f2_start, 'in'))
@@ -236,6 +242,16 @@ def _capture_phases(tri: Triangle, mass, mu, radius, contact_y, retract_y, epsil
     carry = float(np.clip(CARRY_WEIGHTS * weight, MIN_PRESS_N, HOLD_EFFORT_N))
     _lift_and_hold(path, (carry, carry))
     return path.phases
+
+
+def push_depth(pivot: np.ndarray, contact: np.ndarray, outward: np.ndarray) -> float:
+    """How far F1's targets lie inside s2 (m) while it tips the object about ``pivot``
+    from ``contact`` on s2 (outward normal ``outward``): :data:`PUSH_DEPTH_M`, plus
+    :data:`GRAZE_DEPTH_M` as the arc's angle into s2 falls from :data:`GRAZE_ANGLE` to 0."""
+    arm = contact - pivot
+    tangent = np.array([-arm[1], arm[0]]) / np.linalg.norm(arm)
+    into = math.asin(float(np.clip(-tangent @ outward, -1.0, 1.0)))
+    return PUSH_DEPTH_M + GRAZE_DEPTH_M * float(np.clip(1.0 - into / GRAZE_ANGLE, 0.0, 1.0))
 
 
 def _lift_and_hold(path: _Path, effort: tuple[float, float]) -> None:

@@ -96,6 +96,19 @@ def test_tip_phase_follows_an_arc_about_the_pivot():
     assert radii[0] == pytest.approx(np.linalg.norm(contact - SCALENE.left), abs=1e-4)
 
 
+def test_f1_pushes_deeper_where_its_arc_grazes_the_flank():
+    pivot, contact = np.zeros(2), np.array([0.0, 0.05])  # the arc leaves contact along -x
+    facing = {deg: np.array([math.cos(math.radians(deg)), math.sin(math.radians(deg))])
+              for deg in (0.0, 85.0, 90.0, 120.0)}
+    # outward normal +x: the arc runs straight into s2; +y: along it; 85 deg: 5 deg into it
+    assert standing.push_depth(pivot, contact, facing[0.0]) == standing.PUSH_DEPTH_M
+    deepest = standing.PUSH_DEPTH_M + standing.GRAZE_DEPTH_M
+    assert standing.push_depth(pivot, contact, facing[90.0]) == pytest.approx(deepest)
+    assert standing.push_depth(pivot, contact, facing[120.0]) == pytest.approx(deepest)
+    assert standing.push_depth(pivot, contact, facing[85.0]) == pytest.approx(
+        standing.PUSH_DEPTH_M + 0.5 * standing.GRAZE_DEPTH_M)
+
+
 def test_direct_pinch_force_matches_the_probe():
     # SPEC 3.4: psi 25 deg at mu 0.3 needs (m g / 2)(1 + mu t)/(mu - t) = 8.0 N (m = 0.12 kg)
     force = capture.direct_pinch_force(0.1198, math.radians(25), 0.3)
