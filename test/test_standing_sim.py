@@ -64,3 +64,8 @@ def test_capture_lifts_scalene_prisms_either_side(top_deg, apex_shift, mass):
 def test_a_narrow_wedge_is_pinched_directly():
     strategy, lowest = run(prism(25.0, 0.08))
     assert strategy == 'direct' and lowest > 0.08
+
+
+def test_capture_tips_a_wide_prism_whose_push_arc_grazes_its_flank():
+    strategy, lowest = run(prism(83.0, 0.06, 0.0, 0.15))
+    assert strategy == 'capture' and lowest > 0.08
