@@ -323,7 +323,7 @@ def _distinct_per_group(need: np.ndarray, groups: np.ndarray, limit: float, per_
     their best order. Each group's best ``DISTINCT_DEPTH * per_group`` are looked at."""
     order = _ranked(need, groups, limit, tie)
     order = order[_rank_in_group(groups[order]) < DISTINCT_DEPTH * per_group]
-    labels, near = groups[order], contacts[order][:, _PERMUTATIONS]
+    labels, permuted = groups[order], contacts[order][:, _PERMUTATIONS]
     alive = np.ones(len(order), bool)
     kept = []
     for _ in range(per_group):
@@ -336,7 +336,7 @@ def _distinct_per_group(need: np.ndarray, groups: np.ndarray, limit: float, per_
         alive[best] = False
         rows = np.flatnonzero(alive)
         picked = contacts[order[best]][np.searchsorted(labels[best], labels[rows])]
-        gaps = ((near[rows] - picked[:, None]) ** 2).sum(axis=-1)
+        gaps = ((permuted[rows] - picked[:, None]) ** 2).sum(axis=-1)
         alive[rows] = gaps.max(axis=-1).min(axis=-1) >= separation ** 2
     return np.concatenate(kept) if kept else np.zeros(0, int)
 
