@@ -18,6 +18,8 @@
     standing_depth_m: 0.04
     # Wall time a phase may take beyond its planned duration before it fails (s). Range [0.5, 600.0].
     phase_timeout_s: 10.0
+    # Wall time without a new joint_states after which the robot counts as stopped and the phase fails (s). Range [0.2, 600.0].
+    joint_states_timeout_s: 3.0
     # Newest grasp candidates older than this (robot time, s) are stale. Range [0.0, 60.0].
     candidates_max_age_s: 1.0
     # Lying objects: detector (the published triplets), or a benchmark baseline without them: centroid (three fingers at 120 degrees round the silhouette's centroid) or antipodal (the outline's best antipodal pinch).

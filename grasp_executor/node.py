@@ -13,9 +13,10 @@ and the Barrett hand grasps it directly (SPEC 3.3); looking side-on along world 
 stands and the two finger units pinch it directly or capture it (paper B, SPEC 3.4), from
 its silhouette's top angle and ``friction_coefficient``. Time is the robot's: phases wait
 on ``joint_states`` stamps (simulated time in the sim), and a phase that takes longer than
-its plan plus ``phase_timeout_s`` of wall time, or a robot whose ``joint_states`` stop,
-fails. On failure the hand opens and lifts clear, and ``~/execute`` answers with the phase
-and the reason. A second ``~/execute`` while one runs is refused.
+its plan plus ``phase_timeout_s`` of wall time, or a robot whose ``joint_states`` stop for
+``joint_states_timeout_s``, fails. On failure the hand opens and lifts clear, and
+``~/execute`` answers with the phase and the reason. A second ``~/execute`` while one runs is
+refused.
 """
 from __future__ import annotations
 
@@ -50,7 +51,6 @@ FUTURE_TOLERANCE_S = 1.0  # candidates stamped this far after the robot's time a
 SCHEMA = 'grasp_vision/candidates/1'
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-STALL_S = 3.0  # wall seconds without a new joint_states: the robot stopped answering
 PROBE_SLACK_M = 0.03  # the back-face probe may go this far in front of the seen front face
 PROBE_BUDGET_S = 30.0  # robot seconds a phase without waypoints (the probe) may take
 
@@ -67,8 +67,8 @@ class RosRobot:
     """The :class:`grasp_executor.executor.Robot` of the planner: commands go out on topics,
     time and joint states come from ``joint_states``."""
 
-    def __init__(self, node: PlannerNode, timeout_s: float) -> None:
-        self.node, self.timeout_s = node, timeout_s
+    def __init__(self, node: PlannerNode, timeout_s: float, stall_s: float) -> None:
+        self.node, self.timeout_s, self.stall_s = node, timeout_s, stall_s
         self.phase_started = time.monotonic()
         self.phase_budget = timeout_s
 
@@ -119,8 +119,8 @@ class RosRobot:
                 return
             if now != last_seen:
                 last_seen, last_change = now, time.monotonic()
-            if time.monotonic() - last_change > STALL_S:
-                raise CaptureError(f'joint_states stopped for {STALL_S:.0f} s')
+            if time.monotonic() - last_change > self.stall_s:
+                raise CaptureError(f'joint_states stopped for {self.stall_s:.1f} s')
             if time.monotonic() - self.phase_started > self.phase_budget:
                 raise CaptureError(f'phase exceeded its {self.phase_budget:.1f} s budget')
             if self.node.context_shutdown():
@@ -188,6 +188,9 @@ class PlannerNode(Node):
         self.declare_parameter('phase_timeout_s', 10.0, float_range(
             'Wall time a phase may take beyond its planned duration before it fails (s).',
             0.5, 600.0))
+        self.declare_parameter('joint_states_timeout_s', 3.0, float_range(
+            'Wall time without a new joint_states after which the robot counts as stopped and '
+            'the phase fails (s).', 0.2, 600.0))
         self.declare_parameter('candidates_max_age_s', 1.0, float_range(
             'Newest grasp candidates older than this (robot time, s) are stale.', 0.0, 60.0))
         self.declare_parameter('barrett_config', '', ParameterDescriptor(
@@ -306,7 +309,8 @@ class PlannerNode(Node):
             return False, f'plan: {error}'
         self._status(DiagnosticStatus.OK, strategy, 'plan', 'planned', {
             'candidates_stamp': document_stamp(self.document) or 'none', **chosen})
-        robot = RosRobot(self, self.get_parameter('phase_timeout_s').value)
+        robot = RosRobot(self, self.get_parameter('phase_timeout_s').value,
+                         self.get_parameter('joint_states_timeout_s').value)
         current = {'phase': 'plan', 'count': 0}
 
         def on_phase(phase):

@@ -13,7 +13,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
-from grasp_executor.node import PlannerNode  # noqa: E402
+from grasp_executor.node import CaptureError, PlannerNode, RosRobot  # noqa: E402
 from grasp_vision.node import DetectorNode  # noqa: E402
 from sim_bridge.node import SimBridgeNode  # noqa: E402
 
@@ -34,10 +34,13 @@ def graph(request):
     depth = 0.58 if scene == 'overhead' else 0.6
     detector = DetectorNode(context=context, cli_args=CAMERA, parameter_overrides=[
         Parameter('object_plane_depth_m', value=depth)])
-    # Phase budgets are wall time (a real robot's watchdog); a loaded CI machine slows the
-    # simulator, so they are wide here.
+    # Phase budgets and the joint_states watchdog are wall time (a real robot's); in one
+    # process the simulator shares the interpreter with the detector and the planner (a
+    # capture's 25 s run at a real-time factor of ~0.3, and joint_states once paused for over
+    # 3 s in a lift), so they are wide here.
     planner = PlannerNode(context=context, cli_args=CAMERA, parameter_overrides=[
-        Parameter('phase_timeout_s', value=120.0), *planner_params])
+        Parameter('phase_timeout_s', value=120.0),
+        Parameter('joint_states_timeout_s', value=30.0), *planner_params])
     helper = rclpy.create_node('planner_test_helper', context=context)
     statuses = []
     helper.create_subscription(DiagnosticStatus, 'capture/status', statuses.append, 50)
@@ -155,3 +158,22 @@ def test_without_candidates_execute_refuses_and_bad_documents_are_ignored():
         planner.destroy_node()
         helper.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+class _SilentRobotNode:
+    """A planner node stand-in whose robot's clock never advances."""
+
+    def robot_time(self) -> float:
+        return 5.0
+
+    def context_shutdown(self) -> bool:
+        return False
+
+
+def test_a_robot_whose_joint_states_stop_fails_the_phase_after_the_watchdog():
+    robot = RosRobot(_SilentRobotNode(), timeout_s=60.0, stall_s=0.2)
+    robot.start_phase(1.0)
+    started = time.monotonic()
+    with pytest.raises(CaptureError, match='joint_states stopped for 0.2 s'):
+        robot.wait(1.0)
+    assert 0.2 <= time.monotonic() - started < 5.0
