@@ -181,9 +181,9 @@ def _capture_phases(tri: Triangle, mass, mu, radius, contact_y, retract_y, epsil
     stop, pushes, tip_conditions = capture.check_capture(tri, mass, mu, epsilon)
     u_ab, u_ac, u_bc = _unit(a - b), _unit(c - a), _unit(c - b)
     n_ab, n_ac, n_bc = _outward(u_ab, g, b), _outward(u_ac, g, a), _outward(u_bc, g, b)
-    below_a = min(0.012, 0.2 * np.linalg.norm(c - a))
-    depth = push_depth(b, a + u_ac * below_a, n_ac)
-    f1_contact = a + u_ac * below_a + n_ac * (radius - depth)
+    on_s2 = a + u_ac * min(0.012, 0.2 * np.linalg.norm(c - a))  # where F1 pushes
+    depth = push_depth(b, on_s2, n_ac)
+    f1_contact = on_s2 + n_ac * (radius - depth)
 
     def on_edge(u, n, angle, distance, gap):
         return b + _turn(u, angle) * distance + _turn(n, angle) * (radius + gap)
