@@ -83,7 +83,8 @@ def trial(document: dict, config, mu: float, save: str | None, shake: bool = Fal
         start = bodies.body_pose(sim.bullet, sim.client, body)[0][2]
         ok, phase, message = executor.execute(
             hand_sim.InProcessRobot(hand), plan.phases, MODEL.proximal_joints,
-            palm_height=lambda angles, tip: direct.palm_height(MODEL, angles, tip))
+            palm_height=lambda angles, tip: direct.palm_height(MODEL, angles, tip,
+                                                                plan.configuration))
         rise = float(bodies.body_pose(sim.bullet, sim.client, body)[0][2] - start)
         outcome = f'rank {plan.rank} {found.grasps[plan.rank].kind} {phase}: {message}'
         if not (shake and ok and rise >= 0.08):

@@ -20,7 +20,10 @@ table coordinates, metres) is reachable by a palm pose (x, y, yaw) and spread s 
 - the spread is within its limits,
 - the fingertip centres at contact lie within ``max_tip_spread`` (m) of each other in height
   (the palm is rigid, so fingers reaching different distances hold their tips at different
-  heights; on a thin object the highest tip would pass over its edge).
+  heights; on a thin object the highest tip would pass over its edge), or the plane through
+  them slopes by at most :data:`MAX_TILT_RAD`: then the whole hand is tilted about a
+  horizontal axis so that plane is level (the configuration's ``tilt``), and the tips meet
+  the contacts at one height.
 
 Every assignment of F3 to one of the contacts (and F1/F2 to the other two, both orders) is
 solved by least squares from three starting spreads (palm over the contacts' centroid, F3's
@@ -35,6 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import least_squares
+from scipy.spatial.transform import Rotation
 
 from grasp_vision.force_closure import cross2
 from sim_bridge.hands import BarrettModel
@@ -53,6 +57,10 @@ FLEX_SOFT = (0.15, 0.7)
 EXTEND_SOFT = (0.05, 0.3)
 SOFT_CONE = 0.7
 SOFT_WEIGHT = 0.1
+# Largest palm tilt (rad) that levels the fingertips, and the weight (m per rad) of its
+# excess in the search.
+MAX_TILT_RAD = 0.4
+TILT_WEIGHT = 0.05
 
 
 def tip_centre(model: BarrettModel, angle: float) -> tuple[float, float]:
@@ -62,6 +70,33 @@ def tip_centre(model: BarrettModel, angle: float) -> tuple[float, float]:
     bend = angle * (1 + model.distal_coupling)
     return (model.proximal * math.sin(angle) + distal * math.sin(bend),
             model.proximal * math.cos(angle) + distal * math.cos(bend))
+
+
+def tip_offsets(model: BarrettModel, angles, spread: float, yaw: float,
+                tilt: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+    """Fingertip-sphere centres (3, 3) of F1, F2, F3 relative to the palm origin (world
+    axes, m) for proximal ``angles`` (3,), the palm facing down at ``yaw`` and tilted by the
+    world-horizontal rotation vector ``tilt`` (rad)."""
+    starts, directions = closing_lines(model, (0.0, 0.0, yaw), spread)
+    reach, drop = np.array([tip_centre(model, float(a)) for a in angles]).T
+    level = np.column_stack([starts + reach[:, None] * directions, -drop])
+    return Rotation.from_rotvec([tilt[0], tilt[1], 0.0]).apply(level)
+
+
+def levelling_tilt(tips: np.ndarray) -> tuple[tuple[float, float], float]:
+    """The world-horizontal rotation vector (x, y; rad) that turns the plane through three
+    points (3, 3) level, and its angle (rad; pi / 2 for collinear points)."""
+    normal = np.cross(tips[1] - tips[0], tips[2] - tips[0])
+    size = float(np.linalg.norm(normal))
+    if size < 1e-12:
+        return (0.0, 0.0), math.pi / 2
+    normal = normal / size * (1.0 if normal[2] >= 0.0 else -1.0)
+    axis = np.cross(normal, [0.0, 0.0, 1.0])
+    sine = float(np.linalg.norm(axis))
+    if sine < 1e-12:
+        return (0.0, 0.0), 0.0
+    angle = math.atan2(sine, float(normal[2]))
+    return (float(axis[0] / sine * angle), float(axis[1] / sine * angle)), angle
 
 
 def _drop_table(model: BarrettModel) -> tuple[np.ndarray, np.ndarray]:
@@ -84,6 +119,9 @@ class Configuration:
     margin: float  # smallest of the friction-angle and reach margins (rad, or m / length)
     senses: tuple[int, int, int] = (1, 1, 1)  # +1 flexing pushes each contact, -1 extending
     points: np.ndarray | None = None  # (3, 2) where each contact is placed (m)
+    # Rotation vector (world x, y; rad) that tilts the hand so its tips meet the contacts
+    # level; zero when they fit within the allowed height spread with the palm level.
+    tilt: tuple[float, float] = (0.0, 0.0)
 
 
 def closing_lines(model: BarrettModel, palm: tuple[float, float, float], spread: float
@@ -119,7 +157,8 @@ class _Fit:
     """A palm pose and spread against a triplet: where each finger's line meets its contact
     segment (points (3, 2), distances (3,)), the reach along the line (3,), the push sense
     (3,), the angle from the force direction (3,), the fingertip centre's reach as a
-    fraction of the finger length (3,) and the spread of the tip centres' heights (m)."""
+    fraction of the finger length (3,), the spread of the tip centres' heights (m) and the
+    slope of the plane through the tip centres (rad) with its levelling tilt."""
 
     points: np.ndarray
     distance: np.ndarray
@@ -128,6 +167,16 @@ class _Fit:
     angle: np.ndarray
     tip: np.ndarray
     tip_spread: float
+    slope: float
+    tilt: tuple[float, float]
+
+    def fits_height(self, max_tip_spread: float) -> bool:
+        return self.tip_spread <= max_tip_spread or self.slope <= MAX_TILT_RAD
+
+    def height_excess(self, max_tip_spread: float) -> float:
+        """How far (m) the tips are from fitting, level or tilted."""
+        return min(max(self.tip_spread - max_tip_spread, 0.0),
+                   TILT_WEIGHT * max(self.slope - MAX_TILT_RAD, 0.0))
 
 
 def _fit(unknowns, model, segments, normals, fingers, drops) -> _Fit:
@@ -139,25 +188,26 @@ def _fit(unknowns, model, segments, normals, fingers, drops) -> _Fit:
     senses = np.where(cosine >= 0.0, 1, -1)
     centre = reach - senses * model.link_width / 2
     heights = np.interp(centre, *drops)
+    tips = np.column_stack([starts + centre[:, None] * directions, -heights])
+    tilt, slope = levelling_tilt(tips)
     return _Fit(points, distance, reach, senses, np.arccos(np.abs(cosine)),
-                centre / (model.proximal + model.distal), float(np.ptp(heights)))
+                centre / (model.proximal + model.distal), float(np.ptp(heights)), slope, tilt)
 
 
 def _residuals(unknowns, model, segments, normals, fingers, limit, drops, max_tip_spread):
     """Distances of the contact segments from their lines, then, weighted by
     :data:`SOFT_WEIGHT`, how far each fingertip is outside its comfortable reach
     (:data:`FLEX_SOFT` or :data:`EXTEND_SOFT` of the finger length) and each closing
-    direction outside :data:`SOFT_CONE` of the friction cone and the tips' height spread
-    beyond ``max_tip_spread``: the line residuals alone are zero wherever the lines cross the
-    segments."""
+    direction outside :data:`SOFT_CONE` of the friction cone, and the tips' height spread
+    beyond ``max_tip_spread`` unless a tilt up to :data:`MAX_TILT_RAD` levels them: the line
+    residuals alone are zero wherever the lines cross the segments."""
     fit = _fit(unknowns, model, segments, normals, fingers, drops)
     low = np.where(fit.senses > 0, FLEX_SOFT[0], EXTEND_SOFT[0])
     high = np.where(fit.senses > 0, FLEX_SOFT[1], EXTEND_SOFT[1])
     outside = np.maximum(low - fit.tip, 0.0) + np.maximum(fit.tip - high, 0.0)
     beyond = np.maximum(fit.angle - SOFT_CONE * limit, 0.0)
-    spread = max(fit.tip_spread - max_tip_spread, 0.0)
     return np.concatenate([fit.distance, SOFT_WEIGHT * outside, SOFT_WEIGHT * beyond,
-                           [spread]])
+                           [fit.height_excess(max_tip_spread)]])
 
 
 def _evaluate(model, unknowns, segments, normals, fingers, limit, drops, max_tip_spread):
@@ -167,10 +217,11 @@ def _evaluate(model, unknowns, segments, normals, fingers, limit, drops, max_tip
     most = np.where(fit.senses > 0, MAX_REACH, EXTEND_MAX_REACH)
     ok = (fit.distance.max() < LINE_TOLERANCE_M and (fit.angle < limit).all()
           and (fit.tip > least).all() and (fit.tip < most).all()
-          and low <= unknowns[3] <= high and fit.tip_spread <= max_tip_spread)
+          and low <= unknowns[3] <= high and fit.fits_height(max_tip_spread))
     margin = min(float((limit - fit.angle).min()),
                  float(np.minimum(fit.tip - least, most - fit.tip).min()))
-    return ok, fit.points, fit.reach, margin, fit.senses
+    tilt = (0.0, 0.0) if fit.tip_spread <= max_tip_spread else fit.tilt
+    return ok, fit.points, fit.reach, margin, fit.senses, tilt
 
 
 def find_configuration(model: BarrettModel, points: np.ndarray, normals: np.ndarray,
@@ -183,7 +234,8 @@ def find_configuration(model: BarrettModel, points: np.ndarray, normals: np.ndar
     ``segments`` (3, 2, 2), when given, are the stretches of boundary where each contact may
     be placed (the detector's robust regions); a closing line then only has to cross its
     segment, and the contact is where it does. ``accept`` vetoes configurations (collisions).
-    ``max_tip_spread`` (m) bounds the height differences of the tip centres at contact.
+    ``max_tip_spread`` (m) bounds the height differences of the tip centres at contact with
+    the palm level; beyond it the configuration is tilted to level them (``tilt``).
     """
     points = np.asarray(points, float)
     segments = (np.repeat(points[:, None], 2, axis=1) if segments is None
@@ -211,14 +263,14 @@ def find_configuration(model: BarrettModel, points: np.ndarray, normals: np.ndar
                                          args=(model, segments, normals, fingers, limit,
                                                drops, max_tip_spread),
                                          bounds=bounds)
-                ok, contacts, reach, margin, senses = _evaluate(
+                ok, contacts, reach, margin, senses, tilt = _evaluate(
                     model, solution.x, segments, normals, fingers, limit, drops, max_tip_spread)
                 if not ok or (best is not None and margin <= best.margin):
                     continue
                 found = Configuration(tuple(float(v) for v in solution.x[:3]),
                                       float(solution.x[3]), tuple(fingers),
                                       tuple(float(r) for r in reach), margin,
-                                      tuple(int(v) for v in senses), contacts)
+                                      tuple(int(v) for v in senses), contacts, tilt)
                 if accept is None or accept(found):
                     best = found
     return best

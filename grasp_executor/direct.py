@@ -36,6 +36,7 @@ from grasp_executor.configuration import (
     closing_lines,
     find_configuration,
     tip_centre,
+    tip_offsets,
 )
 from grasp_executor.geometry import directions_to_plane, pixels_to_plane
 from sim_bridge.hands import BarrettModel
@@ -65,12 +66,28 @@ def tip_floor(model: BarrettModel) -> float:
     return model.link_width / 2 + TABLE_CLEARANCE_M
 
 
-def palm_height(model: BarrettModel, angles: dict[str, float], tip_height: float) -> float:
+def palm_height(model: BarrettModel, angles: dict[str, float], tip_height: float,
+                found: Configuration | None = None) -> float:
     """Palm height (m) that puts the mean of the three fingertip centres at ``tip_height``
     for proximal ``angles``, raised where needed so the lowest tip keeps
-    :data:`TABLE_CLEARANCE_M` above the table."""
-    drops = [tip_centre(model, angles.get(name, 0.0))[1] for name in model.proximal_joints]
-    return max(tip_height + float(np.mean(drops)), tip_floor(model) + max(drops))
+    :data:`TABLE_CLEARANCE_M` above the table; the palm level, or posed (yaw, spread, tilt)
+    as in ``found``."""
+    proximal = [angles.get(name, 0.0) for name in model.proximal_joints]
+    if found is None:
+        drops = np.array([tip_centre(model, a)[1] for a in proximal])
+    else:
+        drops = -tip_offsets(model, proximal, found.spread, found.palm[2], found.tilt)[:, 2]
+    return max(tip_height + float(np.mean(drops)), tip_floor(model) + float(drops.max()))
+
+
+def tilted_palm(model: BarrettModel, found: Configuration, angles: list[float]
+                ) -> tuple[float, float]:
+    """Palm position (x, y) of the tilted hand whose fingertips at proximal ``angles`` lie,
+    on average, where the level hand's would (the configuration's palm)."""
+    yaw = found.palm[2]
+    shift = (tip_offsets(model, angles, found.spread, yaw)
+             - tip_offsets(model, angles, found.spread, yaw, found.tilt))[:, :2].mean(axis=0)
+    return float(found.palm[0] + shift[0]), float(found.palm[1] + shift[1])
 
 
 def contact_angle(model: BarrettModel, reach: float, sense: int = 1) -> float:
@@ -236,7 +253,9 @@ def force_weights(model: BarrettModel, found: Configuration) -> dict[str, float]
 
 def capture_phases(model: BarrettModel, found: Configuration, height: float, approach: float,
             lift: float) -> list[Phase]:
-    x, y, yaw = found.palm
+    """The phases of the module docstring for a configuration; palm targets are (x, y, z, yaw,
+    tilt x, tilt y) in the world frame."""
+    yaw, (tilt_x, tilt_y) = found.palm[2], found.tilt
     angles, preshape, closed = [0.0] * 3, [0.0] * 3, [0.0] * 3
     low, high = model.proximal_limits
     for contact, finger in enumerate(found.fingers):
@@ -245,21 +264,28 @@ def capture_phases(model: BarrettModel, found: Configuration, height: float, app
         # Preshape just short of the contact (flexing) or beyond it inside a hole (extending).
         preshape[finger] = contact_angle(model, reach - sense * PRESHAPE_CLEARANCE_M, sense)
         closed[finger] = float(np.clip(angles[finger] + sense * SQUEEZE_RAD, low, high))
+    x, y = tilted_palm(model, found, angles)
     tip_z = max(height / 2, tip_floor(model))
-    palm_z = palm_height(model, dict(zip(model.proximal_joints, angles, strict=True)), tip_z)
-    low_z = palm_height(model, dict(zip(model.proximal_joints, preshape, strict=True)), tip_z)
+    palm_z = palm_height(model, dict(zip(model.proximal_joints, angles, strict=True)), tip_z,
+                         found)
+    low_z = palm_height(model, dict(zip(model.proximal_joints, preshape, strict=True)), tip_z,
+                        found)
     spread = {name: found.spread for name in model.spread_joints}
     opened = dict(zip(model.proximal_joints, preshape, strict=True))
     limits = dict(zip(model.proximal_joints, closed, strict=True))
     senses = {model.proximal_joints[finger]: found.senses[contact]
               for contact, finger in enumerate(found.fingers)}
+
+    def palm(z):
+        return (x, y, z, yaw, tilt_x, tilt_y)
+
     return [
-        Phase('approach', {'palm': (x, y, approach, yaw), 'joints': {**spread, **opened}}),
-        Phase('descend', {'palm': (x, y, low_z, yaw), 'joints': {**spread, **opened}},
+        Phase('approach', {'palm': palm(approach), 'joints': {**spread, **opened}}),
+        Phase('descend', {'palm': palm(low_z), 'joints': {**spread, **opened}},
               {'contact_angles': angles}),
-        Phase('close', {'palm': (x, y, palm_z, yaw), 'joints': {**spread, **limits}},
+        Phase('close', {'palm': palm(palm_z), 'joints': {**spread, **limits}},
               {'force_weights': force_weights(model, found), 'senses': senses,
                'tip_height_m': tip_z}),
-        Phase('lift', {'palm': (x, y, palm_z + lift, yaw), 'joints': {**spread, **limits}}),
-        Phase('hold', {'palm': (x, y, palm_z + lift, yaw), 'joints': {**spread, **limits}}),
+        Phase('lift', {'palm': palm(palm_z + lift), 'joints': {**spread, **limits}}),
+        Phase('hold', {'palm': palm(palm_z + lift), 'joints': {**spread, **limits}}),
     ]

@@ -32,7 +32,8 @@ HOLD_LAG_FRACTION = 0.3  # of its squeeze a finger pressing on the object trails
 
 class Robot(Protocol):
     def move(self, palm: tuple[float, float, float, float], joints: dict[str, float]) -> None:
-        """Command the palm (x, y, z, yaw; palm facing down) and joint targets."""
+        """Command the palm (x, y, z, yaw[, tilt x, tilt y]; palm facing down, see
+        :func:`sim_bridge.hands.palm_quaternion`) and joint targets."""
 
     def joints(self) -> tuple[dict[str, float], dict[str, float]]:
         """Current joint positions and efforts by name."""

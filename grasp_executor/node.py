@@ -77,15 +77,13 @@ class RosRobot:
         self.phase_budget = duration_s + self.timeout_s
 
     def move(self, palm, joints) -> None:
-        x, y, z, yaw = palm
         target = PoseStamped()
         target.header.frame_id = WORLD_FRAME
         target.header.stamp = self.node.get_clock().now().to_msg()
         target.pose.position.x, target.pose.position.y, target.pose.position.z = (
-            float(x), float(y), float(z))
-        qx, qy, qz, qw = Rotation.from_euler('xyz', [math.pi, 0.0, yaw]).as_quat()
-        target.pose.orientation.x, target.pose.orientation.y = float(qx), float(qy)
-        target.pose.orientation.z, target.pose.orientation.w = float(qz), float(qw)
+            float(v) for v in palm[:3])
+        (target.pose.orientation.x, target.pose.orientation.y, target.pose.orientation.z,
+         target.pose.orientation.w) = hands.palm_quaternion(palm)
         self.node.palm_pub.publish(target)
         names = list(joints)
         self.play(names, np.array([[joints[n] for n in names]]), np.array([0.0]), None)
@@ -386,7 +384,8 @@ class PlannerNode(Node):
         def run(robot, on_phase):
             return executor.execute(
                 robot, plan.phases, model.proximal_joints, settings,
-                lambda angles, tip: direct.palm_height(model, angles, tip), on_phase)
+                lambda angles, tip: direct.palm_height(model, angles, tip, plan.configuration),
+                on_phase)
 
         return 'barrett', 'direct', run, {'rank': plan.rank}
 

@@ -12,6 +12,7 @@ import os
 
 import numpy as np
 
+from sim_bridge import hands
 from sim_bridge.hands import BarrettModel, barrett_urdf
 from sim_bridge.trajectories import Trajectory
 from sim_bridge.world import SimWorld
@@ -157,10 +158,9 @@ class InProcessRobot:
         self.trajectory: Trajectory | None = None
 
     def move(self, palm, joints: dict[str, float]) -> None:
-        """Palm (x, y, z, yaw; facing down) and joint targets, at once."""
-        bullet = self.hand.world.bullet
-        x, y, z, yaw = palm
-        self.hand.set_palm_target([x, y, z], bullet.getQuaternionFromEuler([np.pi, 0.0, yaw]))
+        """Palm (x, y, z, yaw[, tilt x, tilt y]; facing down, see
+        :func:`sim_bridge.hands.palm_quaternion`) and joint targets, at once."""
+        self.hand.set_palm_target([float(v) for v in palm[:3]], hands.palm_quaternion(palm))
         self.trajectory = None
         self.hand.set_targets(dict(joints))
 

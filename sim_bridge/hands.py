@@ -21,6 +21,7 @@ import pathlib
 from dataclasses import dataclass
 
 import yaml
+from scipy.spatial.transform import Rotation
 
 HAND_FILES = {'barrett': 'barrett_bh8_282.yaml', 'finger_units': 'finger_units.yaml'}
 
@@ -64,6 +65,16 @@ class BarrettModel:
     def joint_names(self) -> tuple[str, ...]:
         return self.spread_joints + self.proximal_joints + self.distal_joints
 
+
+
+def palm_quaternion(palm) -> tuple[float, float, float, float]:
+    """Orientation (x, y, z, w) of a palm facing down for a palm target (x, y, z, yaw[,
+    tilt x, tilt y]): turned by ``yaw`` about world z, then tilted by the world-horizontal
+    rotation vector (tilt x, tilt y), rad."""
+    yaw = palm[3]
+    tilt = (*palm[4:6], 0.0) if len(palm) >= 6 else (0.0, 0.0, 0.0)
+    rotation = Rotation.from_rotvec(tilt) * Rotation.from_euler('xyz', [math.pi, 0.0, yaw])
+    return tuple(float(v) for v in rotation.as_quat())
 
 
 def load_barrett(path: str) -> BarrettModel:

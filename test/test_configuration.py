@@ -5,6 +5,8 @@ import pathlib
 
 import numpy as np
 import pytest
+from scipy.optimize import brentq
+from scipy.spatial.transform import Rotation
 
 from grasp_executor import configuration
 from grasp_vision.force_closure import cross2
@@ -72,3 +74,37 @@ def test_a_line_only_has_to_cross_the_contact_region():
         assert abs(cross2(directions[finger], offset)) < 1e-9  # placed on the line
         along = np.dot(found.points[k] - segments[k, 0], sideways[k])
         assert -1e-9 <= along <= 0.02 + 1e-9  # and inside its region
+
+
+def test_the_levelling_tilt_turns_the_plane_through_three_points_level():
+    # a plane rising 1 cm per 10 cm along x: slope atan(0.1), turned about y
+    tips = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.01], [0.0, 0.1, 0.0]])
+    tilt, angle = configuration.levelling_tilt(tips)
+    assert angle == pytest.approx(math.atan(0.1))
+    assert tilt[0] == pytest.approx(0.0, abs=1e-12)
+    turned = Rotation.from_rotvec([*tilt, 0.0]).apply(tips)
+    assert np.ptp(turned[:, 2]) < 1e-12
+    assert configuration.levelling_tilt(tips * [1, 1, 0])[1] == pytest.approx(0.0)
+    assert configuration.levelling_tilt(np.array([[0, 0, 0], [1, 0, 0], [2, 0, 1.0]]))[1] == \
+        pytest.approx(math.pi / 2)
+
+
+def test_tips_at_different_heights_are_levelled_by_tilting_the_hand():
+    # F3 reaching far, F1 and F2 nearly straight down: their tips differ ~1 cm in height
+    points, normals = contacts_from((0.0, 0.0, 0.0), 0.2, (0.03, 0.03, 0.07))
+    level = configuration.find_configuration(MODEL, points, normals, mu=0.4)
+    assert level is not None and level.tilt == (0.0, 0.0)
+    found = configuration.find_configuration(MODEL, points, normals, mu=0.4,
+                                             max_tip_spread=0.002)
+    assert found is not None
+    assert 0.0 < math.hypot(*found.tilt) <= configuration.MAX_TILT_RAD
+    angles = [0.0] * 3
+    for contact, finger in enumerate(found.fingers):
+        reach = found.reach[contact] - found.senses[contact] * MODEL.link_width / 2
+        angles[finger] = brentq(lambda q, r=reach: configuration.tip_centre(MODEL, q)[0] - r,
+                                0.0, 1.4)
+    yaw = found.palm[2]
+    flat = configuration.tip_offsets(MODEL, angles, found.spread, yaw)
+    tilted = configuration.tip_offsets(MODEL, angles, found.spread, yaw, found.tilt)
+    assert np.ptp(flat[:, 2]) > 0.005
+    assert np.ptp(tilted[:, 2]) < 1e-5  # level up to the search's interpolated drops

@@ -101,6 +101,28 @@ def test_a_plan_from_a_document_built_on_a_known_configuration():
     assert preshape['palm'][2] - lowest >= direct.TABLE_CLEARANCE_M - 1e-9
 
 
+def test_a_tilted_plan_brings_its_fingertips_level_onto_the_contacts():
+    starts, directions = configuration.closing_lines(MODEL, (0.0, 0.0, 0.0), 0.2)
+    points = starts + np.array([0.03, 0.03, 0.07])[:, None] * directions
+    found = configuration.find_configuration(MODEL, points, directions, mu=0.4,
+                                             max_tip_spread=0.002)
+    assert found is not None and found.tilt != (0.0, 0.0)
+    phases = direct.capture_phases(MODEL, found, 0.02, 0.3, 0.1)
+    palm = phases[2].targets['palm']
+    assert all(p.targets['palm'][4:] == found.tilt for p in phases)
+    angles = phases[1].conditions['contact_angles']
+    yaw = found.palm[2]
+    tilted = np.array(palm[:3]) + configuration.tip_offsets(MODEL, angles, found.spread, yaw,
+                                                            found.tilt)
+    level = configuration.tip_offsets(MODEL, angles, found.spread, yaw)[:, :2] + found.palm[:2]
+    np.testing.assert_allclose(tilted[:, 2], phases[2].conditions['tip_height_m'], atol=1e-5)
+    # levelling stretches the tips' triangle by 1 / cos(tilt) along its slope (here at most
+    # 2.1 mm), taken up by the close phase, which drives each finger until it touches
+    stretch = np.ptp(level, axis=0).max() * (1 / math.cos(math.hypot(*found.tilt)) - 1)
+    assert stretch < 0.003
+    np.testing.assert_allclose(tilted[:, :2], level, atol=stretch)
+
+
 class FakeRobot:
     """Fingers that stop (effort jumps) at given proximal angles; others move freely."""
 

@@ -6,6 +6,7 @@ import pytest
 
 pytest.importorskip('pybullet')
 
+from grasp_executor.configuration import tip_offsets  # noqa: E402
 from sim_bridge import bodies, hand_sim, hands, library, objects, world  # noqa: E402
 
 MODEL = hands.load_barrett(str(pathlib.Path(__file__).resolve().parents[1] / 'config'
@@ -50,6 +51,23 @@ def test_hand_follows_joint_targets_with_coupled_distal_joints(sim):
     np.testing.assert_allclose(palm, [0.0, 0.0, 0.4], atol=0.001)  # the palm holds its target
     with pytest.raises(ValueError, match='bh_j13_joint'):
         hand.set_targets({'bh_j13_joint': 0.2})
+
+
+def test_a_tilted_palm_holds_its_fingertips_where_the_planner_model_puts_them(sim):
+    palm, spread, angles = (0.02, -0.01, 0.3, 0.4, 0.12, -0.18), 0.5, (0.3, 0.6, 0.9)
+    hand = hand_sim.SimHand(sim, MODEL, palm[:3], hands.palm_quaternion(palm))
+    hand.set_targets({**dict(zip(MODEL.proximal_joints, angles, strict=True)),
+                      **{name: spread for name in MODEL.spread_joints}})
+    hand.step(1.5)
+    tips = []
+    for name in MODEL.distal_joints:
+        state = sim.bullet.getLinkState(hand.body, hand.joints[name],
+                                        computeForwardKinematics=True,
+                                        physicsClientId=sim.client)
+        axis = np.array(sim.bullet.getMatrixFromQuaternion(state[5])).reshape(3, 3)[:, 2]
+        tips.append(np.array(state[4]) + (MODEL.distal - MODEL.link_width / 2) * axis)
+    expected = np.array(palm[:3]) + tip_offsets(MODEL, angles, spread, palm[3], palm[4:])
+    np.testing.assert_allclose(tips, expected, atol=0.002)
 
 
 def lift_palm(hand, down, height, lift=0.1):
