@@ -86,17 +86,17 @@ def tip_offsets(model: BarrettModel, angles, spread: float, yaw: float,
 def levelling_tilt(tips: np.ndarray) -> tuple[tuple[float, float], float]:
     """The world-horizontal rotation vector (x, y; rad) that turns the plane through three
     points (3, 3) level, and its angle (rad; pi / 2 for collinear points)."""
-    normal = np.cross(tips[1] - tips[0], tips[2] - tips[0])
-    size = float(np.linalg.norm(normal))
-    if size < 1e-12:
+    (ax, ay, az), (bx, by, bz) = (tips[1] - tips[0]).tolist(), (tips[2] - tips[0]).tolist()
+    nx, ny, nz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    if nz < 0.0:
+        nx, ny, nz = -nx, -ny, -nz
+    sine = math.hypot(nx, ny)  # |normal x up|, unnormalised
+    if sine + abs(nz) < 1e-15:
         return (0.0, 0.0), math.pi / 2
-    normal = normal / size * (1.0 if normal[2] >= 0.0 else -1.0)
-    axis = np.cross(normal, [0.0, 0.0, 1.0])
-    sine = float(np.linalg.norm(axis))
-    if sine < 1e-12:
+    angle = math.atan2(sine, nz)
+    if sine < 1e-15:
         return (0.0, 0.0), 0.0
-    angle = math.atan2(sine, float(normal[2]))
-    return (float(axis[0] / sine * angle), float(axis[1] / sine * angle)), angle
+    return (ny / sine * angle, -nx / sine * angle), angle
 
 
 def _drop_table(model: BarrettModel) -> tuple[np.ndarray, np.ndarray]:

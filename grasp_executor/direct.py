@@ -48,8 +48,11 @@ MARGIN_WEIGHT = 2.0  # reachability margin (rad or reach fraction) against detec
 PRESHAPE_CLEARANCE_M = 0.012  # fingers descend this far from their contacts along the lines
 TABLE_CLEARANCE_M = 0.001  # lowest fingertip point above the table
 TIP_GAP_M = 0.005  # least gap between two fingertips at their contacts
-TOP_MARGIN_M = 0.002  # highest fingertip centre at contact below the object's top face
-MIN_TIP_SPREAD_M = 0.003  # tip-height spread allowed however thin the object
+# The fingertip centres at contact lie within this height of each other, the hand tilted
+# where a level palm would spread them more: the object's true thickness is unknown
+# (``object_height_m`` is the integrator's guess), and tips level at the lowest height the
+# table allows sit on the side faces of any object from 1.4 cm up.
+LEVEL_TIP_SPREAD_M = 0.003
 LOAD_WEIGHT = 1.0  # value lost per unit of the largest weight share beyond 1
 
 
@@ -114,15 +117,14 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
     robust regions; among the reachable triplets the one with the best detector score plus
     :data:`MARGIN_WEIGHT` times its reachability margin, less :data:`LOAD_WEIGHT` times its
     largest weight share (:func:`weight_shares`) beyond 1, is planned. The fingertip centres
-    at contact must fit, in height, between the table (plus clearance) and
-    :data:`TOP_MARGIN_M` below the top face.
+    at contact lie within :data:`LEVEL_TIP_SPREAD_M` of one height, the hand tilted where
+    needed.
     """
     best, best_value = None, -math.inf
     outlines = objects_on_plane(document, k, camera_position, camera_rotation,
                                  object_height_m)
     centroids = centroids_on_plane(document, k, camera_position, camera_rotation,
                                    object_height_m)
-    max_tip_spread = max(object_height_m - TOP_MARGIN_M - tip_floor(model), MIN_TIP_SPREAD_M)
     for grasp in document.get('grasps', []):
         try:
             points, normals, segments = _grasp_on_plane(grasp, k, camera_position,
@@ -132,7 +134,7 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
         rings = outlines.get(grasp.get('object_id'), [])
         found = find_configuration(model, points, normals, mu, segments=segments,
                                    accept=lambda c, rings=rings: fingers_clear(model, c, rings),
-                                   max_tip_spread=max_tip_spread)
+                                   max_tip_spread=LEVEL_TIP_SPREAD_M)
         if found is None:
             continue
         value = float(grasp.get('score', 0.0)) + MARGIN_WEIGHT * found.margin

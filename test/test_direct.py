@@ -86,19 +86,24 @@ def test_a_plan_from_a_document_built_on_a_known_configuration():
     assert [p.name for p in plan.phases] == ['approach', 'descend', 'close', 'lift', 'hold']
     close, lift = plan.phases[2].targets['palm'], plan.phases[3].targets['palm']
     assert lift[2] - close[2] == pytest.approx(0.10)
-    angles = dict(zip(MODEL.proximal_joints, plan.phases[1].conditions['contact_angles'],
-                      strict=True))
-    # a 2 cm object: the lowest tip centre at contact as low as the table allows, the others
-    # at most the allowed spread above it
-    drops = [direct.tip_centre(MODEL, a)[1] for a in angles.values()]
+    found = plan.configuration
+    spread, yaw = found.spread, found.palm[2]
+
+    def tip_heights(phase, angles):
+        offsets = configuration.tip_offsets(MODEL, angles, spread, yaw, found.tilt)
+        return phase.targets['palm'][2] + offsets[:, 2]
+
+    # a 2 cm object: the tip centres at contact level within the allowed spread (the hand
+    # tilted if need be), the lowest as low as the table allows
+    heights = tip_heights(plan.phases[2], plan.phases[1].conditions['contact_angles'])
     floor = MODEL.link_width / 2 + direct.TABLE_CLEARANCE_M
-    assert close[2] - max(drops) == pytest.approx(floor)
+    assert heights.min() == pytest.approx(floor)
     assert plan.phases[2].conditions['tip_height_m'] == pytest.approx(floor)
-    assert max(drops) - min(drops) <= top - direct.TOP_MARGIN_M - floor + 1e-6
-    preshape = plan.phases[1].targets
-    lowest = max(direct.tip_centre(MODEL, preshape['joints'][name])[1]
-                 for name in MODEL.proximal_joints) + MODEL.link_width / 2
-    assert preshape['palm'][2] - lowest >= direct.TABLE_CLEARANCE_M - 1e-9
+    assert np.ptp(heights) <= direct.LEVEL_TIP_SPREAD_M + 1e-6
+    preshape = plan.phases[1]
+    opened = [preshape.targets['joints'][name] for name in MODEL.proximal_joints]
+    assert tip_heights(preshape, opened).min() - MODEL.link_width / 2 >= \
+        direct.TABLE_CLEARANCE_M - 1e-9
 
 
 def test_a_tilted_plan_brings_its_fingertips_level_onto_the_contacts():
