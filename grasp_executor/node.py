@@ -387,7 +387,8 @@ class PlannerNode(Node):
                 lambda angles, tip: direct.palm_height(model, angles, tip, plan.configuration),
                 on_phase)
 
-        return 'barrett', 'direct', run, {'rank': plan.rank}
+        return 'barrett', 'direct', run, {'rank': plan.rank,
+                                          'palm_tilt_rad': math.hypot(*plan.configuration.tilt)}
 
     def _plan_standing(self, position, rotation, mu):
         units = self.units

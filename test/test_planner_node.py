@@ -13,6 +13,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
+from grasp_executor import configuration  # noqa: E402
 from grasp_executor.node import CaptureError, PlannerNode, RosRobot  # noqa: E402
 from grasp_vision.node import DetectorNode  # noqa: E402
 from sim_bridge.node import SimBridgeNode  # noqa: E402
@@ -96,6 +97,7 @@ def test_execute_lifts_a_box_with_the_barrett_hand(graph):
     assert phases[:6] == ['plan', 'approach', 'descend', 'close', 'lift', 'hold']
     planned = {v.key: v.value for v in statuses[0].values}
     assert statuses[0].message == 'planned' and int(planned['rank']) >= 0
+    assert 0.0 <= float(planned['palm_tilt_rad']) <= configuration.MAX_TILT_RAD
     assert statuses[-1].message == 'done'
 
 
