@@ -5,7 +5,7 @@ ranked triplet's contacts go to the object's top plane, then to a finger configu
 (:mod:`grasp_executor.configuration`); the best reachable one (detector score,
 reachability margin, and how evenly the contacts can share the weight in the lift:
 :func:`plan_direct`) gives the plan. Phases, in world coordinates (metres, radians), palm
-facing down:
+facing down and tilted by the configuration's ``tilt`` (fingertips level at contact):
 
 1. ``approach``: palm above the grasp centre at ``approach_height_m``, spread set, fingers open;
 2. ``descend``: palm lowered so the fingertips reach the contacts at mid-thickness;
@@ -70,16 +70,13 @@ def tip_floor(model: BarrettModel) -> float:
 
 
 def palm_height(model: BarrettModel, angles: dict[str, float], tip_height: float,
-                found: Configuration | None = None) -> float:
+                found: Configuration) -> float:
     """Palm height (m) that puts the mean of the three fingertip centres at ``tip_height``
     for proximal ``angles``, raised where needed so the lowest tip keeps
-    :data:`TABLE_CLEARANCE_M` above the table; the palm level, or posed (yaw, spread, tilt)
-    as in ``found``."""
+    :data:`TABLE_CLEARANCE_M` above the table; the palm posed (yaw, spread, tilt) as in
+    ``found``."""
     proximal = [angles.get(name, 0.0) for name in model.proximal_joints]
-    if found is None:
-        drops = np.array([tip_centre(model, a)[1] for a in proximal])
-    else:
-        drops = -tip_offsets(model, proximal, found.spread, found.palm[2], found.tilt)[:, 2]
+    drops = -tip_offsets(model, proximal, found.spread, found.palm[2], found.tilt)[:, 2]
     return max(tip_height + float(np.mean(drops)), tip_floor(model) + float(drops.max()))
 
 
