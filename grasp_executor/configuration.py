@@ -61,6 +61,10 @@ SOFT_WEIGHT = 0.1
 # excess in the search.
 MAX_TILT_RAD = 0.4
 TILT_WEIGHT = 0.05
+# Relative tolerances of the least-squares search (scipy's default 1e-8 took 2.2 times as
+# long on ten-triplet documents for the same plans: residuals are metres, 1e-5 is far below
+# LINE_TOLERANCE_M).
+SOLVER_TOLERANCE = 1e-5
 
 
 def tip_centre(model: BarrettModel, angle: float) -> tuple[float, float]:
@@ -262,7 +266,8 @@ def find_configuration(model: BarrettModel, points: np.ndarray, normals: np.ndar
                 solution = least_squares(_residuals, guess,
                                          args=(model, segments, normals, fingers, limit,
                                                drops, max_tip_spread),
-                                         bounds=bounds)
+                                         bounds=bounds, ftol=SOLVER_TOLERANCE,
+                                         xtol=SOLVER_TOLERANCE, gtol=SOLVER_TOLERANCE)
                 ok, contacts, reach, margin, senses, tilt = _evaluate(
                     model, solution.x, segments, normals, fingers, limit, drops, max_tip_spread)
                 if not ok or (best is not None and margin <= best.margin):
