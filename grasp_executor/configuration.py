@@ -38,10 +38,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import least_squares
-from scipy.spatial.transform import Rotation
 
 from grasp_vision.force_closure import cross2
-from sim_bridge.hands import BarrettModel
+from sim_bridge.hands import BarrettModel, tilt_rotation
 
 LINE_TOLERANCE_M = 0.002
 MIN_REACH = 0.05
@@ -79,12 +78,12 @@ def tip_centre(model: BarrettModel, angle: float) -> tuple[float, float]:
 def tip_offsets(model: BarrettModel, angles, spread: float, yaw: float,
                 tilt: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
     """Fingertip-sphere centres (3, 3) of F1, F2, F3 relative to the palm origin (world
-    axes, m) for proximal ``angles`` (3,), the palm facing down at ``yaw`` and tilted by the
-    world-horizontal rotation vector ``tilt`` (rad)."""
+    axes, m) for proximal ``angles`` (3,), the palm facing down at ``yaw`` and tilted by
+    ``tilt`` (:func:`sim_bridge.hands.tilt_rotation`)."""
     starts, directions = closing_lines(model, (0.0, 0.0, yaw), spread)
     reach, drop = np.array([tip_centre(model, float(a)) for a in angles]).T
     level = np.column_stack([starts + reach[:, None] * directions, -drop])
-    return Rotation.from_rotvec([tilt[0], tilt[1], 0.0]).apply(level)
+    return tilt_rotation(tilt).apply(level)
 
 
 def levelling_tilt(tips: np.ndarray) -> tuple[tuple[float, float], float]:

@@ -67,13 +67,17 @@ class BarrettModel:
 
 
 
+def tilt_rotation(tilt) -> Rotation:
+    """The palm's tilt: a rotation about a world-horizontal axis, given as the rotation
+    vector's world x and y components (rad), applied after the palm's yaw."""
+    return Rotation.from_rotvec([float(tilt[0]), float(tilt[1]), 0.0])
+
+
 def palm_quaternion(palm) -> tuple[float, float, float, float]:
     """Orientation (x, y, z, w) of a palm facing down for a palm target (x, y, z, yaw[,
-    tilt x, tilt y]): turned by ``yaw`` about world z, then tilted by the world-horizontal
-    rotation vector (tilt x, tilt y), rad."""
-    yaw = palm[3]
-    tilt = (*palm[4:6], 0.0) if len(palm) >= 6 else (0.0, 0.0, 0.0)
-    rotation = Rotation.from_rotvec(tilt) * Rotation.from_euler('xyz', [math.pi, 0.0, yaw])
+    tilt x, tilt y]): turned by ``yaw`` about world z, then tilted (:func:`tilt_rotation`)."""
+    tilt = palm[4:6] if len(palm) >= 6 else (0.0, 0.0)
+    rotation = tilt_rotation(tilt) * Rotation.from_euler('xyz', [math.pi, 0.0, palm[3]])
     return tuple(float(v) for v in rotation.as_quat())
 
 
