@@ -78,12 +78,16 @@ def triangle_of_outline(outline: np.ndarray, centroid: np.ndarray) -> Triangle:
     return triangle
 
 
-def triangle_of_silhouette(points: np.ndarray, min_fill: float = 0.9) -> Triangle:
+def triangle_of_silhouette(points: np.ndarray, min_fill: float = 0.9,
+                           pixel_m: float = 0.0) -> Triangle:
     """The triangle of an observed standing silhouette (N, 2), x along the table and y up:
     the least-area triangle enclosing it, resting on the table (the lowest point moved to
     y = 0, the two lower corners put on it), with the silhouette's area centroid as the centre
     of gravity. Raises ValueError when the silhouette fills less than ``min_fill`` of that
-    triangle (it is not pyramidal-like) or the top angle is not below pi/2."""
+    triangle (it is not pyramidal-like) or the top angle is not below pi/2. The image resolves
+    the outline to half a pixel (``pixel_m``, m): the fill counts that strip along it (a
+    16 mm by 81 mm wedge at 1 mm per pixel filled 89 % without it, its pixels' hull being
+    blunt at the top)."""
     points = np.asarray(points, float).reshape(-1, 2)
     points = points - [0.0, points[:, 1].min()]
     hull = cv2.convexHull(points.astype(np.float32).reshape(-1, 1, 2))
@@ -95,9 +99,10 @@ def triangle_of_silhouette(points: np.ndarray, min_fill: float = 0.9) -> Triangl
         corners = _three_corners(hull.reshape(-1, 2).astype(float))
         area = 0.5 * abs(cross(corners[1] - corners[0], corners[2] - corners[0]))
     corners = np.asarray(corners, float).reshape(3, 2)
-    own = signed_area(points)
-    if abs(own) < min_fill * area:
-        raise ValueError(f'the silhouette fills {abs(own) / area:.0%} of its enclosing '
+    perimeter = float(np.linalg.norm(points - np.roll(points, 1, axis=0), axis=1).sum())
+    own = abs(signed_area(points)) + 0.5 * pixel_m * perimeter
+    if own < min_fill * area:
+        raise ValueError(f'the silhouette fills {own / area:.0%} of its enclosing '
                          'triangle: not a pyramidal-like object')
     centroid = area_centroid(points)
     top = int(np.argmax(corners[:, 1]))

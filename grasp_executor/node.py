@@ -405,7 +405,8 @@ class PlannerNode(Node):
         try:
             points, depth = geometry.silhouette_to_plane(np.asarray(outer, float),
                                                          self.camera_k, position, rotation)
-            triangle = capture.triangle_of_silhouette(points[:, [0, 2]])
+            triangle = capture.triangle_of_silhouette(points[:, [0, 2]],
+                                                      pixel_m=depth / self.camera_k[0, 0])
         except (ValueError, TypeError) as error:
             raise CaptureError(f'standing object: {error}') from error
         front_y = float(points[:, 1].mean())

@@ -25,10 +25,12 @@ bc (the base). ``capture``, after :func:`grasp_executor.capture.check_capture`:
    the V of the two fingertips at corner b;
 6. ``lift`` both tips 0.10 m keeping their distance, and ``hold``.
 
-``direct`` (psi <= 2 alpha): both tips squeeze the flanks above the centre of gravity with
-``SQUEEZE_MARGIN`` times the least force of :func:`grasp_executor.capture.direct_pinch_force`,
-at most the units' largest (targets ``SQUEEZE_DEPTH_M`` inside the flanks, so the effort
-limit is the squeeze), lift, hold.
+``direct`` (psi <= 2 alpha): both tips touch the flanks above the centre of gravity, on a
+chord across the top angle's bisector (:func:`pinch_contacts`); F2 holds its place there, a
+position stop at the units' largest effort, and F1 squeezes with ``SQUEEZE_MARGIN`` times the
+least force of :func:`grasp_executor.capture.direct_pinch_force`, at most ``PINCH_FRACTION``
+of the largest (targets ``SQUEEZE_DEPTH_M`` inside its flank, so the effort limit is the
+squeeze); lift, hold.
 The left/right mirror image is planned for a pivot on the right.
 """
 from __future__ import annotations
@@ -58,7 +60,10 @@ MIN_PUSH_WEIGHTS = 0.5  # least effort limit of F1, in object weights
 MAX_PUSH_N = 8.0
 STOP_MARGIN = 2.0  # F2's effort limit while a stop, in F1's effort limits
 STOP_GAP_M = 0.0  # F2 follows s1 this far outside it: a stop, not a pusher
-SQUEEZE_DEPTH_M = 0.02  # pinch targets this deep: the servos saturate at the squeeze force
+SQUEEZE_DEPTH_M = 0.02  # F1's pinch targets this deep: its servo saturates at the squeeze force
+# F1's squeeze in the units' largest force: F2, a position stop at the largest, outlasts it
+# (two saturated squeezers hold the object in a neutral balance, and it drifts sideways).
+PINCH_FRACTION = 0.75
 TOUCH_GAP_M = 0.004  # the approach stops this far from the faces, then touches them
 TOUCH_MAX_M = 0.015  # a guarded move that finds no face within this travel fails
 PUSH_DEPTH_M = 0.0001  # F1 is driven this far into s2, so it pushes along the normal
@@ -286,30 +291,44 @@ def _grip_distance(edge: np.ndarray, lean: float, b: np.ndarray, g: np.ndarray,
 
 def pinch_phases(tri: Triangle, mass, mu, radius, contact_y, retract_y, max_effort) -> list[Phase]:
     least = capture.direct_pinch_force(mass, tri.top_angle, mu)
-    force = min(SQUEEZE_MARGIN * least, max_effort)
-    height = tri.g[1] + 0.5 * (tri.a[1] - tri.g[1])
+    force = min(SQUEEZE_MARGIN * least, PINCH_FRACTION * max_effort)
+    contacts = pinch_contacts(tri)
+    height = float(contacts[:, 1].min())
     tips, normals = [], []
-    for corner in (tri.right, tri.left):  # F1 on the right flank, F2 on the left
-        edge = _unit(corner - tri.a)
-        point = tri.a + edge * (height - tri.a[1]) / edge[1]
-        normal = _outward(edge, tri.g, tri.a)
+    for corner, point in zip((tri.right, tri.left), contacts, strict=True):
+        normal = _outward(_unit(corner - tri.a), tri.g, tri.a)
         tips.append(point + normal * radius)
         normals.append(normal)
+    touch_effort = MIN_PUSH_WEIGHTS * mass * capture.GRAVITY
     path = _Path(contact_y, retract_y, False)
     outside = [tip + 0.01 * n for tip, n in zip(tips, normals, strict=True)]
+    near = [tip + TOUCH_GAP_M * n for tip, n in zip(tips, normals, strict=True)]
     path.go(1.0, (*outside[0], 'out'), (*outside[1], 'out'))
-    path.go(0.8, (*outside[0], 'in'), (*outside[1], 'in'))
-    path.mark('approach', (max_effort,) * 2, {})
-    inside = [tip - SQUEEZE_DEPTH_M * n for tip, n in zip(tips, normals, strict=True)]
-    path.go(1.0, (*inside[0], 'in'), (*inside[1], 'in'))
-    effort = (force,) * 2
+    path.go(0.8, (*near[0], 'in'), (*near[1], 'in'))
+    path.go(0.3, (*tips[0], 'in'), (*tips[1], 'in'))
+    path.mark('approach', (touch_effort,) * 2, {})
+    path.touch(-normals[0], TOUCH_GAP_M, -normals[1], TOUCH_GAP_M, touch_effort)
+    path.go(1.0, (*(tips[0] - SQUEEZE_DEPTH_M * normals[0]), 'in'),
+            (*(tips[1] - PRESS_DEPTH_M * normals[1]), 'in'))
+    effort = (force, max_effort)
     path.mark('squeeze', effort, {
         'psi': tri.top_angle, 'two_alpha': 2 * math.atan(mu), 'mu': mu,
         'psi_le_two_alpha': True, 'min_squeeze_n': least, 'squeeze_n': force,
-        'squeeze_within_effort': least <= max_effort,
+        'squeeze_within_effort': least <= force,
         'above_centre_of_gravity': height > tri.g[1]})
     _lift_and_hold(path, effort)
     return path.phases
+
+
+def pinch_contacts(tri: Triangle) -> np.ndarray:
+    """Where the pinch touches the right and left flanks (2, 2): on the chord across the top
+    angle's bisector whose midpoint lies halfway up from the centre of gravity to the top
+    corner, so each contact's friction cone sees the squeeze at psi / 2 from its normal
+    (a level chord sees it at each flank's own angle from the vertical)."""
+    flanks = np.array([_unit(tri.right - tri.a), _unit(tri.left - tri.a)])
+    bisector = _unit(flanks.sum(axis=0))
+    depth = 0.5 * (tri.g[1] - tri.a[1]) / bisector[1]
+    return tri.a + depth / math.cos(0.5 * tri.top_angle) * flanks
 
 
 def finger_of_unit(model: FingerUnitsModel, phase: Phase) -> list[int]:

@@ -23,21 +23,25 @@ SPINNING_FRICTION = 0.003
 
 
 class ServoedHand:
-    """What the simulated hands share: joint targets held until changed, and motor commands
-    re-applied before every physics step. Subclasses set ``world``, ``targets`` and
-    ``max_efforts`` (every commandable joint) and implement :meth:`apply` with the effort
-    limits ``efforts``."""
+    """What the simulated hands share: joint targets held until changed, or taken from the
+    trajectory being played at every physics step (as a servo controller interpolates), and
+    motor commands re-applied before every physics step. Subclasses set ``world``,
+    ``targets`` and ``max_efforts`` (every commandable joint) and implement :meth:`apply` with
+    the effort limits ``efforts``."""
 
     world: SimWorld
     targets: dict[str, float]
     max_efforts: dict[str, float]
     efforts: dict[str, float]
+    trajectory: Trajectory | None = None
 
     def set_targets(self, targets: dict[str, float]) -> None:
-        """Targets by joint name (rad or m); refuses joints that cannot be commanded."""
+        """Targets by joint name (rad or m), held from now on (the trajectory played, if any,
+        is dropped); refuses joints that cannot be commanded."""
         unknown = set(targets) - set(self.targets)
         if unknown:
             raise ValueError(f'not commandable joints: {sorted(unknown)}')
+        self.trajectory = None
         self.targets.update(targets)
 
     def set_effort_limits(self, limits: dict[str, float]) -> None:
@@ -55,23 +59,24 @@ class ServoedHand:
     def joint_states(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
         raise NotImplementedError
 
-    def start_trajectory(self, names, positions, times, efforts=None) -> Trajectory:
-        """A trajectory (:mod:`sim_bridge.trajectories`) starting now from the measured joint
-        positions; its joints get their maximum efforts back until its efforts say else."""
+    def start_trajectory(self, names, positions, times, efforts=None) -> None:
+        """Play a trajectory (:mod:`sim_bridge.trajectories`) starting now from the measured
+        joint positions; its joints get their maximum efforts back until its efforts say
+        else. It replaces the one being played."""
         current = dict(zip(*self.joint_states()[:2], strict=True))
         self.set_effort_limits({name: self.max_efforts[name] for name in names})
-        return Trajectory(tuple(names), np.asarray(positions, float), np.asarray(times, float),
-                          self.world.time_s, np.array([current[name] for name in names]),
-                          None if efforts is None else np.asarray(efforts, float))
-
-    def follow(self, trajectory: Trajectory) -> None:
-        """Targets and effort limits of ``trajectory`` at the world's time."""
-        self.set_targets(trajectory.at(self.world.time_s))
-        self.set_effort_limits(trajectory.efforts_at(self.world.time_s))
+        self.trajectory = Trajectory(
+            tuple(names), np.asarray(positions, float), np.asarray(times, float),
+            self.world.time_s, np.array([current[name] for name in names]),
+            None if efforts is None else np.asarray(efforts, float))
 
     def step(self, seconds: float) -> None:
-        """Advance the world, re-applying the motor commands every physics step."""
+        """Advance the world, taking targets and effort limits from the trajectory and
+        re-applying the motor commands at every physics step."""
         for _ in range(int(round(seconds / self.world.time_step))):
+            if self.trajectory is not None:
+                self.targets.update(self.trajectory.at(self.world.time_s))
+                self.set_effort_limits(self.trajectory.efforts_at(self.world.time_s))
             self.apply()
             self.world.step(self.world.time_step)
 
@@ -155,27 +160,20 @@ class InProcessRobot:
 
     def __init__(self, hand: ServoedHand) -> None:
         self.hand = hand
-        self.trajectory: Trajectory | None = None
 
     def move(self, palm, joints: dict[str, float]) -> None:
         """Palm (x, y, z, yaw[, tilt x, tilt y]; facing down, see
         :func:`sim_bridge.hands.palm_quaternion`) and joint targets, at once."""
         self.hand.set_palm_target([float(v) for v in palm[:3]], hands.palm_quaternion(palm))
-        self.trajectory = None
         self.hand.set_targets(dict(joints))
 
     def play(self, names, positions, times, efforts) -> None:
-        self.trajectory = self.hand.start_trajectory(names, positions, times, efforts)
+        self.hand.start_trajectory(names, positions, times, efforts)
 
     def joints(self) -> tuple[dict[str, float], dict[str, float]]:
         names, positions, _, efforts = self.hand.joint_states()
         return (dict(zip(names, positions, strict=True)),
                 dict(zip(names, efforts, strict=True)))
 
-    def wait(self, seconds: float, step_s: float = 0.02) -> None:
-        world = self.hand.world
-        end = world.time_s + seconds
-        while world.time_s < end - 1e-9:
-            if self.trajectory is not None:
-                self.hand.follow(self.trajectory)
-            self.hand.step(step_s)
+    def wait(self, seconds: float) -> None:
+        self.hand.step(seconds)

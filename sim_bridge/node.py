@@ -94,7 +94,6 @@ class SimBridgeNode(Node):
         self.stereo_pubs = {}
         self.body = None
         self.hand = None
-        self.trajectory = None
         self.reported: set[str] = set()
         self.camera = world.overhead_camera()
         self.next_frame_s = 0.0
@@ -145,7 +144,6 @@ class SimBridgeNode(Node):
         self.body = self.world.add_object(spec, jitter=jitter)
         if scene == 'side':
             self.world.add_backdrop()
-        self.trajectory = None
         if hand == 'barrett':
             self.hand = hand_sim.SimHand(self.world, model, HAND_HOME,
                                          self.world.bullet.getQuaternionFromEuler([np.pi, 0, 0]))
@@ -181,8 +179,8 @@ class SimBridgeNode(Node):
         if reason:
             self._report(f'trajectory:{reason.split(" ")[0]}', f'trajectory refused: {reason}')
             return
-        self.trajectory = self.hand.start_trajectory(list(message.joint_names), positions,
-                                                     times, efforts if any(efforts) else None)
+        self.hand.start_trajectory(list(message.joint_names), positions, times,
+                                   efforts if any(efforts) else None)
 
     def _on_palm_target(self, message: PoseStamped) -> None:
         if not isinstance(self.hand, hand_sim.SimHand):
@@ -230,8 +228,6 @@ class SimBridgeNode(Node):
         if self.hand is None:
             self.world.step(TICK_S)
         else:
-            if self.trajectory is not None:
-                self.hand.follow(self.trajectory)
             self.hand.step(TICK_S)
         self.clock_pub.publish(Clock(clock=_stamp(self.world.time_s)))
         self.object_pose_pub.publish(self._pose(self.body))

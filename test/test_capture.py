@@ -2,6 +2,7 @@
 import json
 import math
 
+import cv2
 import numpy as np
 import pytest
 
@@ -191,3 +192,37 @@ def test_triangle_of_an_observed_silhouette():
     square = np.array([[0.0, 0.0], [0.05, 0.0], [0.05, 0.05], [0.0, 0.05]])
     with pytest.raises(ValueError, match='not a pyramidal'):
         capture.triangle_of_silhouette(square)
+
+
+def test_a_thin_wedge_traced_through_pixel_centres_is_pyramidal():
+    """A 16 mm by 81 mm wedge at 1 mm per pixel: the hull of its pixels is blunt at the top,
+    so the least enclosing triangle is 12 % larger than the traced area, unless the fill
+    counts the half-pixel strip along the outline that the image cannot resolve."""
+    pixel_m = 0.001
+    corners = np.array([[-0.008, 0.0], [0.008, 0.0], [0.003, 0.081]]) + [0.02, 0.0]
+    mask = np.zeros((100, 50), np.uint8)
+    cv2.fillPoly(mask, [np.round((corners * [1, -1] + [0, 0.09]) / pixel_m * 16).astype(
+        np.int32)], 255, shift=4)
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    outline = contours[0].reshape(-1, 2).astype(float) * pixel_m * [1, -1]
+    with pytest.raises(ValueError, match='not a pyramidal'):
+        capture.triangle_of_silhouette(outline)
+    triangle = capture.triangle_of_silhouette(outline, pixel_m=pixel_m)
+    assert math.degrees(triangle.top_angle) == pytest.approx(11.3, abs=1.5)
+
+
+def test_pinch_contacts_lie_on_a_chord_across_the_top_angle_bisector():
+    upright = isosceles(2 * math.degrees(math.atan(0.125)))  # base +-1 cm, 8 cm high
+    np.testing.assert_allclose(standing.pinch_contacts(upright),
+                               [[0.01 / 3, 0.16 / 3], [-0.01 / 3, 0.16 / 3]], atol=1e-9)
+    leaning = capture.Triangle(np.array([0.0, 0.08]), np.array([-0.01, 0.0]),
+                               np.array([0.02, 0.0]), np.array([0.01 / 3, 0.08 / 3]))
+    right, left = standing.pinch_contacts(leaning)
+    chord = (left - right) / np.linalg.norm(left - right)
+    for contact, corner in ((right, leaning.right), (left, leaning.left)):
+        flank = (corner - leaning.a) / np.linalg.norm(corner - leaning.a)
+        assert abs(capture.cross(contact - leaning.a, flank)) < 1e-12  # on its flank
+        # the squeeze along the chord meets each flank at 90 - psi/2 degrees
+        assert math.degrees(math.acos(abs(chord @ flank))) == pytest.approx(
+            90.0 - 0.5 * math.degrees(leaning.top_angle), abs=1e-9)
+    assert 0.5 * (right[1] + left[1]) == pytest.approx(0.08 / 3 + 0.5 * (0.08 - 0.08 / 3))

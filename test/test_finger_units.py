@@ -44,3 +44,20 @@ def test_a_tip_pushed_into_a_wall_stops_at_it_with_the_effort_limit(sim):
     assert tip[0] + MODEL.tip_radius == pytest.approx(wall_x, abs=1e-3)
     names, _, _, efforts = units.joint_states()
     assert abs(efforts[names.index('fu1_x_joint')]) == pytest.approx(MODEL.max_effort, rel=0.05)
+
+
+def test_a_trajectory_is_followed_between_its_points_at_every_physics_step(sim):
+    """A servo controller interpolates at its own rate: the tip moves smoothly however long
+    the caller's steps are (targets held for a caller's 20 ms step made the judge's shake a
+    series of jerks that shook pinched wedges loose)."""
+    units = finger_units.SimFingerUnits(sim, MODEL)
+    units.start_trajectory(['fu1_z_joint'], [[0.04]], [2.0])
+    heights = []
+    for _ in range(25):
+        units.step(0.02)
+        heights.append(units.tip_positions()[0][2])
+    last_step_s = sim.time_s - sim.time_step  # the last physics step's targets, not the call's
+    assert units.targets['fu1_z_joint'] == pytest.approx(0.04 * last_step_s / 2.0, abs=1e-6)
+    np.testing.assert_allclose(np.diff(heights)[5:] / 0.02, 0.02, atol=0.002)
+    units.set_targets({'fu1_z_joint': 0.0})
+    assert units.trajectory is None
