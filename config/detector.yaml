@@ -13,8 +13,8 @@
     curvature_threshold: 40.0
     # Distance from the camera to the object plane along the optical axis (m). Range [0.01, 20.0].
     object_plane_depth_m: 0.5
-    # Largest number of grasp triplets published per object, best first. Range [1, 200].
-    max_grasps: 10
+    # Largest number of grasp triplets published per object, best first (the search keeps at most 21: 7 per kind). Range [1, 200].
+    max_grasps: 20
     # Largest distance between the middles of two contact regions of one triplet: the hand's span (m); 0 for no limit. Range [0.0, 10.0].
     # 0.12 suits the default Barrett BH8-282 (two fingers against one reach contacts about 11 cm apart).
     max_span_m: 0.12

@@ -54,6 +54,10 @@ TIP_GAP_M = 0.005  # least gap between two fingertips at their contacts
 # table allows sit on the side faces of any object from 1.4 cm up.
 LEVEL_TIP_SPREAD_M = 0.003
 LOAD_WEIGHT = 1.0  # value lost per unit of the largest weight share beyond 1
+# Triplets are compared this many at a time in rank order; later ones are tried only when
+# none of the earlier batches is reachable (a ring's or frame's best-scored squeezes span
+# 11.5-12 cm, beyond the hand, while ranks 10-30 hold reachable ones).
+PLAN_BATCH = 10
 
 
 @dataclass(frozen=True)
@@ -111,18 +115,36 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
 
     Contacts are seen on the object's top face, the plane ``object_height_m`` above the
     table. Each triplet's contacts may move within the middle :data:`REGION_FRACTION` of their
-    robust regions; among the reachable triplets the one with the best detector score plus
-    :data:`MARGIN_WEIGHT` times its reachability margin, less :data:`LOAD_WEIGHT` times its
-    largest weight share (:func:`weight_shares`) beyond 1, is planned. The fingertip centres
+    robust regions. Among the reachable triplets of the first :data:`PLAN_BATCH` ranks that
+    has any, the one with the best detector score plus :data:`MARGIN_WEIGHT` times its
+    reachability margin, less :data:`LOAD_WEIGHT` times its largest weight share
+    (:func:`weight_shares`) beyond 1, is planned. The fingertip centres
     at contact lie within :data:`LEVEL_TIP_SPREAD_M` of one height, the hand tilted where
     needed.
     """
-    best, best_value = None, -math.inf
     outlines = objects_on_plane(document, k, camera_position, camera_rotation,
                                  object_height_m)
     centroids = centroids_on_plane(document, k, camera_position, camera_rotation,
                                    object_height_m)
-    for grasp in document.get('grasps', []):
+    grasps = list(document.get('grasps', []))  # in rank order, as the detector publishes
+    best = None
+    for start in range(0, len(grasps), PLAN_BATCH):
+        best = _best_reachable(model, mu, grasps[start:start + PLAN_BATCH], k, camera_position,
+                               camera_rotation, object_height_m, outlines, centroids)
+        if best is not None:
+            break
+    if best is None:
+        return None
+    rank, found = best
+    return DirectPlan(rank, found.points, found,
+                      capture_phases(model, found, object_height_m, approach_height_m, lift_m))
+
+
+def _best_reachable(model, mu, grasps, k, camera_position, camera_rotation, object_height_m,
+                    outlines, centroids) -> tuple[int, Configuration] | None:
+    """The rank and configuration of the most valuable reachable one of ``grasps``."""
+    best, best_value = None, -math.inf
+    for grasp in grasps:
         try:
             points, normals, segments = _grasp_on_plane(grasp, k, camera_position,
                                                         camera_rotation, object_height_m)
@@ -141,11 +163,7 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
             value -= LOAD_WEIGHT * max(largest - 1.0, 0.0)
         if value > best_value:
             best, best_value = (grasp['rank'], found), value
-    if best is None:
-        return None
-    rank, found = best
-    return DirectPlan(rank, found.points, found,
-                      capture_phases(model, found, object_height_m, approach_height_m, lift_m))
+    return best
 
 
 def objects_on_plane(document: dict, k, position, rotation, height

@@ -45,9 +45,9 @@ from sim_bridge.finger_units import FingerUnitsModel
 
 LIFT_M = 0.10
 RETRACT_GAP_M = 0.01  # a retracted tip clears the object's back face by this much
-# Direct pinch force over the least that holds statically, up to the units' largest: in the
-# judge's shake (+-2 cm, 2 Hz) PyBullet's point contacts on a 20-degree wedge slid 15 mm at 6x
-# and 4 mm at 9x (they dropped it at 2.5x and 4x).
+# Direct pinch force over the least that holds the assumed mass statically (capped by
+# PINCH_FRACTION): planned for 0.1 kg, 42 wedges of 0.05-0.3 kg below 2 alpha held through the
+# judge's shake 41 times at 9x and at 4x, 26 times at 2x.
 SQUEEZE_MARGIN = 9.0
 RESTATE_S = 0.02  # a phase's first waypoint, the previous phase's last targets
 TIP_RATE = math.radians(30.0)  # rad/s

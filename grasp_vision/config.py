@@ -43,8 +43,9 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec('object_plane_depth_m', 0.5,
                   'Distance from the camera to the object plane along the optical axis (m).',
                   0.01, 20.0),
-    ParameterSpec('max_grasps', 10,
-                  'Largest number of grasp triplets published per object, best first.', 1, 200),
+    ParameterSpec('max_grasps', 20,
+                  'Largest number of grasp triplets published per object, best first (the search '
+                  'keeps at most 21: 7 per kind).', 1, 200),
     ParameterSpec('max_span_m', 0.12,
                   "Largest distance between the middles of two contact regions of one triplet: "
                   "the hand's span (m); 0 for no limit.", 0.0, 10.0),
@@ -76,7 +77,7 @@ class DetectorConfig:
     position_tolerance_m: float = 0.004
     curvature_threshold: float = 40.0
     object_plane_depth_m: float = 0.5
-    max_grasps: int = 10
+    max_grasps: int = 20
     max_span_m: float = 0.12
     min_object_area_px: int = 400
     normal_margin_rad: float = 0.035

@@ -59,6 +59,9 @@ _EDGE_FRACTIONS = (0.05, 0.2)  # candidate foci from a pair's midpoint towards t
 DISTINCT_FRACTION = 0.5
 DISTINCT_DEPTH = 4  # near-duplicates are looked for among this many times the triplets kept
 RANKING_ITERATIONS = 4  # bisection steps of the closure angles that only rank the pool
+# Triplets per kind and object checked for robustness (so at most three times this many are
+# published): a fixed number, so publishing more of them costs no search and keeps the best.
+SHORTLIST_PER_KIND = 7
 _DIRECTIONS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1],
                         [0.7071, 0.7071], [-0.7071, 0.7071], [0.7071, -0.7071],
                         [-0.7071, -0.7071]])
@@ -447,7 +450,7 @@ def search_many(problems: list[Problem], mu: float, normal_margin: float,
                                                                           strict=True)])
     combos = np.concatenate(pools)
     centroids = np.array([problems[o].centroid for o in owners]).reshape(-1, 2)
-    keep = _shortlist(points, normals, owners, centroids, limit, max(4, max_grasps // 2 + 2),
+    keep = _shortlist(points, normals, owners, centroids, limit, SHORTLIST_PER_KIND,
                       min_length_px * DISTINCT_FRACTION)
     points, normals, combos, owners = points[keep], normals[keep], combos[keep], owners[keep]
     centroids = centroids[keep]

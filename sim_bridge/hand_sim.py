@@ -175,5 +175,10 @@ class InProcessRobot:
         return (dict(zip(names, positions, strict=True)),
                 dict(zip(names, efforts, strict=True)))
 
-    def wait(self, seconds: float) -> None:
-        self.hand.step(seconds)
+    def wait(self, seconds: float, step_s: float = 0.02) -> None:
+        """Advance at least ``seconds`` in whole steps of ``step_s``, as the bridge node's
+        ticks do."""
+        world = self.hand.world
+        end = world.time_s + seconds
+        while world.time_s < end - 1e-9:
+            self.hand.step(step_s)

@@ -70,6 +70,33 @@ def test_the_plan_prefers_a_triplet_around_the_centre_of_mass():
     assert plan is not None and plan.rank == 1
 
 
+def _spread_out(grasp: dict, rank: int, factor: float = 4.0) -> dict:
+    """``grasp`` with its contacts moved ``factor`` times as far from their mean: beyond the
+    hand's reach."""
+    pixels = np.array([c['point_px'] for c in grasp['contacts']])
+    mean = pixels.mean(axis=0)
+    contacts = [{**c, 'point_px': (mean + factor * (p - mean)).tolist(),
+                 'region_px': [(mean + factor * (np.array(q) - mean)).tolist()
+                               for q in c['region_px']]}
+                for c, p in zip(grasp['contacts'], pixels, strict=True)]
+    return {**grasp, 'rank': rank, 'score': 0.9 - 0.01 * rank, 'contacts': contacts}
+
+
+def test_later_ranks_are_planned_only_when_no_earlier_batch_is_reachable():
+    camera, top = world.overhead_camera(), 0.02
+    _, _, grasp = _known_grasp(camera, top)
+    far = [_spread_out(grasp, rank) for rank in range(direct.PLAN_BATCH)]
+    later = [{**grasp, 'rank': rank, 'score': 0.5} for rank in range(direct.PLAN_BATCH,
+                                                                       direct.PLAN_BATCH + 2)]
+    plan = direct.plan_direct({'grasps': far + later}, camera.k, np.array(camera.position),
+                              camera.optical_rotation(), MODEL, 0.4, top)
+    assert plan is not None and plan.rank == direct.PLAN_BATCH
+    far[-1] = {**grasp, 'rank': direct.PLAN_BATCH - 1, 'score': 0.1}
+    plan = direct.plan_direct({'grasps': far + later}, camera.k, np.array(camera.position),
+                              camera.optical_rotation(), MODEL, 0.4, top)
+    assert plan.rank == direct.PLAN_BATCH - 1  # the first batch has one: later ones wait
+
+
 def test_a_plan_from_a_document_built_on_a_known_configuration():
     camera = world.overhead_camera()
     top = 0.02
