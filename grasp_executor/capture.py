@@ -81,49 +81,52 @@ def triangle_of_outline(outline: np.ndarray, centroid: np.ndarray) -> Triangle:
 def triangle_of_silhouette(points: np.ndarray, min_fill: float = 0.9,
                            pixel_m: float = 0.0) -> Triangle:
     """The triangle of an observed standing silhouette (N, 2), x along the table and y up:
-    the least-area triangle enclosing it, resting on the table (the lowest point moved to
-    y = 0, the two lower corners put on it), with the silhouette's area centroid as the centre
-    of gravity. Raises ValueError when the silhouette fills less than ``min_fill`` of that
-    triangle (it is not pyramidal-like) or the top angle is not below pi/2. The image resolves
-    the outline to half a pixel (``pixel_m``, m): the fill counts that strip along it (a
-    16 mm by 81 mm wedge at 1 mm per pixel filled 89 % without it, its pixels' hull being
-    blunt at the top)."""
+    the least-area triangle enclosing it with its base on the table (the lowest point moved
+    to y = 0; :func:`standing_enclosing_triangle`), with the silhouette's area centroid as the
+    centre of gravity. Raises ValueError when the silhouette fills less than ``min_fill`` of
+    that triangle (it is not pyramidal-like) or the top angle is not below pi/2. The image
+    resolves the outline to half a pixel (``pixel_m``, m): the fill counts that strip along
+    it (a 16 mm by 81 mm wedge at 1 mm per pixel filled 89 % without it, its pixels' hull
+    being blunt at the top)."""
     points = np.asarray(points, float).reshape(-1, 2)
     points = points - [0.0, points[:, 1].min()]
-    hull = cv2.convexHull(points.astype(np.float32).reshape(-1, 1, 2))
-    try:
-        area, corners = cv2.minEnclosingTriangle(hull)
-    except cv2.error:  # OpenCV's search fails on some hulls: simplify the hull instead
-        corners = None
-    if corners is None:
-        corners = _three_corners(hull.reshape(-1, 2).astype(float))
-        area = 0.5 * abs(cross(corners[1] - corners[0], corners[2] - corners[0]))
-    corners = np.asarray(corners, float).reshape(3, 2)
+    left, right, top = standing_enclosing_triangle(points)
+    area = 0.5 * (right[0] - left[0]) * top[1]
     perimeter = float(np.linalg.norm(points - np.roll(points, 1, axis=0), axis=1).sum())
     own = abs(signed_area(points)) + 0.5 * pixel_m * perimeter
     if own < min_fill * area:
         raise ValueError(f'the silhouette fills {own / area:.0%} of its enclosing '
                          'triangle: not a pyramidal-like object')
-    centroid = area_centroid(points)
-    top = int(np.argmax(corners[:, 1]))
-    base = corners[[k for k in range(3) if k != top]]
-    base = base[np.argsort(base[:, 0])]
-    base[:, 1] = 0.0
-    outline = np.vstack([base, corners[top]])
-    return triangle_of_outline(outline, centroid)
+    return triangle_of_outline(np.array([left, right, top]), area_centroid(points))
 
 
-def _three_corners(hull: np.ndarray) -> np.ndarray:
-    """The hull (N, 2) simplified (Douglas-Peucker, growing tolerance) to three corners."""
-    scale = float(np.ptp(hull, axis=0).max())
-    for fraction in np.geomspace(0.005, 0.5, 40):
-        simplified = cv2.approxPolyDP(hull.astype(np.float32).reshape(-1, 1, 2),
-                                      fraction * scale, True).reshape(-1, 2)
-        if len(simplified) <= 3:
-            break
-    if len(simplified) != 3:
-        raise ValueError('the silhouette does not simplify to a triangle')
-    return simplified.astype(float)
+def standing_enclosing_triangle(points: np.ndarray, samples: int = 41, rounds: int = 4
+                                ) -> np.ndarray:
+    """Least-area triangle (3, 2: left and right base corners, top) enclosing points (N, 2)
+    whose lowest lie on y = 0, with its base on that line. For a top corner (x, h) above
+    the points each flank is the steepest line from it past the points, so the base runs
+    between the extreme x-intercepts of the lines through the points; the top is searched on
+    a grid refined ``rounds`` times around the best (OpenCV's minEnclosingTriangle failed
+    on some prism silhouettes, and on an 83 degree one returned a triangle tipped on its
+    side with a 99 degree top)."""
+    points = cv2.convexHull(np.asarray(points, np.float32).reshape(-1, 1, 2)).reshape(-1, 2)
+    points = points.astype(float)
+    x_low, x_high = float(points[:, 0].min()), float(points[:, 0].max())
+    peak = float(points[:, 1].max())
+    xs, hs = (x_low, x_high), (peak * 1.001, peak * 2.0)
+    best = None
+    for _ in range(rounds):
+        tops_x, tops_h = np.meshgrid(np.linspace(*xs, samples), np.linspace(*hs, samples))
+        tops_x, tops_h = tops_x.ravel()[:, None], tops_h.ravel()[:, None]
+        intercepts = tops_x + (points[:, 0] - tops_x) * tops_h / (tops_h - points[:, 1])
+        left, right = intercepts.min(axis=1), intercepts.max(axis=1)
+        k = int(np.argmin((right - left) * tops_h[:, 0]))
+        best = np.array([[left[k], 0.0], [right[k], 0.0], [tops_x[k, 0], tops_h[k, 0]]])
+        step_x = (xs[1] - xs[0]) / (samples - 1)
+        step_h = (hs[1] - hs[0]) / (samples - 1)
+        xs = (best[2, 0] - step_x, best[2, 0] + step_x)
+        hs = (max(best[2, 1] - step_h, peak * (1 + 1e-6)), best[2, 1] + step_h)
+    return best
 
 
 def choose_strategy(top_angle: float, mu: float) -> str:

@@ -61,8 +61,9 @@ MAX_PUSH_N = 8.0
 STOP_MARGIN = 2.0  # F2's effort limit while a stop, in F1's effort limits
 STOP_GAP_M = 0.0  # F2 follows s1 this far outside it: a stop, not a pusher
 SQUEEZE_DEPTH_M = 0.02  # F1's pinch targets this deep: its servo saturates at the squeeze force
-# F1's squeeze in the units' largest force: F2, a position stop at the largest, outlasts it
-# (two saturated squeezers hold the object in a neutral balance, and it drifts sideways).
+# F1's largest squeeze, as a fraction of the units' largest force: F2, a position stop at
+# the largest, outlasts it (two saturated squeezers hold the object in a neutral balance, and
+# it drifts sideways).
 PINCH_FRACTION = 0.75
 TOUCH_GAP_M = 0.004  # the approach stops this far from the faces, then touches them
 TOUCH_MAX_M = 0.015  # a guarded move that finds no face within this travel fails
@@ -295,7 +296,7 @@ def pinch_phases(tri: Triangle, mass, mu, radius, contact_y, retract_y, max_effo
     contacts = pinch_contacts(tri)
     height = float(contacts[:, 1].min())
     tips, normals = [], []
-    for corner, point in zip((tri.right, tri.left), contacts, strict=True):
+    for corner, point in zip((tri.right, tri.left), contacts, strict=True):  # F1, F2
         normal = _outward(_unit(corner - tri.a), tri.g, tri.a)
         tips.append(point + normal * radius)
         normals.append(normal)

@@ -15,7 +15,7 @@ import numpy as np
 from sim_bridge import hands
 from sim_bridge.hands import BarrettModel, barrett_urdf
 from sim_bridge.trajectories import Trajectory
-from sim_bridge.world import SimWorld
+from sim_bridge.world import TICK_S, SimWorld
 
 PALM_MAX_FORCE_N = 200.0
 FINGER_FRICTION = 1.0
@@ -175,10 +175,10 @@ class InProcessRobot:
         return (dict(zip(names, positions, strict=True)),
                 dict(zip(names, efforts, strict=True)))
 
-    def wait(self, seconds: float, step_s: float = 0.02) -> None:
-        """Advance at least ``seconds`` in whole steps of ``step_s``, as the bridge node's
-        ticks do."""
+    def wait(self, seconds: float) -> None:
+        """Advance at least ``seconds`` in whole ticks of the bridge node
+        (:data:`sim_bridge.world.TICK_S`), as a robot on its clock waits."""
         world = self.hand.world
         end = world.time_s + seconds
         while world.time_s < end - 1e-9:
-            self.hand.step(step_s)
+            self.hand.step(TICK_S)

@@ -44,7 +44,6 @@ WORLD_FRAME = 'world'
 CAMERA_FRAME = 'camera_optical_frame'
 HAND_HOME = (0.0, 0.4, 0.3)  # out of the overhead camera's view, palm facing down
 SCENE_HANDS = {'overhead': 'barrett', 'side': 'finger_units'}
-TICK_S = 0.02  # simulated seconds advanced per timer tick
 KEPT_IMAGES = 40  # camera frames run_trials keeps, to find the one a plan came from
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -114,7 +113,7 @@ class SimBridgeNode(Node):
         if not ok:
             raise ValueError(message)
         rate = self.get_parameter('real_time_factor').value
-        self.create_timer(TICK_S / rate, self._tick)
+        self.create_timer(world.TICK_S / rate, self._tick)
 
     def rebuild(self) -> tuple[bool, str]:
         """Rebuild the scene from the parameters; on a bad parameter keep the old scene."""
@@ -226,9 +225,9 @@ class SimBridgeNode(Node):
 
     def _tick(self) -> None:
         if self.hand is None:
-            self.world.step(TICK_S)
+            self.world.step(world.TICK_S)
         else:
-            self.hand.step(TICK_S)
+            self.hand.step(world.TICK_S)
         self.clock_pub.publish(Clock(clock=_stamp(self.world.time_s)))
         self.object_pose_pub.publish(self._pose(self.body))
         if self.hand is not None:

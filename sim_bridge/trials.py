@@ -129,6 +129,18 @@ def slip(object_positions: np.ndarray, palm_positions: np.ndarray) -> float:
     return float(np.linalg.norm(relative - relative[0], axis=1).max()) if len(relative) else 0.0
 
 
+def barrett_tips(model: hands.BarrettModel, position, quaternion, joints: dict[str, float]
+                 ) -> np.ndarray:
+    """Fingertip-sphere centres (3, 3) of a Barrett-type hand whose palm is at ``position``
+    with orientation ``quaternion`` (x, y, z, w), tilted or not, for joint angles by name."""
+    from grasp_executor.configuration import tip_offsets
+    level = tip_offsets(model, [joints.get(name, 0.0) for name in model.proximal_joints],
+                        joints.get(model.spread_joints[0], 0.0), 0.0)
+    # the tips of a palm facing down at yaw 0, turned into the palm's orientation
+    turn = Rotation.from_quat(quaternion) * Rotation.from_euler('x', math.pi).inv()
+    return np.asarray(position, float) + turn.apply(level)
+
+
 def summarise(results: list[dict]) -> dict:
     """Success rate overall and per strategy, median wall time per trial."""
     strategies: dict[str, list[bool]] = {}
@@ -369,23 +381,13 @@ class Trials:
         and joint angles."""
         if scene != 'overhead':
             return self._unit_tips()
-        from grasp_executor.configuration import closing_lines, tip_centre
         palm = self.client.latest.get('palm/pose')
         joints = self.client.joint_positions()
         if palm is None or not joints:
             return None
         q = palm.pose.orientation
-        yaw = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_euler('xyz')[2]  # as the planner
-        position = self.client.position('palm/pose')
-        model = self.barrett
-        spread = joints.get(model.spread_joints[0], 0.0)
-        starts, directions = closing_lines(model, (position[0], position[1], yaw), spread)
-        tips = []
-        for start, direction, name in zip(starts, directions, model.proximal_joints,
-                                          strict=True):
-            reach, drop = tip_centre(model, joints.get(name, 0.0))
-            tips.append([*(start + reach * direction), position[2] - drop])
-        return np.array(tips)
+        return barrett_tips(self.barrett, self.client.position('palm/pose'),
+                            (q.x, q.y, q.z, q.w), joints)
 
     def _sampler(self, scene: str, recording: Recording):
         def sample():

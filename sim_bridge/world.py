@@ -21,6 +21,7 @@ from sim_bridge import bodies
 from sim_bridge.objects import ObjectSpec, UrdfSpec
 
 TIME_STEP_S = 1.0 / 240.0
+TICK_S = 5 * TIME_STEP_S  # what the bridge node advances per timer tick (s, whole steps)
 SOLVER_ITERATIONS = 50
 SPINNING_FRICTION = 0.003
 TABLE_RGBA = (0.35, 0.3, 0.25, 1.0)

@@ -1,6 +1,7 @@
 """Paper B's capture core: decision, m_b, gamma, phases and plan_capture (hand-derived)."""
 import json
 import math
+import pathlib
 
 import cv2
 import numpy as np
@@ -185,13 +186,33 @@ def test_triangle_of_an_observed_silhouette():
     np.testing.assert_allclose([triangle.left[0], triangle.right[0]], [0.16, 0.25], atol=2e-3)
     assert triangle.left[1] == triangle.right[1] == 0.0  # standing on the table
     np.testing.assert_allclose(triangle.g, corners.mean(axis=0) + [0.2, 0.0], atol=1e-3)
-    # the fallback when OpenCV's enclosing-triangle search fails: the simplified hull
-    found = capture._three_corners(outline - [0.2, 0.013])
-    for corner in corners:
-        assert np.linalg.norm(found - corner, axis=1).min() < 2e-3
     square = np.array([[0.0, 0.0], [0.05, 0.0], [0.05, 0.05], [0.0, 0.05]])
     with pytest.raises(ValueError, match='not a pyramidal'):
         capture.triangle_of_silhouette(square)
+
+
+def traced(corners: np.ndarray, pixel_m: float, shape=(100, 200)) -> np.ndarray:
+    """The outline (N, 2; m, y up) findContours traces on a triangle rasterised at
+    ``pixel_m`` per pixel."""
+    mask = np.zeros(shape, np.uint8)
+    cv2.fillPoly(mask, [np.round((corners * [1, -1] + [0, 0.09]) / pixel_m * 16).astype(
+        np.int32)], 255, shift=4)
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    return contours[0].reshape(-1, 2).astype(float) * pixel_m * [1, -1]
+
+
+def test_a_wide_prism_seen_by_the_side_camera_keeps_its_base_on_the_table():
+    """The silhouette (metres on the contour plane) of a 14.7 cm by 8.3 cm prism, psi 83
+    degrees, 5.7 mm off centre, as the node had it in a run_trials scene: OpenCV's
+    least-area enclosing triangle came out tipped on its side, with a 99 degree top."""
+    with open(pathlib.Path(__file__).parent / 'data' / 'prism83_side_silhouette.json',
+              encoding='utf-8') as stream:
+        observed = json.load(stream)
+    triangle = capture.triangle_of_silhouette(np.array(observed['points_m']),
+                                              pixel_m=observed['pixel_m'])
+    assert math.degrees(triangle.top_angle) == pytest.approx(83.0, abs=1.5)
+    assert triangle.right[0] - triangle.left[0] == pytest.approx(0.147, abs=0.003)
+    assert triangle.a[1] == pytest.approx(0.083, abs=0.003)
 
 
 def test_a_thin_wedge_traced_through_pixel_centres_is_pyramidal():
@@ -200,11 +221,7 @@ def test_a_thin_wedge_traced_through_pixel_centres_is_pyramidal():
     counts the half-pixel strip along the outline that the image cannot resolve."""
     pixel_m = 0.001
     corners = np.array([[-0.008, 0.0], [0.008, 0.0], [0.003, 0.081]]) + [0.02, 0.0]
-    mask = np.zeros((100, 50), np.uint8)
-    cv2.fillPoly(mask, [np.round((corners * [1, -1] + [0, 0.09]) / pixel_m * 16).astype(
-        np.int32)], 255, shift=4)
-    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    outline = contours[0].reshape(-1, 2).astype(float) * pixel_m * [1, -1]
+    outline = traced(corners, pixel_m)
     with pytest.raises(ValueError, match='not a pyramidal'):
         capture.triangle_of_silhouette(outline)
     triangle = capture.triangle_of_silhouette(outline, pixel_m=pixel_m)
