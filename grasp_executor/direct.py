@@ -55,8 +55,8 @@ TIP_GAP_M = 0.005  # least gap between two fingertips at their contacts
 LEVEL_TIP_SPREAD_M = 0.003
 LOAD_WEIGHT = 1.0  # value lost per unit of the largest weight share beyond 1
 # Triplets are compared this many at a time in rank order; later ones are tried only when
-# none of the earlier batches is reachable (a ring's or frame's best-scored squeezes span
-# 11.5-12 cm, beyond the hand, while ranks 10-30 hold reachable ones).
+# none of the earlier batches is reachable (the ten best-scored squeezes of an 11-13 cm ring
+# or frame span 11.5-12 cm, beyond the hand; lower ranks hold reachable ones).
 PLAN_BATCH = 10
 
 
