@@ -22,6 +22,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from grasp_vision.camera import PinholeCamera
 from grasp_vision.detector import Detection
 
+MAX_PIXELS = 4096 * 4096  # larger frames are refused unread: one would stall the node
 ENCODINGS = {  # encoding -> (channels, dtype)
     'mono8': (1, np.uint8), 'mono16': (1, np.uint16), 'rgb8': (3, np.uint8),
     'bgr8': (3, np.uint8), 'rgba8': (4, np.uint8), 'bgra8': (4, np.uint8),
@@ -46,6 +47,9 @@ def image_to_array(message: Image) -> np.ndarray:
     height, width, step = message.height, message.width, message.step
     if height == 0 or width == 0:
         raise ImageError('empty', f'empty image ({width}x{height})')
+    if height * width > MAX_PIXELS:
+        raise ImageError('too_large', f'image {width}x{height} has more than {MAX_PIXELS} '
+                         'pixels')
     row_bytes = width * channels * np.dtype(dtype).itemsize
     if step < row_bytes:
         raise ImageError('step', f'step {step} is smaller than width x pixel size {row_bytes}')

@@ -89,6 +89,7 @@ class DetectorNode(Node):
         self.problems = ProblemLog(self.get_logger())
         self.camera = None
         self.camera_frame = ''
+        self.camera_size = (0, 0)  # camera_info's width and height (0: not given)
         self.frames = 0
         self.last_processing_ms = 0.0
         self.last_latency_ms = 0.0
@@ -125,6 +126,7 @@ class DetectorNode(Node):
         try:
             self.camera = conversions.camera_from_info(message)
             self.camera_frame = message.header.frame_id
+            self.camera_size = (message.width, message.height)
         except ValueError as error:
             self.camera = None
             self.problems.report('camera_info', f'invalid camera_info, frames are skipped '
@@ -141,10 +143,17 @@ class DetectorNode(Node):
                                  f'differs from camera_info frame_id {self.camera_frame!r}')
         try:
             pixels = conversions.image_to_array(message)
-            result = detector.detect(pixels, self.camera, self.config)
         except conversions.ImageError as error:
             self.problems.report(error.key, f'image rejected: {error}')
             return
+        if all(self.camera_size) and (message.width, message.height) != self.camera_size:
+            self.problems.report('image_size', f'image {message.width}x{message.height} '
+                                 'differs from camera_info '
+                                 f'{self.camera_size[0]}x{self.camera_size[1]}: its K does '
+                                 'not apply, frame skipped')
+            return
+        try:
+            result = detector.detect(pixels, self.camera, self.config)
         except Exception as error:  # a bad frame must never take the node down
             self.problems.report(f'detector:{type(error).__name__}',
                                  f'detector failed on a frame: {type(error).__name__}: {error}')

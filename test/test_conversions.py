@@ -47,7 +47,8 @@ def test_big_endian_mono16():
     (lambda m: setattr(m, 'encoding', '32FC3'), 'encoding:32fc3'),
     (lambda m: setattr(m, 'step', 2), 'step'),
     (lambda m: setattr(m, 'height', 8), 'size'),
-    (lambda m: setattr(m, 'width', 0), 'empty')])
+    (lambda m: setattr(m, 'width', 0), 'empty'),
+    (lambda m: (setattr(m, 'width', 8000), setattr(m, 'height', 8000)), 'too_large')])
 def test_bad_images_raise_a_keyed_error(mutate, key):
     message = make_image(np.zeros((7, 9, 3), np.uint8), 'rgb8')
     mutate(message)

@@ -180,3 +180,91 @@ def test_a_burst_of_frames_is_not_queued_the_newest_is_processed(harness):
                                           for p in harness.received['grasps']))
     harness.spin_until(lambda: False, timeout=0.5)
     assert harness.node.frames <= 4  # 1 + the newest, not all ten
+
+
+def _with(message, **fields):
+    for name, value in fields.items():
+        setattr(message, name, value)
+    return message
+
+
+def _frame(pixels, encoding, **fields):
+    """An Image of ``pixels`` (H, W[, C]) in ``encoding``, then ``fields`` overridden."""
+    message = Image(height=pixels.shape[0], width=pixels.shape[1], encoding=encoding,
+                    is_bigendian=0, step=pixels.shape[1] * pixels.itemsize
+                    * (pixels.shape[2] if pixels.ndim == 3 else 1))
+    message.header.frame_id = 'camera_optical'
+    message.data = pixels.tobytes()
+    return _with(message, **fields)
+
+
+def hostile_images() -> list:
+    """(message, problem key, or None when the frame is valid and processed)."""
+    noise = np.random.default_rng(6).integers(0, 256, (480, 640, 3), dtype=np.uint8)
+    ring = synthetic.render(
+        [synthetic.shape_library()['ring'].moved(np.array([320.0, 240.0]))], seed=1)[..., 1]
+    return [
+        (_with(ring_message(), step=100), 'step'),
+        (_with(ring_message(), data=bytes(640 * 3 * 100)), 'size'),
+        (_with(ring_message(), data=bytes(640 * 3 * 481)), 'size'),
+        (_with(ring_message(), width=0, step=0, data=b''), 'empty'),
+        (_with(ring_message(), height=0, data=b''), 'empty'),
+        (_with(ring_message(), encoding='32FC3'), 'encoding:32fc3'),
+        (_frame(np.zeros((480, 640), np.uint8), 'rgb8', step=640), 'step'),
+        (_frame(np.zeros((8000, 8000), np.uint8), 'mono8'), 'too_large'),  # 64 MB over DDS
+        (_frame(np.zeros((240, 320, 3), np.uint8), 'rgb8'), 'image_size'),
+        (_frame(np.zeros((480, 640, 3), np.uint8), 'rgb8'), None),
+        (_frame(np.full((480, 640, 3), 255, np.uint8), 'rgb8'), None),
+        (_frame(noise, 'bgr8'), None),
+        (_frame((ring.astype(np.uint16) * 257).byteswap(), 'mono16', is_bigendian=1), None),
+    ]
+
+
+def test_hostile_images_are_refused_with_a_reason_and_the_node_keeps_answering(harness):
+    """Each hostile frame over DDS: refused with its problem key (or processed, for valid
+    but useless frames), and a good frame right after it is answered."""
+    harness.wait_for_subscribers()
+    hostile = hostile_images()
+    for index, (message, key) in enumerate(hostile):
+        message.header.stamp.sec = 1000 + index
+        before, frames = harness.node.problems.counts.get(key, 0), harness.node.frames
+        harness.send(message)
+        if key is None:
+            assert harness.spin_until(lambda frames=frames: harness.node.frames > frames), index
+        else:
+            assert harness.spin_until(
+                lambda key=key, before=before: harness.node.problems.counts.get(key, 0)
+                > before, timeout=5.0), (index, key, harness.node.problems.counts)
+        good = ring_message(stamp_sec=2000 + index)
+        harness.send(good)
+        assert harness.spin_until(lambda stamp=2000 + index: any(
+            p.header.stamp.sec == stamp for p in harness.received['grasps'])), index
+    big_endian = next(d for d in reversed(harness.received['grasp_candidates'])
+                      if json.loads(d.data)['stamp']['sec'] == 1000 + len(hostile) - 1)
+    assert json.loads(big_endian.data)['grasps']  # the byte-swapped ring was read correctly
+
+
+@pytest.mark.parametrize('k', [(float('nan'), 0, 319.5, 0, 600.0, 239.5, 0, 0, 1.0),
+                               (-600.0, 0, 319.5, 0, 600.0, 239.5, 0, 0, 1.0),
+                               (600.0, 0, 319.5, 0, 0.0, 239.5, 0, 0, 1.0)])
+def test_bad_camera_info_skips_frames_until_a_good_one(harness, k):
+    harness.wait_for_subscribers()
+    harness.send(ring_message(stamp_sec=5), k=k)
+    assert harness.spin_until(lambda: 'no_camera_info' in harness.node.problems.counts, 5.0)
+    assert 'camera_info' in harness.node.problems.counts
+    harness.send(ring_message(stamp_sec=6))
+    assert harness.spin_until(lambda: any(p.header.stamp.sec == 6
+                                          for p in harness.received['grasps']))
+    assert not any(p.header.stamp.sec == 5 for p in harness.received['grasps'])
+
+
+def test_an_image_from_another_frame_is_reported_and_still_processed(harness):
+    harness.wait_for_subscribers()
+    harness.send(ring_message(stamp_sec=7))
+    assert harness.spin_until(lambda: harness.received['grasps'])
+    other = _with(ring_message(stamp_sec=8), header=Header(frame_id='elsewhere'))
+    other.header.stamp.sec = 8
+    harness.image_pub.publish(other)
+    assert harness.spin_until(lambda: any(p.header.stamp.sec == 8
+                                          for p in harness.received['grasps']))
+    assert harness.node.problems.counts.get('frame_id', 0) >= 1
