@@ -34,6 +34,7 @@ from visualization_msgs.msg import MarkerArray
 
 from grasp_vision import conversions, detector, drawing
 from grasp_vision.config import PARAMETERS, SPECS, DetectorConfig, check_value, config_from_mapping
+from grasp_vision.problems import ProblemLog
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -59,21 +60,6 @@ def float_range(description: str, low: float, high: float) -> ParameterDescripto
     """A float parameter's descriptor with its description and [low, high] range."""
     return ParameterDescriptor(description=description, floating_point_range=[
         FloatingPointRange(from_value=low, to_value=high, step=0.0)])
-
-
-class ProblemLog:
-    """Logs each distinct problem once, counts all occurrences, remembers the last one."""
-
-    def __init__(self, logger) -> None:
-        self._logger = logger
-        self.counts: dict[str, int] = {}
-        self.last = ''
-
-    def report(self, key: str, message: str) -> None:
-        if key not in self.counts:
-            self._logger.warning(f'{message} (logged once; counted in /diagnostics)')
-        self.counts[key] = self.counts.get(key, 0) + 1
-        self.last = message
 
 
 class DetectorNode(Node):

@@ -10,7 +10,9 @@ ground-truth ``object_pose``, ``joint_states``, ``palm/pose`` (Barrett hand only
 ``/clock`` (simulated time; all stamps use it). Subscribes ``hand/joint_trajectory``
 (interpolated by ``time_from_start``; point efforts, when given, cap the joints' efforts; a
 trajectory naming unknown joints, with non-increasing times, NaN or targets beyond the limits
-is refused whole) and ``palm/target`` (in ``world``).
+is refused whole) and ``palm/target`` (in ``world``, within :data:`PALM_WORKSPACE_M`). Bad
+input is refused whole, logged once per kind and counted in ``/diagnostics`` (every
+simulated second).
 """
 from __future__ import annotations
 
@@ -20,7 +22,7 @@ import threading
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
-from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.srv import SetParameters
@@ -37,6 +39,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from grasp_vision.conversions import rgb_to_image
 from grasp_vision.detector import document_stamp
 from grasp_vision.node import float_range, run_node
+from grasp_vision.problems import ProblemLog
 from sim_bridge import bodies, finger_units, hand_sim, hands, library, trajectories, world
 from sim_bridge.trials import status_values
 
@@ -44,6 +47,8 @@ WORLD_FRAME = 'world'
 CAMERA_FRAME = 'camera_optical_frame'
 HAND_HOME = (0.0, 0.4, 0.3)  # out of the overhead camera's view, palm facing down
 SCENE_HANDS = {'overhead': 'barrett', 'side': 'finger_units'}
+PALM_WORKSPACE_M = ((-0.75, 0.75), (-0.75, 0.75), (0.0, 1.0))  # the arm's reach, world x y z
+DIAGNOSTICS_PERIOD_S = 1.0  # simulated seconds between /diagnostics messages
 KEPT_IMAGES = 40  # camera frames run_trials keeps, to find the one a plan came from
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -93,7 +98,7 @@ class SimBridgeNode(Node):
         self.stereo_pubs = {}
         self.body = None
         self.hand = None
-        self.reported: set[str] = set()
+        self.problems = ProblemLog(self.get_logger())
         self.camera = world.overhead_camera()
         self.next_frame_s = 0.0
         self.image_pub = self.create_publisher(Image, 'camera/image_raw',
@@ -109,6 +114,7 @@ class SimBridgeNode(Node):
                                  10)
         self.create_subscription(PoseStamped, 'palm/target', self._on_palm_target, 10)
         self.create_service(Trigger, '~/reset', self._on_reset)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         ok, message = self.rebuild()
         if not ok:
             raise ValueError(message)
@@ -152,6 +158,7 @@ class SimBridgeNode(Node):
             self.hand = None
         self.camera = world.overhead_camera() if scene == 'overhead' else world.side_camera()
         self.next_frame_s = 0.0
+        self.next_diagnostics_s = 0.0
         self._publish_camera_pose()
         return True, f'scene {scene} with object {spec.name} and hand {hand}'
 
@@ -159,10 +166,22 @@ class SimBridgeNode(Node):
         return self.get_parameter('hand_config').value or hands.default_hand_config(hand)
 
     def _report(self, key: str, message: str) -> None:
-        """Warn once per distinct problem."""
-        if key not in self.reported:
-            self.reported.add(key)
-            self.get_logger().warning(f'{message} (further ones not logged)')
+        """Warn once per distinct problem; all are counted in ``/diagnostics``."""
+        self.problems.report(key, message)
+
+    def _publish_diagnostics(self) -> None:
+        status = DiagnosticStatus(name=f'{self.get_name()}: simulation', hardware_id='pybullet')
+        if self.problems.last:
+            status.level, status.message = DiagnosticStatus.WARN, self.problems.last
+        else:
+            status.level, status.message = DiagnosticStatus.OK, 'ok'
+        values = {'sim_time_s': round(self.world.time_s, 3),
+                  'last_error': self.problems.last or 'none'}
+        values.update({f'problem.{key}': count for key, count in self.problems.counts.items()})
+        status.values = [KeyValue(key=key, value=str(value)) for key, value in values.items()]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self._header(WORLD_FRAME).stamp
+        self.diagnostics_pub.publish(array)
 
     def _on_trajectory(self, message: JointTrajectory) -> None:
         if self.hand is None:
@@ -193,6 +212,11 @@ class SimBridgeNode(Node):
         values = [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
         if not np.isfinite(values).all() or abs(np.linalg.norm(values[3:]) - 1.0) > 1e-3:
             self._report('palm_values', 'palm/target refused: NaN or non-unit quaternion')
+            return
+        if any(not low <= v <= high for v, (low, high) in zip(values[:3], PALM_WORKSPACE_M,
+                                                             strict=True)):
+            self._report('palm_workspace', f'palm/target refused: ({p.x:.3f}, {p.y:.3f}, '
+                         f'{p.z:.3f}) m is outside the workspace {PALM_WORKSPACE_M} m')
             return
         self.hand.set_palm_target(values[:3], values[3:])
 
@@ -229,6 +253,9 @@ class SimBridgeNode(Node):
         else:
             self.hand.step(world.TICK_S)
         self.clock_pub.publish(Clock(clock=_stamp(self.world.time_s)))
+        if self.world.time_s >= self.next_diagnostics_s:
+            self.next_diagnostics_s = self.world.time_s + DIAGNOSTICS_PERIOD_S
+            self._publish_diagnostics()
         self.object_pose_pub.publish(self._pose(self.body))
         if self.hand is not None:
             names, positions, velocities, efforts = self.hand.joint_states()

@@ -7,6 +7,7 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 pytest.importorskip('pybullet')
 from builtin_interfaces.msg import Duration  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
@@ -33,7 +34,7 @@ def graph(request):
     executor.add_node(node)
     executor.add_node(helper)
     received = {'image': [], 'info': [], 'camera_pose': [], 'object_pose': [], 'clock': [],
-                'joints': [], 'palm': [], 'left': [], 'right_info': []}
+                'joints': [], 'palm': [], 'left': [], 'right_info': [], 'diagnostics': []}
     for topic, kind, key, qos in [('camera/image_raw', Image, 'image', qos_profile_sensor_data),
                                   ('camera/camera_info', CameraInfo, 'info',
                                    qos_profile_sensor_data),
@@ -45,7 +46,8 @@ def graph(request):
                                   ('stereo/left/image_raw', Image, 'left',
                                    qos_profile_sensor_data),
                                   ('stereo/right/camera_info', CameraInfo, 'right_info',
-                                   qos_profile_sensor_data)]:
+                                   qos_profile_sensor_data),
+                                  ('/diagnostics', DiagnosticArray, 'diagnostics', 10)]:
         helper.create_subscription(kind, topic, received[key].append, qos)
 
     def spin_until(condition, timeout=30.0):
@@ -125,7 +127,7 @@ def test_hand_follows_trajectories_and_palm_targets_and_refuses_bad_ones(graph):
     assert spin_until(settled)
     state = dict(zip(received['joints'][-1].name, received['joints'][-1].position, strict=True))
     assert state['bh_j22_joint'] == pytest.approx(0.0, abs=0.01)  # not commanded: held
-    assert any(key.startswith('trajectory:') for key in node.reported)
+    assert any(key.startswith('trajectory:') for key in node.problems.counts)
 
 
 @pytest.mark.parametrize('graph', [[Parameter('stereo', value=True),
@@ -149,3 +151,62 @@ def test_stereo_bgr8_and_seeded_jitter(graph):
     assert spin_until(lambda: received['object_pose'])
     again = received['object_pose'][-1].pose.position
     assert (again.x, again.y) == pytest.approx((first.x, first.y), abs=1e-6)  # same seed
+
+
+def _trajectory(names, points):
+    """A JointTrajectory of (seconds, positions) points."""
+    return JointTrajectory(joint_names=names, points=[
+        JointTrajectoryPoint(positions=positions, time_from_start=Duration(
+            sec=int(t), nanosec=int(round((t - int(t)) * 1e9)))) for t, positions in points])
+
+
+def _palm(x, y, z, frame='world', w=0.0):
+    target = PoseStamped()
+    target.header.frame_id = frame
+    target.pose.position.x, target.pose.position.y, target.pose.position.z = x, y, z
+    target.pose.orientation.x, target.pose.orientation.w = (1.0, 0.0) if w == 0.0 else (0.0, w)
+    return target
+
+
+def test_hostile_commands_are_refused_whole_and_counted_and_good_ones_still_work(graph):
+    """Over DDS: each bad trajectory or palm target is refused whole (the hand does not
+    move), counted under its own key in /diagnostics, and a good command afterwards works."""
+    node, helper, received, spin_until = graph
+    trajectory_pub = helper.create_publisher(JointTrajectory, 'hand/joint_trajectory', 10)
+    palm_pub = helper.create_publisher(PoseStamped, 'palm/target', 10)
+    assert spin_until(lambda: trajectory_pub.get_subscription_count() > 0
+                      and palm_pub.get_subscription_count() > 0 and received['palm'])
+    start = received['palm'][-1].pose.position
+    nan = float('nan')
+    hostile = [
+        (trajectory_pub, _trajectory(['no_such_joint'], [(1.0, [0.1])]), 'trajectory:unknown'),
+        (trajectory_pub, _trajectory(['bh_j12_joint'], [(1.0, [0.2]), (0.5, [0.3])]),
+         'trajectory:time_from_start'),
+        (trajectory_pub, _trajectory(['bh_j12_joint', 'bh_j22_joint'], [(1.0, [0.2, nan])]),
+         'trajectory:trajectory'),
+        (trajectory_pub, _trajectory(['bh_j12_joint'], [(1.0, [9.0])]),
+         'trajectory:bh_j12_joint'),
+        (palm_pub, _palm(5.0, 0.0, 0.3), 'palm_workspace'),
+        (palm_pub, _palm(0.0, 0.3, -0.5), 'palm_workspace'),
+        (palm_pub, _palm(nan, 0.3, 0.3), 'palm_values'),
+        (palm_pub, _palm(0.0, 0.3, 0.3, frame='camera_optical_frame'), 'palm_frame'),
+    ]
+    for publisher, message, key in hostile:
+        before = node.problems.counts.get(key, 0)
+        publisher.publish(message)
+        assert spin_until(lambda key=key, before=before: node.problems.counts.get(key, 0)
+                          > before, 10.0), (key, node.problems.counts)
+    spin_until(lambda: False, 0.5)
+    state = dict(zip(received['joints'][-1].name, received['joints'][-1].position, strict=True))
+    assert abs(state['bh_j12_joint']) < 0.01 and abs(state['bh_j22_joint']) < 0.01
+    palm = received['palm'][-1].pose.position
+    assert abs(palm.x - start.x) < 0.002 and abs(palm.z - start.z) < 0.002
+    assert spin_until(lambda: any(
+        {f'problem.{key}' for _, _, key in hostile} <= {v.key for v in array.status[0].values}
+        for array in received['diagnostics']), 5.0)
+    trajectory_pub.publish(_trajectory(['bh_j12_joint'], [(0.5, [0.6])]))
+    palm_pub.publish(_palm(0.05, 0.35, 0.25))
+    assert spin_until(lambda: abs(dict(zip(received['joints'][-1].name,
+                                           received['joints'][-1].position,
+                                           strict=True))['bh_j12_joint'] - 0.6) < 0.01
+                      and abs(received['palm'][-1].pose.position.z - 0.25) < 0.002)
