@@ -89,6 +89,8 @@ def triangle_of_silhouette(points: np.ndarray, min_fill: float = 0.9,
     it (a 16 mm by 81 mm wedge at 1 mm per pixel filled 89 % without it, its pixels' hull
     being blunt at the top)."""
     points = np.asarray(points, float).reshape(-1, 2)
+    if len(points) < 3 or not np.isfinite(points).all():
+        raise ValueError('the silhouette needs three or more finite points')
     points = points - [0.0, points[:, 1].min()]
     left, right, top = standing_enclosing_triangle(points)
     area = 0.5 * (right[0] - left[0]) * top[1]

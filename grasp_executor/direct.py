@@ -148,7 +148,7 @@ def _best_reachable(model, mu, grasps, k, camera_position, camera_rotation, obje
         try:
             points, normals, segments = _grasp_on_plane(grasp, k, camera_position,
                                                         camera_rotation, object_height_m)
-        except (ValueError, KeyError, TypeError):
+        except (ValueError, KeyError, TypeError, AttributeError):
             continue
         rings = outlines.get(grasp.get('object_id'), [])
         found = find_configuration(model, points, normals, mu, segments=segments,
@@ -173,11 +173,11 @@ def objects_on_plane(document: dict, k, position, rotation, height
     outlines = {}
     for obj in document.get('objects', []):
         try:
-            outlines[obj['id']] = [
-                pixels_to_plane(np.asarray(c['points_px'], float), k, position, rotation,
-                                height)[:, :2] for c in obj.get('contours', [])]
-        except (ValueError, KeyError, TypeError):
+            rings = [pixels_to_plane(_finite(c['points_px']), k, position, rotation,
+                                     height)[:, :2] for c in obj.get('contours', [])]
+        except (ValueError, KeyError, TypeError, AttributeError):
             continue
+        outlines[obj['id']] = rings
     return outlines
 
 
@@ -188,11 +188,19 @@ def centroids_on_plane(document: dict, k, position, rotation, height
     centroids = {}
     for obj in document.get('objects', []):
         try:
-            centroids[obj['id']] = pixels_to_plane(np.asarray(obj['centroid_px'], float), k,
-                                                   position, rotation, height)[0, :2]
-        except (ValueError, KeyError, TypeError):
+            centroids[obj['id']] = pixels_to_plane(_finite(obj['centroid_px']), k, position,
+                                                   rotation, height)[0, :2]
+        except (ValueError, KeyError, TypeError, AttributeError):
             continue
     return centroids
+
+
+def _finite(values) -> np.ndarray:
+    """``values`` as a float array; raises ValueError when any is NaN or infinite."""
+    array = np.asarray(values, float)
+    if not np.isfinite(array).all():
+        raise ValueError('non-finite values')
+    return array
 
 
 def weight_shares(contacts: np.ndarray, centroid: np.ndarray) -> np.ndarray:
@@ -244,12 +252,9 @@ def _grasp_on_plane(grasp: dict, k, position, rotation, height):
     """Contact points (3, 2), force directions (3, 2) and usable segments (3, 2, 2) of a
     candidates-document grasp on the plane ``height`` (world x, y)."""
     contacts = grasp['contacts']
-    pixels = np.array([c['point_px'] for c in contacts], float).reshape(3, 2)
-    image_directions = np.array([c['direction'] for c in contacts], float).reshape(3, 2)
-    ends = np.array([c['region_px'] for c in contacts], float).reshape(3, 2, 2)
-    if not (np.isfinite(pixels).all() and np.isfinite(image_directions).all()
-            and np.isfinite(ends).all()):
-        raise ValueError('non-finite contact values')
+    pixels = _finite([c['point_px'] for c in contacts]).reshape(3, 2)
+    image_directions = _finite([c['direction'] for c in contacts]).reshape(3, 2)
+    ends = _finite([c['region_px'] for c in contacts]).reshape(3, 2, 2)
     points = pixels_to_plane(pixels, k, position, rotation, height)[:, :2]
     normals = directions_to_plane(pixels, image_directions, k, position, rotation, height)
     ends = pixels_to_plane(ends.reshape(6, 2), k, position, rotation, height)[:, :2]

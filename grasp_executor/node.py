@@ -231,6 +231,12 @@ class PlannerNode(Node):
         if not isinstance(document, dict) or document.get('schema') != SCHEMA:
             self._report('schema', f'grasp_candidates ignored: schema is not {SCHEMA!r}')
             return
+        if not all(isinstance(document.get(key, []), list)
+                   and all(isinstance(entry, dict) for entry in document.get(key, []))
+                   for key in ('grasps', 'objects')):
+            self._report('structure', 'grasp_candidates ignored: "grasps" and "objects" must '
+                         'be lists of objects')
+            return
         self.document = document
         stamp = document.get('stamp')
         try:  # the image's time when stamped, else the robot's time of arrival

@@ -186,6 +186,8 @@ def test_triangle_of_an_observed_silhouette():
     np.testing.assert_allclose([triangle.left[0], triangle.right[0]], [0.16, 0.25], atol=2e-3)
     assert triangle.left[1] == triangle.right[1] == 0.0  # standing on the table
     np.testing.assert_allclose(triangle.g, corners.mean(axis=0) + [0.2, 0.0], atol=1e-3)
+    with pytest.raises(ValueError, match='finite'):
+        capture.triangle_of_silhouette(np.array([[0.0, 0.0], [np.nan, 0.0], [0.0, 0.05]]))
     square = np.array([[0.0, 0.0], [0.05, 0.0], [0.05, 0.05], [0.0, 0.05]])
     with pytest.raises(ValueError, match='not a pyramidal'):
         capture.triangle_of_silhouette(square)

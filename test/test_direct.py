@@ -97,6 +97,22 @@ def test_later_ranks_are_planned_only_when_no_earlier_batch_is_reachable():
     assert plan.rank == direct.PLAN_BATCH - 1  # the first batch has one: later ones wait
 
 
+def test_non_finite_values_leave_out_their_grasp_or_object_and_nothing_else():
+    camera, top = world.overhead_camera(), 0.02
+    _, _, grasp = _known_grasp(camera, top)
+    nan = float('nan')
+    broken = {**grasp, 'contacts': [{**grasp['contacts'][0], 'point_px': [nan, 1.0]},
+                                    *grasp['contacts'][1:]]}
+    document = {'objects': [{'id': 0, 'centroid_px': [nan, nan], 'contours': [
+        {'kind': 'outer', 'points_px': [[nan, 0.0], [1.0, 1.0], [2.0, 0.0]]}]}],
+        'grasps': [broken, {**grasp, 'rank': 1}]}
+    plan = direct.plan_direct(document, camera.k, np.array(camera.position),
+                              camera.optical_rotation(), MODEL, 0.4, top)
+    assert plan is not None and plan.rank == 1
+    assert direct.plan_direct({'grasps': [broken]}, camera.k, np.array(camera.position),
+                              camera.optical_rotation(), MODEL, 0.4, top) is None
+
+
 def test_a_plan_from_a_document_built_on_a_known_configuration():
     camera = world.overhead_camera()
     top = 0.02

@@ -144,11 +144,13 @@ def test_without_candidates_execute_refuses_and_bad_documents_are_ignored():
         deadline = time.monotonic() + 20.0
         while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
             time.sleep(0.01)
-        for text in ('not json', '{"schema": "grasp_vision/candidates/0", "grasps": []}'):
+        for text in ('not json', '{"schema": "grasp_vision/candidates/0", "grasps": []}',
+                     '{"schema": "grasp_vision/candidates/1", "grasps": "all", "objects": [1]}'):
+            count = len(planner.reported)  # one at a time: the planner keeps the last two
             publisher.publish(String(data=text))
-        while len(planner.reported) < 2 and time.monotonic() < deadline:
-            time.sleep(0.01)
-        assert planner.reported == {'json', 'schema'} and planner.document is None
+            while len(planner.reported) == count and time.monotonic() < deadline:
+                time.sleep(0.01)
+        assert planner.reported == {'json', 'schema', 'structure'} and planner.document is None
         future = client.call_async(Trigger.Request())
         while not future.done() and time.monotonic() < deadline:
             time.sleep(0.01)
