@@ -62,6 +62,21 @@ def float_range(description: str, low: float, high: float) -> ParameterDescripto
         FloatingPointRange(from_value=low, to_value=high, step=0.0)])
 
 
+def problem_status(name: str, hardware_id: str, problems: ProblemLog, values: dict
+                   ) -> DiagnosticStatus:
+    """A node's status: WARN with its last problem (OK without one), ``values``, the last
+    error and every problem's count (``problem.<key>``) as key-values."""
+    status = DiagnosticStatus(name=name, hardware_id=hardware_id)
+    if problems.last:
+        status.level, status.message = DiagnosticStatus.WARN, problems.last
+    else:
+        status.level, status.message = DiagnosticStatus.OK, 'ok'
+    values = {**values, 'last_error': problems.last or 'none',
+              **{f'problem.{key}': count for key, count in problems.counts.items()}}
+    status.values = [KeyValue(key=key, value=str(value)) for key, value in values.items()]
+    return status
+
+
 class DetectorNode(Node):
     """Thin ROS wrapper around :func:`grasp_vision.detector.detect`."""
 
@@ -176,19 +191,12 @@ class DetectorNode(Node):
         elapsed = time.monotonic() - self._window_start
         self.rate_hz = self._window_frames / elapsed if elapsed > 0 else 0.0
         self._window_start, self._window_frames = time.monotonic(), 0
-        status = DiagnosticStatus(name=f'{self.get_name()}: grasp detection',
-                                  hardware_id=self.camera_frame or 'camera')
-        if self.problems.last:
-            status.level, status.message = DiagnosticStatus.WARN, self.problems.last
-        else:
-            status.level, status.message = DiagnosticStatus.OK, 'ok'
-        values = {'frames_processed': self.frames, 'rate_hz': round(self.rate_hz, 2),
-                  'last_processing_ms': round(self.last_processing_ms, 2),
-                  'last_latency_ms': round(self.last_latency_ms, 2),
-                  'camera_info': 'valid' if self.camera else 'missing',
-                  'last_error': self.problems.last or 'none'}
-        values.update({f'problem.{key}': count for key, count in self.problems.counts.items()})
-        status.values = [KeyValue(key=key, value=str(value)) for key, value in values.items()]
+        status = problem_status(
+            f'{self.get_name()}: grasp detection', self.camera_frame or 'camera', self.problems,
+            {'frames_processed': self.frames, 'rate_hz': round(self.rate_hz, 2),
+             'last_processing_ms': round(self.last_processing_ms, 2),
+             'last_latency_ms': round(self.last_latency_ms, 2),
+             'camera_info': 'valid' if self.camera else 'missing'})
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self.diagnostics_pub.publish(array)

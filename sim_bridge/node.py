@@ -22,7 +22,7 @@ import threading
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.srv import SetParameters
@@ -38,7 +38,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from grasp_vision.conversions import rgb_to_image
 from grasp_vision.detector import document_stamp
-from grasp_vision.node import float_range, run_node
+from grasp_vision.node import float_range, problem_status, run_node
 from grasp_vision.problems import ProblemLog
 from sim_bridge import bodies, finger_units, hand_sim, hands, library, trajectories, world
 from sim_bridge.trials import status_values
@@ -170,15 +170,8 @@ class SimBridgeNode(Node):
         self.problems.report(key, message)
 
     def _publish_diagnostics(self) -> None:
-        status = DiagnosticStatus(name=f'{self.get_name()}: simulation', hardware_id='pybullet')
-        if self.problems.last:
-            status.level, status.message = DiagnosticStatus.WARN, self.problems.last
-        else:
-            status.level, status.message = DiagnosticStatus.OK, 'ok'
-        values = {'sim_time_s': round(self.world.time_s, 3),
-                  'last_error': self.problems.last or 'none'}
-        values.update({f'problem.{key}': count for key, count in self.problems.counts.items()})
-        status.values = [KeyValue(key=key, value=str(value)) for key, value in values.items()]
+        status = problem_status(f'{self.get_name()}: simulation', 'pybullet', self.problems,
+                                {'sim_time_s': round(self.world.time_s, 3)})
         array = DiagnosticArray(status=[status])
         array.header.stamp = self._header(WORLD_FRAME).stamp
         self.diagnostics_pub.publish(array)

@@ -137,7 +137,8 @@ def barrett_tips(model: hands.BarrettModel, position, quaternion, joints: dict[s
     level = tip_offsets(model, [joints.get(name, 0.0) for name in model.proximal_joints],
                         joints.get(model.spread_joints[0], 0.0), 0.0)
     # the tips of a palm facing down at yaw 0, turned into the palm's orientation
-    turn = Rotation.from_quat(quaternion) * Rotation.from_euler('x', math.pi).inv()
+    level_palm = Rotation.from_quat(hands.palm_quaternion((0.0, 0.0, 0.0, 0.0)))
+    turn = Rotation.from_quat(quaternion) * level_palm.inv()
     return np.asarray(position, float) + turn.apply(level)
 
 
