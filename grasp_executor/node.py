@@ -28,7 +28,7 @@ import time
 
 import numpy as np
 from builtin_interfaces.msg import Duration
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import ReentrantCallbackGroup
@@ -43,7 +43,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from grasp_executor import baselines, capture, direct, executor, geometry, standing
 from grasp_executor.capture import Phase
 from grasp_vision.detector import document_stamp
-from grasp_vision.node import float_range, run_node
+from grasp_vision.node import float_range, problem_status, run_node
+from grasp_vision.problems import ProblemLog
 from sim_bridge import finger_units, hands
 
 WORLD_FRAME = 'world'
@@ -145,7 +146,8 @@ class PlannerNode(Node):
         self.joint_state = JointState()
         self.palm = None  # (x, y, z, yaw) from palm/pose
         self.busy = threading.Lock()
-        self.reported: set[str] = set()
+        self.problems = ProblemLog(self.get_logger())
+        self.captures = {'run': 0, 'succeeded': 0, 'last': 'none'}
         sensing = ReentrantCallbackGroup()
         self.create_subscription(String, 'grasp_candidates', self._on_candidates, 2,
                                  callback_group=sensing)
@@ -162,6 +164,8 @@ class PlannerNode(Node):
                                  callback_group=sensing)
         self.create_service(Trigger, '~/execute', self._on_execute,
                             callback_group=ReentrantCallbackGroup())
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_timer(1.0, self._publish_diagnostics, callback_group=sensing)
 
     def _declare_parameters(self) -> None:
         self.declare_parameter('friction_coefficient', 0.4, float_range(
@@ -217,26 +221,36 @@ class PlannerNode(Node):
 
     # --- subscriptions -------------------------------------------------------------------
 
-    def _report(self, key: str, message: str) -> None:
-        if key not in self.reported:
-            self.reported.add(key)
-            self.get_logger().warning(f'{message} (further ones not logged)')
+    def _publish_diagnostics(self) -> None:
+        status = problem_status(
+            f'{self.get_name()}: capture planning', 'grasp_executor', self.problems,
+            {'capturing': self.busy.locked(), 'captures_run': self.captures['run'],
+             'captures_succeeded': self.captures['succeeded'],
+             'last_capture': self.captures['last'],
+             'candidates': 'received' if self.document is not None else 'none'})
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self.diagnostics_pub.publish(array)
 
     def _on_candidates(self, message: String) -> None:
         try:
             document = json.loads(message.data)
         except json.JSONDecodeError as error:
-            self._report('json', f'grasp_candidates ignored: not JSON ({error})')
+            self.problems.report('json', f'grasp_candidates ignored: not JSON ({error})')
             return
         if not isinstance(document, dict) or document.get('schema') != SCHEMA:
-            self._report('schema', f'grasp_candidates ignored: schema is not {SCHEMA!r}')
+            self.problems.report('schema',
+                                 f'grasp_candidates ignored: schema is not {SCHEMA!r}')
             return
         if not all(isinstance(document.get(key, []), list)
                    and all(isinstance(entry, dict) for entry in document.get(key, []))
                    for key in ('grasps', 'objects')):
-            self._report('structure', 'grasp_candidates ignored: "grasps" and "objects" must '
-                         'be lists of objects')
+            self.problems.report('structure', 'grasp_candidates ignored: "grasps" and '
+                                 '"objects" must be lists of objects')
             return
+        if _has_non_finite(document):
+            self.problems.report('non_finite', 'grasp_candidates hold NaN or infinite numbers: '
+                                 'the grasps and objects with them are left out')
         self.document = document
         stamp = document.get('stamp')
         try:  # the image's time when stamped, else the robot's time of arrival
@@ -247,14 +261,16 @@ class PlannerNode(Node):
     def _on_camera_info(self, message: CameraInfo) -> None:
         k = np.array(message.k, float).reshape(3, 3)
         if not np.isfinite(k).all() or k[0, 0] <= 0 or k[1, 1] <= 0:
-            self._report('camera_info', 'camera_info ignored: K has NaN or fx, fy <= 0')
+            self.problems.report('camera_info',
+                                 'camera_info ignored: K has NaN or fx, fy <= 0')
             return
         self.camera_k = k
 
     def _on_camera_pose(self, message: PoseStamped) -> None:
         pose = _unit_pose(_pose_values(message))
         if message.header.frame_id not in ('', WORLD_FRAME) or pose is None:
-            self._report('camera_pose', 'camera_pose ignored: not a unit pose in world')
+            self.problems.report('camera_pose',
+                                 'camera_pose ignored: not a unit pose in world')
             return
         self.camera_pose = pose
 
@@ -302,6 +318,9 @@ class PlannerNode(Node):
             self._status(DiagnosticStatus.ERROR, 'none', 'internal', repr(error))
             response.success, response.message = False, f'internal error: {error!r}'
         finally:
+            self.captures['run'] += 1
+            self.captures['succeeded'] += int(response.success)
+            self.captures['last'] = response.message
             self.busy.release()
         return response
 
@@ -468,6 +487,17 @@ def _unit_pose(values: list[float]) -> tuple[np.ndarray, np.ndarray] | None:
     if not np.isfinite(values).all() or abs(np.linalg.norm(values[3:]) - 1.0) > 1e-3:
         return None
     return np.array(values[:3]), Rotation.from_quat(values[3:]).as_matrix()
+
+
+def _has_non_finite(value) -> bool:
+    """Whether a parsed JSON value holds a NaN or infinite number anywhere."""
+    if isinstance(value, float):
+        return not math.isfinite(value)
+    if isinstance(value, dict):
+        return any(_has_non_finite(entry) for entry in value.values())
+    if isinstance(value, list):
+        return any(_has_non_finite(entry) for entry in value)
+    return False
 
 
 def _text(value) -> str:

@@ -185,10 +185,11 @@ class SimBridgeNode(Node):
         times = [point.time_from_start.sec + point.time_from_start.nanosec * 1e-9
                  for point in message.points]
         efforts = [list(point.effort) for point in message.points]
-        reason = trajectories.validate(list(message.joint_names), positions, times, allowed,
-                                       efforts)
-        if reason:
-            self._report(f'trajectory:{reason.split(" ")[0]}', f'trajectory refused: {reason}')
+        refusal = trajectories.validate(list(message.joint_names), positions, times, allowed,
+                                        efforts)
+        if refusal:
+            key, reason = refusal
+            self._report(f'trajectory:{key}', f'trajectory refused: {reason}')
             return
         self.hand.start_trajectory(list(message.joint_names), positions, times,
                                    efforts if any(efforts) else None)

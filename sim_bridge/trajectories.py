@@ -40,36 +40,39 @@ class Trajectory:
 
 def validate(names: list[str], positions: list[list[float]], times: list[float],
              allowed: dict[str, tuple[float, float]],
-             efforts: list[list[float]] | None = None) -> str | None:
-    """Why a trajectory cannot be executed (None when it can).
+             efforts: list[list[float]] | None = None) -> tuple[str, str] | None:
+    """Why a trajectory cannot be executed, as (problem key, reason); None when it can.
 
     ``allowed`` maps each commandable joint to its (lower, upper) limits in rad; ``efforts``
-    are per point either empty or one positive limit per joint.
+    are per point either empty or one positive limit per joint. Keys: ``no_joints``,
+    ``unknown_joint``, ``duplicate_joint``, ``no_points``, ``shape``, ``non_finite``,
+    ``times``, ``limits``, ``efforts``.
     """
     if not names:
-        return 'trajectory names no joints'
+        return 'no_joints', 'trajectory names no joints'
     unknown = sorted(set(names) - set(allowed))
     if unknown:
-        return f'unknown or not commandable joints {unknown} (commandable: {sorted(allowed)})'
+        return 'unknown_joint', (f'unknown or not commandable joints {unknown} '
+                                 f'(commandable: {sorted(allowed)})')
     if len(set(names)) != len(names):
-        return 'trajectory names a joint twice'
+        return 'duplicate_joint', 'trajectory names a joint twice'
     if not positions:
-        return 'trajectory has no points'
+        return 'no_points', 'trajectory has no points'
     array = np.asarray(positions, dtype=float)
     if array.shape != (len(times), len(names)):
-        return f'every point needs {len(names)} positions'
+        return 'shape', f'every point needs {len(names)} positions'
     if not np.isfinite(array).all() or not np.isfinite(times).all():
-        return 'trajectory has NaN or infinite values'
+        return 'non_finite', 'trajectory has NaN or infinite values'
     if len(times) and (times[0] < 0 or np.any(np.diff(times) <= 0)):
-        return 'time_from_start must be non-negative and strictly increasing'
+        return 'times', 'time_from_start must be non-negative and strictly increasing'
     for index, name in enumerate(names):
         low, high = allowed[name]
         if array[:, index].min() < low - 1e-6 or array[:, index].max() > high + 1e-6:
-            return f'{name} target outside its limits [{low:.3f}, {high:.3f}] rad'
+            return 'limits', f'{name} target outside its limits [{low:.3f}, {high:.3f}] rad'
     if efforts and any(efforts):
         if any(len(point) != len(names) for point in efforts):
-            return f'every point needs no efforts or {len(names)} of them'
+            return 'efforts', f'every point needs no efforts or {len(names)} of them'
         effort_array = np.asarray(efforts, dtype=float)
         if not np.isfinite(effort_array).all() or (effort_array <= 0).any():
-            return 'trajectory efforts must be positive and finite'
+            return 'efforts', 'trajectory efforts must be positive and finite'
     return None

@@ -7,7 +7,7 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 pytest.importorskip('pybullet')
-from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
@@ -134,6 +134,8 @@ def test_without_candidates_execute_refuses_and_bad_documents_are_ignored():
     planner = PlannerNode(context=context)
     helper = rclpy.create_node('planner_refusal_helper', context=context)
     publisher = helper.create_publisher(String, 'grasp_candidates', 10)
+    diagnostics = []
+    helper.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, 10)
     client = helper.create_client(Trigger, 'planner/execute')
     executor = MultiThreadedExecutor(num_threads=3, context=context)
     executor.add_node(planner)
@@ -145,17 +147,36 @@ def test_without_candidates_execute_refuses_and_bad_documents_are_ignored():
         while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
             time.sleep(0.01)
         for text in ('not json', '{"schema": "grasp_vision/candidates/0", "grasps": []}',
-                     '{"schema": "grasp_vision/candidates/1", "grasps": "all", "objects": [1]}'):
-            count = len(planner.reported)  # one at a time: the planner keeps the last two
+                     '{"schema": "grasp_vision/candidates/1", "grasps": "all", "objects": [1]}',
+                     '{"schema": "grasp_vision/candidates/1", "grasps": [], "objects": '
+                     '[{"id": 0, "centroid_px": [NaN, 1.0]}]}'):
+            count = len(planner.problems.counts)  # one at a time: the planner keeps two
             publisher.publish(String(data=text))
-            while len(planner.reported) == count and time.monotonic() < deadline:
+            while len(planner.problems.counts) == count and time.monotonic() < deadline:
                 time.sleep(0.01)
-        assert planner.reported == {'json', 'schema', 'structure'} and planner.document is None
+        assert set(planner.problems.counts) == {'json', 'schema', 'structure', 'non_finite'}
+        assert planner.document['objects'][0]['id'] == 0  # kept: only its object is left out
+        planner.document = None
         future = client.call_async(Trigger.Request())
         while not future.done() and time.monotonic() < deadline:
             time.sleep(0.01)
         response = future.result()
         assert not response.success and 'no grasp candidates' in response.message
+
+        def planner_values():
+            for array in diagnostics:
+                for status in array.status:
+                    values = {v.key: v.value for v in status.values}
+                    if status.name.startswith('planner') and values['captures_run'] == '1':
+                        return status, values
+            return None, None
+
+        while planner_values()[0] is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        status, values = planner_values()
+        assert status.level == DiagnosticStatus.WARN
+        assert values['problem.json'] == '1' and values['problem.non_finite'] == '1'
+        assert 'no grasp candidates' in values['last_capture']
     finally:
         executor.shutdown()
         spinner.join(timeout=10.0)

@@ -179,13 +179,14 @@ def test_hostile_commands_are_refused_whole_and_counted_and_good_ones_still_work
     start = received['palm'][-1].pose.position
     nan = float('nan')
     hostile = [
-        (trajectory_pub, _trajectory(['no_such_joint'], [(1.0, [0.1])]), 'trajectory:unknown'),
+        (trajectory_pub, _trajectory(['no_such_joint'], [(1.0, [0.1])]),
+         'trajectory:unknown_joint'),
         (trajectory_pub, _trajectory(['bh_j12_joint'], [(1.0, [0.2]), (0.5, [0.3])]),
-         'trajectory:time_from_start'),
+         'trajectory:times'),
         (trajectory_pub, _trajectory(['bh_j12_joint', 'bh_j22_joint'], [(1.0, [0.2, nan])]),
-         'trajectory:trajectory'),
+         'trajectory:non_finite'),
         (trajectory_pub, _trajectory(['bh_j12_joint'], [(1.0, [9.0])]),
-         'trajectory:bh_j12_joint'),
+         'trajectory:limits'),
         (palm_pub, _palm(5.0, 0.0, 0.3), 'palm_workspace'),
         (palm_pub, _palm(0.0, 0.3, -0.5), 'palm_workspace'),
         (palm_pub, _palm(nan, 0.3, 0.3), 'palm_values'),

@@ -17,18 +17,19 @@ def test_interpolation_starts_from_the_current_positions_and_holds_the_last():
     assert trajectory.at(99.0) == pytest.approx({'a': 2.0, 'b': -0.5})
 
 
-@pytest.mark.parametrize('names, positions, times, message', [
-    (['a', 'c'], [[0.0, 0.0]], [1.0], 'unknown'),
-    ([], [], [], 'no joints'),
-    (['a', 'a'], [[0.0, 0.0]], [1.0], 'twice'),
-    (['a'], [], [], 'no points'),
-    (['a'], [[0.1], [0.2]], [1.0, 1.0], 'increasing'),
-    (['a'], [[0.1], [0.2]], [2.0, 1.0], 'increasing'),
-    (['a'], [[float('nan')]], [1.0], 'NaN'),
-    (['a'], [[2.5]], [1.0], 'limits'),
-    (['a', 'b'], [[0.5]], [1.0], 'positions')])
-def test_bad_trajectories_are_refused_with_a_reason(names, positions, times, message):
-    assert message in validate(names, positions, times, LIMITS)
+@pytest.mark.parametrize('names, positions, times, key, message', [
+    (['a', 'c'], [[0.0, 0.0]], [1.0], 'unknown_joint', 'unknown'),
+    ([], [], [], 'no_joints', 'no joints'),
+    (['a', 'a'], [[0.0, 0.0]], [1.0], 'duplicate_joint', 'twice'),
+    (['a'], [], [], 'no_points', 'no points'),
+    (['a'], [[0.1], [0.2]], [1.0, 1.0], 'times', 'increasing'),
+    (['a'], [[0.1], [0.2]], [2.0, 1.0], 'times', 'increasing'),
+    (['a'], [[float('nan')]], [1.0], 'non_finite', 'NaN'),
+    (['a'], [[2.5]], [1.0], 'limits', 'limits'),
+    (['a', 'b'], [[0.5]], [1.0], 'shape', 'positions')])
+def test_bad_trajectories_are_refused_with_a_reason(names, positions, times, key, message):
+    refused_key, reason = validate(names, positions, times, LIMITS)
+    assert refused_key == key and message in reason
 
 
 def test_a_good_trajectory_passes():
