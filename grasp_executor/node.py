@@ -43,7 +43,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from grasp_executor import baselines, capture, direct, executor, geometry, standing
 from grasp_executor.capture import Phase
 from grasp_vision.detector import document_stamp
-from grasp_vision.node import float_range, problem_status, run_node
+from grasp_vision.node import CheckedParameters, choice_check, problem_status, run_node
 from grasp_vision.problems import ProblemLog
 from sim_bridge import finger_units, hands
 
@@ -142,7 +142,7 @@ class PlannerNode(Node):
         self.document = None
         self.document_stamp = -math.inf
         self.camera_k = None
-        self.camera_pose = self._pose_parameter()
+        self.camera_pose = None  # from the camera_pose topic
         self.joint_state = JointState()
         self.palm = None  # (x, y, z, yaw) from palm/pose
         self.busy = threading.Lock()
@@ -168,56 +168,57 @@ class PlannerNode(Node):
         self.create_timer(1.0, self._publish_diagnostics, callback_group=sensing)
 
     def _declare_parameters(self) -> None:
-        self.declare_parameter('friction_coefficient', 0.4, float_range(
-            'Assumed finger-object friction coefficient: the friction cones of the Barrett '
-            'closing directions, and direct pinch (psi <= 2 atan mu) vs capture.', 0.01, 2.0))
-        self.declare_parameter('squeeze_rad', 0.35, float_range(
-            'Barrett: how far each finger is driven past the angle where it stopped on the '
-            'object (rad); with the joint effort limit this sets the grasp force.', 0.0, 0.5))
-        self.declare_parameter('object_mass_kg', 0.1, float_range(
-            "Assumed object mass (kg): sizes the finger units' push and squeeze forces.",
-            0.001, 5.0))
-        self.declare_parameter('approach_height_m', 0.3, float_range(
-            'Barrett: palm height above the table for the approach (m).', 0.1, 1.0))
-        self.declare_parameter('lift_height_m', 0.10, float_range(
-            'Barrett: how far the palm lifts the object (m).', 0.0, 0.5))
-        self.declare_parameter('object_top_height_m', 0.02, float_range(
-            "Height above the table of the plane in which a lying object's contours are seen "
-            '(its top face, m).', 0.0, 0.2))
-        self.declare_parameter('standing_depth_m', 0.04, float_range(
-            "Assumed depth of a standing object along the side camera's axis (m): the "
-            'fingertips work in its middle plane and retract behind it.', 0.005, 0.1))
-        self.declare_parameter('phase_timeout_s', 10.0, float_range(
-            'Wall time a phase may take beyond its planned duration before it fails (s).',
-            0.5, 600.0))
-        self.declare_parameter('joint_states_timeout_s', 3.0, float_range(
-            'Wall time without a new joint_states after which the robot counts as stopped and '
-            'the phase fails (s).', 0.2, 600.0))
-        self.declare_parameter('candidates_max_age_s', 1.0, float_range(
-            'Newest grasp candidates older than this (robot time, s) are stale.', 0.0, 60.0))
-        self.declare_parameter('barrett_config', '', ParameterDescriptor(
+        table = CheckedParameters(self)
+        table.number('friction_coefficient', 0.4,
+                     'Assumed finger-object friction coefficient: the friction cones of the '
+                     'Barrett closing directions, and direct pinch (psi <= 2 atan mu) vs '
+                     'capture.', 0.01, 2.0)
+        table.number('squeeze_rad', 0.35,
+                     'Barrett: how far each finger is driven past the angle where it stopped '
+                     'on the object (rad); with the joint effort limit this sets the grasp '
+                     'force.', 0.0, 0.5)
+        table.number('object_mass_kg', 0.1,
+                     "Assumed object mass (kg): sizes the finger units' push and squeeze "
+                     'forces.', 0.001, 5.0)
+        table.number('approach_height_m', 0.3,
+                     'Barrett: palm height above the table for the approach (m).', 0.1, 1.0)
+        table.number('lift_height_m', 0.10,
+                     'Barrett: how far the palm lifts the object (m).', 0.0, 0.5)
+        table.number('object_top_height_m', 0.02,
+                     "Height above the table of the plane in which a lying object's contours "
+                     'are seen (its top face, m).', 0.0, 0.2)
+        table.number('standing_depth_m', 0.04,
+                     "Assumed depth of a standing object along the side camera's axis (m): "
+                     'the fingertips work in its middle plane and retract behind it.',
+                     0.005, 0.1)
+        table.number('phase_timeout_s', 10.0,
+                     'Wall time a phase may take beyond its planned duration before it fails '
+                     '(s).', 0.5, 600.0)
+        table.number('joint_states_timeout_s', 3.0,
+                     'Wall time without a new joint_states after which the robot counts as '
+                     'stopped and the phase fails (s).', 0.2, 600.0)
+        table.number('candidates_max_age_s', 1.0,
+                     'Newest grasp candidates older than this (robot time, s) are stale.',
+                     0.0, 60.0)
+        table.declare('barrett_config', '', ParameterDescriptor(
             description='Barrett hand YAML (joint names, dimensions); empty: the package '
             'config/barrett_bh8_282.yaml.', read_only=True))
-        self.declare_parameter('finger_units_config', '', ParameterDescriptor(
+        table.declare('finger_units_config', '', ParameterDescriptor(
             description='Two-finger-unit hand YAML; empty: the package '
             'config/finger_units.yaml.', read_only=True))
-        self.declare_parameter('grasp_source', 'detector', ParameterDescriptor(
+        table.declare('grasp_source', 'detector', ParameterDescriptor(
             description='Lying objects: detector (the published triplets) or a benchmark '
             'baseline without them: centroid (three fingers at 120 degrees round the '
-            "silhouette's centroid) or antipodal (the outline's best antipodal pinch)."))
-        self.declare_parameter('camera_pose', [0.0], ParameterDescriptor(
+            "silhouette's centroid) or antipodal (the outline's best antipodal pinch)."),
+            choice_check('grasp_source', baselines.SOURCES))
+        table.declare('camera_pose', [0.0], ParameterDescriptor(
             description='Fallback camera pose [x, y, z, qx, qy, qz, qw] of the optical frame '
-            'in world, used until camera_pose arrives; [0.0]: none.'))
+            'in world, used until camera_pose arrives; [0.0]: none.'), _camera_pose_check)
 
     def _pose_parameter(self):
+        """The ``camera_pose`` parameter's (position, rotation), None for [0.0]."""
         values = list(self.get_parameter('camera_pose').value)
-        if len(values) != 7:
-            return None
-        pose = _unit_pose(values)
-        if pose is None:
-            raise ValueError('camera_pose must be [x, y, z, qx, qy, qz, qw] with a unit '
-                             'quaternion')
-        return pose
+        return _unit_pose(values) if len(values) == 7 else None
 
     # --- subscriptions -------------------------------------------------------------------
 
@@ -368,9 +369,10 @@ class PlannerNode(Node):
                                "the robot's time (its clock restarted)")
         if self.camera_k is None:
             raise CaptureError('no valid camera_info received yet')
-        if self.camera_pose is None:
+        pose = self.camera_pose if self.camera_pose is not None else self._pose_parameter()
+        if pose is None:
             raise CaptureError('no camera_pose received and no camera_pose parameter')
-        position, rotation = self.camera_pose
+        position, rotation = pose
         look_down = -rotation[2, 2]  # optical axis (z) against world up
         mu = self.get_parameter('friction_coefficient').value
         if look_down > math.cos(0.5):
@@ -391,8 +393,6 @@ class PlannerNode(Node):
         heights = (self.get_parameter('object_top_height_m').value,
                    self.get_parameter('approach_height_m').value,
                    self.get_parameter('lift_height_m').value)
-        if source not in baselines.SOURCES:
-            raise CaptureError(f'grasp_source must be one of {baselines.SOURCES}, got {source!r}')
         if source == 'detector':
             plan = direct.plan_direct(self.document, self.camera_k, position, rotation, model,
                                       mu, *heights)
@@ -474,6 +474,14 @@ class PlannerNode(Node):
                 robot.wait(2.0)
         except CaptureError as error:
             self.get_logger().error(f'retreat after the failure failed: {error}')
+
+
+def _camera_pose_check(values) -> str | None:
+    values = list(values)
+    if values == [0.0] or (len(values) == 7 and _unit_pose(values) is not None):
+        return None
+    return ('camera_pose must be [x, y, z, qx, qy, qz, qw] with finite values and a unit '
+            f'quaternion, or [0.0] for none; got {values}')
 
 
 def _pose_values(message: PoseStamped) -> list[float]:

@@ -24,7 +24,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
-from rclpy.exceptions import InvalidParameterValueException
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -56,10 +56,59 @@ def _descriptor(spec) -> ParameterDescriptor:
     return descriptor
 
 
-def float_range(description: str, low: float, high: float) -> ParameterDescriptor:
-    """A float parameter's descriptor with its description and [low, high] range."""
-    return ParameterDescriptor(description=description, floating_point_range=[
-        FloatingPointRange(from_value=low, to_value=high, step=0.0)])
+def number_check(name: str, low: float, high: float):
+    """A check that ``value`` is a number (not a bool) in [low, high]; NaN is outside."""
+    def check(value) -> str | None:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return f'{name} must be a number, got {type(value).__name__}'
+        if not low <= value <= high:
+            return f'{name}={value} is outside [{low}, {high}]'
+        return None
+    return check
+
+
+def choice_check(name: str, choices: tuple[str, ...]):
+    """A check that ``value`` is one of ``choices``."""
+    def check(value) -> str | None:
+        if value not in choices:
+            return f'{name} must be one of {", ".join(map(repr, choices))}, got {value!r}'
+        return None
+    return check
+
+
+class CheckedParameters:
+    """Declares a node's parameters with a check each, run on every set (at start, by
+    ``parameter_overrides`` or ``--params-file``, and later by ``ros2 param set``): a value a
+    check refuses is rejected with its reason, and the node keeps the old one. rclpy itself
+    refuses read-only parameters and values of another type than a statically typed
+    parameter's."""
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self.checks: dict[str, object] = {}
+        node.add_on_set_parameters_callback(self._on_set)
+
+    def number(self, name: str, default: float, description: str, low: float,
+               high: float) -> None:
+        """A float parameter in [low, high]; integers are taken too (``10`` for ``10.0``)."""
+        descriptor = ParameterDescriptor(
+            description=description, dynamic_typing=True, floating_point_range=[
+                FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)])
+        self.declare(name, float(default), descriptor, number_check(name, low, high))
+
+    def declare(self, name: str, default, descriptor: ParameterDescriptor,
+                check=None) -> None:
+        if check is not None:
+            self.checks[name] = check
+        self.node.declare_parameter(name, default, descriptor)
+
+    def _on_set(self, parameters) -> SetParametersResult:
+        for parameter in parameters:
+            check = self.checks.get(parameter.name)
+            reason = check(parameter.value) if check else None
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
 
 
 def problem_status(name: str, hardware_id: str, problems: ProblemLog, values: dict
@@ -220,10 +269,10 @@ def print_usage() -> None:
 def run_node(factory, argv: list[str], name: str, usage, refused=(), threads: int = 1) -> None:
     """The Jazzy ``main()`` shape shared by the package's nodes.
 
-    ``--help`` prints ``usage()`` without starting ROS; exceptions in ``refused`` raised while
-    building the node (bad parameters) end the process with their message and status 2.
-    ``threads`` > 1 spins a multi-threaded executor (for nodes whose service callbacks wait
-    on subscriptions).
+    ``--help`` prints ``usage()`` without starting ROS. A parameter refused while building
+    the node (rclpy's invalid value or type, or an exception in ``refused``) ends the process
+    with its message and status 2. ``threads`` > 1 spins a multi-threaded executor (for nodes
+    whose service callbacks wait on subscriptions).
     """
     if {'-h', '--help'} & set(rclpy.utilities.remove_ros_args(argv)[1:]):
         usage()
@@ -231,7 +280,11 @@ def run_node(factory, argv: list[str], name: str, usage, refused=(), threads: in
     rclpy.init(args=argv)
     node = None
     try:
-        node = factory()
+        try:
+            node = factory()
+        except (InvalidParameterValueException, InvalidParameterTypeException, *refused) as error:
+            print(f'{name}: {error}', file=sys.stderr)
+            sys.exit(2)
         if threads > 1:
             executor = MultiThreadedExecutor(num_threads=threads)
             executor.add_node(node)
@@ -240,9 +293,6 @@ def run_node(factory, argv: list[str], name: str, usage, refused=(), threads: in
             rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except refused as error:
-        print(f'{name}: {error}', file=sys.stderr)
-        sys.exit(2)
     finally:
         if node is not None:
             node.destroy_node()
@@ -250,8 +300,7 @@ def run_node(factory, argv: list[str], name: str, usage, refused=(), threads: in
 
 
 def main(args=None) -> None:
-    run_node(DetectorNode, sys.argv if args is None else args, 'detector', print_usage,
-             (InvalidParameterValueException,))
+    run_node(DetectorNode, sys.argv if args is None else args, 'detector', print_usage)
 
 
 if __name__ == '__main__':

@@ -17,6 +17,7 @@ simulated second).
 from __future__ import annotations
 
 import json
+import os
 import sys
 import threading
 
@@ -24,7 +25,7 @@ import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from rcl_interfaces.srv import SetParameters
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -38,7 +39,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from grasp_vision.conversions import rgb_to_image
 from grasp_vision.detector import document_stamp
-from grasp_vision.node import float_range, problem_status, run_node
+from grasp_vision.node import CheckedParameters, choice_check, problem_status, run_node
 from grasp_vision.problems import ProblemLog
 from sim_bridge import bodies, finger_units, hand_sim, hands, library, trajectories, world
 from sim_bridge.trials import status_values
@@ -54,6 +55,20 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
+def _object_check(value: str) -> str | None:
+    try:
+        library.resolve(value)
+    except (ValueError, OSError) as error:
+        return f'object: {error}'
+    return None
+
+
+def _hand_config_check(value: str) -> str | None:
+    if value and not os.path.isfile(value):
+        return f'hand_config: no such file {value!r}'
+    return None
+
+
 def _stamp(seconds: float) -> Time:
     whole, nanoseconds = divmod(int(round(seconds * 1e9)), 1_000_000_000)
     return Time(sec=whole, nanosec=nanoseconds)
@@ -64,36 +79,7 @@ class SimBridgeNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__('sim_bridge', **kwargs)
-        self.declare_parameter('object', 'box', ParameterDescriptor(
-            description='Built-in object name (' + ', '.join(library.BUILT_IN)
-            + ') or path of an object spec JSON file; applied by ~/reset.'))
-        self.declare_parameter('scene', 'overhead', ParameterDescriptor(
-            description='Camera set-up: overhead (looking down) or side (looking along +y).'))
-        self.declare_parameter('camera_rate_hz', 5.0, float_range(
-            'Camera frames per second of simulated time.', 0.5, 60.0))
-        self.declare_parameter('real_time_factor', 1.0, float_range(
-            'Simulated seconds per wall-clock second.', 0.1, 100.0))
-        self.declare_parameter('hand', '', ParameterDescriptor(
-            description='barrett, finger_units or none; empty: the scene default (barrett '
-            'overhead, finger_units side).'))
-        self.declare_parameter('hand_config', '', ParameterDescriptor(
-            description='Hand YAML; empty: the package config/ file for the hand.'))
-        self.declare_parameter('gui', False, ParameterDescriptor(
-            description='Open a PyBullet window (DIRECT, headless, when false).',
-            read_only=True))
-        self.declare_parameter('seed', 0, ParameterDescriptor(
-            description='Seed of the pose jitter applied at each reset (same seed, same run).'))
-        self.declare_parameter('pose_jitter_m', 0.0, float_range(
-            'Uniform jitter of the object position at reset, +- this much (m).', 0.0, 0.1))
-        self.declare_parameter('pose_jitter_rad', 0.0, float_range(
-            'Uniform jitter of the object yaw at reset, +- this much (rad).', 0.0, 3.2))
-        self.declare_parameter('image_encoding', 'rgb8', ParameterDescriptor(
-            description='Encoding of the published images: rgb8 or bgr8.'))
-        self.declare_parameter('stereo', False, ParameterDescriptor(
-            description='Also publish a stereo pair on stereo/left|right/image_raw and '
-            'camera_info.'))
-        self.declare_parameter('stereo_baseline_m', 0.06, float_range(
-            'Distance between the stereo cameras (m).', 0.01, 0.5))
+        self._declare_parameters()
         self.world = world.SimWorld(gui=self.get_parameter('gui').value)
         self.stereo_pubs = {}
         self.body = None
@@ -118,20 +104,59 @@ class SimBridgeNode(Node):
         ok, message = self.rebuild()
         if not ok:
             raise ValueError(message)
-        rate = self.get_parameter('real_time_factor').value
-        self.create_timer(world.TICK_S / rate, self._tick)
+        self.tick_timer = self.create_timer(self._tick_period_s(), self._tick)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+
+    def _declare_parameters(self) -> None:
+        table = CheckedParameters(self)
+        table.declare('object', 'box', ParameterDescriptor(
+            description='Built-in object name (' + ', '.join(library.BUILT_IN)
+            + ') or path of an object spec JSON file; applied by ~/reset.'), _object_check)
+        table.declare('scene', 'overhead', ParameterDescriptor(
+            description='Camera set-up: overhead (looking down) or side (looking along +y); '
+            'applied by ~/reset.'), choice_check('scene', tuple(SCENE_HANDS)))
+        table.number('camera_rate_hz', 5.0, 'Camera frames per second of simulated time.',
+                     0.5, 60.0)
+        table.number('real_time_factor', 1.0, 'Simulated seconds per wall-clock second.',
+                     0.1, 100.0)
+        table.declare('hand', '', ParameterDescriptor(
+            description='barrett, finger_units or none; empty: the scene default (barrett '
+            'overhead, finger_units side); applied by ~/reset.'),
+            choice_check('hand', ('', 'barrett', 'finger_units', 'none')))
+        table.declare('hand_config', '', ParameterDescriptor(
+            description='Hand YAML; empty: the package config/ file for the hand; applied by '
+            '~/reset.'), _hand_config_check)
+        table.declare('gui', False, ParameterDescriptor(
+            description='Open a PyBullet window (DIRECT, headless, when false).',
+            read_only=True))
+        table.declare('seed', 0, ParameterDescriptor(
+            description='Seed of the pose jitter applied at each reset (same seed, same run).',
+            integer_range=[IntegerRange(from_value=0, to_value=2**31 - 1, step=1)]))
+        table.number('pose_jitter_m', 0.0,
+                     'Uniform jitter of the object position at reset, +- this much (m).',
+                     0.0, 0.1)
+        table.number('pose_jitter_rad', 0.0,
+                     'Uniform jitter of the object yaw at reset, +- this much (rad).', 0.0, 3.2)
+        table.declare('image_encoding', 'rgb8', ParameterDescriptor(
+            description='Encoding of the published images: rgb8 or bgr8.'),
+            choice_check('image_encoding', ('rgb8', 'bgr8')))
+        table.declare('stereo', False, ParameterDescriptor(
+            description='Also publish a stereo pair on stereo/left|right/image_raw and '
+            'camera_info.'))
+        table.number('stereo_baseline_m', 0.06, 'Distance between the stereo cameras (m).',
+                     0.01, 0.5)
+
+    def _tick_period_s(self) -> float:
+        return world.TICK_S / self.get_parameter('real_time_factor').value
+
+    def _on_parameters_set(self, parameters) -> None:
+        if any(parameter.name == 'real_time_factor' for parameter in parameters):
+            self.tick_timer.timer_period_ns = int(self._tick_period_s() * 1e9)
 
     def rebuild(self) -> tuple[bool, str]:
         """Rebuild the scene from the parameters; on a bad parameter keep the old scene."""
         scene = self.get_parameter('scene').value
-        if scene not in SCENE_HANDS:
-            return False, f'scene must be overhead or side, got {scene!r}'
-        encoding = self.get_parameter('image_encoding').value
-        if encoding not in ('rgb8', 'bgr8'):
-            return False, f'image_encoding must be rgb8 or bgr8, got {encoding!r}'
         hand = self.get_parameter('hand').value or SCENE_HANDS[scene]
-        if hand not in ('barrett', 'finger_units', 'none'):
-            return False, f'hand must be barrett, finger_units or none, got {hand!r}'
         try:
             spec = library.resolve(self.get_parameter('object').value)
             model = None

@@ -84,10 +84,9 @@ def test_reset_applies_new_parameters_and_refuses_bad_ones(graph):
     node, helper, received, spin_until = graph
     client = helper.create_client(Trigger, '/sim_bridge/reset')
     assert spin_until(client.service_is_ready)
-    node.set_parameters([Parameter('object', value='/no/such/spec.json')])
-    future = client.call_async(Trigger.Request())
-    assert spin_until(future.done)
-    assert not future.result().success and 'spec.json' in future.result().message
+    refused = node.set_parameters([Parameter('object', value='/no/such/spec.json')])[0]
+    assert not refused.successful and 'spec.json' in refused.reason
+    assert node.get_parameter('object').value == 'ring'
     node.set_parameters([Parameter('object', value='prism'), Parameter('scene', value='side')])
     future = client.call_async(Trigger.Request())
     assert spin_until(future.done) and future.result().success

@@ -1,0 +1,214 @@
+"""Every parameter of the three nodes, set over the parameter services as ``ros2 param set``
+does: out-of-range and wrong-type values are rejected with a reason and change nothing; a
+valid value is taken and acts without a restart (SPEC 6)."""
+import json
+import math
+import threading
+import time
+
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+pytest.importorskip('pybullet')
+from rcl_interfaces.msg import ParameterType  # noqa: E402
+from rclpy.executors import MultiThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter, parameter_value_to_python  # noqa: E402
+from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+from grasp_executor.node import PlannerNode  # noqa: E402
+from grasp_vision.node import DetectorNode  # noqa: E402
+from sim_bridge import world  # noqa: E402
+from sim_bridge.node import SimBridgeNode  # noqa: E402
+
+ROS_OWN = {'use_sim_time', 'start_type_description_service'}
+# Hostile and valid values of the parameters whose type alone does not bound them.
+BAD_TEXT = {'grasp_source': 'nearest', 'scene': 'top', 'hand': 'robotiq',
+            'image_encoding': 'mono8', 'object': '/no/such/spec.json',
+            'hand_config': '/no/such/hand.yaml'}
+GOOD_TEXT = {'grasp_source': 'centroid', 'scene': 'side', 'hand': 'none',
+             'image_encoding': 'bgr8', 'object': 'ring', 'hand_config': ''}
+NAN = float('nan')
+
+
+def hostile_values(name, descriptor):
+    """Values ``name`` must refuse, from its descriptor and :data:`BAD_TEXT`."""
+    if descriptor.read_only:
+        return ['anything']
+    if descriptor.floating_point_range:
+        span = descriptor.floating_point_range[0]
+        width = span.to_value - span.from_value
+        return [span.from_value - width - 1.0, span.to_value + width + 1.0, NAN, -math.inf,
+                'text', True, None]
+    if descriptor.integer_range:
+        span = descriptor.integer_range[0]
+        return [span.from_value - 1, span.to_value + 1, 'text', 2.5, None]
+    if descriptor.type == ParameterType.PARAMETER_STRING:
+        assert name in BAD_TEXT, f'no hostile value for the string parameter {name}'
+        return [BAD_TEXT[name], 42]
+    if descriptor.type == ParameterType.PARAMETER_BOOL:
+        return ['yes', 1]
+    if descriptor.type == ParameterType.PARAMETER_DOUBLE_ARRAY:
+        return [[1.0, 2.0], [0.0, 0.0, 1.0, NAN, 0.0, 0.0, 1.0], [0.0, 0.0, 1.0, 2.0, 0.0,
+                                                                  0.0, 0.0], 'text']
+    raise AssertionError(f'{name}: no hostile values for type {descriptor.type}')
+
+
+def valid_value(name, descriptor):
+    if descriptor.floating_point_range:
+        span = descriptor.floating_point_range[0]
+        return span.from_value + 0.37 * (span.to_value - span.from_value)
+    if descriptor.integer_range:
+        span = descriptor.integer_range[0]
+        return span.from_value + (span.to_value - span.from_value) // 3
+    if descriptor.type == ParameterType.PARAMETER_STRING:
+        return GOOD_TEXT[name]
+    if descriptor.type == ParameterType.PARAMETER_BOOL:
+        return True
+    return [0.1, 0.2, 1.0, 1.0, 0.0, 0.0, 0.0]
+
+
+class Graph:
+    """One node and a helper with a parameter client, spinning on a private context."""
+
+    def __init__(self, factory):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = factory(self.context)
+        self.helper = rclpy.create_node('parameter_test_helper', context=self.context)
+        self.client = AsyncParameterClient(self.helper, self.node.get_name())
+        self.executor = MultiThreadedExecutor(num_threads=3, context=self.context)
+        self.executor.add_node(self.node)
+        self.executor.add_node(self.helper)
+        self.spinner = threading.Thread(target=self.executor.spin, daemon=True)
+        self.spinner.start()
+        assert self.client.wait_for_services(timeout_sec=30.0)
+
+    def call(self, future, timeout=30.0):
+        deadline = time.monotonic() + timeout
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(0.005)
+        assert future.done()
+        return future.result()
+
+    def set(self, name, value):
+        parameter = Parameter(name) if value is None else Parameter(name, value=value)
+        return self.call(self.client.set_parameters([parameter])).results[0]
+
+    def value(self, name):
+        (value,) = self.call(self.client.get_parameters([name])).values
+        return parameter_value_to_python(value)
+
+    def close(self):
+        self.executor.shutdown()
+        self.spinner.join(timeout=10.0)
+        self.node.destroy_node()
+        self.helper.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+NODES = {
+    'detector': lambda context: DetectorNode(context=context),
+    'planner': lambda context: PlannerNode(context=context),
+    'sim_bridge': lambda context: SimBridgeNode(context=context, parameter_overrides=[
+        Parameter('real_time_factor', value=5.0)]),
+}
+
+
+@pytest.mark.parametrize('node_name', NODES)
+def test_every_parameter_refuses_bad_values_with_a_reason_and_takes_a_valid_one(node_name):
+    graph = Graph(NODES[node_name])
+    try:
+        names = [n for n in graph.call(graph.client.list_parameters()).result.names
+                 if n not in ROS_OWN]
+        assert len(names) >= 9
+        descriptors = graph.call(graph.client.describe_parameters(names)).descriptors
+        for name, descriptor in zip(names, descriptors, strict=True):
+            assert descriptor.description, name
+            before = graph.value(name)
+            for value in hostile_values(name, descriptor):
+                result = graph.set(name, value)
+                assert not result.successful and result.reason, (name, value)
+                after = graph.value(name)
+                assert after == before or (after != after and before != before), (name, value)
+            if descriptor.read_only:
+                continue
+            value = valid_value(name, descriptor)
+            result = graph.set(name, value)
+            assert result.successful, (name, value, result.reason)
+            assert graph.value(name) == pytest.approx(value), name
+            assert graph.set(name, before).successful, name
+    finally:
+        graph.close()
+
+
+def test_detector_parameter_set_acts_on_the_next_frame():
+    from test_node import Harness, ring_message
+
+    harness = Harness()
+    try:
+        harness.wait_for_subscribers()
+        harness.send(ring_message(stamp_sec=1))
+        assert harness.spin_until(lambda: harness.received['grasp_candidates'])
+        assert len(json.loads(harness.received['grasp_candidates'][-1].data)['grasps']) > 1
+        (result,) = harness.node.set_parameters([Parameter('max_grasps', value=1)])
+        assert result.successful
+        harness.send(ring_message(stamp_sec=2))
+        assert harness.spin_until(lambda: json.loads(
+            harness.received['grasp_candidates'][-1].data)['stamp']['sec'] == 2)
+        assert len(json.loads(harness.received['grasp_candidates'][-1].data)['grasps']) == 1
+    finally:
+        harness.close()
+
+
+def test_bridge_rate_parameters_act_without_a_reset():
+    graph = Graph(NODES['sim_bridge'])
+    try:
+        assert graph.set('real_time_factor', 20.0).successful
+        assert graph.node.tick_timer.timer_period_ns == pytest.approx(world.TICK_S / 20.0 * 1e9,
+                                                                      abs=1)
+        assert graph.set('camera_rate_hz', 10.0).successful
+        node = graph.node
+        start = node.next_frame_s
+        deadline = time.monotonic() + 30.0
+        while node.next_frame_s < start + 0.35 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        first = node.next_frame_s
+        while node.next_frame_s == first and time.monotonic() < deadline:
+            time.sleep(0.005)
+        assert node.next_frame_s - first == pytest.approx(0.1)
+    finally:
+        graph.close()
+
+
+def test_planner_parameter_set_acts_on_the_next_execute():
+    graph = Graph(NODES['planner'])
+    try:
+        publisher = graph.helper.create_publisher(String, 'grasp_candidates', 10)
+        joints = graph.helper.create_publisher(JointState, 'joint_states', 10)
+        execute = graph.helper.create_client(Trigger, 'planner/execute')
+        planner = graph.node
+        deadline = time.monotonic() + 30.0
+        while (publisher.get_subscription_count() == 0 or joints.get_subscription_count() == 0
+               ) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        publisher.publish(String(data=json.dumps({
+            'schema': 'grasp_vision/candidates/1', 'grasps': [], 'objects': [],
+            'stamp': {'sec': 1, 'nanosec': 0}})))
+        state = JointState()
+        state.header.stamp.sec = 6
+        joints.publish(state)
+        while (planner.document is None or planner.robot_time() < 6.0) \
+                and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert 'old' in graph.call(execute.call_async(Trigger.Request())).message
+        assert graph.set('candidates_max_age_s', 10).successful  # an integer is taken
+        assert 'camera_info' in graph.call(execute.call_async(Trigger.Request())).message
+        assert planner._pose_parameter() is None
+        assert graph.set('camera_pose', [0.1, 0.2, 1.0, 1.0, 0.0, 0.0, 0.0]).successful
+        position, rotation = planner._pose_parameter()
+        assert list(position) == [0.1, 0.2, 1.0] and rotation[2, 2] == pytest.approx(-1.0)
+    finally:
+        graph.close()
