@@ -17,6 +17,8 @@ from grasp_vision.segmentation import Segmentation, to_float_channels
 
 SPACING_PX = 1.0
 POSITION_SIGMA_PX = 1.5
+FINE_SIGMA_PX = 2.0
+NORMAL_SWITCH_RAD = 0.035
 _REFINE_REACH_PX = 5.0
 _REFINE_STEP_PX = 0.5
 _BORDER_PX = 1.5
@@ -97,6 +99,14 @@ def differential_geometry(points: np.ndarray, sigma: float) -> tuple[np.ndarray,
     return _normals_curvature(first, second)
 
 
+def _corner_corrected(points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    _, first = smooth_closed(points, FINE_SIGMA_PX, derivatives=1)
+    fine = np.column_stack([-first[:, 1], first[:, 0]])
+    fine /= np.maximum(np.linalg.norm(fine, axis=1, keepdims=True), 1e-9)
+    biased = (normals * fine).sum(axis=1) < np.cos(NORMAL_SWITCH_RAD)
+    return np.where(biased[:, None], fine, normals)
+
+
 def bilinear(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
     """Sample an (H, W, C) image at points (N, K, 2) by bilinear interpolation -> (N, K, C).
 
@@ -109,8 +119,10 @@ def bilinear(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
 
 
 def refine_subpixel(points: np.ndarray, normals: np.ndarray, segmentation: Segmentation,
-                    object_index: int) -> np.ndarray:
-    """Move each point along its normal to where the pixel is half table, half object.
+                    object_index: int, fixed: np.ndarray | None = None) -> np.ndarray:
+    """Move each point along its normal to where the pixel is half table, half object;
+    points flagged in ``fixed`` (N,) stay put (the contour following the image border: there
+    is no edge to find, and a move would take them off the border).
 
     Along each normal the coverage ``alpha`` of a pixel is the projection of its colour
     between the table colour just outside (measured locally, so a shadow at the edge does not
@@ -138,6 +150,8 @@ def refine_subpixel(points: np.ndarray, normals: np.ndarray, segmentation: Segme
     a0, a1 = alpha[rows, best], alpha[rows, best + 1]
     fraction = np.clip((0.5 - a0) / np.where(np.abs(a1 - a0) > 1e-9, a1 - a0, 1.0), 0.0, 1.0)
     shift = offsets[best] + fraction * _REFINE_STEP_PX
+    if fixed is not None:
+        found &= ~fixed
     return points + np.where(found, shift, 0.0)[:, None] * normals
 
 
@@ -163,16 +177,22 @@ def build_contour(raw: np.ndarray, kind: str, segmentation: Segmentation, object
         return None
     _, first = smooth_closed(points, sigma_px, derivatives=1)
     speed = np.maximum(np.hypot(first[:, 0], first[:, 1]), 1e-9)[:, None]
+    height, width = segmentation.blurred.shape[:2]
     points = refine_subpixel(points, np.column_stack([-first[:, 1], first[:, 0]]) / speed,
-                             segmentation, object_index)
+                             segmentation, object_index, _on_border(points, width, height))
     points, first, second = smooth_closed(resample_closed(points), sigma_px,
                                           position_sigma=POSITION_SIGMA_PX)
     normals, curvature = _normals_curvature(first, second)
-    height, width = segmentation.blurred.shape[:2]
-    u, v = points[:, 0], points[:, 1]
-    border = ((u < _BORDER_PX) | (v < _BORDER_PX) | (u > width - 1 - _BORDER_PX)
-              | (v > height - 1 - _BORDER_PX))
+    normals = _corner_corrected(points, normals)
+    border = _on_border(points, width, height)
     return Contour(kind, points, normals, curvature, _grow(border, int(np.ceil(2 * sigma_px))))
+
+
+def _on_border(points: np.ndarray, width: int, height: int) -> np.ndarray:
+    """Points (N, 2) within :data:`_BORDER_PX` of the image's border."""
+    u, v = points[:, 0], points[:, 1]
+    return ((u < _BORDER_PX) | (v < _BORDER_PX) | (u > width - 1 - _BORDER_PX)
+            | (v > height - 1 - _BORDER_PX))
 
 
 def object_contours(segmentation: Segmentation, object_index: int, sigma_px: float,

@@ -3,9 +3,11 @@
 Used by the tests, the benchmark and the demo summary. A reported grasp (a ``grasps`` entry
 of the candidates document) is *valid* when every contact lies within ``max_distance_px`` of
 the true boundary, every direction is within ``max_angle_rad`` of the true normal into the
-material, every region is at least one finger width long with both ends on the boundary, and
-the grasp is force-closure (true normals) for every combination of region start, contact
-point and region end at ``mu``, and for the reported contacts at the reported ``mu_min``.
+material (for a contact at a corner: of the corner's normal cone, see
+:meth:`Boundary.cone_normals`), every region is at least one finger width long with both
+ends on the boundary, and the grasp is force-closure (true normals) for every combination of
+region start, contact point and region end at ``mu``, and for the reported contacts at the
+reported ``mu_min``.
 """
 from __future__ import annotations
 
@@ -33,22 +35,55 @@ class Boundary:
             for polygon, outer in [(shape.outer, True)] + [(h, False) for h in shape.holes]:
                 if (signed_area(polygon) > 0) != outer:
                     polygon = polygon[::-1]
-                starts.append(polygon)
-                ends.append(np.roll(polygon, -1, axis=0))
+                following = np.roll(polygon, -1, axis=0)
+                real = np.linalg.norm(following - polygon, axis=1) > 1e-9  # no repeated points
+                starts.append(polygon[real])
+                ends.append(following[real])
         return cls(np.vstack(starts), np.vstack(ends))
 
-    def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Distance (N,) to the boundary and unit normal into the material (N, 2)."""
-        points = np.asarray(points, dtype=float).reshape(-1, 2)
+    def _distances(self, points: np.ndarray) -> np.ndarray:
+        """Distance (N, E) of every point to every edge."""
         edge = self.ends - self.starts
         length_sq = np.maximum((edge * edge).sum(axis=1), 1e-12)
         t = ((points[:, None] - self.starts[None]) * edge[None]).sum(axis=2) / length_sq
         closest = self.starts[None] + np.clip(t, 0, 1)[..., None] * edge[None]
-        distance = np.linalg.norm(points[:, None] - closest, axis=2)
+        return np.linalg.norm(points[:, None] - closest, axis=2)
+
+    def _normals(self) -> np.ndarray:
+        """Unit normal into the material of every edge (E, 2)."""
+        edge = self.ends - self.starts
+        tangent = edge / np.maximum(np.linalg.norm(edge, axis=1, keepdims=True), 1e-6)
+        return np.column_stack([-tangent[:, 1], tangent[:, 0]])
+
+    def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Distance (N,) to the boundary and unit normal into the material (N, 2)."""
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        distance = self._distances(points)
         best = np.argmin(distance, axis=1)
-        tangent = edge[best] / np.sqrt(length_sq[best])[:, None]
-        return distance[np.arange(len(points)), best], np.column_stack([-tangent[:, 1],
-                                                                        tangent[:, 0]])
+        return distance[np.arange(len(points)), best], self._normals()[best]
+
+    def cone_normals(self, points: np.ndarray, directions: np.ndarray, radius: float
+                     ) -> np.ndarray:
+        """The true normal (N, 2) at each point nearest to its direction: the boundary's
+        normals within ``radius`` of the point (at least the nearest edge's) make its normal
+        cone, and at a corner every direction between two of them is a normal (a finger
+        there may push along any, the corner being blunt at the finger's scale)."""
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        distance = self._distances(points)
+        near = distance <= np.maximum(distance.min(axis=1, keepdims=True), radius)
+        normals = self._normals()
+        directions = np.asarray(directions, dtype=float).reshape(-1, 2)
+        directions = directions / np.maximum(np.linalg.norm(directions, axis=1,
+                                                            keepdims=True), 1e-12)
+        chosen = np.empty_like(directions)
+        for k, direction in enumerate(directions):
+            cone = normals[near[k]]
+            angles = np.arccos(np.clip(cone @ direction, -1.0, 1.0))
+            spans = np.arccos(np.clip(cone @ cone.T, -1.0, 1.0))
+            between = np.abs(angles[:, None] + angles[None] - spans) < 1e-3
+            inside = between[~np.eye(len(cone), dtype=bool)].any()
+            chosen[k] = direction if inside else cone[np.argmin(angles)]
+        return chosen
 
 
 def grasp_problems(grasp: dict, boundary: Boundary, mu: float, finger_px: float,
@@ -61,20 +96,22 @@ def grasp_problems(grasp: dict, boundary: Boundary, mu: float, finger_px: float,
     directions = np.array([c['direction'] for c in contacts], dtype=float)
     starts = np.array([c['region_px'][0] for c in contacts], dtype=float)
     ends = np.array([c['region_px'][1] for c in contacts], dtype=float)
-    distance, normal = boundary.nearest(points)
+    distance, _ = boundary.nearest(points)
     if (distance > max_distance_px).any():
         problems.append(f'contact off the boundary by {distance.max():.2f} px')
-    cosine = np.clip((directions * normal).sum(axis=1), -1.0, 1.0)
-    if (np.arccos(cosine) > max_angle_rad).any():
-        problems.append(f'direction off the normal by {np.degrees(np.arccos(cosine).max()):.1f}')
+    normal = boundary.cone_normals(points, directions, max_distance_px)
+    error = np.arccos(np.clip((normal * directions).sum(axis=1)
+                              / np.linalg.norm(directions, axis=1), -1.0, 1.0))
+    if (error > max_angle_rad).any():
+        problems.append(f'direction off the normal by {np.degrees(error.max()):.1f}')
     end_distance, _ = boundary.nearest(np.vstack([starts, ends]))
     if (end_distance > max_distance_px).any():
         problems.append('region end off the boundary')
     if (np.linalg.norm(ends - starts, axis=1) < finger_px).any():
         problems.append('region shorter than a finger')
     candidates = np.stack([starts, points, ends], axis=1)  # (3 contacts, 3 choices, 2)
-    _, true_normals = boundary.nearest(candidates.reshape(-1, 2))
-    true_normals = true_normals.reshape(3, 3, 2)
+    _, end_normals = boundary.nearest(np.vstack([starts, ends]))
+    true_normals = np.stack([end_normals[:3], normal, end_normals[3:]], axis=1)
     choices = np.array(list(itertools.product(range(3), repeat=3)))
     fingers = np.arange(3)
     combo_points = candidates[fingers, choices]

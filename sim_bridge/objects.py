@@ -21,6 +21,13 @@ from dataclasses import dataclass, field
 import mapbox_earcut
 import numpy as np
 
+# What the simulated table, hands and solver handle; specs beyond are refused.
+SIZE_RANGE_M = (0.005, 1.0)  # the outline's largest extent
+THICKNESS_RANGE_M = (0.001, 0.5)
+MASS_RANGE_KG = (0.001, 50.0)
+FRICTION_RANGE = (0.01, 5.0)
+SCALE_RANGE = (0.01, 100.0)  # of a URDF object
+
 
 @dataclass(frozen=True)
 class ObjectSpec:
@@ -109,9 +116,14 @@ def point_in_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
 
 
 def _ring(points, what: str) -> np.ndarray:
+    message = f'{what} must be a list of at least 3 finite [x, y] points'
+    if not isinstance(points, (list, tuple)) or not all(
+            isinstance(point, (list, tuple)) and all(_is_number(v) for v in point)
+            for point in points):
+        raise ValueError(message)
     array = np.asarray(points, dtype=float)
     if array.ndim != 2 or array.shape[1] != 2 or len(array) < 3 or not np.isfinite(array).all():
-        raise ValueError(f'{what} must be a list of at least 3 finite [x, y] points')
+        raise ValueError(message)
     if np.allclose(array[0], array[-1]):
         array = array[:-1]
     if not is_simple(array):
@@ -119,18 +131,23 @@ def _ring(points, what: str) -> np.ndarray:
     return array
 
 
-def _positive(document: dict, key: str, default: float) -> float:
+def _is_number(value) -> bool:
+    """A finite int or float (not a bool)."""
+    return (isinstance(value, (int, float)) and not isinstance(value, bool)
+            and math.isfinite(value))
+
+
+def _in_range(document: dict, key: str, default: float, span: tuple[float, float]) -> float:
     value = document.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-            or value <= 0:
-        raise ValueError(f'{key} must be a positive number, got {value!r}')
+    if not _is_number(value) or not span[0] <= value <= span[1]:
+        raise ValueError(f'{key} must be a number in [{span[0]}, {span[1]}], got {value!r}')
     return float(value)
 
 
 def _pose(document: dict, name: str) -> tuple[float, float, float]:
     pose = document.get('pose', [0.0, 0.0, 0.0])
     if not isinstance(pose, (list, tuple)) or len(pose) != 3 or not all(
-            isinstance(v, (int, float)) and math.isfinite(v) for v in pose):
+            _is_number(v) for v in pose):
         raise ValueError(f'{name}: pose must be [x, y, yaw]')
     return tuple(float(v) for v in pose)
 
@@ -140,20 +157,32 @@ def spec_from_document(document: dict, base_dir: str = '.') -> ObjectSpec | Urdf
     :class:`UrdfSpec` (a relative ``urdf`` path is taken from ``base_dir``)."""
     if not isinstance(document, dict):
         raise ValueError('an object spec must be a JSON object')
-    name = str(document.get('name', 'object'))
+    name = document.get('name', 'object')
+    if not isinstance(name, str):
+        raise ValueError(f'name must be a string, got {name!r}')
     if 'urdf' in document:
         path = os.path.join(base_dir, str(document['urdf']))
         if not os.path.isfile(path):
             raise ValueError(f'{name}: URDF file {path!r} not found')
-        return UrdfSpec(name, path, _positive(document, 'scale', 1.0),
+        return UrdfSpec(name, path, _in_range(document, 'scale', 1.0, SCALE_RANGE),
                         _pose(document, name))
     if 'outer' not in document:
         raise ValueError(f'{name}: the spec has no "outer" outline')
     outer = _ring(document['outer'], f'{name}: outer')
+    size = float(np.ptp(outer, axis=0).max())
+    if not SIZE_RANGE_M[0] <= size <= SIZE_RANGE_M[1]:
+        raise ValueError(f'{name}: the outline is {size:.4g} m across, outside '
+                         f'[{SIZE_RANGE_M[0]}, {SIZE_RANGE_M[1]}] m')
     if signed_area(outer) < 0:
         outer = outer[::-1]
+    given_holes = document.get('holes') or []
+    if not isinstance(given_holes, list):
+        raise ValueError(f'{name}: holes must be a list of outlines')
+    standing = document.get('standing', False)
+    if not isinstance(standing, bool):
+        raise ValueError(f'{name}: standing must be true or false, got {standing!r}')
     holes = []
-    for index, points in enumerate(document.get('holes', []) or []):
+    for index, points in enumerate(given_holes):
         hole = _ring(points, f'{name}: hole {index}')
         if signed_area(hole) > 0:
             hole = hole[::-1]
@@ -168,11 +197,11 @@ def spec_from_document(document: dict, base_dir: str = '.') -> ObjectSpec | Urdf
         holes.append(hole)
     pose = _pose(document, name)
     return ObjectSpec(name=name, outer=outer, holes=tuple(holes),
-                      thickness_m=_positive(document, 'thickness_m', 0.02),
-                      mass_kg=_positive(document, 'mass_kg', 0.1),
-                      friction=_positive(document, 'friction', 0.6),
+                      thickness_m=_in_range(document, 'thickness_m', 0.02, THICKNESS_RANGE_M),
+                      mass_kg=_in_range(document, 'mass_kg', 0.1, MASS_RANGE_KG),
+                      friction=_in_range(document, 'friction', 0.6, FRICTION_RANGE),
                       pose=pose,
-                      standing=bool(document.get('standing', False)))
+                      standing=standing)
 
 
 def load_spec(path: str) -> ObjectSpec | UrdfSpec:
@@ -200,12 +229,14 @@ def _is_convex(polygon: np.ndarray) -> bool:
 def convex_pieces(outer: np.ndarray, holes: tuple[np.ndarray, ...] = ()) -> list[np.ndarray]:
     """Convex polygons (counter-clockwise, each (K, 2)) whose union is the polygon with holes.
 
-    Hertel-Mehlhorn: start from the earcut triangles and remove shared edges while the merged
-    polygon stays convex.
+    Hertel-Mehlhorn: start from the earcut triangles (without the zero-area ones that
+    collinear vertices give) and remove shared edges while the merged polygon stays convex.
     """
     vertices = np.vstack([outer, *holes])
     pieces = [list(triangle) for triangle in triangulate(outer, holes)]
-    pieces = [p if signed_area(vertices[p]) > 0 else p[::-1] for p in pieces]
+    least = 1e-9 * abs(signed_area(outer))  # earcut's slivers of collinear vertices: dropped
+    pieces = [p if signed_area(vertices[p]) > 0 else p[::-1] for p in pieces
+              if abs(signed_area(vertices[p])) > least]
     merged = True
     while merged:
         merged = False
