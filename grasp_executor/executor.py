@@ -11,7 +11,8 @@ planned angle without contact fail the phase. After each later phase (lift, hold
 two fingers must still press on something: an effort above :data:`HOLD_EFFORT` or a lag
 behind the squeeze command of :data:`HOLD_LAG_FRACTION` of the squeeze. Fingers that
 closed onto their commands without effort hold nothing, and the phase fails (the object
-slipped out or stayed on the table).
+slipped out or stayed on the table). Before closing, every finger must have reached its
+preshape: one that has not is blocked, and the descend phase fails.
 """
 from __future__ import annotations
 
@@ -57,6 +58,7 @@ class ExecutionSettings:
     stall_rad: float = 0.3
     squeeze_rad: float = 0.35
     settle_s: float = 0.3
+    preshape_tolerance_rad: float = 0.1  # a finger farther from its preshape is blocked
 
 
 def execute_waypoints(robot: Robot, hand: FingerUnitsModel, phases: list[Phase],
@@ -238,6 +240,12 @@ def execute(robot: Robot, phases: list[Phase], proximal_joints: tuple[str, ...],
             _move(robot, palm, target, joints, settings)
         palm = target
         robot.wait(settings.settle_s)
+        if phase.name == 'descend':
+            blocked = _off_target(robot, {name: joints[name] for name in proximal_joints
+                                          if name in joints}, settings.preshape_tolerance_rad)
+            if blocked:
+                return False, phase.name, (f"{', '.join(blocked)} did not reach the preshape "
+                                           'before closing: blocked')
         if squeezes and phase.name != 'close':
             free = _not_pressing(robot, joints, squeezes)
             if len(free) > 1:
@@ -245,6 +253,13 @@ def execute(robot: Robot, phases: list[Phase], proximal_joints: tuple[str, ...],
                                            'targets without effort: the object is no longer '
                                            'held')
     return True, phases[-1].name, 'done'
+
+
+def _off_target(robot: Robot, commands: dict[str, float], tolerance: float) -> list[str]:
+    """Joints (names) farther than ``tolerance`` (rad) from their commands."""
+    positions, _ = robot.joints()
+    return [name for name, command in commands.items()
+            if abs(positions[name] - command) > tolerance]
 
 
 def _not_pressing(robot: Robot, commands: dict[str, float], squeezes: dict[str, float]

@@ -12,11 +12,11 @@ Which capture follows from the camera's pose: looking down, the object lies on t
 and the Barrett hand grasps it directly (SPEC 3.3); looking side-on along world y, the object
 stands and the two finger units pinch it directly or capture it (paper B, SPEC 3.4), from
 its silhouette's top angle and ``friction_coefficient``. Time is the robot's: phases wait
-on ``joint_states`` stamps (simulated time in the sim), and a phase that takes longer than
-its plan plus ``phase_timeout_s`` of wall time, or a robot whose ``joint_states`` stop for
-``joint_states_timeout_s``, fails. On failure the hand opens and lifts clear, and
-``~/execute`` answers with the phase and the reason. A second ``~/execute`` while one runs is
-refused.
+on ``joint_states`` stamps (simulated time in the sim) and commands are stamped with it. A
+phase fails when it takes longer than its plan plus ``phase_timeout_s`` of wall time, when
+the robot's ``joint_states`` stop for ``joint_states_timeout_s``, and when the robot's clock
+goes back (it was reset). On failure the hand opens and lifts clear, and ``~/execute``
+answers with the phase and the reason. A second ``~/execute`` while one runs is refused.
 """
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from scipy.spatial.transform import Rotation
@@ -80,7 +80,7 @@ class RosRobot:
     def move(self, palm, joints) -> None:
         target = PoseStamped()
         target.header.frame_id = WORLD_FRAME
-        target.header.stamp = self.node.get_clock().now().to_msg()
+        target.header.stamp = self.node.robot_stamp()
         target.pose.position.x, target.pose.position.y, target.pose.position.z = (
             float(v) for v in palm[:3])
         (target.pose.orientation.x, target.pose.orientation.y, target.pose.orientation.z,
@@ -91,6 +91,7 @@ class RosRobot:
 
     def play(self, names, positions, times, efforts) -> None:
         message = JointTrajectory(joint_names=list(names))
+        message.header.stamp = self.node.robot_stamp()
         for k, t in enumerate(times):
             whole = int(t)
             point = JointTrajectoryPoint(
@@ -116,6 +117,9 @@ class RosRobot:
             now = self.node.robot_time()
             if now >= target - 1e-6:
                 return
+            if now < last_seen - 1e-6:
+                raise CaptureError(f"the robot's clock went back from {last_seen:.2f} s to "
+                                   f'{now:.2f} s: it was reset')
             if now != last_seen:
                 last_seen, last_change = now, time.monotonic()
             if time.monotonic() - last_change > self.stall_s:
@@ -145,10 +149,11 @@ class PlannerNode(Node):
         self.camera_pose = None  # from the camera_pose topic
         self.joint_state = JointState()
         self.palm = None  # (x, y, z, yaw) from palm/pose
+        self.palm_stamp = -math.inf  # its robot time (s)
         self.busy = threading.Lock()
         self.problems = ProblemLog(self.get_logger())
         self.captures = {'run': 0, 'succeeded': 0, 'last': 'none'}
-        sensing = ReentrantCallbackGroup()
+        sensing = MutuallyExclusiveCallbackGroup()  # in order: the robot's clock never jumps
         self.create_subscription(String, 'grasp_candidates', self._on_candidates, 2,
                                  callback_group=sensing)
         self.create_subscription(CameraInfo, 'camera_info', self._on_camera_info,
@@ -289,10 +294,16 @@ class PlannerNode(Node):
             position, rotation = pose
             yaw = Rotation.from_matrix(rotation).as_euler('xyz')[2]
             self.palm = (*(float(v) for v in position), float(yaw))
+            self.palm_stamp = _seconds(message.header.stamp)
 
     def robot_time(self) -> float:
         """Seconds on the robot's clock: the newest joint_states stamp."""
         return _seconds(self.joint_state.header.stamp)
+
+    def robot_stamp(self):
+        """The robot's time as a stamp (commands carry it: a robot whose clock restarted
+        can tell commands sent before)."""
+        return self.joint_state.header.stamp
 
     def context_shutdown(self) -> bool:
         return not self.context.ok()
@@ -456,13 +467,14 @@ class PlannerNode(Node):
         try:
             if hand == 'barrett':
                 opened = {name: 0.0 for name in self.barrett.proximal_joints}
+                started = self.robot_time()
                 robot.play(list(opened), np.zeros((1, len(opened))), np.array([0.5]), None)
                 robot.wait(0.5)
-                if self.palm is not None:
-                    x, y, _, yaw = self.palm
-                    robot.move((x, y, self.get_parameter('approach_height_m').value, yaw),
-                               opened)
-                    robot.wait(1.0)
+                if not started <= self.palm_stamp <= self.robot_time() + 1e-6:
+                    raise CaptureError('no palm/pose since the failure: the palm stays')
+                x, y, _, yaw = self.palm
+                robot.move((x, y, self.get_parameter('approach_height_m').value, yaw), opened)
+                robot.wait(1.0)
             else:
                 names = list(self.units.joint_names)
                 positions, _ = robot.joints()

@@ -10,8 +10,9 @@ ground-truth ``object_pose``, ``joint_states``, ``palm/pose`` (Barrett hand only
 ``/clock`` (simulated time; all stamps use it). Subscribes ``hand/joint_trajectory``
 (interpolated by ``time_from_start``; point efforts, when given, cap the joints' efforts; a
 trajectory naming unknown joints, with non-increasing times, NaN or targets beyond the limits
-is refused whole) and ``palm/target`` (in ``world``, within :data:`PALM_WORKSPACE_M`). Bad
-input is refused whole, logged once per kind and counted in ``/diagnostics`` (every
+is refused whole) and ``palm/target`` (in ``world``, within :data:`PALM_WORKSPACE_M`);
+commands stamped in the simulated future (sent before a reset) are refused. Bad input is
+refused whole, logged once per kind and counted in ``/diagnostics`` (every
 simulated second).
 """
 from __future__ import annotations
@@ -50,6 +51,7 @@ HAND_HOME = (0.0, 0.4, 0.3)  # out of the overhead camera's view, palm facing do
 SCENE_HANDS = {'overhead': 'barrett', 'side': 'finger_units'}
 PALM_WORKSPACE_M = ((-0.75, 0.75), (-0.75, 0.75), (0.0, 1.0))  # the arm's reach, world x y z
 DIAGNOSTICS_PERIOD_S = 1.0  # simulated seconds between /diagnostics messages
+FUTURE_STAMP_S = 0.5  # commands stamped this far after the simulated time are refused
 KEPT_IMAGES = 40  # camera frames run_trials keeps, to find the one a plan came from
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -210,6 +212,8 @@ class SimBridgeNode(Node):
         times = [point.time_from_start.sec + point.time_from_start.nanosec * 1e-9
                  for point in message.points]
         efforts = [list(point.effort) for point in message.points]
+        if self._from_the_future('trajectory', message.header.stamp):
+            return
         refusal = trajectories.validate(list(message.joint_names), positions, times, allowed,
                                         efforts)
         if refusal:
@@ -227,6 +231,8 @@ class SimBridgeNode(Node):
             self._report('palm_frame', f'palm/target refused: frame {message.header.frame_id!r}'
                          f' is not {WORLD_FRAME!r}')
             return
+        if self._from_the_future('palm/target', message.header.stamp):
+            return
         p, q = message.pose.position, message.pose.orientation
         values = [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
         if not np.isfinite(values).all() or abs(np.linalg.norm(values[3:]) - 1.0) > 1e-3:
@@ -238,6 +244,17 @@ class SimBridgeNode(Node):
                          f'{p.z:.3f}) m is outside the workspace {PALM_WORKSPACE_M} m')
             return
         self.hand.set_palm_target(values[:3], values[3:])
+
+    def _from_the_future(self, topic: str, stamp) -> bool:
+        """Whether a command is stamped after the simulated time by more than
+        :data:`FUTURE_STAMP_S` (reported): it was sent before a reset, for the old scene.
+        Unstamped commands (zero) are taken."""
+        seconds = stamp.sec + stamp.nanosec * 1e-9
+        if seconds <= self.world.time_s + FUTURE_STAMP_S:
+            return False
+        self._report('future_stamp', f'{topic} refused: stamped {seconds:.2f} s, after the '
+                     f'simulated time {self.world.time_s:.2f} s (sent before a reset)')
+        return True
 
     def _on_reset(self, request, response):
         response.success, response.message = self.rebuild()

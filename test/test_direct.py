@@ -223,6 +223,21 @@ def test_a_finger_without_contact_fails_the_close_phase():
     assert not ok and phase == 'close' and 'bh_j32_joint' in message
 
 
+def test_a_finger_that_does_not_reach_its_preshape_fails_the_descend_as_blocked():
+    robot = FakeRobot({'bh_j22_joint': 0.1})  # jammed at 0.1 rad
+    preshaped = phases()
+    preshape = {name: 0.4 for name in MODEL.proximal_joints}
+    for index in (0, 1):
+        preshaped[index] = direct.Phase(preshaped[index].name,
+                                        {**preshaped[index].targets, 'joints': preshape})
+    ok, phase, message = executor.execute(robot, preshaped, MODEL.proximal_joints)
+    assert not ok and phase == 'descend' and message.startswith('bh_j22_joint did not reach')
+    assert 'blocked' in message
+    robot = FakeRobot({'bh_j22_joint': 0.35})  # within the tolerance: goes on to close
+    ok, phase, _ = executor.execute(robot, preshaped, MODEL.proximal_joints)
+    assert phase != 'descend'
+
+
 def test_a_lift_that_leaves_the_object_behind_fails():
     robot = FakeRobot({'bh_j12_joint': 0.2, 'bh_j22_joint': 0.3, 'bh_j32_joint': 0.25})
     moves, lowered = robot.move, []

@@ -7,79 +7,22 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 pytest.importorskip('pybullet')
+from closed_loop import ClosedLoop  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
-from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor  # noqa: E402
+from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from grasp_executor import configuration  # noqa: E402
 from grasp_executor.node import CaptureError, PlannerNode, RosRobot  # noqa: E402
-from grasp_vision.node import DetectorNode  # noqa: E402
-from sim_bridge.node import SimBridgeNode  # noqa: E402
-
-CAMERA = ['--ros-args', '-r', 'image:=camera/image_raw', '-r', 'camera_info:=camera/camera_info']
 
 
 @pytest.fixture()
 def graph(request):
-    scene, sim_params, planner_params = request.param
-    # A real-time factor this machine keeps: an always-overdue simulator timer delays the
-    # planner's commands in rclpy's executor by several ticks, which guarded moves notice.
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    sim = SimBridgeNode(context=context, parameter_overrides=[
-        Parameter('real_time_factor', value=2.5), Parameter('camera_rate_hz', value=2.0),
-        Parameter('scene', value=scene),
-        *sim_params])
-    depth = 0.58 if scene == 'overhead' else 0.6
-    detector = DetectorNode(context=context, cli_args=CAMERA, parameter_overrides=[
-        Parameter('object_plane_depth_m', value=depth)])
-    # Phase budgets and the joint_states watchdog are wall time (a real robot's); in one
-    # process the simulator shares the interpreter with the detector and the planner (a
-    # capture's 25 s run at a real-time factor of ~0.3, and joint_states once paused for over
-    # 3 s in a lift), so they are wide here.
-    planner = PlannerNode(context=context, cli_args=CAMERA, parameter_overrides=[
-        Parameter('phase_timeout_s', value=120.0),
-        Parameter('joint_states_timeout_s', value=30.0), *planner_params])
-    helper = rclpy.create_node('planner_test_helper', context=context)
-    statuses = []
-    helper.create_subscription(DiagnosticStatus, 'capture/status', statuses.append, 50)
-    client = helper.create_client(Trigger, 'planner/execute')
-    # The planner's service waits on its subscriptions: it needs a multi-threaded executor;
-    # the simulator and the detector spin apart from it (rclpy's multi-threaded executor
-    # would slow the simulator's fast timer several-fold).
-    world_executor = SingleThreadedExecutor(context=context)
-    planner_executor = MultiThreadedExecutor(num_threads=3, context=context)
-    for node, executor in ((sim, world_executor), (detector, world_executor),
-                           (planner, planner_executor), (helper, planner_executor)):
-        executor.add_node(node)
-    spinners = [threading.Thread(target=executor.spin, daemon=True)
-                for executor in (world_executor, planner_executor)]
-    for spinner in spinners:
-        spinner.start()
-
-    def wait_for(condition, timeout):
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline and not condition():
-            time.sleep(0.01)
-        return condition()
-
-    def execute(timeout=240.0):
-        assert wait_for(lambda: planner.document is not None and planner.camera_k is not None
-                        and planner.camera_pose is not None, 60.0)
-        future = client.call_async(Trigger.Request())
-        assert wait_for(future.done, timeout)
-        return future.result()
-
-    yield sim, planner, statuses, execute, wait_for
-    for executor in (world_executor, planner_executor):
-        executor.shutdown()
-    for spinner in spinners:
-        spinner.join(timeout=10.0)
-    for node in (sim, detector, planner, helper):
-        node.destroy_node()
-    rclpy.try_shutdown(context=context)
+    running = ClosedLoop(*request.param)
+    yield running
+    running.close()
 
 
 def lowest_point(sim) -> float:
@@ -89,8 +32,8 @@ def lowest_point(sim) -> float:
 @pytest.mark.parametrize('graph', [('overhead', [Parameter('object', value='box')], [])],
                          indirect=True)
 def test_execute_lifts_a_box_with_the_barrett_hand(graph):
-    sim, _, statuses, execute, wait_for = graph
-    response = execute()
+    sim, statuses = graph.sim, graph.statuses
+    response = graph.execute()
     assert response.success, response.message
     assert lowest_point(sim) > 0.08
     phases = [s.values[1].value for s in statuses if s.level == DiagnosticStatus.OK]
@@ -105,8 +48,8 @@ def test_execute_lifts_a_box_with_the_barrett_hand(graph):
                                     [Parameter('friction_coefficient', value=0.3)])],
                          indirect=True)
 def test_execute_captures_an_upright_equilateral_prism_by_paper_b(graph):
-    sim, planner, statuses, execute, _ = graph
-    response = execute()
+    sim, statuses = graph.sim, graph.statuses
+    response = graph.execute()
     assert response.success, response.message
     assert response.message.startswith('capture')
     assert lowest_point(sim) > 0.08
@@ -114,18 +57,6 @@ def test_execute_captures_an_upright_equilateral_prism_by_paper_b(graph):
     values = {v.key: v.value for v in tip.values}
     assert values['m_b_positive'] == 'True' and values['gamma_positive'] == 'True'
     assert [s.values[1].value for s in statuses][:3] == ['plan', 'probe', 'approach']
-
-
-@pytest.mark.parametrize('graph', [('overhead', [Parameter('object', value='box')], [])],
-                         indirect=True)
-def test_a_second_execute_while_one_runs_is_refused(graph):
-    _, planner, _, execute, wait_for = graph
-    planner.busy.acquire()
-    try:
-        response = execute()
-    finally:
-        planner.busy.release()
-    assert not response.success and 'running' in response.message
 
 
 def test_without_candidates_execute_refuses_and_bad_documents_are_ignored():

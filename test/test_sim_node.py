@@ -167,6 +167,11 @@ def _palm(x, y, z, frame='world', w=0.0):
     return target
 
 
+def _stamped(message, seconds: int):
+    message.header.stamp.sec = seconds
+    return message
+
+
 def test_hostile_commands_are_refused_whole_and_counted_and_good_ones_still_work(graph):
     """Over DDS: each bad trajectory or palm target is refused whole (the hand does not
     move), counted under its own key in /diagnostics, and a good command afterwards works."""
@@ -190,6 +195,9 @@ def test_hostile_commands_are_refused_whole_and_counted_and_good_ones_still_work
         (palm_pub, _palm(0.0, 0.3, -0.5), 'palm_workspace'),
         (palm_pub, _palm(nan, 0.3, 0.3), 'palm_values'),
         (palm_pub, _palm(0.0, 0.3, 0.3, frame='camera_optical_frame'), 'palm_frame'),
+        (palm_pub, _stamped(_palm(0.0, 0.3, 0.25), 9999), 'future_stamp'),
+        (trajectory_pub, _stamped(_trajectory(['bh_j12_joint'], [(1.0, [0.9])]), 9999),
+         'future_stamp'),
     ]
     for publisher, message, key in hostile:
         before = node.problems.counts.get(key, 0)

@@ -1,0 +1,104 @@
+"""The three nodes on one private rclpy Context, as the node tests run them (not a test)."""
+import threading
+import time
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from std_srvs.srv import Trigger
+
+from grasp_executor.node import PlannerNode
+from grasp_vision.node import DetectorNode
+from sim_bridge.node import SimBridgeNode
+
+CAMERA = ['--ros-args', '-r', 'image:=camera/image_raw', '-r', 'camera_info:=camera/camera_info']
+
+
+class ClosedLoop:
+    """sim_bridge, detector and planner with a helper node that watches ``capture/status`` and
+    calls ``planner/execute``; the simulator and the detector spin on one thread, the planner
+    and the helper on a multi-threaded executor (the planner's service waits on its
+    subscriptions; rclpy's multi-threaded executor would slow the simulator's fast timer
+    several-fold)."""
+
+    def __init__(self, scene: str, sim_params=(), planner_params=()) -> None:
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        # A real-time factor this machine keeps: an always-overdue simulator timer delays the
+        # planner's commands in rclpy's executor by several ticks, which guarded moves notice.
+        self.sim = SimBridgeNode(context=self.context, parameter_overrides=[
+            Parameter('real_time_factor', value=2.5), Parameter('camera_rate_hz', value=2.0),
+            Parameter('scene', value=scene), *sim_params])
+        self.depth = 0.58 if scene == 'overhead' else 0.6
+        self.detector = self.new_detector()
+        # Phase budgets and the joint_states watchdog are wall time (a real robot's); in one
+        # process the simulator shares the interpreter with the detector and the planner (a
+        # capture's 25 s run at a real-time factor of ~0.3, and joint_states once paused for
+        # over 3 s in a lift), so they are wide here.
+        self.planner = PlannerNode(context=self.context, cli_args=CAMERA, parameter_overrides=[
+            Parameter('phase_timeout_s', value=120.0),
+            Parameter('joint_states_timeout_s', value=30.0), *planner_params])
+        self.helper = rclpy.create_node('planner_test_helper', context=self.context)
+        self.statuses: list[DiagnosticStatus] = []
+        self.helper.create_subscription(DiagnosticStatus, 'capture/status',
+                                        self.statuses.append, 50)
+        self.client = self.helper.create_client(Trigger, 'planner/execute')
+        self.reset_client = self.helper.create_client(Trigger, 'sim_bridge/reset')
+        self.world_executor = SingleThreadedExecutor(context=self.context)
+        self.planner_executor = MultiThreadedExecutor(num_threads=3, context=self.context)
+        for node, executor in ((self.sim, self.world_executor),
+                               (self.detector, self.world_executor),
+                               (self.planner, self.planner_executor),
+                               (self.helper, self.planner_executor)):
+            executor.add_node(node)
+        self.spinners = [threading.Thread(target=executor.spin, daemon=True)
+                         for executor in (self.world_executor, self.planner_executor)]
+        for spinner in self.spinners:
+            spinner.start()
+
+    def new_detector(self) -> DetectorNode:
+        return DetectorNode(context=self.context, cli_args=CAMERA, parameter_overrides=[
+            Parameter('object_plane_depth_m', value=self.depth)])
+
+    @staticmethod
+    def wait_for(condition, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and not condition():
+            time.sleep(0.01)
+        return condition()
+
+    def call(self, client, timeout: float = 240.0):
+        future = client.call_async(Trigger.Request())
+        assert self.wait_for(future.done, timeout)
+        return future.result()
+
+    def execute(self, timeout: float = 240.0):
+        """``planner/execute`` once the planner has candidates, camera info and pose."""
+        planner = self.planner
+        assert self.wait_for(lambda: planner.document is not None and planner.camera_k is not None
+                             and planner.camera_pose is not None, 60.0)
+        return self.call(self.client, timeout)
+
+    def in_sim_thread(self, action) -> None:
+        """Run ``action()`` on the simulator's thread, between two of its ticks."""
+        done = threading.Event()
+
+        def once():
+            timer.cancel()
+            if not done.is_set():
+                action()
+                done.set()
+
+        timer = self.sim.create_timer(0.001, once)
+        assert done.wait(30.0)
+        self.sim.destroy_timer(timer)
+
+    def close(self) -> None:
+        for executor in (self.world_executor, self.planner_executor):
+            executor.shutdown()
+        for spinner in self.spinners:
+            spinner.join(timeout=10.0)
+        for node in (self.sim, self.detector, self.planner, self.helper):
+            node.destroy_node()
+        rclpy.try_shutdown(context=self.context)

@@ -1,0 +1,157 @@
+"""Faults during a capture, through the three nodes' topics (SPEC 6): the object knocked
+away, a finger jammed, the simulator reset, the detector gone, ``~/execute`` called twice at
+once. The planner fails or refuses with the phase and the reason, opens the hand, and the
+next ``~/execute`` works."""
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+pytest.importorskip('pybullet')
+from closed_loop import ClosedLoop  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+OPEN_RAD = 0.15  # proximal joints below this: the hand is open
+JAMMED_RAD = 0.8  # where a finger is jammed (flexed)
+
+
+@pytest.fixture()
+def loop():
+    running = ClosedLoop('overhead', [Parameter('object', value='box')])
+    yield running
+    running.close()
+
+
+def lowest_point(sim) -> float:
+    return sim.world.bullet.getAABB(sim.body, physicsClientId=sim.world.client)[0][2]
+
+
+def when_phase(loop, name: str, timeout: float = 240.0) -> None:
+    """Wait until the capture running reports phase ``name``."""
+    count = len(loop.statuses)
+    assert loop.wait_for(lambda: any(s.values[1].value == name and s.message == 'running'
+                                     for s in loop.statuses[count:]), timeout), name
+
+
+def proximal_angles(loop) -> np.ndarray:
+    names, positions, _, _ = loop.sim.hand.joint_states()
+    return np.array([positions[names.index(n)] for n in loop.planner.barrett.proximal_joints])
+
+
+def reset_and_wait_for_candidates(loop) -> None:
+    """Reset the simulator; wait until the planner holds candidates of the new scene."""
+    before = loop.planner.robot_time()
+    assert loop.call(loop.reset_client).success
+    planner = loop.planner
+    assert loop.wait_for(lambda: planner.robot_time() < before and planner.document is not None
+                         and planner.document_stamp < before - 1.0
+                         and planner.robot_time() - planner.document_stamp < 0.6, 60.0)
+
+
+def assert_failed_and_opened(loop, response, phases, reason: str, fingers=slice(None)) -> None:
+    """The answer and the last error status name one of ``phases`` and the ``reason``; the
+    ``fingers`` (proximal joints) are open."""
+    assert not response.success and reason in response.message, response.message
+    error = next(s for s in reversed(loop.statuses) if s.level == DiagnosticStatus.ERROR)
+    assert error.values[1].value in phases and reason in error.message, error
+    assert error.values[1].value in response.message
+    assert (proximal_angles(loop)[fingers] < OPEN_RAD).all(), proximal_angles(loop)
+
+
+def execute_started_on_phase(loop, phase: str, fault):
+    """Call ``~/execute``, run ``fault()`` once the capture reaches ``phase``, return the
+    answer."""
+    assert loop.wait_for(lambda: loop.planner.document is not None, 60.0)
+    future = loop.client.call_async(Trigger.Request())
+    when_phase(loop, phase)
+    fault()
+    assert loop.wait_for(future.done, 240.0)
+    return future.result()
+
+
+def test_two_executes_at_once_one_is_refused_the_other_captures(loop):
+    assert loop.wait_for(lambda: loop.planner.document is not None, 60.0)
+    first = loop.client.call_async(Trigger.Request())
+    second = loop.client.call_async(Trigger.Request())
+    assert loop.wait_for(lambda: first.done() and second.done(), 240.0)
+    answers = sorted([first.result(), second.result()], key=lambda r: r.success)
+    assert answers[0].message == 'refused: a capture is running'
+    assert answers[1].success, answers[1].message
+    assert lowest_point(loop.sim) > 0.08
+
+
+def test_an_object_knocked_away_in_the_lift_fails_the_capture_and_the_next_one_works(loop):
+    def knock_away():
+        loop.in_sim_thread(lambda: loop.sim.world.bullet.resetBasePositionAndOrientation(
+            loop.sim.body, [0.3, -0.25, 0.02], [0.0, 0.0, 0.0, 1.0],
+            physicsClientId=loop.sim.world.client))
+
+    response = execute_started_on_phase(loop, 'lift', knock_away)
+    assert_failed_and_opened(loop, response, ('lift', 'hold'), 'no longer held')
+    reset_and_wait_for_candidates(loop)
+    response = loop.execute()
+    assert response.success, response.message
+    assert lowest_point(loop.sim) > 0.08
+
+
+def test_a_jammed_finger_fails_before_closing_the_others_open_and_the_next_capture_works(loop):
+    joint = loop.planner.barrett.proximal_joints[0]
+
+    def jam():
+        bullet, client, hand = loop.sim.world.bullet, loop.sim.world.client, loop.sim.hand
+        link = hand.joints[joint]
+        base = bullet.getBasePositionAndOrientation(hand.body, physicsClientId=client)
+        finger = bullet.getLinkState(hand.body, link, physicsClientId=client)[:2]
+        relative = bullet.multiplyTransforms(*bullet.invertTransform(*base), *finger)
+        jammed = bullet.createConstraint(hand.body, -1, hand.body, link, bullet.JOINT_FIXED,
+                                         [0, 0, 0], relative[0], [0, 0, 0], relative[1],
+                                         physicsClientId=client)
+        bullet.changeConstraint(jammed, maxForce=1000.0, physicsClientId=client)
+
+    loop.in_sim_thread(lambda: loop.sim.hand.set_targets({joint: JAMMED_RAD}))
+    assert loop.wait_for(lambda: abs(proximal_angles(loop)[0] - JAMMED_RAD) < 0.02, 30.0)
+    loop.in_sim_thread(jam)
+    response = loop.execute()
+    assert joint in response.message
+    assert_failed_and_opened(loop, response, ('descend',), 'blocked', fingers=slice(1, None))
+    reset_and_wait_for_candidates(loop)  # a new hand, without the jam
+    response = loop.execute()
+    assert response.success, response.message
+
+
+def test_a_simulator_reset_in_the_lift_fails_the_capture_and_the_next_one_works(loop):
+    response = execute_started_on_phase(loop, 'lift',
+                                        lambda: loop.reset_client.call_async(Trigger.Request()))
+    assert_failed_and_opened(loop, response, ('lift',), 'reset')
+    planner = loop.planner
+    assert loop.wait_for(lambda: planner.document is not None
+                         and planner.robot_time() - planner.document_stamp < 0.6, 60.0)
+    response = loop.execute()
+    assert response.success, response.message
+    assert lowest_point(loop.sim) > 0.08
+
+
+def test_without_the_detector_a_capture_finishes_and_the_next_is_refused_until_it_is_back(
+        loop):
+    def stop_detector():
+        loop.world_executor.remove_node(loop.detector)
+        loop.detector.destroy_node()
+
+    response = execute_started_on_phase(loop, 'close', stop_detector)
+    assert response.success, response.message
+    before = loop.planner.robot_time()
+    assert loop.call(loop.reset_client).success
+    assert loop.wait_for(lambda: loop.planner.robot_time() < before, 30.0)
+    time.sleep(1.0)
+    response = loop.call(loop.client)
+    assert not response.success and response.message.startswith('plan:'), response.message
+    loop.detector = loop.new_detector()
+    loop.world_executor.add_node(loop.detector)
+    planner = loop.planner
+    assert loop.wait_for(lambda: planner.document is not None
+                         and planner.robot_time() - planner.document_stamp < 0.6, 60.0)
+    response = loop.execute()
+    assert response.success, response.message
