@@ -17,8 +17,8 @@ from grasp_vision.segmentation import Segmentation, to_float_channels
 
 SPACING_PX = 1.0
 POSITION_SIGMA_PX = 1.5
-FINE_SIGMA_PX = 2.0
-NORMAL_SWITCH_RAD = 0.035
+FINE_SIGMA_PX = 2.0  # scale of the fine normals (px): region ends, normals beside corners
+NORMAL_SWITCH_RAD = 0.035  # fine and coarse normals differing by more: the fine one is used
 _REFINE_REACH_PX = 5.0
 _REFINE_STEP_PX = 0.5
 _BORDER_PX = 1.5
@@ -30,9 +30,10 @@ class Contour:
 
     kind: str  # 'outer' or 'hole'
     points: np.ndarray  # (N, 2) sub-pixel boundary points (u, v), px
-    normals: np.ndarray  # (N, 2) unit normals into the material
+    normals: np.ndarray  # (N, 2) unit normals into the material (see build_contour)
     curvature: np.ndarray  # (N,) signed curvature, 1/px
     on_border: np.ndarray  # (N,) True where the contour follows the image border
+    fine_normals: np.ndarray  # (N, 2) normals at the fine scale FINE_SIGMA_PX
 
     @property
     def length_px(self) -> float:
@@ -99,12 +100,10 @@ def differential_geometry(points: np.ndarray, sigma: float) -> tuple[np.ndarray,
     return _normals_curvature(first, second)
 
 
-def _corner_corrected(points: np.ndarray, normals: np.ndarray) -> np.ndarray:
-    _, first = smooth_closed(points, FINE_SIGMA_PX, derivatives=1)
-    fine = np.column_stack([-first[:, 1], first[:, 0]])
-    fine /= np.maximum(np.linalg.norm(fine, axis=1, keepdims=True), 1e-9)
-    biased = (normals * fine).sum(axis=1) < np.cos(NORMAL_SWITCH_RAD)
-    return np.where(biased[:, None], fine, normals)
+def _unit_normals(first: np.ndarray) -> np.ndarray:
+    """Unit normals (N, 2) into the material from first derivatives (N, 2)."""
+    normals = np.column_stack([-first[:, 1], first[:, 0]])
+    return normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-9)
 
 
 def bilinear(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
@@ -166,7 +165,13 @@ def _grow(flags: np.ndarray, reach: int) -> np.ndarray:
 
 def build_contour(raw: np.ndarray, kind: str, segmentation: Segmentation, object_index: int,
                   sigma_px: float) -> Contour | None:
-    """Orient, resample, refine and differentiate one raw contour (full-res px)."""
+    """Orient, resample, refine and differentiate one raw contour (full-res px).
+
+    Normals and curvature are taken at ``sigma_px``, except the normals where those at the fine
+    scale :data:`FINE_SIGMA_PX` differ by more than :data:`NORMAL_SWITCH_RAD`: there the
+    coarse scale reaches across a corner (a straight side's normal turns towards it up to two
+    scales away), and the fine one is nearer the side's.
+    """
     if len(raw) < 4:
         return None
     area = signed_area(raw)
@@ -183,9 +188,11 @@ def build_contour(raw: np.ndarray, kind: str, segmentation: Segmentation, object
     points, first, second = smooth_closed(resample_closed(points), sigma_px,
                                           position_sigma=POSITION_SIGMA_PX)
     normals, curvature = _normals_curvature(first, second)
-    normals = _corner_corrected(points, normals)
-    border = _on_border(points, width, height)
-    return Contour(kind, points, normals, curvature, _grow(border, int(np.ceil(2 * sigma_px))))
+    fine = _unit_normals(smooth_closed(points, FINE_SIGMA_PX, derivatives=1)[1])
+    biased = (normals * fine).sum(axis=1) < np.cos(NORMAL_SWITCH_RAD)
+    border = _grow(_on_border(points, width, height), int(np.ceil(2 * sigma_px)))
+    return Contour(kind, points, np.where(biased[:, None], fine, normals), curvature, border,
+                   fine)
 
 
 def _on_border(points: np.ndarray, width: int, height: int) -> np.ndarray:

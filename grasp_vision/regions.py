@@ -14,10 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grasp_vision.contours import Contour, smooth_closed
+from grasp_vision.contours import Contour
 
 SAMPLES_PER_WINDOW = 3
-END_SIGMA_PX = 2.0  # scale of the normals that place the regions' ends (px)
 END_TURN_RAD = 0.05  # an end grows while the fine normal stays this close to the edge's
 
 
@@ -61,9 +60,10 @@ def find_regions(contour: Contour, contour_index: int, curvature_limit_px: float
     turn over about two scales either side: straight edges read as curved up to 7-9 mm
     short of a 90-degree corner at a 5 mm scale. With ``end_growth_px`` each run grows at
     both ends, by at most that many samples, while the normal at the fine scale
-    :data:`END_SIGMA_PX` stays within :data:`END_TURN_RAD` of the normal ``end_growth_px``
-    samples inside the run (the edge's own; an arc's normal has already turned there, so
-    curved runs barely grow) -- coarse scale to find regions, fine scale to place their ends.
+    (``contour.fine_normals``) stays within :data:`END_TURN_RAD` of the normal
+    ``end_growth_px`` samples inside the run (the edge's own; an arc's normal has already
+    turned there, so curved runs barely grow) -- coarse scale to find regions, fine scale to
+    place their ends.
     """
     good = (np.abs(contour.curvature) < curvature_limit_px) & ~contour.on_border
     count = len(good)
@@ -91,17 +91,16 @@ def _runs(good: np.ndarray) -> list[tuple[int, int]]:
 def _grown_ends(good: np.ndarray, contour: Contour, reach: int) -> np.ndarray:
     """``good`` (N,) with each run's ends grown (see :func:`find_regions`)."""
     count = len(good)
-    _, first = smooth_closed(contour.points, END_SIGMA_PX, derivatives=1)
-    tangents = first / np.maximum(np.linalg.norm(first, axis=1, keepdims=True), 1e-9)
+    normals = contour.fine_normals
     least_cosine = np.cos(END_TURN_RAD)
     grown = good.copy()
     for start, length in _runs(good):
         inside = min(reach, length // 2)
         for edge, step in ((start, -1), (start + length - 1, 1)):
-            reference = tangents[(edge - step * inside) % count]
+            reference = normals[(edge - step * inside) % count]
             for k in range(1, reach + 1):
                 index = (edge + step * k) % count
-                if contour.on_border[index] or tangents[index] @ reference < least_cosine:
+                if contour.on_border[index] or normals[index] @ reference < least_cosine:
                     break
                 grown[index] = True
     return grown
