@@ -66,18 +66,24 @@ def _pairs(count: int) -> tuple[np.ndarray, np.ndarray]:
     return first, second
 
 
+def _norms(vectors: np.ndarray) -> np.ndarray:
+    """Euclidean norms over the last axis."""
+    return np.sqrt(np.einsum('...i,...i->...', vectors, vectors))
+
+
 def positively_spans(vectors: np.ndarray) -> np.ndarray:
     """Whether the (..., n, 3) vectors positively span R^3 (bool array of shape (...))."""
     vectors = np.asarray(vectors, dtype=float)
-    vectors = vectors / np.maximum(np.linalg.norm(vectors, axis=-1, keepdims=True), 1e-300)
+    vectors = vectors / np.maximum(_norms(vectors), 1e-300)[..., None]
     first, second = _pairs(vectors.shape[-2])
     normals = _cross3(vectors[..., first, :], vectors[..., second, :])  # (..., P, 3)
-    size = np.linalg.norm(normals, axis=-1)
+    size = _norms(normals)
     valid = size > 1e-12
     normals = normals / np.where(valid, size, 1.0)[..., None]
-    dots = np.einsum('...pk,...nk->...pn', normals, vectors)  # (..., P, n)
-    one_side = (dots >= -_TOLERANCE).all(axis=-1) | (dots <= _TOLERANCE).all(axis=-1)
-    rank3 = (valid & (np.abs(dots).max(axis=-1) > 1e-9)).any(axis=-1)
+    dots = vectors @ np.swapaxes(normals, -1, -2)  # (..., n, P): reduced over n, not last
+    low, high = dots.min(axis=-2), dots.max(axis=-2)
+    one_side = (low >= -_TOLERANCE) | (high <= _TOLERANCE)
+    rank3 = (valid & (np.maximum(high, -low) > 1e-9)).any(axis=-1)
     return ~(valid & one_side).any(axis=-1) & rank3
 
 

@@ -225,20 +225,36 @@ def best_foci(points: np.ndarray, normals: np.ndarray, thorough: bool, refine: b
     return np.arctan(worst), focus, sign
 
 
-def combination_angles(points: np.ndarray, normals: np.ndarray, choices: np.ndarray,
-                       limit: float, iterations: int = 10) -> np.ndarray:
-    """Exact closure angle (rad) of sample combinations of window triplets (T, 3, S, 2).
+def worst_combination_angle(points: np.ndarray, normals: np.ndarray, choices: np.ndarray,
+                            limit: float, iterations: int = 10) -> np.ndarray:
+    """Largest exact closure angle (rad, (T,)) over sample combinations of window triplets
+    (T, 3, S, 2): the least half-angle at which all of them are force-closure.
 
-    ``choices`` (C, 3) holds one sample index per window for each combination; returns
-    (T, C), bisected ``iterations`` times. Only triplets whose every combination is
-    force-closure at the half-angle ``limit`` are bisected; the others get pi/2 throughout.
+    ``choices`` (C, 3) holds one sample index per window for each combination. One bisection
+    of ``iterations`` steps on [0, ``limit``] tests all combinations of a triplet at once; when
+    some do not close at the middle, those that do cannot be the worst and are not tested
+    again (the result is that of bisecting the worst combination alone). Triplets with a
+    combination that is not force-closure at ``limit`` get pi/2.
     """
     fingers = np.arange(3)
     points, normals = points[:, fingers, choices], normals[:, fingers, choices]
-    angles = np.full(points.shape[:2], np.pi / 2)
-    closing = is_force_closure(points, normals, np.tan(limit)).all(axis=1)
-    angles[closing] = closure_angle(points[closing], normals[closing], limit, iterations)
-    return angles
+    worst = np.full(len(points), np.pi / 2)
+    rows = np.flatnonzero(is_force_closure(points, normals, np.tan(limit)).all(axis=1))
+    low, high = np.zeros(len(rows)), np.full(len(rows), float(limit))
+    candidates = np.ones((len(rows), len(choices)), bool)  # may still be the worst
+    for _ in range(iterations):
+        middle = 0.5 * (low + high)
+        row, combination = np.nonzero(candidates)
+        closed = np.ones_like(candidates)
+        closed[row, combination] = is_force_closure(points[rows[row], combination],
+                                                    normals[rows[row], combination],
+                                                    np.tan(middle[row]))
+        all_closed = closed.all(axis=1)
+        high = np.where(all_closed, middle, high)
+        low = np.where(all_closed, low, middle)
+        candidates &= ~closed | all_closed[:, None]
+    worst[rows] = high
+    return worst
 
 
 def parallel_signs(points: np.ndarray, normals: np.ndarray, focus: np.ndarray,
@@ -390,8 +406,8 @@ def _shortlist(points: np.ndarray, normals: np.ndarray, owners: np.ndarray,
                           RANKING_ITERATIONS)
     first = _distinct_per_group(rough, groups, limit, 2 * per_kind, offsets,
                                 points[:, :, _MIDDLE], separation)
-    worst = combination_angles(points[first], normals[first], COARSE_CHOICES, limit,
-                               RANKING_ITERATIONS).max(axis=1)
+    worst = worst_combination_angle(points[first], normals[first], COARSE_CHOICES, limit,
+                                    RANKING_ITERATIONS)
     return first[_best_per_group(worst, groups[first], limit, per_kind, offsets[first])]
 
 
@@ -404,8 +420,8 @@ def _worst_angles(points: np.ndarray, normals: np.ndarray, coarse: np.ndarray, l
                               np.tan(coarse)[:, None]).all(axis=1)
     worst = coarse.copy()
     if not closes.all():
-        worst[~closes] = combination_angles(points[~closes], normals[~closes], ALL_CHOICES,
-                                            limit).max(axis=1)
+        worst[~closes] = worst_combination_angle(points[~closes], normals[~closes],
+                                                 ALL_CHOICES, limit)
     return worst
 
 
@@ -454,7 +470,7 @@ def search_many(problems: list[Problem], mu: float, normal_margin: float,
                       min_length_px * DISTINCT_FRACTION)
     points, normals, combos, owners = points[keep], normals[keep], combos[keep], owners[keep]
     centroids = centroids[keep]
-    coarse = combination_angles(points, normals, COARSE_CHOICES, limit).max(axis=1)
+    coarse = worst_combination_angle(points, normals, COARSE_CHOICES, limit)
     worst = _worst_angles(points, normals, coarse, limit)
     mu_min = np.tan(worst + normal_margin)
     accepted = np.flatnonzero(worst < limit)
