@@ -15,7 +15,8 @@ Part 2, ``--trials`` consecutive trials of ``run_trials`` (its three node proces
 judge: reset, detect, plan, execute, lift, hold, shake) without restarting the nodes: random
 lying objects (:func:`sim_bridge.library.random_lying`), every tenth one an upright prism
 of ``config/objects/``. Printed: trials run, successes, failures by phase reached, each
-node's resident memory after the first trial and at the end, any node that died.
+node's resident memory after the first trial, every :data:`MEMORY_EVERY` trials and at the
+end, any node that died.
 
 ROS traffic stays on this machine (:func:`sim_bridge.trials.environment`, a domain of its
 own). Nothing here runs in ``make test``.
@@ -45,6 +46,7 @@ from sim_bridge.objects import load_spec, spec_from_document  # noqa: E402
 FRAME_COUNT = 24
 WARM_UP_FRAMES = 500
 PRISM_EVERY = 10
+MEMORY_EVERY = 20  # trials between samples of the nodes' resident memory
 
 
 def resident_kb(pid: int) -> int:
@@ -183,10 +185,9 @@ def trials_soak(count: int, seed: int, log_dir: str) -> dict:
         for index, path in enumerate(paths):
             trials.progress(index, count, f'trial {os.path.basename(path)}')
             results.append(runner.run(path, None, None))
-            if index == 0:
-                memory['first'] = {name: resident_kb(p.pid)
-                                   for name, p in runner.processes.items()}
-        memory['end'] = {name: resident_kb(p.pid) for name, p in runner.processes.items()}
+            if index == 0 or (index + 1) % MEMORY_EVERY == 0 or index + 1 == count:
+                memory[index + 1] = {name: resident_kb(p.pid)
+                                     for name, p in runner.processes.items()}
     except (trials.NodeDiedError, TimeoutError) as error:
         died = str(error)
     finally:
@@ -226,9 +227,12 @@ def report_trials(result: dict) -> None:
     print('  failures by phase reached: '
           + (', '.join(f'{phase} {n}' for phase, n in failures.most_common()) or 'none'))
     memory = result['memory_kb']
-    for name in memory.get('end', {}):
-        print(f'  {name} resident memory after the first trial -> end: '
-              f'{_growth(memory["first"][name], memory["end"][name])}')
+    if memory:
+        first, last = min(memory), max(memory)
+        for name in memory[last]:
+            print(f'  {name} resident memory after trial {first} -> {last}: '
+                  f'{_growth(memory[first][name], memory[last][name])}; by trial: '
+                  + ', '.join(f'{n} {memory[n][name] // 1024} MB' for n in sorted(memory)))
     print(f'  crash: {result["died"] or "none"}')
 
 

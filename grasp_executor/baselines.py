@@ -118,12 +118,13 @@ def plan_baseline(source: str, document: dict, k: np.ndarray, camera_position: n
                   lift_m: float = 0.10) -> direct.DirectPlan | None:
     """A direct-capture plan (rank -1) of the largest object by baseline ``source``
     (``centroid`` or ``antipodal``), or None when it gives no configuration."""
-    objects = sorted(document.get('objects', []), key=lambda o: -o.get('area_px', 0.0))
     outlines = direct.objects_on_plane(document, k, camera_position, camera_rotation,
                                         object_height_m)
-    if not objects or objects[0].get('id') not in outlines:
+    try:  # the largest object's outer contour; a document that gets it wrong has none
+        largest = max(document.get('objects', []), key=lambda o: float(o.get('area_px', 0.0)))
+        outline = outlines[largest['id']][0]
+    except (ValueError, TypeError, KeyError, AttributeError, IndexError):
         return None
-    outline = outlines[objects[0]['id']][0]
     found = (centroid_tripod(model, outline) if source == 'centroid'
              else antipodal_pinch(model, outline, mu))
     if found is None:

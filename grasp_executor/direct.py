@@ -145,24 +145,25 @@ def _best_reachable(model, mu, grasps, k, camera_position, camera_rotation, obje
     """The rank and configuration of the most valuable reachable one of ``grasps``."""
     best, best_value = None, -math.inf
     for grasp in grasps:
-        try:
+        try:  # a grasp the document gets wrong is left out
             points, normals, segments = _grasp_on_plane(grasp, k, camera_position,
                                                         camera_rotation, object_height_m)
+            rank, score = int(grasp['rank']), float(grasp.get('score', 0.0))
+            rings = outlines.get(grasp.get('object_id'), [])
+            centroid = centroids.get(grasp.get('object_id'))
         except (ValueError, KeyError, TypeError, AttributeError):
             continue
-        rings = outlines.get(grasp.get('object_id'), [])
         found = find_configuration(model, points, normals, mu, segments=segments,
                                    accept=lambda c, rings=rings: fingers_clear(model, c, rings),
                                    max_tip_spread=LEVEL_TIP_SPREAD_M)
         if found is None:
             continue
-        value = float(grasp.get('score', 0.0)) + MARGIN_WEIGHT * found.margin
-        centroid = centroids.get(grasp.get('object_id'))
+        value = score + MARGIN_WEIGHT * found.margin
         if centroid is not None:
             largest = float(np.abs(weight_shares(found.points, centroid)).max())
             value -= LOAD_WEIGHT * max(largest - 1.0, 0.0)
         if value > best_value:
-            best, best_value = (grasp['rank'], found), value
+            best, best_value = (rank, found), value
     return best
 
 
@@ -173,11 +174,11 @@ def objects_on_plane(document: dict, k, position, rotation, height
     outlines = {}
     for obj in document.get('objects', []):
         try:
-            rings = [pixels_to_plane(_finite(c['points_px']), k, position, rotation,
-                                     height)[:, :2] for c in obj.get('contours', [])]
+            outlines[obj['id']] = [pixels_to_plane(_finite(c['points_px']), k, position,
+                                                   rotation, height)[:, :2]
+                                   for c in obj.get('contours', [])]
         except (ValueError, KeyError, TypeError, AttributeError):
             continue
-        outlines[obj['id']] = rings
     return outlines
 
 

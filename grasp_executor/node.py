@@ -42,8 +42,9 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from grasp_executor import baselines, capture, direct, executor, geometry, standing
 from grasp_executor.capture import Phase
+from grasp_vision.config import choice_check
 from grasp_vision.detector import document_stamp
-from grasp_vision.node import CheckedParameters, choice_check, problem_status, run_node
+from grasp_vision.node import CheckedParameters, problem_status, run_node
 from grasp_vision.problems import ProblemLog
 from sim_bridge import finger_units, hands
 
@@ -241,8 +242,8 @@ class PlannerNode(Node):
     def _on_candidates(self, message: String) -> None:
         try:
             document = json.loads(message.data)
-        except json.JSONDecodeError as error:
-            self.problems.report('json', f'grasp_candidates ignored: not JSON ({error})')
+        except (ValueError, RecursionError) as error:  # JSONDecodeError is a ValueError
+            self.problems.report('json', f'grasp_candidates ignored: not JSON ({error!r})')
             return
         if not isinstance(document, dict) or document.get('schema') != SCHEMA:
             self.problems.report('schema',
@@ -435,16 +436,19 @@ class PlannerNode(Node):
         objects = self.document.get('objects', [])
         if not objects:
             raise CaptureError('no object in the grasp candidates')
-        target = max(objects, key=lambda o: o.get('area_px', 0.0))
-        outer = next((c['points_px'] for c in target.get('contours', [])
-                      if c.get('kind') == 'outer'), None)
-        try:
+        try:  # the largest object's outer contour
+            target = max(objects, key=lambda o: float(o.get('area_px', 0.0)))
+            outer = next(c['points_px'] for c in target.get('contours', [])
+                         if c.get('kind') == 'outer')
             points, depth = geometry.silhouette_to_plane(np.asarray(outer, float),
                                                          self.camera_k, position, rotation)
             triangle = capture.triangle_of_silhouette(points[:, [0, 2]],
                                                       pixel_m=depth / self.camera_k[0, 0])
-        except (ValueError, TypeError) as error:
-            raise CaptureError(f'standing object: {error}') from error
+        except StopIteration as error:
+            raise CaptureError('standing object: the largest object has no outer contour'
+                               ) from error
+        except (ValueError, TypeError, KeyError, AttributeError) as error:
+            raise CaptureError(f'standing object: {error!r}') from error
         front_y = float(points[:, 1].mean())
         depth_m = self.get_parameter('standing_depth_m').value
         mass = self.get_parameter('object_mass_kg').value
@@ -510,13 +514,17 @@ def _unit_pose(values: list[float]) -> tuple[np.ndarray, np.ndarray] | None:
 
 
 def _has_non_finite(value) -> bool:
-    """Whether a parsed JSON value holds a NaN or infinite number anywhere."""
-    if isinstance(value, float):
-        return not math.isfinite(value)
-    if isinstance(value, dict):
-        return any(_has_non_finite(entry) for entry in value.values())
-    if isinstance(value, list):
-        return any(_has_non_finite(entry) for entry in value)
+    """Whether a parsed JSON value holds a NaN or infinite number anywhere (iteratively: a
+    document may nest deeper than Python's recursion limit)."""
+    pending = [value]
+    while pending:
+        item = pending.pop()
+        if isinstance(item, float) and not math.isfinite(item):
+            return True
+        if isinstance(item, dict):
+            pending.extend(item.values())
+        elif isinstance(item, list):
+            pending.extend(item)
     return False
 
 

@@ -2,7 +2,8 @@
 
 Every parameter has a default, a description, a unit and an inclusive range. The node declares
 them with ``ParameterDescriptor`` from :data:`PARAMETERS`; the CLI reads the same names from a
-ROS parameter YAML. :class:`DetectorConfig` is the frozen result passed to the core.
+ROS parameter YAML. :class:`DetectorConfig` is the frozen result passed to the core. The value
+checks (:func:`number_check`, :func:`choice_check`) serve the other nodes' parameters too.
 """
 from __future__ import annotations
 
@@ -105,13 +106,30 @@ def check_value(name: str, value: Any) -> str | None:
     spec = SPECS.get(name)
     if spec is None:
         return f'unknown detector parameter {name!r}'
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return f'{name} must be a number, got {type(value).__name__}'
-    if spec.is_integer and not float(value).is_integer():
+    reason = number_check(name, spec.low, spec.high)(value)
+    if reason is None and spec.is_integer and not float(value).is_integer():
         return f'{name} must be an integer, got {value}'
-    if not spec.low <= value <= spec.high:
-        return f'{name}={value} is outside [{spec.low}, {spec.high}]'
-    return None
+    return reason
+
+
+def number_check(name: str, low: float, high: float):
+    """A check that ``value`` is a number (not a bool) in [low, high]; NaN is outside."""
+    def check(value) -> str | None:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return f'{name} must be a number, got {type(value).__name__}'
+        if not low <= value <= high:
+            return f'{name}={value} is outside [{low}, {high}]'
+        return None
+    return check
+
+
+def choice_check(name: str, choices: tuple[str, ...]):
+    """A check that ``value`` is one of ``choices``."""
+    def check(value) -> str | None:
+        if value not in choices:
+            return f'{name} must be one of {", ".join(map(repr, choices))}, got {value!r}'
+        return None
+    return check
 
 
 def config_from_mapping(values: dict[str, Any]) -> DetectorConfig:

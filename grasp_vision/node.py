@@ -33,7 +33,14 @@ from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from grasp_vision import conversions, detector, drawing
-from grasp_vision.config import PARAMETERS, SPECS, DetectorConfig, check_value, config_from_mapping
+from grasp_vision.config import (
+    PARAMETERS,
+    SPECS,
+    DetectorConfig,
+    check_value,
+    config_from_mapping,
+    number_check,
+)
 from grasp_vision.problems import ProblemLog
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -54,26 +61,6 @@ def _descriptor(spec) -> ParameterDescriptor:
         descriptor.floating_point_range = [FloatingPointRange(
             from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
     return descriptor
-
-
-def number_check(name: str, low: float, high: float):
-    """A check that ``value`` is a number (not a bool) in [low, high]; NaN is outside."""
-    def check(value) -> str | None:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            return f'{name} must be a number, got {type(value).__name__}'
-        if not low <= value <= high:
-            return f'{name}={value} is outside [{low}, {high}]'
-        return None
-    return check
-
-
-def choice_check(name: str, choices: tuple[str, ...]):
-    """A check that ``value`` is one of ``choices``."""
-    def check(value) -> str | None:
-        if value not in choices:
-            return f'{name} must be one of {", ".join(map(repr, choices))}, got {value!r}'
-        return None
-    return check
 
 
 class CheckedParameters:

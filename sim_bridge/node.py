@@ -38,9 +38,10 @@ from std_msgs.msg import Header, String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from grasp_vision.config import choice_check
 from grasp_vision.conversions import rgb_to_image
 from grasp_vision.detector import document_stamp
-from grasp_vision.node import CheckedParameters, choice_check, problem_status, run_node
+from grasp_vision.node import CheckedParameters, problem_status, run_node
 from grasp_vision.problems import ProblemLog
 from sim_bridge import bodies, finger_units, hand_sim, hands, library, trajectories, world
 from sim_bridge.trials import status_values

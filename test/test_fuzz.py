@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from grasp_vision import detector, groundtruth, synthetic
 from grasp_vision.camera import PinholeCamera
 from grasp_vision.config import DetectorConfig
-from sim_bridge import objects
+from sim_bridge import objects, world
 
 CAMERA = PinholeCamera.default_for(640, 480)
 CONFIG = DetectorConfig(max_span_m=0.0)
@@ -244,3 +244,75 @@ def test_random_object_specs_are_refused_with_a_reason_or_built_right(sim_world,
     sim_world.step(0.5)
     position, _ = bullet.getBasePositionAndOrientation(body, physicsClientId=client)
     assert np.isfinite(position).all() and -0.05 < position[2] < 3.0
+
+
+junk = st.recursive(st.none() | st.booleans() | st.floats() | st.integers(-5, 5)
+                    | st.text(max_size=3),
+                    lambda children: st.lists(children, max_size=3)
+                    | st.dictionaries(st.text(max_size=6), children, max_size=3),
+                    max_leaves=6)
+
+
+def _paths(value, prefix=()):
+    """Every path (tuple of keys and indices) into a JSON value, its own () first."""
+    yield prefix
+    items = value.items() if isinstance(value, dict) else (
+        enumerate(value) if isinstance(value, list) else ())
+    for key, child in items:
+        yield from _paths(child, (*prefix, key))
+
+
+_DELETE = object()  # a mutation that removes the key or list entry
+
+
+def _replaced(value, path, new):
+    if not path:
+        return new
+    copy = dict(value) if isinstance(value, dict) else list(value)
+    if len(path) == 1 and new is _DELETE:
+        del copy[path[0]]
+    else:
+        copy[path[0]] = _replaced(value[path[0]], path[1:], new)
+    return copy
+
+
+@st.composite
+def mutated_candidates(draw):
+    """A candidates document with a reachable grasp, one to four of its values (anything
+    from a number to the whole document) replaced by random JSON or removed."""
+    from test_direct import _known_grasp
+
+    camera = world.overhead_camera()
+    _, _, grasp = _known_grasp(camera, 0.02)
+    document = {'schema': 'grasp_vision/candidates/1', 'objects': [
+        {'id': 0, 'area_px': 900.0, 'centroid_px': grasp['contacts'][0]['point_px'],
+         'contours': [{'kind': 'outer', 'points_px': [c['point_px'] for c in
+                                                       grasp['contacts']]}]}],
+        'grasps': [grasp, {**grasp, 'rank': 1}]}
+    for _ in range(draw(st.integers(1, 4))):
+        paths = list(_paths(document))
+        path = paths[draw(st.integers(0, len(paths) - 1))]
+        document = _replaced(document, path, draw(st.one_of(junk, st.just(_DELETE))))
+    return {} if document is _DELETE else document
+
+
+@FUZZ
+@given(mutated_candidates(), st.sampled_from(('detector', 'centroid', 'antipodal')))
+def test_mangled_candidate_documents_are_planned_or_refused_never_raise(document, source):
+    from test_direct import MODEL
+
+    from grasp_executor import baselines, direct
+
+    camera = world.overhead_camera()
+    arguments = (camera.k, np.array(camera.position), camera.optical_rotation(), MODEL, 0.6,
+                 0.02)
+    if not isinstance(document, dict) or not all(
+            isinstance(document.get(key, []), list) for key in ('grasps', 'objects')):
+        return  # the planner node refuses these before planning ('structure')
+    if source == 'detector':
+        plan = direct.plan_direct(document, *arguments)
+    else:
+        plan = baselines.plan_baseline(source, document, *arguments)
+    event('planned' if plan is not None else 'refused')
+    if plan is not None:
+        assert all(np.isfinite(phase.targets['palm']).all() for phase in plan.phases)

@@ -131,8 +131,7 @@ def test_every_parameter_refuses_bad_values_with_a_reason_and_takes_a_valid_one(
             for value in hostile_values(name, descriptor):
                 result = graph.set(name, value)
                 assert not result.successful and result.reason, (name, value)
-                after = graph.value(name)
-                assert after == before or (after != after and before != before), (name, value)
+                assert graph.value(name) == before, (name, value)
             if descriptor.read_only:
                 continue
             value = valid_value(name, descriptor)

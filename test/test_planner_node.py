@@ -86,6 +86,10 @@ def test_without_candidates_execute_refuses_and_bad_documents_are_ignored():
             while len(planner.problems.counts) == count and time.monotonic() < deadline:
                 time.sleep(0.01)
         assert set(planner.problems.counts) == {'json', 'schema', 'structure', 'non_finite'}
+        publisher.publish(String(data='[' * 100_000))  # deeper than the recursion limit
+        while planner.problems.counts['json'] < 2 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert planner.problems.counts['json'] == 2
         assert planner.document['objects'][0]['id'] == 0  # kept: only its object is left out
         planner.document = None
         future = client.call_async(Trigger.Request())
@@ -106,7 +110,7 @@ def test_without_candidates_execute_refuses_and_bad_documents_are_ignored():
             time.sleep(0.01)
         status, values = planner_values()
         assert status.level == DiagnosticStatus.WARN
-        assert values['problem.json'] == '1' and values['problem.non_finite'] == '1'
+        assert values['problem.json'] == '2' and values['problem.non_finite'] == '1'
         assert 'no grasp candidates' in values['last_capture']
     finally:
         executor.shutdown()
