@@ -137,7 +137,10 @@ def test_a_simulator_reset_in_the_lift_fails_the_capture_and_the_next_one_works(
 def test_without_the_detector_a_capture_finishes_and_the_next_is_refused_until_it_is_back(
         loop):
     def stop_detector():
-        loop.world_executor.remove_node(loop.detector)
+        # On the detector's own executor thread, between callbacks; destroyed once the
+        # callbacks of the wait that was under way have run.
+        loop.in_sim_thread(lambda: loop.world_executor.remove_node(loop.detector))
+        loop.in_sim_thread(lambda: None)
         loop.detector.destroy_node()
 
     response = execute_started_on_phase(loop, 'close', stop_detector)
