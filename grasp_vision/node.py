@@ -14,6 +14,8 @@ from __future__ import annotations
 import dataclasses
 import sys
 import time
+from collections.abc import Callable
+from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -72,7 +74,7 @@ class CheckedParameters:
 
     def __init__(self, node: Node) -> None:
         self.node = node
-        self.checks: dict[str, object] = {}
+        self.checks: dict[str, Callable[[Any], str | None]] = {}
         node.add_on_set_parameters_callback(self._on_set)
 
     def number(self, name: str, default: float, description: str, low: float,

@@ -80,6 +80,11 @@ class ClosedLoop:
                              and planner.camera_pose is not None, 60.0)
         return self.call(self.client, timeout)
 
+    def lowest_point(self) -> float:
+        """Height (m) of the lowest point of the simulated object."""
+        sim = self.sim
+        return sim.world.bullet.getAABB(sim.body, physicsClientId=sim.world.client)[0][2]
+
     def in_sim_thread(self, action) -> None:
         """Run ``action()`` on the simulator's thread, between two of its ticks."""
         done = threading.Event()

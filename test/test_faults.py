@@ -25,10 +25,6 @@ def loop():
     running.close()
 
 
-def lowest_point(sim) -> float:
-    return sim.world.bullet.getAABB(sim.body, physicsClientId=sim.world.client)[0][2]
-
-
 def when_phase(loop, name: str, timeout: float = 240.0) -> None:
     """Wait until the capture running reports phase ``name``."""
     count = len(loop.statuses)
@@ -80,7 +76,7 @@ def test_two_executes_at_once_one_is_refused_the_other_captures(loop):
     answers = sorted([first.result(), second.result()], key=lambda r: r.success)
     assert answers[0].message == 'refused: a capture is running'
     assert answers[1].success, answers[1].message
-    assert lowest_point(loop.sim) > 0.08
+    assert loop.lowest_point() > 0.08
 
 
 def test_an_object_knocked_away_in_the_lift_fails_the_capture_and_the_next_one_works(loop):
@@ -94,7 +90,7 @@ def test_an_object_knocked_away_in_the_lift_fails_the_capture_and_the_next_one_w
     reset_and_wait_for_candidates(loop)
     response = loop.execute()
     assert response.success, response.message
-    assert lowest_point(loop.sim) > 0.08
+    assert loop.lowest_point() > 0.08
 
 
 def test_a_jammed_finger_fails_before_closing_the_others_open_and_the_next_capture_works(loop):
@@ -131,7 +127,7 @@ def test_a_simulator_reset_in_the_lift_fails_the_capture_and_the_next_one_works(
                          and planner.robot_time() - planner.document_stamp < 0.6, 60.0)
     response = loop.execute()
     assert response.success, response.message
-    assert lowest_point(loop.sim) > 0.08
+    assert loop.lowest_point() > 0.08
 
 
 def test_without_the_detector_a_capture_finishes_and_the_next_is_refused_until_it_is_back(

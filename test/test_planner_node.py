@@ -25,17 +25,13 @@ def graph(request):
     running.close()
 
 
-def lowest_point(sim) -> float:
-    return sim.world.bullet.getAABB(sim.body, physicsClientId=sim.world.client)[0][2]
-
-
 @pytest.mark.parametrize('graph', [('overhead', [Parameter('object', value='box')], [])],
                          indirect=True)
 def test_execute_lifts_a_box_with_the_barrett_hand(graph):
-    sim, statuses = graph.sim, graph.statuses
+    statuses = graph.statuses
     response = graph.execute()
     assert response.success, response.message
-    assert lowest_point(sim) > 0.08
+    assert graph.lowest_point() > 0.08
     phases = [s.values[1].value for s in statuses if s.level == DiagnosticStatus.OK]
     assert phases[:6] == ['plan', 'approach', 'descend', 'close', 'lift', 'hold']
     planned = {v.key: v.value for v in statuses[0].values}
@@ -48,11 +44,11 @@ def test_execute_lifts_a_box_with_the_barrett_hand(graph):
                                     [Parameter('friction_coefficient', value=0.3)])],
                          indirect=True)
 def test_execute_captures_an_upright_equilateral_prism_by_paper_b(graph):
-    sim, statuses = graph.sim, graph.statuses
+    statuses = graph.statuses
     response = graph.execute()
     assert response.success, response.message
     assert response.message.startswith('capture')
-    assert lowest_point(sim) > 0.08
+    assert graph.lowest_point() > 0.08
     tip = next(s for s in statuses if s.values[1].value == 'tip')
     values = {v.key: v.value for v in tip.values}
     assert values['m_b_positive'] == 'True' and values['gamma_positive'] == 'True'
