@@ -5,13 +5,14 @@ this module imports without it. Each convex piece of the outline becomes a prism
 small OBJ file (PyBullet takes the convex hull of each file) and all pieces form one compound
 collision shape: holes stay holes. Collision outlines are simplified to within
 :data:`SIMPLIFY_TOLERANCE_M`; the visual mesh and the mass properties use the exact outline.
+The visual mesh is an OBJ file too: PyBullet keeps in-memory (``vertices=``) visual shapes
+after ``resetSimulation``, about 65 kB each, but frees file meshes when its file cache is off.
 The body frame is the object's centroid, with the z axis along the extrusion; the inertia
 tensor is given in its principal axes.
 """
 from __future__ import annotations
 
 import os
-import tempfile
 
 import cv2
 import numpy as np
@@ -57,6 +58,16 @@ def write_prism_obj(path: str, polygon: np.ndarray, thickness: float) -> None:
     for k in range(count):
         j = (k + 1) % count
         lines.append(f'f {k + 1} {j + 1} {count + j + 1} {count + k + 1}')
+    with open(path, 'w', encoding='utf-8') as stream:
+        stream.write('\n'.join(lines) + '\n')
+
+
+def write_mesh_obj(path: str, vertices: np.ndarray, normals: np.ndarray,
+                   faces: np.ndarray) -> None:
+    """A triangle mesh (OBJ) with one normal per vertex: vertices, normals (V, 3), faces (F, 3)."""
+    lines = [f'v {x:.9f} {y:.9f} {z:.9f}' for x, y, z in vertices]
+    lines += [f'vn {x:.6f} {y:.6f} {z:.6f}' for x, y, z in normals]
+    lines += ['f ' + ' '.join(f'{k}//{k}' for k in face) for face in np.asarray(faces) + 1]
     with open(path, 'w', encoding='utf-8') as stream:
         stream.write('\n'.join(lines) + '\n')
 
@@ -121,14 +132,14 @@ def body_pose(bullet, client: int, body: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def create_object(bullet, client: int, spec: ObjectSpec, position: np.ndarray,
-                  orientation: np.ndarray, folder: str | None = None) -> int:
+                  orientation: np.ndarray, folder: str) -> int:
     """A dynamic body for an extruded spec; returns its body id.
 
     ``position``/``orientation`` place the body frame (the polygon's centroid, z along the
-    extrusion) in the world. The OBJ pieces go to ``folder`` (a temporary one by default).
+    extrusion) in the world. The OBJ files go to ``folder`` with fixed names: PyBullet's file
+    cache keys meshes by path, so a folder may be used again only with caching off.
     """
     props = mass_properties(spec)
-    folder = folder or tempfile.mkdtemp(prefix=f'grasp_vision_{spec.name}_')
     files = []
     for index, piece in enumerate(convex_pieces(*collision_outline(spec))):
         path = os.path.join(folder, f'piece{index}.obj')
@@ -141,9 +152,10 @@ def create_object(bullet, client: int, spec: ObjectSpec, position: np.ndarray,
     vertices, normals, indices = extruded_mesh(spec.outer - props.centroid,
                                                tuple(h - props.centroid for h in spec.holes),
                                                spec.thickness_m)
-    visual = bullet.createVisualShape(bullet.GEOM_MESH, vertices=vertices.tolist(),
-                                      normals=normals.tolist(),
-                                      indices=indices.ravel().tolist(), physicsClientId=client)
+    visual_file = os.path.join(folder, 'visual.obj')
+    write_mesh_obj(visual_file, vertices, normals, indices)
+    visual = bullet.createVisualShape(bullet.GEOM_MESH, fileName=visual_file,
+                                      physicsClientId=client)
     moments, frame = principal_axes(props.inertia)
     body = bullet.createMultiBody(
         baseMass=spec.mass_kg, baseCollisionShapeIndex=collision, baseVisualShapeIndex=visual,

@@ -100,20 +100,25 @@ class SimWorld:
         self.reset()
 
     def new_folder(self) -> str:
-        """A fresh folder for generated model files (OBJ pieces, URDFs), removed by close()."""
+        """A fresh folder for generated model files (OBJ meshes, URDFs), removed by the next
+        reset() or close()."""
         self._folders += 1
         path = os.path.join(self.folder, str(self._folders))
         os.makedirs(path)
         return path
 
     def reset(self) -> None:
-        """Remove everything and rebuild the empty table."""
+        """Remove everything, with the model files of the last scene, and rebuild the empty
+        table. File caching is off: PyBullet's cache would keep every generated mesh."""
         bullet, client = self.bullet, self.client
         bullet.resetSimulation(physicsClientId=client)
+        shutil.rmtree(self.folder, ignore_errors=True)
+        os.makedirs(self.folder)
         bullet.setGravity(0.0, 0.0, -9.81, physicsClientId=client)
         bullet.setPhysicsEngineParameter(fixedTimeStep=TIME_STEP_S,
                                          numSolverIterations=SOLVER_ITERATIONS,
-                                         deterministicOverlappingPairs=1, physicsClientId=client)
+                                         deterministicOverlappingPairs=1, enableFileCaching=0,
+                                         physicsClientId=client)
         plane = bullet.createCollisionShape(bullet.GEOM_PLANE, physicsClientId=client)
         visual = bullet.createVisualShape(bullet.GEOM_BOX, halfExtents=[2.0, 2.0, 0.005],
                                           visualFramePosition=[0.0, 0.0, -0.005],

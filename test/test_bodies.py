@@ -33,10 +33,11 @@ def position(client, body):
     return bodies.body_pose(bullet, client, body)[0]
 
 
-def test_a_ball_dropped_over_a_ring_falls_through_its_hole(world):
+def test_a_ball_dropped_over_a_ring_falls_through_its_hole(world, tmp_path):
     ring = objects.spec_from_document({'name': 'ring', 'outer': circle(0.06, 48),
                                        'holes': [circle(0.035, 32)], 'thickness_m': 0.02})
-    body = bodies.create_object(bullet, world, ring, [0, 0, 0.011], [0, 0, 0, 1])
+    body = bodies.create_object(bullet, world, ring, [0, 0, 0.011], [0, 0, 0, 1],
+                                str(tmp_path))
     ball = bullet.createMultiBody(0.01, bullet.createCollisionShape(
         bullet.GEOM_SPHERE, radius=0.01, physicsClientId=world), basePosition=[0, 0, 0.1],
         physicsClientId=world)
@@ -45,11 +46,12 @@ def test_a_ball_dropped_over_a_ring_falls_through_its_hole(world):
     assert position(world, body)[2] == pytest.approx(0.01, abs=0.002)
 
 
-def test_a_thin_l_shape_rests_flat_at_its_centroid(world):
+def test_a_thin_l_shape_rests_flat_at_its_centroid(world, tmp_path):
     spec = objects.spec_from_document({
         'name': 'L', 'outer': [[0, 0], [0.12, 0], [0.12, 0.02], [0.02, 0.02], [0.02, 0.12],
                                [0, 0.12]], 'thickness_m': 0.005, 'mass_kg': 0.05})
-    body = bodies.create_object(bullet, world, spec, [0.3, 0.1, 0.004], [0, 0, 0, 1])
+    body = bodies.create_object(bullet, world, spec, [0.3, 0.1, 0.004], [0, 0, 0, 1],
+                                str(tmp_path))
     step(world, 2.0)
     (x, y, z), orientation = bodies.body_pose(bullet, world, body)
     tilt = np.degrees(np.arccos(np.clip(bullet.getMatrixFromQuaternion(orientation)[8], -1, 1)))
@@ -57,33 +59,37 @@ def test_a_thin_l_shape_rests_flat_at_its_centroid(world):
     assert np.hypot(x - 0.3, y - 0.1) < 0.002
 
 
-def test_mass_and_inertia_reach_the_body(world):
+def test_mass_and_inertia_reach_the_body(world, tmp_path):
     spec = objects.spec_from_document({'name': 'plate', 'outer': [[0, 0], [0.1, 0], [0.1, 0.06],
                                                                   [0, 0.06]], 'mass_kg': 0.3})
-    body = bodies.create_object(bullet, world, spec, [0, 0, 0.05], [0, 0, 0, 1])
+    body = bodies.create_object(bullet, world, spec, [0, 0, 0.05], [0, 0, 0, 1], str(tmp_path))
     info = bullet.getDynamicsInfo(body, -1, physicsClientId=world)
     assert info[0] == pytest.approx(0.3)
     expected = np.sort(np.linalg.eigvalsh(objects.mass_properties(spec).inertia))
     np.testing.assert_allclose(np.sort(info[2]), expected, rtol=1e-6)
 
 
-def test_the_same_start_gives_the_same_result(world):
+def test_the_same_start_gives_the_same_result(world, tmp_path):
     spec = objects.spec_from_document({'name': 'L', 'outer': [
         [0, 0], [0.1, 0], [0.1, 0.03], [0.03, 0.03], [0.03, 0.1], [0, 0.1]]})
     runs = []
-    for _ in range(2):
-        body = bodies.create_object(bullet, world, spec, [0, 0, 0.05], [0.1, 0.05, 0, 0.99])
+    for run in range(2):
+        folder = tmp_path / str(run)
+        folder.mkdir()
+        body = bodies.create_object(bullet, world, spec, [0, 0, 0.05], [0.1, 0.05, 0, 0.99],
+                                    str(folder))
         step(world, 1.0)
         runs.append(position(world, body))
         bullet.removeBody(body, physicsClientId=world)
     np.testing.assert_allclose(runs[0], runs[1], atol=1e-9)
 
 
-def test_body_pose_is_the_placed_frame_not_the_inertial_one(world):
+def test_body_pose_is_the_placed_frame_not_the_inertial_one(world, tmp_path):
     spec = objects.spec_from_document({'name': 'L', 'outer': [
         [0, 0], [0.1, 0], [0.1, 0.03], [0.03, 0.03], [0.03, 0.1], [0, 0.1]]})
     quaternion = [0.0, 0.0, np.sin(0.35), np.cos(0.35)]
-    body = bodies.create_object(bullet, world, spec, [0.2, -0.1, 0.3], quaternion)
+    body = bodies.create_object(bullet, world, spec, [0.2, -0.1, 0.3], quaternion,
+                                str(tmp_path))
     placed, orientation = bodies.body_pose(bullet, world, body)
     np.testing.assert_allclose(placed, [0.2, -0.1, 0.3], atol=1e-6)
     assert abs(np.dot(orientation, quaternion)) == pytest.approx(1.0, abs=1e-6)

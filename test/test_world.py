@@ -156,3 +156,27 @@ def test_upright_triangles_stand_where_their_pose_says(sim, apex_deg):
     rows, cols = np.nonzero(mask == body)
     expected = camera.project(front[None])[0]
     assert np.hypot(cols.mean() - expected[0], rows.mean() - expected[1]) < 3.0
+
+
+def resident_kb() -> int:
+    with open('/proc/self/status', encoding='ascii') as status:
+        return next(int(line.split()[1]) for line in status if line.startswith('VmRSS'))
+
+
+def test_resets_free_the_objects_and_their_files(sim):
+    """PyBullet kept ~70 kB per object across resets (in-memory visual meshes, file cache);
+    200 trials then grew the bridge by 7 %. A new random object per reset now costs < 5 kB."""
+    from sim_bridge import library
+    rng = np.random.default_rng(4)
+
+    def new_scene(index):
+        sim.reset()
+        sim.add_object(objects.spec_from_document(library.random_lying(rng, index)))
+
+    for index in range(30):
+        new_scene(index)
+    start = resident_kb()
+    for index in range(30, 130):
+        new_scene(index)
+    assert (resident_kb() - start) / 100 < 5.0
+    assert len(list(pathlib.Path(sim.folder).iterdir())) == 1  # the last object's files only
