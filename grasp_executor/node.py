@@ -282,7 +282,9 @@ class PlannerNode(Node):
         self.camera_pose = pose
 
     def _on_joint_state(self, message: JointState) -> None:
-        if len(message.position) != len(message.name):
+        problem = _joint_state_problem(message)
+        if problem is not None:
+            self.problems.report(*problem)
             return
         now = _seconds(message.header.stamp)
         if now < self.robot_time() - 1e-6 and self.document_stamp > now + FUTURE_TOLERANCE_S:
@@ -291,11 +293,13 @@ class PlannerNode(Node):
 
     def _on_palm_pose(self, message: PoseStamped) -> None:
         pose = _unit_pose(_pose_values(message))
-        if pose is not None:
-            position, rotation = pose
-            yaw = Rotation.from_matrix(rotation).as_euler('xyz')[2]
-            self.palm = (*(float(v) for v in position), float(yaw))
-            self.palm_stamp = _seconds(message.header.stamp)
+        if message.header.frame_id not in ('', WORLD_FRAME) or pose is None:
+            self.problems.report('palm_pose', 'palm/pose ignored: not a unit pose in world')
+            return
+        position, rotation = pose
+        yaw = Rotation.from_matrix(rotation).as_euler('xyz')[2]
+        self.palm = (*(float(v) for v in position), float(yaw))
+        self.palm_stamp = _seconds(message.header.stamp)
 
     def robot_time(self) -> float:
         """Seconds on the robot's clock: the newest joint_states stamp."""
@@ -511,6 +515,22 @@ def _unit_pose(values: list[float]) -> tuple[np.ndarray, np.ndarray] | None:
     if not np.isfinite(values).all() or abs(np.linalg.norm(values[3:]) - 1.0) > 1e-3:
         return None
     return np.array(values[:3]), Rotation.from_quat(values[3:]).as_matrix()
+
+
+def _joint_state_problem(message: JointState) -> tuple[str, str] | None:
+    """(key, reason) when a joint_states message cannot be used, else None. Velocities and
+    efforts may be empty; efforts of another length are read as none."""
+    names, positions = list(message.name), np.array(message.position, float)
+    if len(positions) != len(names):
+        return ('joint_states_length', f'joint_states ignored: {len(names)} names but '
+                f'{len(positions)} positions')
+    if len(set(names)) != len(names):
+        return 'joint_states_names', 'joint_states ignored: a joint is named twice'
+    if not all(np.isfinite(np.array(values, float)).all()
+               for values in (positions, message.velocity, message.effort)):
+        return ('joint_states_non_finite',
+                'joint_states ignored: a position, velocity or effort is NaN or infinite')
+    return None
 
 
 def _has_non_finite(value) -> bool:
