@@ -42,6 +42,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from grasp_executor import baselines, capture, direct, executor, geometry, standing
 from grasp_executor.capture import Phase
+from grasp_vision.camera import PinholeCamera
 from grasp_vision.config import choice_check
 from grasp_vision.detector import document_stamp
 from grasp_vision.node import CheckedParameters, problem_status, run_node
@@ -241,7 +242,7 @@ class PlannerNode(Node):
 
     def _on_candidates(self, message: String) -> None:
         try:
-            document = json.loads(message.data)
+            document = json.loads(message.data, parse_int=_json_int)
         except (ValueError, RecursionError) as error:  # JSONDecodeError is a ValueError
             self.problems.report('json', f'grasp_candidates ignored: not JSON ({error!r})')
             return
@@ -259,19 +260,16 @@ class PlannerNode(Node):
             self.problems.report('non_finite', 'grasp_candidates hold NaN or infinite numbers: '
                                  'the grasps and objects with them are left out')
         self.document = document
-        stamp = document.get('stamp')
-        try:  # the image's time when stamped, else the robot's time of arrival
-            self.document_stamp = float(stamp['sec']) + 1e-9 * float(stamp['nanosec'])
-        except (TypeError, KeyError, ValueError):
-            self.document_stamp = self.robot_time()
+        stamp = document_stamp(document)  # the image's time, else the robot's time of arrival
+        self.document_stamp = self.robot_time() if stamp is None else float(stamp)
 
     def _on_camera_info(self, message: CameraInfo) -> None:
-        k = np.array(message.k, float).reshape(3, 3)
-        if not np.isfinite(k).all() or k[0, 0] <= 0 or k[1, 1] <= 0:
-            self.problems.report('camera_info',
-                                 'camera_info ignored: K has NaN or fx, fy <= 0')
+        try:
+            PinholeCamera.from_k(list(message.k))
+        except ValueError as error:
+            self.problems.report('camera_info', f'camera_info ignored: {error}')
             return
-        self.camera_k = k
+        self.camera_k = np.array(message.k, float).reshape(3, 3)
 
     def _on_camera_pose(self, message: PoseStamped) -> None:
         pose = _unit_pose(_pose_values(message))
@@ -531,6 +529,14 @@ def _joint_state_problem(message: JointState) -> tuple[str, str] | None:
         return ('joint_states_non_finite',
                 'joint_states ignored: a position, velocity or effort is NaN or infinite')
     return None
+
+
+def _json_int(text: str) -> int | float:
+    """A JSON integer; one beyond the float range is infinite (then reported as non-finite)."""
+    value = int(text)
+    if abs(value) <= sys.float_info.max:
+        return value
+    return math.inf if value > 0 else -math.inf
 
 
 def _has_non_finite(value) -> bool:

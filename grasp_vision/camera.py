@@ -12,6 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 import yaml
 
+MIN_FOCAL_PX = 1.0  # focal lengths outside these are no camera's (a 1e6 px one sees 0.04 deg)
+MAX_FOCAL_PX = 1e6
+
 
 @dataclass(frozen=True)
 class PinholeCamera:
@@ -28,13 +31,20 @@ class PinholeCamera:
                 raise ValueError(f'camera {name} is not finite')
         if self.fx <= 0.0 or self.fy <= 0.0:
             raise ValueError(f'camera focal lengths must be positive (fx={self.fx}, fy={self.fy})')
+        if max(self.fx, self.fy) > MAX_FOCAL_PX or min(self.fx, self.fy) < MIN_FOCAL_PX:
+            raise ValueError(f'camera focal lengths must be within {MIN_FOCAL_PX:g}..'
+                             f'{MAX_FOCAL_PX:g} px (fx={self.fx:g}, fy={self.fy:g})')
 
     @classmethod
     def from_k(cls, k: np.ndarray | list[float]) -> PinholeCamera:
-        """From a row-major 3x3 intrinsic matrix (9 numbers)."""
+        """From a row-major 3x3 intrinsic matrix (9 numbers) [[fx, 0, cx], [0, fy, cy],
+        [0, 0, 1]]; any other form (skew, a projective last row) is refused."""
         k = np.asarray(k, dtype=float).reshape(-1)
         if k.size != 9:
             raise ValueError(f'K must have 9 elements, got {k.size}')
+        if k[1] != 0.0 or k[3] != 0.0 or k[6] != 0.0 or k[7] != 0.0 or k[8] != 1.0:
+            raise ValueError('K is not [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] (skew or a '
+                             f'projective last row): {k.tolist()}')
         return cls(fx=float(k[0]), fy=float(k[4]), cx=float(k[2]), cy=float(k[5]))
 
     @classmethod

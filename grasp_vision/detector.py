@@ -82,12 +82,16 @@ class Detection:
 
 def document_stamp(document: dict) -> str | None:
     """A candidates document's image stamp (the ``stamp`` the node adds) as
-    ``'sec.nanosec'`` with nine digits of nanoseconds, or None when it has none."""
+    ``'sec.nanosec'`` with nine digits of nanoseconds, or None when it has none or it is not
+    a stamp (integers, nanoseconds in [0, 1e9))."""
     stamp = document.get('stamp') if isinstance(document, dict) else None
-    try:
-        return f"{int(stamp['sec'])}.{int(stamp['nanosec']):09d}"
-    except (TypeError, KeyError, ValueError):
+    if not isinstance(stamp, dict):
         return None
+    sec, nanosec = stamp.get('sec'), stamp.get('nanosec')
+    if not all(isinstance(v, int) and not isinstance(v, bool) for v in (sec, nanosec)) \
+            or not 0 <= nanosec < 1_000_000_000:
+        return None
+    return f'{sec}.{nanosec:09d}'
 
 
 def _round(values: np.ndarray, digits: int = 2) -> list:

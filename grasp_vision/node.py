@@ -170,6 +170,11 @@ class DetectorNode(Node):
             self.camera = None
             self.problems.report('camera_info', f'invalid camera_info, frames are skipped '
                                  f'until a valid one arrives: {error}')
+            return
+        if any(value != 0.0 for value in message.d):
+            self.problems.report('distortion', 'camera_info has lens distortion (D is not '
+                                 'zero), which the detector does not model: feed it '
+                                 'rectified images (image_rect) and their camera_info')
 
     def _on_image(self, message: Image) -> None:
         started = time.perf_counter()

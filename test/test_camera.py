@@ -19,7 +19,12 @@ def test_back_projection_of_the_principal_point_is_on_the_axis():
 
 
 @pytest.mark.parametrize('k', [[0, 0, 1, 0, 600, 1, 0, 0, 1], [-600, 0, 1, 0, 600, 1, 0, 0, 1],
-                               [math.nan, 0, 1, 0, 600, 1, 0, 0, 1], [1, 2, 3]])
+                               [math.nan, 0, 1, 0, 600, 1, 0, 0, 1], [1, 2, 3],
+                               [1e308, 0, 1, 0, 1e308, 1, 0, 0, 1],  # 0 m/px: ZeroDivisionError
+                               [1e-300, 0, 1, 0, 600, 1, 0, 0, 1],
+                               [600, 0, 320, 0, 600, 240, 0, 0, 0],  # not an intrinsic matrix
+                               [600, 0.5, 320, 0, 600, 240, 0, 0, 1],
+                               [600, 0, 320, 0, 600, 240, 1e-3, 0, 1]])
 def test_invalid_intrinsics_are_rejected(k):
     with pytest.raises(ValueError):
         PinholeCamera.from_k(k)

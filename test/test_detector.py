@@ -151,7 +151,10 @@ def test_uniform_frames_give_no_objects_and_no_error(value):
 
 def test_document_stamps_are_written_with_nine_nanosecond_digits():
     assert detector.document_stamp({'stamp': {'sec': 3, 'nanosec': 5000}}) == '3.000005000'
-    for bad in ({}, {'stamp': 'now'}, {'stamp': {'sec': 1}}, None):
+    for bad in ({}, {'stamp': 'now'}, {'stamp': {'sec': 1}}, None,
+                {'stamp': {'sec': float('inf'), 'nanosec': 0}},  # OverflowError before
+                {'stamp': {'sec': 1, 'nanosec': -5}}, {'stamp': {'sec': 1, 'nanosec': 10**9}},
+                {'stamp': {'sec': True, 'nanosec': 0}}, {'stamp': {'sec': 1.5, 'nanosec': 0}}):
         assert detector.document_stamp(bad) is None
 
 

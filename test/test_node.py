@@ -51,8 +51,9 @@ class Harness:
         assert self.spin_until(lambda: self.image_pub.get_subscription_count() > 0
                                and self.info_pub.get_subscription_count() > 0)
 
-    def send(self, image_message, k=(600.0, 0, 319.5, 0, 600.0, 239.5, 0, 0, 1.0)):
-        info = CameraInfo(width=640, height=480, k=[float(v) for v in k])
+    def send(self, image_message, k=(600.0, 0, 319.5, 0, 600.0, 239.5, 0, 0, 1.0), d=()):
+        info = CameraInfo(width=640, height=480, k=[float(v) for v in k],
+                          d=[float(v) for v in d])
         info.header.frame_id = image_message.header.frame_id
         self.info_pub.publish(info)
         self.spin_until(lambda: False, timeout=0.2)
@@ -246,7 +247,9 @@ def test_hostile_images_are_refused_with_a_reason_and_the_node_keeps_answering(h
 
 @pytest.mark.parametrize('k', [(float('nan'), 0, 319.5, 0, 600.0, 239.5, 0, 0, 1.0),
                                (-600.0, 0, 319.5, 0, 600.0, 239.5, 0, 0, 1.0),
-                               (600.0, 0, 319.5, 0, 0.0, 239.5, 0, 0, 1.0)])
+                               (600.0, 0, 319.5, 0, 0.0, 239.5, 0, 0, 1.0),
+                               (1e308, 0, 319.5, 0, 1e308, 239.5, 0, 0, 1.0),  # 0 m/px
+                               (600.0, 0, 319.5, 0, 600.0, 239.5, 0, 0, 0.0)])
 def test_bad_camera_info_skips_frames_until_a_good_one(harness, k):
     harness.wait_for_subscribers()
     harness.send(ring_message(stamp_sec=5), k=k)
@@ -256,6 +259,14 @@ def test_bad_camera_info_skips_frames_until_a_good_one(harness, k):
     assert harness.spin_until(lambda: any(p.header.stamp.sec == 6
                                           for p in harness.received['grasps']))
     assert not any(p.header.stamp.sec == 5 for p in harness.received['grasps'])
+
+
+def test_lens_distortion_is_reported_and_frames_still_processed(harness):
+    harness.wait_for_subscribers()
+    harness.send(ring_message(stamp_sec=9), d=(-0.2, 0.05, 0.0, 0.0, 0.0))
+    assert harness.spin_until(lambda: any(p.header.stamp.sec == 9
+                                          for p in harness.received['grasps']))
+    assert harness.node.problems.counts.get('distortion', 0) >= 1
 
 
 def test_an_image_from_another_frame_is_reported_and_still_processed(harness):

@@ -110,6 +110,13 @@ def test_without_candidates_execute_refuses_and_bad_documents_are_ignored(lone_p
     wait_for(lambda: planner.problems.counts['json'] >= 2, deadline)
     assert planner.problems.counts['json'] == 2
     assert planner.document['objects'][0]['id'] == 0  # kept: only its object is left out
+    huge = '1' + '0' * 400  # beyond the float range: OverflowError in the callback before
+    publish_and_wait(publisher, String(data='{"schema": "grasp_vision/candidates/1", "grasps": '
+                                       f'[], "objects": [{{"id": 0, "centroid_px": [{huge}, 1]}}],'
+                                       f' "stamp": {{"sec": {huge}, "nanosec": 0}}}}'),
+                     lambda: planner.problems.counts['non_finite'], deadline)
+    assert planner.problems.counts['non_finite'] == 2
+    assert planner.document_stamp == planner.robot_time()  # not a stamp: the time of arrival
     planner.document = None
     future = client.call_async(Trigger.Request())
     wait_for(future.done, deadline)
@@ -127,7 +134,7 @@ def test_without_candidates_execute_refuses_and_bad_documents_are_ignored(lone_p
     wait_for(lambda: planner_values()[0] is not None, deadline)
     status, values = planner_values()
     assert status.level == DiagnosticStatus.WARN
-    assert values['problem.json'] == '2' and values['problem.non_finite'] == '1'
+    assert values['problem.json'] == '2' and values['problem.non_finite'] == '2'
     assert 'no grasp candidates' in values['last_capture']
 
 
