@@ -15,6 +15,15 @@ import numpy as np
 import yaml
 
 from sim_bridge.hand_sim import ServoedHand
+from sim_bridge.hands import (
+    EFFORT_RANGE,
+    OFFSET_RANGE_M,
+    SIZE_RANGE_M,
+    model_joint_names,
+    model_limits,
+    model_number,
+    model_vector,
+)
 from sim_bridge.world import SimWorld
 
 SPINNING_FRICTION = 0.003
@@ -41,19 +50,22 @@ def load_finger_units(path: str) -> FingerUnitsModel:
     with open(path, encoding='utf-8') as stream:
         document = yaml.safe_load(stream)
     try:
-        units = document['units']
+        units, limits = document['units'], document['limits']
+        if not isinstance(units, list) or len(units) != 2:
+            raise ValueError(f'units must be a list of two units, got {units!r}')
+        if not isinstance(limits, list) or len(limits) != 3:
+            raise ValueError(f'limits must be three [lower, upper] pairs, got {limits!r}')
         model = FingerUnitsModel(
-            tip_radius=float(document['tip_radius_m']),
-            rod_length=float(document['rod_length_m']),
-            rod_radius=float(document['rod_radius_m']),
-            homes=tuple(tuple(float(v) for v in unit['home_m']) for unit in units),
-            joints=tuple(tuple(unit['joints']) for unit in units),
-            limits=tuple((float(low), float(high)) for low, high in document['limits']),
-            max_effort=float(document['max_effort_n']))
+            tip_radius=model_number(document['tip_radius_m'], 'tip_radius_m', SIZE_RANGE_M),
+            rod_length=model_number(document['rod_length_m'], 'rod_length_m', SIZE_RANGE_M),
+            rod_radius=model_number(document['rod_radius_m'], 'rod_radius_m', SIZE_RANGE_M),
+            homes=tuple(model_vector(unit['home_m'], 3, 'home_m', OFFSET_RANGE_M)
+                        for unit in units),
+            joints=tuple(model_joint_names([(unit['joints'], 3, 'joints') for unit in units])),
+            limits=tuple(model_limits(pair, 'limits', OFFSET_RANGE_M) for pair in limits),
+            max_effort=model_number(document['max_effort_n'], 'max_effort_n', EFFORT_RANGE))
     except (KeyError, TypeError, ValueError) as error:
         raise ValueError(f'{path}: not a finger-unit description ({error})') from error
-    if len(model.homes) != 2 or any(len(j) != 3 for j in model.joints) or len(model.limits) != 3:
-        raise ValueError(f'{path}: expected two units of three joints and three limits')
     return model
 
 

@@ -24,6 +24,12 @@ import yaml
 from scipy.spatial.transform import Rotation
 
 HAND_FILES = {'barrett': 'barrett_bh8_282.yaml', 'finger_units': 'finger_units.yaml'}
+# What a hand file may hold: sizes and offsets (m), joint limits (rad or m), efforts (N m or N).
+SIZE_RANGE_M = (0.001, 1.0)
+OFFSET_RANGE_M = (-1.0, 1.0)
+LIMIT_RANGE = (-2.0 * math.pi, 2.0 * math.pi)
+EFFORT_RANGE = (0.001, 10_000.0)
+COUPLING_RANGE = (0.0, 2.0)
 
 
 def config_path(*parts: str) -> str:
@@ -81,30 +87,79 @@ def palm_quaternion(palm) -> tuple[float, float, float, float]:
     return tuple(float(v) for v in rotation.as_quat())
 
 
+def model_number(value, what: str, span: tuple[float, float]) -> float:
+    """A hand file's number, checked: finite and within ``span`` (bools are not numbers)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not span[0] <= value <= span[1]:
+        raise ValueError(f'{what} must be a number in [{span[0]:g}, {span[1]:g}], '
+                         f'got {value!r}')
+    return float(value)
+
+
+def model_vector(values, count: int, what: str, span: tuple[float, float]) -> tuple:
+    """``count`` numbers of a hand file, each within ``span``."""
+    if not isinstance(values, (list, tuple)) or len(values) != count:
+        raise ValueError(f'{what} must be a list of {count} numbers, got {values!r}')
+    return tuple(model_number(v, what, span) for v in values)
+
+
+def model_limits(values, what: str, span: tuple[float, float] = LIMIT_RANGE
+                 ) -> tuple[float, float]:
+    """A joint's [lower, upper] limits, lower below upper."""
+    low, high = model_vector(values, 2, what, span)
+    if low >= high:
+        raise ValueError(f'{what}: lower limit {low:g} is not below the upper {high:g}')
+    return low, high
+
+
+def model_joint_names(groups: list[tuple[object, int, str]]) -> list[tuple[str, ...]]:
+    """Joint-name lists (names, count, what) of a hand file: non-empty strings, all distinct
+    (PyBullet crashed on a URDF naming a joint twice)."""
+    result = []
+    for names, count, what in groups:
+        if not isinstance(names, (list, tuple)) or len(names) != count or not all(
+                isinstance(name, str) and name for name in names):
+            raise ValueError(f'{what} must be {count} non-empty joint names, got {names!r}')
+        result.append(tuple(names))
+    every = [name for names in result for name in names]
+    if len(set(every)) != len(every):
+        raise ValueError(f'a joint name is used twice in {every}')
+    return result
+
+
 def load_barrett(path: str) -> BarrettModel:
-    """Read a Barrett-type hand YAML; raises ValueError on a missing or bad entry."""
+    """Read a Barrett-type hand YAML; raises ValueError on a missing or bad entry (each value
+    is checked against the ranges above)."""
     with open(path, encoding='utf-8') as stream:
         document = yaml.safe_load(stream)
     try:
-        palm, links, joints, limits = (document[key] for key in ('palm', 'links', 'joints',
-                                                                  'limits'))
+        palm, links, joints, limits, effort = (document[key] for key in (
+            'palm', 'links', 'joints', 'limits', 'max_effort'))
+        spread, proximal, distal = model_joint_names([
+            (joints['spread'], 2, 'joints spread'), (joints['proximal'], 3, 'joints proximal'),
+            (joints['distal'], 3, 'joints distal')])
+        bases = palm['finger_bases_m']
+        if not isinstance(bases, list) or len(bases) != 3:
+            raise ValueError(f'palm finger_bases_m must be 3 points, got {bases!r}')
         model = BarrettModel(
-            palm_radius=float(palm['radius_m']), palm_height=float(palm['height_m']),
-            finger_bases=tuple((float(x), float(y)) for x, y in palm['finger_bases_m']),
-            knuckle=float(links['knuckle_m']),
-            proximal=float(links['proximal_m']), distal=float(links['distal_m']),
-            link_width=float(links['width_m']), spread_joints=tuple(joints['spread']),
-            proximal_joints=tuple(joints['proximal']), distal_joints=tuple(joints['distal']),
-            spread_limits=tuple(limits['spread']), proximal_limits=tuple(limits['proximal']),
-            distal_limits=tuple(limits['distal']),
-            distal_coupling=float(document['distal_coupling']),
-            max_effort=dict(document['max_effort']))
+            palm_radius=model_number(palm['radius_m'], 'palm radius_m', SIZE_RANGE_M),
+            palm_height=model_number(palm['height_m'], 'palm height_m', SIZE_RANGE_M),
+            finger_bases=tuple(model_vector(b, 2, 'palm finger_bases_m', OFFSET_RANGE_M)
+                               for b in bases),
+            knuckle=model_number(links['knuckle_m'], 'links knuckle_m', SIZE_RANGE_M),
+            proximal=model_number(links['proximal_m'], 'links proximal_m', SIZE_RANGE_M),
+            distal=model_number(links['distal_m'], 'links distal_m', SIZE_RANGE_M),
+            link_width=model_number(links['width_m'], 'links width_m', SIZE_RANGE_M),
+            spread_joints=spread, proximal_joints=proximal, distal_joints=distal,
+            spread_limits=model_limits(limits['spread'], 'limits spread'),
+            proximal_limits=model_limits(limits['proximal'], 'limits proximal'),
+            distal_limits=model_limits(limits['distal'], 'limits distal'),
+            distal_coupling=model_number(document['distal_coupling'], 'distal_coupling',
+                                         COUPLING_RANGE),
+            max_effort={key: model_number(effort[key], f'max_effort {key}', EFFORT_RANGE)
+                        for key in ('spread', 'proximal', 'distal')})
     except (KeyError, TypeError, ValueError) as error:
         raise ValueError(f'{path}: not a Barrett hand description ({error})') from error
-    if len(model.spread_joints) != 2 or len(model.proximal_joints) != 3 or \
-            len(model.distal_joints) != 3 or len(model.finger_bases) != 3:
-        raise ValueError(f'{path}: expected 3 finger bases, 2 spread, 3 proximal and 3 distal'
-                         ' joints')
     return model
 
 

@@ -162,6 +162,7 @@ class SimBridgeNode(Node):
         hand = self.get_parameter('hand').value or SCENE_HANDS[scene]
         try:
             spec = library.resolve(self.get_parameter('object').value)
+            self.world.check_loads(spec)
             model = None
             if hand == 'barrett':
                 model = hands.load_barrett(self._hand_config(hand))

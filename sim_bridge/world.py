@@ -172,6 +172,19 @@ class SimWorld:
                                       physicsClientId=self.client)
         return body
 
+    def check_loads(self, spec: ObjectSpec | UrdfSpec) -> None:
+        """Raise ValueError when PyBullet cannot load a URDF spec's file; the scene is left as
+        it was (the test load is removed again)."""
+        if not isinstance(spec, UrdfSpec):
+            return
+        bullet = self.bullet
+        try:
+            body = bullet.loadURDF(spec.urdf, [0.0, 0.0, -10.0], globalScaling=spec.scale,
+                                   physicsClientId=self.client)
+        except bullet.error as error:
+            raise ValueError(f'{spec.urdf}: PyBullet cannot load it ({error})') from error
+        bullet.removeBody(body, physicsClientId=self.client)
+
     def _add_urdf(self, spec: UrdfSpec, pose) -> int:
         x, y, yaw = pose
         orientation = self.bullet.getQuaternionFromEuler([0.0, 0.0, yaw])

@@ -97,6 +97,29 @@ def test_reset_applies_new_parameters_and_refuses_bad_ones(graph):
     assert 'fu1_x_joint' in received['joints'][-1].name  # the side scene's finger units
 
 
+def test_a_urdf_pybullet_cannot_load_is_refused_at_reset_and_the_scene_stays(graph, tmp_path):
+    """The spec loads (its file exists) but PyBullet refuses the URDF: the reset raised
+    pybullet.error after clearing the world before, which ended the node."""
+    node, helper, received, spin_until = graph
+    client = helper.create_client(Trigger, '/sim_bridge/reset')
+    assert spin_until(client.service_is_ready)
+    (tmp_path / 'broken.urdf').write_text('<robot name="broken"><link name="a">')
+    spec = tmp_path / 'broken.json'
+    spec.write_text('{"name": "broken", "urdf": "broken.urdf"}')
+    body = node.body
+    assert node.set_parameters([Parameter('object', value=str(spec))])[0].successful
+    future = client.call_async(Trigger.Request())
+    assert spin_until(future.done)
+    assert not future.result().success and 'broken.urdf' in future.result().message
+    assert node.body == body
+    received['object_pose'].clear()
+    assert spin_until(lambda: received['object_pose'])
+    assert received['object_pose'][-1].pose.position.z == pytest.approx(0.01, abs=0.003)
+    node.set_parameters([Parameter('object', value='box')])
+    future = client.call_async(Trigger.Request())
+    assert spin_until(future.done) and future.result().success
+
+
 def test_hand_follows_trajectories_and_palm_targets_and_refuses_bad_ones(graph):
     node, helper, received, spin_until = graph
     trajectory_pub = helper.create_publisher(JointTrajectory, 'hand/joint_trajectory', 10)
