@@ -11,12 +11,15 @@ conditions as key-values) at each phase transition.
 Which capture follows from the camera's pose: looking down, the object lies on the table
 and the Barrett hand grasps it directly (SPEC 3.3); looking side-on along world y, the object
 stands and the two finger units pinch it directly or capture it (paper B, SPEC 3.4), from
-its silhouette's top angle and ``friction_coefficient``. Time is the robot's: phases wait
-on ``joint_states`` stamps (simulated time in the sim) and commands are stamped with it. A
+its silhouette's top angle and ``friction_coefficient``. Joint states from several
+publishers (an arm's and a hand's driver) are merged by joint name. Time is the robot's:
+phases wait on ``joint_states`` stamps (simulated time in the sim; the newest stamp, so
+publishers a little out of step do not turn it back) and commands are stamped with it. A
 phase fails when it takes longer than its plan plus ``phase_timeout_s`` of wall time, when
 the robot's ``joint_states`` stop for ``joint_states_timeout_s``, and when the robot's clock
-goes back (it was reset). On failure the hand opens and lifts clear, and ``~/execute``
-answers with the phase and the reason. A second ``~/execute`` while one runs is refused.
+goes back by more than :data:`CLOCK_JITTER_S` (it was reset). On failure the hand opens and
+lifts clear, and ``~/execute`` answers with the phase and the reason. A second ``~/execute``
+while one runs is refused.
 """
 from __future__ import annotations
 
@@ -27,7 +30,7 @@ import threading
 import time
 
 import numpy as np
-from builtin_interfaces.msg import Duration
+from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterDescriptor
@@ -50,6 +53,7 @@ from grasp_vision.problems import ProblemLog
 from sim_bridge import finger_units, hands
 
 WORLD_FRAME = 'world'
+CLOCK_JITTER_S = 0.1  # joint_states this much older than the robot's time keep its clock
 FUTURE_TOLERANCE_S = 1.0  # candidates stamped this far after the robot's time are stale
 SCHEMA = 'grasp_vision/candidates/1'
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -105,11 +109,9 @@ class RosRobot:
         self.node.trajectory_pub.publish(message)
 
     def joints(self):
-        state = self.node.joint_state
-        efforts = list(state.effort) if len(state.effort) == len(state.name) else [0.0] * len(
-            state.name)
-        return (dict(zip(state.name, state.position, strict=True)),
-                dict(zip(state.name, efforts, strict=True)))
+        values = self.node.joint_values
+        return ({name: position for name, (position, _) in values.items()},
+                {name: effort for name, (_, effort) in values.items()})
 
     def wait(self, seconds: float) -> None:
         target = self.node.robot_time() + seconds
@@ -149,7 +151,8 @@ class PlannerNode(Node):
         self.document_stamp = -math.inf
         self.camera_k = None
         self.camera_pose = None  # from the camera_pose topic
-        self.joint_state = JointState()
+        self.joint_values: dict[str, tuple[float, float]] = {}  # name: (position, effort)
+        self.joint_stamp = Time()  # the robot's time: the newest joint_states stamp
         self.palm = None  # (x, y, z, yaw) from palm/pose
         self.palm_stamp = -math.inf  # its robot time (s)
         self.busy = threading.Lock()
@@ -285,9 +288,16 @@ class PlannerNode(Node):
             self.problems.report(*problem)
             return
         now = _seconds(message.header.stamp)
-        if now < self.robot_time() - 1e-6 and self.document_stamp > now + FUTURE_TOLERANCE_S:
+        restarted = now < self.robot_time() - CLOCK_JITTER_S
+        if restarted and self.document_stamp > now + FUTURE_TOLERANCE_S:
             self.document = None  # the robot's clock restarted (a sim reset): stale candidates
-        self.joint_state = message
+        efforts = message.effort if len(message.effort) == len(message.name) else [0.0] * len(
+            message.name)
+        merged = {} if restarted else dict(self.joint_values)  # a new dict: executes read it
+        merged.update(zip(message.name, zip(message.position, efforts, strict=True), strict=True))
+        self.joint_values = merged
+        if restarted or now > self.robot_time():
+            self.joint_stamp = message.header.stamp
 
     def _on_palm_pose(self, message: PoseStamped) -> None:
         pose = _unit_pose(_pose_values(message))
@@ -301,12 +311,12 @@ class PlannerNode(Node):
 
     def robot_time(self) -> float:
         """Seconds on the robot's clock: the newest joint_states stamp."""
-        return _seconds(self.joint_state.header.stamp)
+        return _seconds(self.joint_stamp)
 
     def robot_stamp(self):
         """The robot's time as a stamp (commands carry it: a robot whose clock restarted
         can tell commands sent before)."""
-        return self.joint_state.header.stamp
+        return self.joint_stamp
 
     def context_shutdown(self) -> bool:
         return not self.context.ok()
@@ -396,7 +406,7 @@ class PlannerNode(Node):
         raise CaptureError('the camera looks neither down at the table nor side-on')
 
     def _require_joints(self, names) -> None:
-        missing = sorted(set(names) - set(self.joint_state.name))
+        missing = sorted(set(names) - set(self.joint_values))
         if missing:
             raise CaptureError(f"joint_states lack the hand's joints {missing}")
 

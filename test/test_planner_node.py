@@ -164,7 +164,20 @@ def test_unusable_joint_states_and_palm_poses_are_reported_and_change_nothing(lo
         count = planner.problems.counts.get(key, 0)
         measure = functools.partial(planner.problems.counts.get, key, 0)
         assert publish_and_wait(joints, message, measure, deadline) == count + 1
-        assert planner.robot_time() == 3.0 and list(planner.joint_state.position) == [0.1, 0.2]
+        assert planner.robot_time() == 3.0
+        assert planner.joint_values == {'a': (0.1, 0.0), 'b': (0.2, 0.0)}
+    def positions_now():
+        return {name: value[0] for name, value in planner.joint_values.items()}
+
+    for seconds, names, positions, expected, clock in (
+            (3.5, ['c'], [0.3], {'a': 0.1, 'b': 0.2, 'c': 0.3}, 3.5),  # another driver's joints
+            (3.45, ['a'], [0.4], {'a': 0.4, 'b': 0.2, 'c': 0.3}, 3.5),  # a little out of step
+            (1.0, ['a'], [0.5], {'a': 0.5}, 1.0)):  # the clock went back: a reset
+        message = state(names, positions)
+        message.header.stamp.sec, message.header.stamp.nanosec = int(seconds), int(
+            round(seconds % 1 * 1e9))
+        assert publish_and_wait(joints, message, positions_now, deadline) == expected
+        assert planner.robot_time() == pytest.approx(clock)
     for frame, quaternion in (('world', (0.0, 0.0, 0.0, 0.0)), ('camera', (0.0, 0.0, 0.0, 1.0)),
                               ('world', (0.0, 0.0, 0.0, 1.0))):
         pose = PoseStamped()
