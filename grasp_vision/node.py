@@ -26,8 +26,13 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.exceptions import (
+    InvalidParameterTypeException,
+    InvalidParameterValueException,
+    NameValidationException,
+)
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, Image
@@ -50,6 +55,8 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 IMAGE_QOS = QoSProfile(depth=1, reliability=qos_profile_sensor_data.reliability,
                        durability=qos_profile_sensor_data.durability,
                        history=qos_profile_sensor_data.history)
+BAD_ROS_ARGUMENTS = (rclpy_implementation.RCLInvalidROSArgsError,
+                     rclpy_implementation.UnknownROSArgsError)
 
 
 def _descriptor(spec) -> ParameterDescriptor:
@@ -263,20 +270,26 @@ def print_usage() -> None:
 def run_node(factory, argv: list[str], name: str, usage, refused=(), threads: int = 1) -> None:
     """The Jazzy ``main()`` shape shared by the package's nodes.
 
-    ``--help`` prints ``usage()`` without starting ROS. A parameter refused while building
-    the node (rclpy's invalid value or type, or an exception in ``refused``) ends the process
-    with its message and status 2. ``threads`` > 1 spins a multi-threaded executor (for nodes
-    whose service callbacks wait on subscriptions).
+    ``--help`` prints ``usage()`` without starting ROS. Bad ROS arguments (an unknown flag, a
+    parameter file that does not parse, a remap to an invalid name) or a parameter refused
+    while building the node (rclpy's invalid value or type, or an exception in ``refused``)
+    end the process with the message and status 2. ``threads`` > 1 spins a multi-threaded
+    executor (for nodes whose service callbacks wait on subscriptions).
     """
-    if {'-h', '--help'} & set(rclpy.utilities.remove_ros_args(argv)[1:]):
-        usage()
-        return
-    rclpy.init(args=argv)
+    try:
+        if {'-h', '--help'} & set(rclpy.utilities.remove_ros_args(argv)[1:]):
+            usage()
+            return
+        rclpy.init(args=argv)
+    except BAD_ROS_ARGUMENTS as error:  # an unknown --ros-args flag, a params file not YAML
+        print(f'{name}: {error}', file=sys.stderr)
+        sys.exit(2)
     node = None
     try:
         try:
             node = factory()
-        except (InvalidParameterValueException, InvalidParameterTypeException, *refused) as error:
+        except (InvalidParameterValueException, InvalidParameterTypeException,
+                NameValidationException, *refused) as error:
             print(f'{name}: {error}', file=sys.stderr)
             sys.exit(2)
         if threads > 1:

@@ -398,7 +398,7 @@ class TrialsClient(Node):
     def _on_candidates(self, message: String) -> None:
         try:
             document = json.loads(message.data)
-        except json.JSONDecodeError:
+        except (ValueError, RecursionError):  # not JSON, or nested too deep
             return
         with self.lock:
             self.documents.append(document)

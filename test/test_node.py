@@ -1,5 +1,7 @@
 """The detector node on a private rclpy Context: topics, QoS, parameters, bad input."""
 import json
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -131,6 +133,24 @@ def test_out_of_range_override_fails_at_start_with_the_reason():
                          parameter_overrides=[Parameter('friction_coefficient', value=7.0)])
     finally:
         rclpy.shutdown(context=context)
+
+
+@pytest.mark.parametrize('arguments, reason', [
+    (['--params-file', 'missing.yaml'], "Couldn't parse params file"),
+    (['--params-file', 'broken.yaml'], "Couldn't parse params file"),
+    (['--no-such-flag'], 'no-such-flag'),
+    (['-p', 'max_grasps:=many'], 'max_grasps'),
+    (['-r', '__node:=1detector'], 'invalid name'),
+])
+def test_bad_ros_arguments_end_the_node_with_the_reason_and_status_2(tmp_path, arguments,
+                                                                     reason):
+    """They ended it with a traceback (rclpy's RCLInvalidROSArgsError) before."""
+    (tmp_path / 'broken.yaml').write_text('detector:\n  ros__parameters:\n    max_grasps: [1\n')
+    done = subprocess.run([sys.executable, '-m', 'grasp_vision.node', '--ros-args', *arguments],
+                          capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert any(line.startswith('detector: ') for line in done.stderr.splitlines())
+    assert reason in done.stderr and 'Traceback' not in done.stderr
 
 
 def test_bad_encoding_is_reported_once_and_the_node_keeps_working(harness):

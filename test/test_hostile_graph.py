@@ -1,0 +1,163 @@
+"""Hostile messages of every kind, over DDS, to the three node processes as ``run_trials``
+starts them: no process dies or logs a traceback, and afterwards a trial runs.
+
+The in-process node tests check each refusal's key; this one catches what kills a process
+(an exception escaping a callback ends ``rclpy.spin``: the planner died on a JSON integer
+beyond the float range, the bridge on a URDF PyBullet could not load)."""
+import json
+import os
+import pathlib
+import time
+
+import pytest
+import yaml
+
+rclpy = pytest.importorskip('rclpy')
+pytest.importorskip('pybullet')
+from builtin_interfaces.msg import Duration  # noqa: E402
+from geometry_msgs.msg import PoseStamped  # noqa: E402
+from rclpy.qos import qos_profile_sensor_data  # noqa: E402
+from sensor_msgs.msg import CameraInfo, Image, JointState  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E402
+
+from sim_bridge import hands, trials  # noqa: E402
+
+NAN = float('nan')
+K = [579.0, 0.0, 319.5, 0.0, 579.0, 239.5, 0.0, 0.0, 1.0]
+HAND = ['bh_j11_joint', 'bh_j12_joint', 'bh_j22_joint', 'bh_j32_joint']
+
+
+def image(encoding, height, width, step, size, frame='camera_optical_frame', sec=0):
+    message = Image(height=height, width=width, encoding=encoding, step=step)
+    message.data = bytes(size)
+    message.header.frame_id, message.header.stamp.sec = frame, sec
+    return message
+
+
+def info(k, d=()):
+    message = CameraInfo(width=640, height=480, k=[float(v) for v in k],
+                         d=[float(v) for v in d])
+    message.header.frame_id = 'camera_optical_frame'
+    return message
+
+
+def pose(position, quaternion, frame='world', sec=0):
+    message = PoseStamped()
+    message.header.frame_id, message.header.stamp.sec = frame, sec
+    message.pose.position.x, message.pose.position.y, message.pose.position.z = (
+        float(v) for v in position)
+    (message.pose.orientation.x, message.pose.orientation.y, message.pose.orientation.z,
+     message.pose.orientation.w) = (float(v) for v in quaternion)
+    return message
+
+
+def trajectory(names, points):
+    message = JointTrajectory(joint_names=names)
+    for positions, sec, nanosec, effort in points:
+        point = JointTrajectoryPoint(positions=[float(v) for v in positions],
+                                     time_from_start=Duration(sec=sec, nanosec=nanosec))
+        point.effort = [float(v) for v in effort]
+        message.points.append(point)
+    return message
+
+
+def document(objects: list, grasps: list = (), **extra) -> String:
+    """A candidates document; the string 'HUGE' stands for an integer beyond the float range."""
+    text = json.dumps({'schema': 'grasp_vision/candidates/1', 'objects': objects,
+                       'grasps': list(grasps), **extra})
+    return String(data=text.replace('"HUGE"', '1' + '0' * 400))
+
+
+CONTACT = {'point_px': [300, 240], 'direction': [1, 0], 'region_px': [[300, 230], [300, 250]]}
+SQUARE = [{'id': 0, 'area_px': 900, 'centroid_px': [320, 240], 'contours': [
+    {'kind': 'outer', 'points_px': [[300, 220], [340, 220], [340, 260], [300, 260]]}]}]
+
+
+def grasp(object_id=0, kind='squeeze', mu_min=0.1, contacts=(CONTACT,) * 3) -> dict:
+    return {'rank': 0, 'object_id': object_id, 'kind': kind, 'mu_min': mu_min, 'score': 1,
+            'contacts': contacts}
+
+
+def hostile_messages() -> list[tuple[str, object]]:
+    """(topic, message) pairs no node may die of."""
+    images = [image('yuv422', 4, 4, 8, 32), image('bayer_rggb8', 4, 4, 4, 16),
+              image('', 4, 4, 4, 16), image('16UC1', 4, 4, 8, 32), image('mono16', 4, 4, 9, 36),
+              image('mono8', 2**31 - 1, 1, 1, 0), image('mono8', 1, 2**32 - 1, 2**32 - 1, 10),
+              image('mono8', 48, 64, 2**32 - 1, 48 * 64), image('rgb8', 1, 1, 3, 3),
+              image('mono8', 48, 64, 64, 48 * 64, frame='x' * 10_000),
+              image('mono8', 48, 64, 64, 48 * 64, sec=-5)]
+    infos = [info([0.0] * 9), info([1e308, 0, 319.5, 0, 1e308, 239.5, 0, 0, 1]),
+             info(K[:8] + [0.0]), info(K, d=[NAN] * 100), info(K[:2] + [1e9] + K[3:])]
+    documents = [
+        document([{'id': 0, 'centroid_px': ['HUGE', 1]}]),
+        document([], stamp={'sec': 'HUGE', 'nanosec': -1}),
+        document(SQUARE, [grasp(contacts={})]),
+        document(SQUARE, [grasp(kind='bogus', mu_min='x', contacts=[CONTACT, CONTACT])]),
+        document(SQUARE, [grasp(object_id=7)]),
+        document([{'id': 0, 'contours': [{'kind': 'outer', 'points_px': [
+            [1e308, 1e308], [-1e308, 1e308], [0, -1e308]]}]}]),
+        String(data='"a string"'), String(data='null'), String(data='1e999'),
+        String(data='[' * 100_000)]
+    joint_states = [JointState(name=[f'j{k}' for k in range(10_000)], position=[0.0] * 10_000),
+                    JointState(name=['a', 'a'], position=[0.0, 0.0]),
+                    JointState(name=HAND, position=[NAN, 0.0, 0.0, 0.0]),
+                    JointState(name=HAND, position=[0.0])]
+    commands = [
+        trajectory(HAND, [([], 1, 0, [])]), trajectory(HAND, [([0.1] * 4, 1, 2**32 - 1, [])]),
+        trajectory(HAND, [([0.1] * 4, 1, 0, [-5.0] * 4)]), trajectory([], [([0.1], 1, 0, [])]),
+        trajectory(HAND, [([0.1] * 4, -1, 0, [])]),
+        trajectory(HAND, [([0.1] * 4, k // 1000, k % 1000 * 1_000_000, [])
+                          for k in range(1, 20_001)])]
+    palms = [pose((0, 0, 0.3), (0, 0, 0, 0)), pose((1e308, 0, 0.3), (1, 0, 0, 0)),
+             pose((0, 0, 0.3), (1, 0, 0, 0), frame='map'),
+             pose((0, 0, 0.3), (1, 0, 0, 0), sec=2**31 - 1), pose((NAN, 0, 0.3), (1, 0, 0, 0))]
+    return ([('camera/image_raw', m) for m in images]
+            + [('camera/camera_info', m) for m in infos]
+            + [('grasp_candidates', m) for m in documents]
+            + [('joint_states', m) for m in joint_states]
+            + [('palm/pose', m) for m in palms]
+            + [('camera_pose', m) for m in palms]
+            + [('hand/joint_trajectory', m) for m in commands]
+            + [('palm/target', m) for m in palms])
+
+
+def test_hostile_messages_kill_no_node_process_and_a_trial_runs_after(tmp_path):
+    setup = yaml.safe_load(pathlib.Path(hands.config_path('trials.yaml')).read_text())
+    runner = trials.Trials(setup, int(os.environ['ROS_DOMAIN_ID']), str(tmp_path), seed=3)
+    try:
+        sender = rclpy.create_node('hostile_sender', context=runner.context)
+        runner.executor.add_node(sender)
+        kinds = {'camera/image_raw': Image, 'camera/camera_info': CameraInfo,
+                 'grasp_candidates': String, 'joint_states': JointState,
+                 'palm/pose': PoseStamped, 'camera_pose': PoseStamped,
+                 'hand/joint_trajectory': JointTrajectory, 'palm/target': PoseStamped}
+        publishers = {topic: sender.create_publisher(
+            kind, topic, qos_profile_sensor_data if topic.startswith('camera/') else
+            trials_latched(topic)) for topic, kind in kinds.items()}
+        runner.wait(lambda: all(p.get_subscription_count() > 0 for p in publishers.values()),
+                    30.0, 'the nodes did not subscribe')
+        for topic, message in hostile_messages():
+            publishers[topic].publish(message)
+            time.sleep(0.05)
+        futures = [runner.client.trigger('sim_bridge/reset') for _ in range(3)]
+        futures.append(runner.client.trigger('planner/execute'))
+        answers = [runner.call(future, 240.0, 'a call during the hostile burst')
+                   for future in futures]
+        assert all(answer.message for answer in answers)
+        runner.check_nodes()
+        result = runner.run(hands.config_path('objects', 'box_8x6.json'), None, None)
+        runner.check_nodes()
+        assert not result['error'] and result['phase_reached'] != 'none', result
+        runner.executor.remove_node(sender)
+        sender.destroy_node()
+    finally:
+        runner.close()
+    for log in tmp_path.glob('*.log'):
+        assert 'Traceback' not in log.read_text(), log.name
+
+
+def trials_latched(topic: str):
+    """The QoS a node subscribes ``topic`` with: latched for camera_pose, else depth 10."""
+    from sim_bridge.node import LATCHED
+    return LATCHED if topic == 'camera_pose' else 10
