@@ -54,6 +54,21 @@ def resident_kb(pid: int) -> int:
         return next(int(line.split()[1]) for line in status if line.startswith('VmRSS:'))
 
 
+def stray_nodes() -> list[str]:
+    """Node processes of this package already running (a crashed run's leftovers perturb
+    the latency and the trials): 'pid command' lines."""
+    found = []
+    for status in glob.glob('/proc/[0-9]*/cmdline'):
+        try:
+            with open(status, 'rb') as stream:
+                command = stream.read().replace(b'\0', b' ').decode(errors='replace').strip()
+        except OSError:
+            continue
+        if any(f'grasp_vision/{name} ' in command + ' ' for name in trials.NODES):
+            found.append(f'{status.split("/")[2]} {command[:100]}')
+    return found
+
+
 def render_frames(seed: int):
     """Overhead images (rgb8 messages) of random lying objects and the camera's K."""
     from std_msgs.msg import Header
@@ -244,6 +259,9 @@ def main() -> int:
     parser.add_argument('--seed', type=int, default=5)
     arguments = parser.parse_args()
     os.environ.update(trials.environment(1 + os.getpid() % 200))
+    for line in stray_nodes():
+        print(f'warning: a node process is already running, the figures will be perturbed: '
+              f'{line}', flush=True)
     log_dir = tempfile.mkdtemp(prefix='soak_')
     print(f'logs in {log_dir}', flush=True)
     if arguments.frames > 0:
