@@ -275,8 +275,8 @@ class PlannerNode(Node):
         self.camera_k = np.array(message.k, float).reshape(3, 3)
 
     def _on_camera_pose(self, message: PoseStamped) -> None:
-        pose = _unit_pose(_pose_values(message))
-        if message.header.frame_id not in ('', WORLD_FRAME) or pose is None:
+        pose = _world_pose(message)
+        if pose is None:
             self.problems.report('camera_pose',
                                  'camera_pose ignored: not a unit pose in world')
             return
@@ -300,8 +300,8 @@ class PlannerNode(Node):
             self.joint_stamp = message.header.stamp
 
     def _on_palm_pose(self, message: PoseStamped) -> None:
-        pose = _unit_pose(_pose_values(message))
-        if message.header.frame_id not in ('', WORLD_FRAME) or pose is None:
+        pose = _world_pose(message)
+        if pose is None:
             self.problems.report('palm_pose', 'palm/pose ignored: not a unit pose in world')
             return
         position, rotation = pose
@@ -515,6 +515,13 @@ def _camera_pose_check(values) -> str | None:
 def _pose_values(message: PoseStamped) -> list[float]:
     p, q = message.pose.position, message.pose.orientation
     return [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
+
+
+def _world_pose(message: PoseStamped) -> tuple[np.ndarray, np.ndarray] | None:
+    """:func:`_unit_pose` of a pose stamped in the world frame (or unstamped), else None."""
+    if message.header.frame_id not in ('', WORLD_FRAME):
+        return None
+    return _unit_pose(_pose_values(message))
 
 
 def _unit_pose(values: list[float]) -> tuple[np.ndarray, np.ndarray] | None:

@@ -22,6 +22,7 @@ from std_msgs.msg import String  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E402
 
 from sim_bridge import hands, trials  # noqa: E402
+from sim_bridge.node import LATCHED  # noqa: E402
 
 NAN = float('nan')
 K = [579.0, 0.0, 319.5, 0.0, 579.0, 239.5, 0.0, 0.0, 1.0]
@@ -134,7 +135,7 @@ def test_hostile_messages_kill_no_node_process_and_a_trial_runs_after(tmp_path):
                  'hand/joint_trajectory': JointTrajectory, 'palm/target': PoseStamped}
         publishers = {topic: sender.create_publisher(
             kind, topic, qos_profile_sensor_data if topic.startswith('camera/') else
-            trials_latched(topic)) for topic, kind in kinds.items()}
+            LATCHED if topic == 'camera_pose' else 10) for topic, kind in kinds.items()}
         runner.wait(lambda: all(p.get_subscription_count() > 0 for p in publishers.values()),
                     30.0, 'the nodes did not subscribe')
         for topic, message in hostile_messages():
@@ -156,8 +157,3 @@ def test_hostile_messages_kill_no_node_process_and_a_trial_runs_after(tmp_path):
     for log in tmp_path.glob('*.log'):
         assert 'Traceback' not in log.read_text(), log.name
 
-
-def trials_latched(topic: str):
-    """The QoS a node subscribes ``topic`` with: latched for camera_pose, else depth 10."""
-    from sim_bridge.node import LATCHED
-    return LATCHED if topic == 'camera_pose' else 10

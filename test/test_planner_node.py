@@ -79,8 +79,7 @@ def lone_planner():
 
 
 def wait_for(condition, deadline: float) -> None:
-    while not condition() and time.monotonic() < deadline:
-        time.sleep(0.01)
+    ClosedLoop.wait_for(condition, max(0.0, deadline - time.monotonic()))
 
 
 def publish_and_wait(publisher, message, measure, deadline: float):
