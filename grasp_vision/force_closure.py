@@ -32,6 +32,26 @@ def cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
+def _edge_components(points: np.ndarray, directions: np.ndarray, mu: float | np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The (f_x, f_y, torque) components, each (..., 2K), of the edge wrenches of contacts
+    (..., K, 2): the K edges rotated by +atan(mu), then the K rotated by -atan(mu)."""
+    points = np.asarray(points, dtype=float)
+    directions = np.asarray(directions, dtype=float)
+    size = np.sqrt(directions[..., 0] ** 2 + directions[..., 1] ** 2)
+    du, dv = directions[..., 0] / size, directions[..., 1] / size
+    half_angle = np.arctan(np.asarray(mu, dtype=float))[..., None]
+    c, s = np.cos(half_angle), np.sin(half_angle)
+    cu = points[..., 0] - points[..., 0].mean(axis=-1, keepdims=True)
+    cv = points[..., 1] - points[..., 1].mean(axis=-1, keepdims=True)
+    length = np.sqrt((cu * cu + cv * cv).mean(axis=-1, keepdims=True))
+    length = np.where(length > 0, length, 1.0)
+    fu = np.concatenate(np.broadcast_arrays(c * du - s * dv, c * du + s * dv), axis=-1)
+    fv = np.concatenate(np.broadcast_arrays(s * du + c * dv, c * dv - s * du), axis=-1)
+    cu, cv = np.concatenate([cu, cu], axis=-1), np.concatenate([cv, cv], axis=-1)
+    return fu, fv, (cu * fv - cv * fu) / length
+
+
 def edge_wrenches(points: np.ndarray, directions: np.ndarray, mu: float | np.ndarray
                   ) -> np.ndarray:
     """Wrenches of the friction-cone edges: (..., K, 2) contacts -> (..., 2K, 3).
@@ -39,25 +59,7 @@ def edge_wrenches(points: np.ndarray, directions: np.ndarray, mu: float | np.nda
     Torques are about the contacts' centroid and divided by their RMS distance from it, which
     leaves positive spanning unchanged and keeps the three components comparable.
     """
-    points = np.asarray(points, dtype=float)
-    directions = np.asarray(directions, dtype=float)
-    directions = directions / np.linalg.norm(directions, axis=-1, keepdims=True)
-    half_angle = np.arctan(np.asarray(mu, dtype=float))[..., None]
-    centred = points - points.mean(axis=-2, keepdims=True)
-    length = np.sqrt((centred ** 2).sum(axis=-1).mean(axis=-1))[..., None]
-    length = np.where(length > 0, length, 1.0)
-    wrenches = []
-    for sign in (1.0, -1.0):
-        force = rotate(directions, sign * half_angle)
-        torque = cross2(centred, force) / length
-        wrenches.append(np.concatenate([force, torque[..., None]], axis=-1))
-    return np.concatenate(wrenches, axis=-2)
-
-
-def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+    return np.stack(_edge_components(points, directions, mu), axis=-1)
 
 
 @functools.lru_cache(maxsize=8)
@@ -66,31 +68,42 @@ def _pairs(count: int) -> tuple[np.ndarray, np.ndarray]:
     return first, second
 
 
-def _norms(vectors: np.ndarray) -> np.ndarray:
-    """Euclidean norms over the last axis."""
-    return np.sqrt(np.einsum('...i,...i->...', vectors, vectors))
+def _spans(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """:func:`positively_spans` of vectors given by their components, each (..., n).
+
+    Written out per component and vector (reductions over tiny axes are slow): this is the
+    innermost loop of the triplet search. The half-space test is against the plane normals
+    as they come, not of unit length, so its tolerance is scaled by their lengths.
+    """
+    inverse = 1.0 / np.maximum(np.sqrt(x * x + y * y + z * z), 1e-300)
+    x, y, z = x * inverse, y * inverse, z * inverse
+    first, second = _pairs(x.shape[-1])
+    ax, ay, az = x[..., first], y[..., first], z[..., first]  # (..., P) pairs
+    bx, by, bz = x[..., second], y[..., second], z[..., second]
+    nx, ny, nz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    size = np.sqrt(nx * nx + ny * ny + nz * nz)
+    low = high = None
+    for k in range(x.shape[-1]):
+        dot = x[..., k, None] * nx + y[..., k, None] * ny + z[..., k, None] * nz
+        low = dot if low is None else np.minimum(low, dot)
+        high = dot if high is None else np.maximum(high, dot)
+    valid = size > 1e-12
+    tolerance = _TOLERANCE * size
+    one_side = (low >= -tolerance) | (high <= tolerance)
+    rank3 = (valid & (np.maximum(high, -low) > tolerance)).any(axis=-1)
+    return ~(valid & one_side).any(axis=-1) & rank3
 
 
 def positively_spans(vectors: np.ndarray) -> np.ndarray:
     """Whether the (..., n, 3) vectors positively span R^3 (bool array of shape (...))."""
     vectors = np.asarray(vectors, dtype=float)
-    vectors = vectors / np.maximum(_norms(vectors), 1e-300)[..., None]
-    first, second = _pairs(vectors.shape[-2])
-    normals = _cross3(vectors[..., first, :], vectors[..., second, :])  # (..., P, 3)
-    size = _norms(normals)
-    valid = size > 1e-12
-    normals = normals / np.where(valid, size, 1.0)[..., None]
-    dots = vectors @ np.swapaxes(normals, -1, -2)  # (..., n, P): reduced over n, not last
-    low, high = dots.min(axis=-2), dots.max(axis=-2)
-    one_side = (low >= -_TOLERANCE) | (high <= _TOLERANCE)
-    rank3 = (valid & (np.maximum(high, -low) > 1e-9)).any(axis=-1)
-    return ~(valid & one_side).any(axis=-1) & rank3
+    return _spans(vectors[..., 0], vectors[..., 1], vectors[..., 2])
 
 
 def is_force_closure(points: np.ndarray, directions: np.ndarray, mu: float | np.ndarray
                      ) -> np.ndarray:
     """Force closure of contacts (..., K, 2) with directions (..., K, 2) at friction mu."""
-    return positively_spans(edge_wrenches(points, directions, mu))
+    return _spans(*_edge_components(points, directions, mu))
 
 
 def closure_angle(points: np.ndarray, directions: np.ndarray, upper: float = np.pi / 2,

@@ -226,7 +226,9 @@ def best_foci(points: np.ndarray, normals: np.ndarray, thorough: bool, refine: b
 
 
 def worst_combination_angle(points: np.ndarray, normals: np.ndarray, choices: np.ndarray,
-                            limit: float, iterations: int = 10) -> np.ndarray:
+                            limit: float, iterations: int = 10,
+                            open_at: np.ndarray | None = None,
+                            closed_at: np.ndarray | None = None) -> np.ndarray:
     """Largest exact closure angle (rad, (T,)) over sample combinations of window triplets
     (T, 3, S, 2): the least half-angle at which all of them are force-closure.
 
@@ -234,25 +236,38 @@ def worst_combination_angle(points: np.ndarray, normals: np.ndarray, choices: np
     of ``iterations`` steps on [0, ``limit``] tests all combinations of a triplet at once; when
     some do not close at the middle, those that do cannot be the worst and are not tested
     again (the result is that of bisecting the worst combination alone). Triplets with a
-    combination that is not force-closure at ``limit`` get pi/2.
+    combination that is not force-closure at ``limit`` get pi/2. ``open_at`` and
+    ``closed_at`` (T,) are angles where earlier tests found that not all the combinations
+    close, and that all do: the steps they decide are not tested again (force closure only
+    grows with the cones), so the result is the same.
     """
     fingers = np.arange(3)
     points, normals = points[:, fingers, choices], normals[:, fingers, choices]
-    worst = np.full(len(points), np.pi / 2)
-    rows = np.flatnonzero(is_force_closure(points, normals, np.tan(limit)).all(axis=1))
+    count = len(points)
+    open_at = np.zeros(count) if open_at is None else np.asarray(open_at, float)
+    closed_at = np.full(count, np.inf) if closed_at is None else np.asarray(closed_at, float)
+    closes = closed_at <= limit
+    untested = ~closes
+    closes[untested] = is_force_closure(points[untested], normals[untested],
+                                        np.tan(limit)).all(axis=1)
+    rows = np.flatnonzero(closes)
+    open_at, closed_at = open_at[rows], closed_at[rows]
     low, high = np.zeros(len(rows)), np.full(len(rows), float(limit))
     candidates = np.ones((len(rows), len(choices)), bool)  # may still be the worst
     for _ in range(iterations):
         middle = 0.5 * (low + high)
-        row, combination = np.nonzero(candidates)
+        tested = (middle > open_at) & (middle < closed_at)
+        row, combination = np.nonzero(candidates & tested[:, None])
         closed = np.ones_like(candidates)
-        closed[row, combination] = is_force_closure(points[rows[row], combination],
-                                                    normals[rows[row], combination],
-                                                    np.tan(middle[row]))
-        all_closed = closed.all(axis=1)
+        if len(row):
+            closed[row, combination] = is_force_closure(points[rows[row], combination],
+                                                        normals[rows[row], combination],
+                                                        np.tan(middle[row]))
+        all_closed = np.where(tested, closed.all(axis=1), middle >= closed_at)
         high = np.where(all_closed, middle, high)
         low = np.where(all_closed, low, middle)
-        candidates &= ~closed | all_closed[:, None]
+        candidates &= ~closed | all_closed[:, None] | ~tested[:, None]
+    worst = np.full(count, np.pi / 2)
     worst[rows] = high
     return worst
 
@@ -386,8 +401,10 @@ def _middle_foci(points: np.ndarray, normals: np.ndarray, thorough: bool
 
 def _shortlist(points: np.ndarray, normals: np.ndarray, owners: np.ndarray,
                centroids: np.ndarray, limit: float, per_kind: int, separation: float
-               ) -> np.ndarray:
-    """Indices of the most promising ``per_kind`` distinct triplets of each kind of each owner.
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the most promising ``per_kind`` distinct triplets of each kind of each owner,
+    and their worst closure angles over the coarse combinations to
+    :data:`RANKING_ITERATIONS` bisection steps.
 
     First the middle combination of every triplet, then for the best ``2 per_kind`` of each
     kind the worst of the middle and the eight end-sample combinations, both by closure
@@ -408,7 +425,8 @@ def _shortlist(points: np.ndarray, normals: np.ndarray, owners: np.ndarray,
                                 points[:, :, _MIDDLE], separation)
     worst = worst_combination_angle(points[first], normals[first], COARSE_CHOICES, limit,
                                     RANKING_ITERATIONS)
-    return first[_best_per_group(worst, groups[first], limit, per_kind, offsets[first])]
+    kept = _best_per_group(worst, groups[first], limit, per_kind, offsets[first])
+    return first[kept], worst[kept]
 
 
 def _worst_angles(points: np.ndarray, normals: np.ndarray, coarse: np.ndarray, limit: float
@@ -421,7 +439,7 @@ def _worst_angles(points: np.ndarray, normals: np.ndarray, coarse: np.ndarray, l
     worst = coarse.copy()
     if not closes.all():
         worst[~closes] = worst_combination_angle(points[~closes], normals[~closes],
-                                                 ALL_CHOICES, limit)
+                                                 ALL_CHOICES, limit, open_at=coarse[~closes])
     return worst
 
 
@@ -466,11 +484,13 @@ def search_many(problems: list[Problem], mu: float, normal_margin: float,
                                                                           strict=True)])
     combos = np.concatenate(pools)
     centroids = np.array([problems[o].centroid for o in owners]).reshape(-1, 2)
-    keep = _shortlist(points, normals, owners, centroids, limit, SHORTLIST_PER_KIND,
-                      min_length_px * DISTINCT_FRACTION)
+    keep, ranked = _shortlist(points, normals, owners, centroids, limit, SHORTLIST_PER_KIND,
+                              min_length_px * DISTINCT_FRACTION)
     points, normals, combos, owners = points[keep], normals[keep], combos[keep], owners[keep]
     centroids = centroids[keep]
-    coarse = worst_combination_angle(points, normals, COARSE_CHOICES, limit)
+    coarse = worst_combination_angle(points, normals, COARSE_CHOICES, limit,  # resumed
+                                     open_at=ranked - limit / 2 ** RANKING_ITERATIONS,
+                                     closed_at=ranked)
     worst = _worst_angles(points, normals, coarse, limit)
     mu_min = np.tan(worst + normal_margin)
     accepted = np.flatnonzero(worst < limit)
