@@ -114,9 +114,10 @@ def detector_soak(frames: int, rate_hz: float, seed: int, log_dir: str) -> dict:
     core_ms: list[float] = []
 
     def on_candidates(message):
+        arrived = node.get_clock().now().nanoseconds * 1e-9  # before parsing the document
         document = json.loads(message.data)
         sent = document['stamp']['sec'] + 1e-9 * document['stamp']['nanosec']
-        latencies.append(node.get_clock().now().nanoseconds * 1e-9 - sent)
+        latencies.append(arrived - sent)
         core_ms.append(document['timing_ms']['total'])
 
     node.create_subscription(String, 'grasp_candidates', on_candidates, LATCHED)

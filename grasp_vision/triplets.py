@@ -90,9 +90,17 @@ def _kind_codes(signs: np.ndarray) -> np.ndarray:
     return np.where(negative == 0, 0, np.where(negative == 3, 1, 2))
 
 
-@functools.lru_cache(maxsize=8)
+@functools.lru_cache(maxsize=1)
+def _all_combinations() -> np.ndarray:
+    """The (C, 3) index triplets of :data:`MAX_POOL_WINDOWS` windows, in lexicographic order."""
+    return np.array(list(itertools.combinations(range(MAX_POOL_WINDOWS), 3)), dtype=np.intp)
+
+
 def _combinations(count: int) -> np.ndarray:
-    return np.array(list(itertools.combinations(range(count), 3)), dtype=np.intp).reshape(-1, 3)
+    """The (C, 3) index triplets of ``count`` <= :data:`MAX_POOL_WINDOWS` windows, in
+    lexicographic order (those of all the windows whose last index is below ``count``)."""
+    combinations = _all_combinations()
+    return combinations[combinations[:, 2] < count]
 
 
 def _sample_choices(picks: tuple[int, ...]) -> np.ndarray:
