@@ -20,13 +20,6 @@ import numpy as np
 _TOLERANCE = 1e-9
 
 
-def rotate(vectors: np.ndarray, angle: float | np.ndarray) -> np.ndarray:
-    """Rotate (..., 2) vectors by ``angle`` (rad, positive from +u towards +v)."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.stack([c * vectors[..., 0] - s * vectors[..., 1],
-                     s * vectors[..., 0] + c * vectors[..., 1]], axis=-1)
-
-
 def cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """z-component of the cross product of (..., 2) vectors."""
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
@@ -46,8 +39,8 @@ def _edge_components(points: np.ndarray, directions: np.ndarray, mu: float | np.
     cv = points[..., 1] - points[..., 1].mean(axis=-1, keepdims=True)
     length = np.sqrt((cu * cu + cv * cv).mean(axis=-1, keepdims=True))
     length = np.where(length > 0, length, 1.0)
-    fu = np.concatenate(np.broadcast_arrays(c * du - s * dv, c * du + s * dv), axis=-1)
-    fv = np.concatenate(np.broadcast_arrays(s * du + c * dv, c * dv - s * du), axis=-1)
+    fu = np.concatenate([c * du - s * dv, c * du + s * dv], axis=-1)
+    fv = np.concatenate([s * du + c * dv, c * dv - s * du], axis=-1)
     cu, cv = np.concatenate([cu, cu], axis=-1), np.concatenate([cv, cv], axis=-1)
     return fu, fv, (cu * fv - cv * fu) / length
 
