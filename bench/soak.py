@@ -16,7 +16,8 @@ judge: reset, detect, plan, execute, lift, hold, shake) without restarting the n
 lying objects (:func:`sim_bridge.library.random_lying`), every tenth one an upright prism
 of ``config/objects/``. Printed: trials run, successes, failures by phase reached, each
 node's resident memory after the first trial, every :data:`MEMORY_EVERY` trials and at the
-end, any node that died.
+end, and the part of it in shared memory (pages of the Fast DDS segments touched so far,
+bounded by their size), any node that died.
 
 ROS traffic stays on this machine (:func:`sim_bridge.trials.environment`, a domain of its
 own). Nothing here runs in ``make test``.
@@ -49,9 +50,10 @@ PRISM_EVERY = 10
 MEMORY_EVERY = 20  # trials between samples of the nodes' resident memory
 
 
-def resident_kb(pid: int) -> int:
+def resident_kb(pid: int, field: str = 'VmRSS') -> int:
+    """A process's resident memory (kB); ``RssShmem``: the part in shared memory."""
     with open(f'/proc/{pid}/status', encoding='ascii') as status:
-        return next(int(line.split()[1]) for line in status if line.startswith('VmRSS:'))
+        return next(int(line.split()[1]) for line in status if line.startswith(field + ':'))
 
 
 def stray_nodes() -> list[str]:
@@ -195,7 +197,7 @@ def trials_soak(count: int, seed: int, log_dir: str) -> dict:
     with open(hands.config_path('trials.yaml'), encoding='utf-8') as stream:
         setup = yaml.safe_load(stream)
     paths = trial_specs(count, seed, tempfile.mkdtemp(prefix='soak_specs_'))
-    results, memory, died = [], {}, ''
+    results, memory, shared, died = [], {}, {}, ''
     runner = trials.Trials(setup, 1 + (os.getpid() + 7) % 200, log_dir, seed)
     try:
         for index, path in enumerate(paths):
@@ -204,11 +206,13 @@ def trials_soak(count: int, seed: int, log_dir: str) -> dict:
             if index == 0 or (index + 1) % MEMORY_EVERY == 0 or index + 1 == count:
                 memory[index + 1] = {name: resident_kb(p.pid)
                                      for name, p in runner.processes.items()}
+                shared[index + 1] = {name: resident_kb(p.pid, 'RssShmem')
+                                     for name, p in runner.processes.items()}
     except (trials.NodeDiedError, TimeoutError) as error:
         died = str(error)
     finally:
         runner.close()
-    return {'results': results, 'memory_kb': memory, 'died': died}
+    return {'results': results, 'memory_kb': memory, 'shared_kb': shared, 'died': died}
 
 
 def _growth(before: int, after: int) -> str:
@@ -242,13 +246,15 @@ def report_trials(result: dict) -> None:
           f'{np.median(times) if times else 0.0:.1f} s per trial')
     print('  failures by phase reached: '
           + (', '.join(f'{phase} {n}' for phase, n in failures.most_common()) or 'none'))
-    memory = result['memory_kb']
+    memory, shared = result['memory_kb'], result['shared_kb']
     if memory:
         first, last = min(memory), max(memory)
         for name in memory[last]:
             print(f'  {name} resident memory after trial {first} -> {last}: '
                   f'{_growth(memory[first][name], memory[last][name])}; by trial: '
                   + ', '.join(f'{n} {memory[n][name] // 1024} MB' for n in sorted(memory)))
+            print('    of which shared memory (the DDS segments it touched), MB by trial: '
+                  + ', '.join(f'{n} {shared[n][name] // 1024}' for n in sorted(shared)))
     print(f'  crash: {result["died"] or "none"}')
 
 

@@ -23,6 +23,7 @@ while one runs is refused.
 """
 from __future__ import annotations
 
+import ctypes
 import json
 import math
 import sys
@@ -60,6 +61,8 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 PROBE_SLACK_M = 0.03  # the back-face probe may go this far in front of the seen front face
 PROBE_BUDGET_S = 30.0  # robot seconds a phase without waypoints (the probe) may take
+M_MMAP_THRESHOLD = -3  # glibc mallopt parameter (malloc.h)
+MMAP_THRESHOLD_BYTES = 128 * 1024  # glibc's default before it adapts
 
 
 class CaptureError(Exception):
@@ -586,7 +589,24 @@ def print_usage() -> None:
     print('usage: planner [--ros-args -p friction_coefficient:=MU ...]\n' + __doc__)
 
 
+def map_large_blocks() -> bool:
+    """Have glibc serve blocks of :data:`MMAP_THRESHOLD_BYTES` and more by mmap, returned
+    to the system when freed; False where there is no ``mallopt`` (not glibc).
+
+    By default glibc raises that threshold to the largest block freed so far, and from then
+    on serves such blocks from its heaps. The captures' large temporaries, made in the
+    executor's threads, then left the heaps fragmented: in a soak the free memory in the
+    planner's heaps grew from 3 to 12 MB in 13 minutes of captures, and kept growing.
+    """
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return False
+    return bool(mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES))
+
+
 def main(args=None) -> None:
+    map_large_blocks()
     run_node(PlannerNode, sys.argv if args is None else args, 'planner', print_usage,
              (ValueError,), threads=4)
 
