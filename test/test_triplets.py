@@ -114,3 +114,41 @@ def test_a_squeeze_across_a_slab_is_centred_when_the_centroid_is_between_its_fin
     aside = triplets.focus_offsets(points, far, np.array([[0.0, -25.0]]))  # beyond the pair
     near = triplets.focus_offsets(points, np.array([[0.0, 20.0]]), np.array([[0.0, 30.0]]))
     assert inside[0] == 0.0 and abs(aside[0] - 25.0) < 1e-9 and abs(near[0] - 10.0) < 1e-9
+
+
+def random_window_triplets(count, seed=4):
+    """Window triplets (count, 3, S, 2) near a triangle's edges, normals jittered: most close
+    at mu 0.4, at various angles, some not."""
+    rng = np.random.default_rng(seed)
+    windows = triangle_windows(40.0)
+    base, normals = windows.points, windows.normals
+    points = base[None] + rng.normal(scale=8.0, size=(count, 3, 1, 2))
+    turn = rng.normal(scale=0.25, size=(count, 3, SAMPLES_PER_WINDOW))
+    c, s = np.cos(turn), np.sin(turn)
+    turned = np.stack([c * normals[None, ..., 0] - s * normals[None, ..., 1],
+                       s * normals[None, ..., 0] + c * normals[None, ..., 1]], axis=-1)
+    return points, turned
+
+
+def test_bisections_resumed_from_known_angles_give_the_same_worst_angles(monkeypatch):
+    points, normals = random_window_triplets(300)
+    limit = np.arctan(0.4) - 0.035
+    for choices in (triplets.COARSE_CHOICES, triplets.ALL_CHOICES):
+        whole = triplets.worst_combination_angle(points, normals, choices, limit)
+        closing = whole < limit
+        assert 50 < closing.sum() < 300 and len(np.unique(whole[closing])) > 20
+        rough = triplets.worst_combination_angle(points, normals, choices, limit, 4)
+        tested = []
+        with monkeypatch.context() as patch:
+            patch.setattr(triplets, 'is_force_closure', lambda p, *args, seen=tested:
+                          seen.append(len(p)) or force_closure.is_force_closure(p, *args))
+            resumed = triplets.worst_combination_angle(
+                points[closing], normals[closing], choices, limit,
+                open_at=rough[closing] - limit / 2 ** 4, closed_at=rough[closing])
+        assert np.array_equal(resumed, whole[closing])
+        assert len([n for n in tested if n]) == 10 - 4  # the first four steps are known
+        fraction = np.random.default_rng(5).uniform(0.0, 1.0, len(whole))  # of the bracket's
+        known_open = np.where(closing, (whole - limit / 2 ** 10) * fraction, 0.0)  # low end
+        below = triplets.worst_combination_angle(points, normals, choices, limit,
+                                                 open_at=known_open)
+        assert np.array_equal(below, whole)
