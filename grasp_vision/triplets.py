@@ -27,7 +27,8 @@ signs say whether each force points towards the contacts' centroid (see
 Speed: triplets whose normals cannot positively span the plane are culled, then the middle
 combination of every triplet is roughly bisected (ranking), the eight end-sample combinations
 of the best of each kind are bisected (numpy, all triplets of all objects at once); only the
-best triplets of each kind get the full 27-combination test.
+best triplets of each kind get the full 27-combination test. Later bisections skip the
+steps that earlier tests already decided (the same results, fewer tests).
 
 Score (higher is better, in [0, 1]): ``0.6 (1 - mu_min / mu) + 0.25 focus + 0.15 length``,
 with ``focus = max(0, 1 - |x - centroid| / r)`` (x the middle combination's focus, or for
