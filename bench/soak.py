@@ -15,9 +15,10 @@ Part 2, ``--trials`` consecutive trials of ``run_trials`` (its three node proces
 judge: reset, detect, plan, execute, lift, hold, shake) without restarting the nodes: random
 lying objects (:func:`sim_bridge.library.random_lying`), every tenth one an upright prism
 of ``config/objects/``. Printed: trials run, successes, failures by phase reached, each
-node's resident memory after the first trial, every :data:`MEMORY_EVERY` trials and at the
-end, and the part of it in shared memory (pages of the Fast DDS segments touched so far,
-bounded by their size), any node that died.
+node's resident memory after the first trial, after :data:`WARM_UP_TRIALS` trials, every
+:data:`MEMORY_EVERY` trials and at the end, its growth from the warm-up and from the first
+trial to the end, the part of it in shared memory (pages of the Fast DDS segments touched so
+far, bounded by their size), any node that died.
 
 ROS traffic stays on this machine (:func:`sim_bridge.trials.environment`, a domain of its
 own). Nothing here runs in ``make test``.
@@ -48,6 +49,7 @@ FRAME_COUNT = 24
 WARM_UP_FRAMES = 500
 PRISM_EVERY = 10
 MEMORY_EVERY = 20  # trials between samples of the nodes' resident memory
+WARM_UP_TRIALS = 10  # one round of the trial mix; 5 % of 200, as WARM_UP_FRAMES is of 10 000
 
 
 def resident_kb(pid: int, field: str = 'VmRSS') -> int:
@@ -203,10 +205,11 @@ def trials_soak(count: int, seed: int, log_dir: str) -> dict:
         for index, path in enumerate(paths):
             trials.progress(index, count, f'trial {os.path.basename(path)}')
             results.append(runner.run(path, None, None))
-            if index == 0 or (index + 1) % MEMORY_EVERY == 0 or index + 1 == count:
-                memory[index + 1] = {name: resident_kb(p.pid)
+            done = index + 1
+            if done in (1, WARM_UP_TRIALS, count) or done % MEMORY_EVERY == 0:
+                memory[done] = {name: resident_kb(p.pid)
                                      for name, p in runner.processes.items()}
-                shared[index + 1] = {name: resident_kb(p.pid, 'RssShmem')
+                shared[done] = {name: resident_kb(p.pid, 'RssShmem')
                                      for name, p in runner.processes.items()}
     except (trials.NodeDiedError, TimeoutError) as error:
         died = str(error)
@@ -249,9 +252,13 @@ def report_trials(result: dict) -> None:
     memory, shared = result['memory_kb'], result['shared_kb']
     if memory:
         first, last = min(memory), max(memory)
+        start = WARM_UP_TRIALS if first < WARM_UP_TRIALS < last else first
         for name in memory[last]:
-            print(f'  {name} resident memory after trial {first} -> {last}: '
-                  f'{_growth(memory[first][name], memory[last][name])}; by trial: '
+            since_first = (f'; from trial {first}: '
+                           f'{_growth(memory[first][name], memory[last][name])}'
+                           if start != first else '')
+            print(f'  {name} resident memory after trial {start} -> {last}: '
+                  f'{_growth(memory[start][name], memory[last][name])}{since_first}; by trial: '
                   + ', '.join(f'{n} {memory[n][name] // 1024} MB' for n in sorted(memory)))
             print('    of which shared memory (the DDS segments it touched), MB by trial: '
                   + ', '.join(f'{n} {shared[n][name] // 1024}' for n in sorted(shared)))
