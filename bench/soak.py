@@ -208,9 +208,9 @@ def trials_soak(count: int, seed: int, log_dir: str) -> dict:
             done = index + 1
             if done in (1, WARM_UP_TRIALS, count) or done % MEMORY_EVERY == 0:
                 memory[done] = {name: resident_kb(p.pid)
-                                     for name, p in runner.processes.items()}
+                                for name, p in runner.processes.items()}
                 shared[done] = {name: resident_kb(p.pid, 'RssShmem')
-                                     for name, p in runner.processes.items()}
+                                for name, p in runner.processes.items()}
     except (trials.NodeDiedError, TimeoutError) as error:
         died = str(error)
     finally:
