@@ -52,12 +52,6 @@ MEMORY_EVERY = 20  # trials between samples of the nodes' resident memory
 WARM_UP_TRIALS = 10  # one round of the trial mix; 5 % of 200, as WARM_UP_FRAMES is of 10 000
 
 
-def resident_kb(pid: int, field: str = 'VmRSS') -> int:
-    """A process's resident memory (kB); ``RssShmem``: the part in shared memory."""
-    with open(f'/proc/{pid}/status', encoding='ascii') as status:
-        return next(int(line.split()[1]) for line in status if line.startswith(field + ':'))
-
-
 def stray_nodes() -> list[str]:
     """Node processes of this package already running (a crashed run's leftovers perturb
     the latency and the trials): 'pid command' lines."""
@@ -144,7 +138,7 @@ def detector_soak(frames: int, rate_hz: float, seed: int, log_dir: str) -> dict:
             image_pub.publish(message)
             result['frames_sent'] += 1
             if index == WARM_UP_FRAMES:
-                result['memory_kb']['warm'] = resident_kb(process.pid)
+                result['memory_kb']['warm'] = trials.memory_kb(process.pid)['VmRSS']
             if process.poll() is not None:
                 result['died'] = True
                 break
@@ -154,7 +148,7 @@ def detector_soak(frames: int, rate_hz: float, seed: int, log_dir: str) -> dict:
             time.sleep(max(0.0, next_time - time.monotonic()))
         time.sleep(1.0)
         if process.poll() is None:
-            result['memory_kb']['end'] = resident_kb(process.pid)
+            result['memory_kb']['end'] = trials.memory_kb(process.pid)['VmRSS']
         else:
             result['died'] = True
     finally:
@@ -207,10 +201,9 @@ def trials_soak(count: int, seed: int, log_dir: str) -> dict:
             results.append(runner.run(path, None, None))
             done = index + 1
             if done in (1, WARM_UP_TRIALS, count) or done % MEMORY_EVERY == 0:
-                memory[done] = {name: resident_kb(p.pid)
-                                for name, p in runner.processes.items()}
-                shared[done] = {name: resident_kb(p.pid, 'RssShmem')
-                                for name, p in runner.processes.items()}
+                figures = {name: trials.memory_kb(p.pid) for name, p in runner.processes.items()}
+                memory[done] = {name: kb['VmRSS'] for name, kb in figures.items()}
+                shared[done] = {name: kb['RssShmem'] for name, kb in figures.items()}
     except (trials.NodeDiedError, TimeoutError) as error:
         died = str(error)
     finally:

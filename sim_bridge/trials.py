@@ -155,6 +155,14 @@ def summarise(results: list[dict]) -> dict:
             if results else 0.0}
 
 
+def memory_kb(pid: int | str = 'self') -> dict[str, int]:
+    """A process's memory figures from ``/proc/<pid>/status``, in kB, by field name:
+    ``VmRSS`` (resident), ``RssShmem`` (its shared-memory part), ..."""
+    with open(f'/proc/{pid}/status', encoding='ascii') as status:
+        rows = [line.split() for line in status]
+    return {row[0].rstrip(':'): int(row[1]) for row in rows if len(row) == 3 and row[2] == 'kB'}
+
+
 def progress(done: int, total: int, label: str) -> None:
     """One progress-bar line on stderr."""
     width = 30

@@ -24,16 +24,12 @@ from std_msgs.msg import String  # noqa: E402
 from test_node import ring_message  # noqa: E402
 
 from grasp_vision.node import IMAGE_QOS, LATCHED  # noqa: E402
+from sim_bridge import trials  # noqa: E402
 
 RATE_HZ = 100.0
 DURATION_S = 60.0
 WARM_UP_S = 15.0  # memory is compared from here to the end
 LATENCY_BOUND_S = 0.5
-
-
-def resident_kb(pid: int) -> int:
-    with open(f'/proc/{pid}/status', encoding='ascii') as status:
-        return next(int(line.split()[1]) for line in status if line.startswith('VmRSS:'))
 
 
 def _stamp_s(stamp) -> float:
@@ -109,8 +105,8 @@ def test_at_100_hz_the_detector_stays_on_the_newest_frame_and_its_memory_does_no
         while time.monotonic() - started < DURATION_S:
             executor.spin_once(timeout_sec=0.05)
             if 'warm' not in memory and time.monotonic() - started > WARM_UP_S:
-                memory['warm'] = resident_kb(detector.pid)
-        memory['end'] = resident_kb(detector.pid)
+                memory['warm'] = trials.memory_kb(detector.pid)['VmRSS']
+        memory['end'] = trials.memory_kb(detector.pid)['VmRSS']
         publisher.stop.set()
         publisher.join(timeout=5.0)
         deadline = time.monotonic() + 3.0

@@ -6,7 +6,7 @@ import pytest
 
 pytest.importorskip('pybullet')
 
-from sim_bridge import bodies, objects, world  # noqa: E402
+from sim_bridge import bodies, objects, trials, world  # noqa: E402
 
 
 @pytest.fixture()
@@ -158,11 +158,6 @@ def test_upright_triangles_stand_where_their_pose_says(sim, apex_deg):
     assert np.hypot(cols.mean() - expected[0], rows.mean() - expected[1]) < 3.0
 
 
-def resident_kb() -> int:
-    with open('/proc/self/status', encoding='ascii') as status:
-        return next(int(line.split()[1]) for line in status if line.startswith('VmRSS'))
-
-
 def test_resets_free_the_objects_and_their_files(sim):
     """PyBullet kept ~70 kB per object across resets (in-memory visual meshes, file cache);
     200 trials then grew the bridge by 7 %. A new random object per reset now costs < 5 kB."""
@@ -175,8 +170,8 @@ def test_resets_free_the_objects_and_their_files(sim):
 
     for index in range(30):
         new_scene(index)
-    start = resident_kb()
+    start = trials.memory_kb()['VmRSS']
     for index in range(30, 130):
         new_scene(index)
-    assert (resident_kb() - start) / 100 < 5.0
+    assert (trials.memory_kb()['VmRSS'] - start) / 100 < 5.0
     assert len(list(pathlib.Path(sim.folder).iterdir())) == 1  # the last object's files only
