@@ -274,7 +274,9 @@ def run_node(factory, argv: list[str], name: str, usage, refused=(), threads: in
     parameter file that does not parse, a remap to an invalid name) or a parameter refused
     while building the node (rclpy's invalid value or type, or an exception in ``refused``)
     end the process with the message and status 2. ``threads`` > 1 spins a multi-threaded
-    executor (for nodes whose service callbacks wait on subscriptions).
+    executor (for nodes whose service callbacks wait on subscriptions). A callback that was
+    publishing when Ctrl-C (SIGINT) shut the context down ends the node normally (status 0);
+    rclpy's errors while the context is still valid propagate.
     """
     try:
         if {'-h', '--help'} & set(rclpy.utilities.remove_ros_args(argv)[1:]):
@@ -300,6 +302,9 @@ def run_node(factory, argv: list[str], name: str, usage, refused=(), threads: in
             rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except rclpy_implementation.RCLError:
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()

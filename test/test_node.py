@@ -299,3 +299,34 @@ def test_an_image_from_another_frame_is_reported_and_still_processed(harness):
     assert harness.spin_until(lambda: any(p.header.stamp.sec == 8
                                           for p in harness.received['grasps']))
     assert harness.node.problems.counts.get('frame_id', 0) >= 1
+
+
+PUBLISHES_AFTER_SHUTDOWN = """
+import rclpy
+from std_msgs.msg import String
+from grasp_vision.node import run_node
+
+
+def factory():
+    node = rclpy.create_node('publishes_after_shutdown')
+    publisher = node.create_publisher(String, 'chatter', 10)
+
+    def tick():
+        rclpy.try_shutdown()  # what rclpy's SIGINT handler does while a callback runs
+        publisher.publish(String(data='late'))
+
+    node.create_timer(0.05, tick)
+    return node
+
+
+run_node(factory, ['publishes_after_shutdown'], 'publishes_after_shutdown', print)
+"""
+
+
+def test_a_publish_cut_off_by_ctrl_c_ends_the_node_normally():
+    """Ctrl-C during the detector's diagnostics timer ended it with status 1 and a traceback
+    (RCLError: publisher's context is invalid), once in a soak."""
+    done = subprocess.run([sys.executable, '-c', PUBLISHES_AFTER_SHUTDOWN],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert 'Traceback' not in done.stderr
