@@ -230,7 +230,8 @@ def report_detector(result: dict, rate_hz: float) -> None:
     if 'warm' in memory and 'end' in memory:
         print(f'  resident memory after {WARM_UP_FRAMES} frames -> end: '
               f'{_growth(memory["warm"], memory["end"])}')
-    print(f'  crash: {"yes" if result["died"] else "none"} (exit code {result["exit_code"]})')
+    crash = 'yes' if result['died'] else 'none' if result['exit_code'] == 0 else 'on Ctrl-C'
+    print(f'  crash: {crash} (exit code {result["exit_code"]}; log in detector.log)')
 
 
 def report_trials(result: dict) -> None:
