@@ -27,22 +27,32 @@ def cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _edge_components(points: np.ndarray, directions: np.ndarray, mu: float | np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The (f_x, f_y, torque) components, each (..., 2K), of the edge wrenches of contacts
-    (..., K, 2): the K edges rotated by +atan(mu), then the K rotated by -atan(mu)."""
-    points = np.asarray(points, dtype=float)
-    directions = np.asarray(directions, dtype=float)
-    size = np.sqrt(directions[..., 0] ** 2 + directions[..., 1] ** 2)
-    du, dv = directions[..., 0] / size, directions[..., 1] / size
-    half_angle = np.arctan(np.asarray(mu, dtype=float))[..., None]
+    """The (f_x, f_y, torque) components, each (2K, ...), of the edge wrenches of contacts
+    (..., K, 2): the K edges rotated by +atan(mu), then the K rotated by -atan(mu).
+
+    The edge index comes first, so that picking edges copies whole rows of the batch.
+    """
+    pu, pv = _by_contact(points)
+    du, dv = _by_contact(directions)
+    size = np.sqrt(du * du + dv * dv)
+    du, dv = du / size, dv / size
+    half_angle = np.arctan(np.asarray(mu, dtype=float))
     c, s = np.cos(half_angle), np.sin(half_angle)
-    cu = points[..., 0] - points[..., 0].mean(axis=-1, keepdims=True)
-    cv = points[..., 1] - points[..., 1].mean(axis=-1, keepdims=True)
-    length = np.sqrt((cu * cu + cv * cv).mean(axis=-1, keepdims=True))
+    count = len(pu)
+    cu, cv = pu - pu.sum(axis=0) / count, pv - pv.sum(axis=0) / count
+    length = np.sqrt((cu * cu + cv * cv).sum(axis=0) / count)
     length = np.where(length > 0, length, 1.0)
-    fu = np.concatenate([c * du - s * dv, c * du + s * dv], axis=-1)
-    fv = np.concatenate([s * du + c * dv, c * dv - s * du], axis=-1)
-    cu, cv = np.concatenate([cu, cu], axis=-1), np.concatenate([cv, cv], axis=-1)
+    fu = np.concatenate([c * du - s * dv, c * du + s * dv])
+    fv = np.concatenate([s * du + c * dv, c * dv - s * du])
+    cu, cv = np.concatenate([cu, cu]), np.concatenate([cv, cv])
     return fu, fv, (cu * fv - cv * fu) / length
+
+
+def _by_contact(vectors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The u and v components, each (K, ...) and C-contiguous, of vectors (..., K, 2)."""
+    vectors = np.asarray(vectors, dtype=float)
+    return (np.ascontiguousarray(np.moveaxis(vectors[..., 0], -1, 0)),
+            np.ascontiguousarray(np.moveaxis(vectors[..., 1], -1, 0)))
 
 
 def edge_wrenches(points: np.ndarray, directions: np.ndarray, mu: float | np.ndarray
@@ -52,45 +62,66 @@ def edge_wrenches(points: np.ndarray, directions: np.ndarray, mu: float | np.nda
     Torques are about the contacts' centroid and divided by their RMS distance from it, which
     leaves positive spanning unchanged and keeps the three components comparable.
     """
-    return np.stack(_edge_components(points, directions, mu), axis=-1)
+    return np.stack([np.moveaxis(component, 0, -1)
+                     for component in _edge_components(points, directions, mu)], axis=-1)
 
 
 @functools.lru_cache(maxsize=8)
-def _pairs(count: int) -> tuple[np.ndarray, np.ndarray]:
-    first, second = np.array(list(itertools.combinations(range(count), 2))).T
-    return first, second
+def _triples(count: int) -> tuple[np.ndarray, ...]:
+    """Index arrays of the pairs and triples of ``count`` vectors for :func:`_spans`.
+
+    The pairs' first and second vectors (P,); for each triple a < b < c (T,) its pair (a, b)
+    and c, so that det[v_a, v_b, v_c] = n_ab . v_c with n_ab = v_a x v_b; and for each pair
+    (i, j) and each of the other count - 2 vectors k (count - 2, P), where det[v_i, v_j, v_k]
+    sits in the triples' determinants followed by their negatives.
+    """
+    pairs = list(itertools.combinations(range(count), 2))
+    triples = list(itertools.combinations(range(count), 3))
+    pair_index = {pair: p for p, pair in enumerate(pairs)}
+    triple_index = {triple: t for t, triple in enumerate(triples)}
+    signed = np.empty((count - 2, len(pairs)), np.intp)
+    for p, (i, j) in enumerate(pairs):
+        for row, k in enumerate(k for k in range(count) if k not in (i, j)):
+            t = triple_index[tuple(sorted((i, j, k)))]
+            signed[row, p] = t + len(triples) if i < k < j else t  # odd permutation: -det
+    first, second = np.array(pairs).T
+    return (first, second, np.array([pair_index[(a, b)] for a, b, _ in triples]),
+            np.array([c for _, _, c in triples]), signed)
 
 
 def _spans(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """:func:`positively_spans` of vectors given by their components, each (..., n).
+    """:func:`positively_spans` of n vectors given by their components, each (n, ...).
 
-    Written out per component and vector (reductions over tiny axes are slow): this is the
-    innermost loop of the triplet search. The half-space test is against the plane normals
-    as they come, not of unit length, so its tolerance is scaled by their lengths.
+    Written out per component on rows of the batch (reductions over tiny axes are slow):
+    this is the innermost loop of the triplet search. The dot products of the vectors with
+    the plane normals are the triples' determinants, each computed once. The half-space test
+    is against the normals as they come, not of unit length, so its tolerance is scaled by
+    their lengths; a normal's own two vectors lie on its plane and decide nothing.
     """
+    if len(x) < 4:  # fewer than four vectors never positively span R^3
+        return np.zeros(x.shape[1:], bool)
     inverse = 1.0 / np.maximum(np.sqrt(x * x + y * y + z * z), 1e-300)
     x, y, z = x * inverse, y * inverse, z * inverse
-    first, second = _pairs(x.shape[-1])
-    ax, ay, az = x[..., first], y[..., first], z[..., first]  # (..., P) pairs
-    bx, by, bz = x[..., second], y[..., second], z[..., second]
+    first, second, pair_of, third, signed = _triples(len(x))
+    ax, ay, az = x[first], y[first], z[first]  # (P, ...) pairs
+    bx, by, bz = x[second], y[second], z[second]
     nx, ny, nz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
     size = np.sqrt(nx * nx + ny * ny + nz * nz)
-    low = high = None
-    for k in range(x.shape[-1]):
-        dot = x[..., k, None] * nx + y[..., k, None] * ny + z[..., k, None] * nz
-        low = dot if low is None else np.minimum(low, dot)
-        high = dot if high is None else np.maximum(high, dot)
+    determinants = x[third] * nx[pair_of] + y[third] * ny[pair_of] + z[third] * nz[pair_of]
+    both = np.concatenate([determinants, -determinants])
+    dots = [both[row] for row in signed]  # (P, ...) each
+    low, high = functools.reduce(np.minimum, dots), functools.reduce(np.maximum, dots)
     valid = size > 1e-12
     tolerance = _TOLERANCE * size
     one_side = (low >= -tolerance) | (high <= tolerance)
-    rank3 = (valid & (np.maximum(high, -low) > tolerance)).any(axis=-1)
-    return ~(valid & one_side).any(axis=-1) & rank3
+    rank3 = (valid & (np.maximum(high, -low) > tolerance)).any(axis=0)
+    return ~(valid & one_side).any(axis=0) & rank3
 
 
 def positively_spans(vectors: np.ndarray) -> np.ndarray:
     """Whether the (..., n, 3) vectors positively span R^3 (bool array of shape (...))."""
-    vectors = np.asarray(vectors, dtype=float)
-    return _spans(vectors[..., 0], vectors[..., 1], vectors[..., 2])
+    vectors = np.moveaxis(np.asarray(vectors, dtype=float), -2, 0)
+    return _spans(*(np.ascontiguousarray(vectors[..., axis]) for axis in range(3)))
 
 
 def is_force_closure(points: np.ndarray, directions: np.ndarray, mu: float | np.ndarray

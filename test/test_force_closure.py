@@ -79,6 +79,24 @@ def test_positive_span_needs_rank_three():
     assert positively_spans(np.vstack([planar[:3], [[0, -1, 1], [0, -1, -1]]]))
 
 
+@pytest.mark.parametrize('count', [3, 4, 5, 6, 7])
+def test_positive_span_agrees_with_a_linear_program(count):
+    """Vectors positively span R^3 iff they have rank 3 and some combination with all
+    weights >= 1 is zero (the LP). Small integers give many coplanar, parallel and zero
+    vectors, and no case near the test's tolerance."""
+    from scipy.optimize import linprog
+    vectors = np.random.default_rng(count).integers(-2, 3, size=(300, count, 3)).astype(float)
+
+    def oracle(v):
+        balanced = linprog(np.zeros(count), A_eq=v.T, b_eq=np.zeros(3),
+                           bounds=[(1, None)] * count, method='highs').status == 0
+        return bool(balanced and np.linalg.matrix_rank(v) == 3)
+
+    expected = [oracle(v) for v in vectors]
+    assert positively_spans(vectors).tolist() == expected
+    assert count < 4 or 0 < sum(expected) < len(expected)
+
+
 def test_edge_wrenches_lie_on_the_cone_edges():
     wrenches = edge_wrenches(np.array([[0.0, 0.0], [1.0, 0.0]]),
                              np.array([[0.0, 1.0], [0.0, 1.0]]), MU)
