@@ -23,7 +23,6 @@ while one runs is refused.
 """
 from __future__ import annotations
 
-import ctypes
 import json
 import math
 import sys
@@ -46,6 +45,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from grasp_executor import baselines, capture, direct, executor, geometry, standing
 from grasp_executor.capture import Phase
+from grasp_vision.allocator import map_large_blocks
 from grasp_vision.camera import PinholeCamera
 from grasp_vision.config import choice_check
 from grasp_vision.detector import document_stamp
@@ -61,8 +61,6 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 PROBE_SLACK_M = 0.03  # the back-face probe may go this far in front of the seen front face
 PROBE_BUDGET_S = 30.0  # robot seconds a phase without waypoints (the probe) may take
-M_MMAP_THRESHOLD = -3  # glibc mallopt parameter (malloc.h)
-MMAP_THRESHOLD_BYTES = 128 * 1024  # glibc's default before it adapts
 
 
 class CaptureError(Exception):
@@ -587,22 +585,6 @@ def _text(value) -> str:
 
 def print_usage() -> None:
     print('usage: planner [--ros-args -p friction_coefficient:=MU ...]\n' + __doc__)
-
-
-def map_large_blocks() -> bool:
-    """Have glibc serve blocks of :data:`MMAP_THRESHOLD_BYTES` and more by mmap, returned
-    to the system when freed; False where there is no ``mallopt`` (not glibc).
-
-    By default glibc raises that threshold to the largest block freed so far, and from then
-    on serves such blocks from its heaps. The captures' large temporaries, made in the
-    executor's threads, then left the heaps fragmented: in a soak the free memory in the
-    planner's heaps grew from 3 to 12 MB in 13 minutes of captures, and kept growing.
-    """
-    try:
-        mallopt = ctypes.CDLL(None).mallopt
-    except (OSError, AttributeError):
-        return False
-    return bool(mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES))
 
 
 def main(args=None) -> None:

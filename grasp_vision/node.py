@@ -40,6 +40,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from grasp_vision import conversions, detector, drawing
+from grasp_vision.allocator import keep_heap_pages
 from grasp_vision.config import (
     PARAMETERS,
     SPECS,
@@ -312,6 +313,7 @@ def run_node(factory, argv: list[str], name: str, usage, refused=(), threads: in
 
 
 def main(args=None) -> None:
+    keep_heap_pages()
     run_node(DetectorNode, sys.argv if args is None else args, 'detector', print_usage)
 
 

@@ -1,8 +1,6 @@
 """The planner node with the sim_bridge and detector nodes on one private rclpy Context:
 ``~/execute`` captures what the camera sees, through the topics (SPEC 4)."""
 import functools
-import subprocess
-import sys
 import threading
 import time
 
@@ -209,33 +207,3 @@ def test_a_robot_whose_joint_states_stop_fails_the_phase_after_the_watchdog():
     with pytest.raises(CaptureError, match='joint_states stopped for 0.2 s'):
         robot.wait(1.0)
     assert 0.2 <= time.monotonic() - started < 5.0
-
-
-MMAPPED_AFTER_A_LARGER_FREE = """
-import ctypes, sys
-import numpy as np
-from grasp_executor import node
-class Info(ctypes.Structure):
-    _fields_ = [(name, ctypes.c_size_t) for name in (
-        'arena ordblks smblks hblks hblkhd usmblks fsmblks uordblks fordblks keepcost').split()]
-libc = ctypes.CDLL(None)
-libc.mallinfo2.restype = Info
-if sys.argv[1] == 'map':
-    assert node.map_large_blocks()
-larger = np.ones(4 << 20, np.uint8)
-del larger  # by default glibc now serves blocks up to 4 MiB from its heaps
-before = libc.mallinfo2().hblkhd
-block = np.ones(1 << 20, np.uint8)
-print(libc.mallinfo2().hblkhd - before)
-"""
-
-
-@pytest.mark.skipif(not sys.platform.startswith('linux'), reason='glibc allocator')
-def test_the_planner_keeps_large_blocks_out_of_the_heaps():
-    """``map_large_blocks`` (called by the planner's main) makes a 1 MiB block mmapped even
-    after a larger one was freed; glibc's default would take it from a heap, where the
-    captures' temporaries fragmented the memory (soak)."""
-    mapped = [int(subprocess.run([sys.executable, '-c', MMAPPED_AFTER_A_LARGER_FREE, mode],
-                                 capture_output=True, text=True, check=True).stdout)
-              for mode in ('default', 'map')]
-    assert mapped[0] == 0 and mapped[1] >= 1 << 20
