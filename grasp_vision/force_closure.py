@@ -51,8 +51,9 @@ def _edge_components(points: np.ndarray, directions: np.ndarray, mu: float | np.
 def _by_contact(vectors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The u and v components, each (K, ...) and C-contiguous, of vectors (..., K, 2)."""
     vectors = np.asarray(vectors, dtype=float)
-    return (np.ascontiguousarray(np.moveaxis(vectors[..., 0], -1, 0)),
-            np.ascontiguousarray(np.moveaxis(vectors[..., 1], -1, 0)))
+    last = vectors.ndim - 1
+    by_contact = np.ascontiguousarray(vectors.transpose(last, last - 1, *range(last - 1)))
+    return by_contact[0], by_contact[1]
 
 
 def edge_wrenches(points: np.ndarray, directions: np.ndarray, mu: float | np.ndarray
