@@ -8,7 +8,8 @@ through the origin holds them all, and such a half-space can always be bounded b
 through two of them, so every pair's cross product is tried as the half-space normal (a
 vector off any such plane also proves rank 3).
 
-All functions are vectorised over leading batch dimensions.
+The public functions are vectorised over leading batch dimensions; inside, the edge index
+comes first and the batch after it.
 """
 from __future__ import annotations
 
