@@ -33,8 +33,8 @@ def _edge_components(points: np.ndarray, directions: np.ndarray, mu: float | np.
 
     The edge index comes first, so that picking edges copies whole rows of the batch.
     """
-    pu, pv = _by_contact(points)
-    du, dv = _by_contact(directions)
+    pu, pv = _by_component(points)
+    du, dv = _by_component(directions)
     size = np.sqrt(du * du + dv * dv)
     du, dv = du / size, dv / size
     half_angle = np.arctan(np.asarray(mu, dtype=float))
@@ -49,12 +49,11 @@ def _edge_components(points: np.ndarray, directions: np.ndarray, mu: float | np.
     return fu, fv, (cu * fv - cv * fu) / length
 
 
-def _by_contact(vectors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The u and v components, each (K, ...) and C-contiguous, of vectors (..., K, 2)."""
+def _by_component(vectors: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The components, each (n, ...) and C-contiguous, of n vectors (..., n, d)."""
     vectors = np.asarray(vectors, dtype=float)
     last = vectors.ndim - 1
-    by_contact = np.ascontiguousarray(vectors.transpose(last, last - 1, *range(last - 1)))
-    return by_contact[0], by_contact[1]
+    return tuple(np.ascontiguousarray(vectors.transpose(last, last - 1, *range(last - 1))))
 
 
 def edge_wrenches(points: np.ndarray, directions: np.ndarray, mu: float | np.ndarray
@@ -122,8 +121,7 @@ def _spans(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
 
 def positively_spans(vectors: np.ndarray) -> np.ndarray:
     """Whether the (..., n, 3) vectors positively span R^3 (bool array of shape (...))."""
-    vectors = np.moveaxis(np.asarray(vectors, dtype=float), -2, 0)
-    return _spans(*(np.ascontiguousarray(vectors[..., axis]) for axis in range(3)))
+    return _spans(*_by_component(vectors))
 
 
 def is_force_closure(points: np.ndarray, directions: np.ndarray, mu: float | np.ndarray
