@@ -45,7 +45,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from grasp_executor import baselines, capture, direct, executor, geometry, standing
 from grasp_executor.capture import Phase
-from grasp_vision.allocator import map_large_blocks
+from grasp_vision.allocator import map_large_blocks, release_free_pages
 from grasp_vision.camera import PinholeCamera
 from grasp_vision.config import choice_check
 from grasp_vision.detector import document_stamp
@@ -347,6 +347,7 @@ class PlannerNode(Node):
             self.captures['run'] += 1
             self.captures['succeeded'] += int(response.success)
             self.captures['last'] = response.message
+            release_free_pages()  # the capture's temporaries: see grasp_vision.allocator
             self.busy.release()
         return response
 

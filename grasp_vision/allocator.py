@@ -9,6 +9,9 @@ The two nodes with large temporaries need opposite fixes of that adaptation:
   fragmented: :func:`map_large_blocks`;
 - the detector makes and frees a frame's worth (megabytes) every frame in one thread, and
   glibc gave them back and faulted them in again each frame: :func:`keep_heap_pages`.
+
+The planner also gives back the free pages inside its heaps after each capture
+(:func:`release_free_pages`): glibc trims only a heap's top by itself.
 """
 from __future__ import annotations
 
@@ -21,11 +24,18 @@ HEAP_MMAP_THRESHOLD_BYTES = 32 << 20  # glibc's largest adapted threshold (64-bi
 HEAP_TRIM_THRESHOLD_BYTES = 64 << 20  # free memory a heap keeps at its top
 
 
+def _libc_function(name: str):
+    """The C library's function ``name``; None without one (not glibc)."""
+    try:
+        return getattr(ctypes.CDLL(None), name)
+    except (OSError, AttributeError):
+        return None
+
+
 def _mallopt(*settings: tuple[int, int]) -> bool:
     """Apply (parameter, value) settings; False where there is no ``mallopt``."""
-    try:
-        mallopt = ctypes.CDLL(None).mallopt
-    except (OSError, AttributeError):
+    mallopt = _libc_function('mallopt')
+    if mallopt is None:
         return False
     return all([bool(mallopt(parameter, value)) for parameter, value in settings])
 
@@ -50,3 +60,15 @@ def keep_heap_pages() -> bool:
     """
     return _mallopt((M_MMAP_THRESHOLD, HEAP_MMAP_THRESHOLD_BYTES),
                     (M_TRIM_THRESHOLD, HEAP_TRIM_THRESHOLD_BYTES))
+
+
+def release_free_pages() -> bool:
+    """Give the whole free pages in all malloc arenas back to the system (``malloc_trim``);
+    True when some were given back.
+
+    The planner's executor threads each have an arena; a capture's temporaries leave free
+    memory between live blocks there, which glibc's own trimming (of a heap's top) never
+    returns.
+    """
+    malloc_trim = _libc_function('malloc_trim')
+    return malloc_trim is not None and bool(malloc_trim(0))

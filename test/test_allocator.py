@@ -41,6 +41,24 @@ for _ in range(5):  # frames, each making and freeing ~10 MB of temporaries
 print(*faults)
 """
 
+FREED_BETWEEN_LIVE_BLOCKS = """
+import os, sys, threading
+from grasp_vision import allocator
+def resident_kb():
+    with open('/proc/self/statm') as stream:
+        return int(stream.read().split()[1]) * os.sysconf('SC_PAGE_SIZE') // 1024
+kept = []
+def capture():  # in a thread of its own, as in the executor: its own malloc arena
+    blocks = [bytearray(4000) for _ in range(5000)]
+    kept.extend(blocks[::50])  # a live block every 200 kB keeps the freed ones between them
+worker = threading.Thread(target=capture)
+worker.start()
+worker.join()
+before = resident_kb()
+released = allocator.release_free_pages() if sys.argv[1] == 'set' else False
+print(before - resident_kb(), int(released))
+"""
+
 
 def _run(script: str, mode: str) -> list[int]:
     done = subprocess.run([sys.executable, '-c', script, mode], capture_output=True, text=True,
@@ -64,3 +82,11 @@ def test_the_detector_keeps_a_frames_temporaries_in_its_heap():
     pages = 16 * 600_000 // 4096
     assert min(default[1:]) > pages // 2
     assert kept[0] > pages // 2 and max(kept[1:]) < pages // 20
+
+
+def test_the_planner_gives_back_the_free_pages_a_capture_left_in_its_arena():
+    """``release_free_pages`` (after each capture): of 20 MB freed between live blocks in a
+    thread's arena it gives back most; glibc by itself gives back none of it."""
+    default, released = (_run(FREED_BETWEEN_LIVE_BLOCKS, mode) for mode in ('default', 'set'))
+    assert default[0] < 1000 and default[1] == 0
+    assert released[0] > 15_000 and released[1] == 1
