@@ -12,6 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 import yaml
 
+from grasp_vision.textfiles import load_yaml
+
 MIN_FOCAL_PX = 1.0  # focal lengths outside these are no camera's (a 1e6 px one sees 0.04 deg)
 MAX_FOCAL_PX = 1e6
 
@@ -66,8 +68,7 @@ class PinholeCamera:
 
 def load_camera_yaml(path: str) -> tuple[PinholeCamera, int, int]:
     """Read a ROS camera-calibration YAML; returns the camera, image width and height."""
-    with open(path, encoding='utf-8') as stream:
-        document = yaml.safe_load(stream)
+    document = load_yaml(path)
     try:
         matrix = document['camera_matrix']
         data = matrix['data']

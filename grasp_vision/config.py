@@ -11,7 +11,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
-import yaml
+from grasp_vision.textfiles import load_yaml
 
 
 @dataclass(frozen=True)
@@ -147,8 +147,7 @@ def load_params_file(path: str, node_name: str = 'detector') -> DetectorConfig:
     Values under the node's own name override those under ``/**``. Unknown keys are ignored
     (the file may configure other nodes); out-of-range values raise ``ValueError``.
     """
-    with open(path, encoding='utf-8') as stream:
-        document = yaml.safe_load(stream) or {}
+    document = load_yaml(path) or {}
     if not isinstance(document, dict):
         raise ValueError(f'{path}: expected a mapping of node names')
     merged: dict[str, Any] = {}

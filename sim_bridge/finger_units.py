@@ -12,8 +12,8 @@ import os
 from dataclasses import dataclass
 
 import numpy as np
-import yaml
 
+from grasp_vision.textfiles import load_yaml
 from sim_bridge.hand_sim import ServoedHand
 from sim_bridge.hands import (
     EFFORT_RANGE,
@@ -47,8 +47,7 @@ class FingerUnitsModel:
 
 def load_finger_units(path: str) -> FingerUnitsModel:
     """Read the finger-unit YAML; raises ValueError on a missing or bad entry."""
-    with open(path, encoding='utf-8') as stream:
-        document = yaml.safe_load(stream)
+    document = load_yaml(path)
     try:
         units, limits = document['units'], document['limits']
         if not isinstance(units, list) or len(units) != 2:

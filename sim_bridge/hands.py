@@ -20,8 +20,9 @@ import os
 import pathlib
 from dataclasses import dataclass
 
-import yaml
 from scipy.spatial.transform import Rotation
+
+from grasp_vision.textfiles import load_yaml
 
 HAND_FILES = {'barrett': 'barrett_bh8_282.yaml', 'finger_units': 'finger_units.yaml'}
 # What a hand file may hold: sizes and offsets (m), joint limits (rad or m), efforts (N m or N).
@@ -130,8 +131,7 @@ def model_joint_names(groups: list[tuple[object, int, str]]) -> list[tuple[str, 
 def load_barrett(path: str) -> BarrettModel:
     """Read a Barrett-type hand YAML; raises ValueError on a missing or bad entry (each value
     is checked against the ranges above)."""
-    with open(path, encoding='utf-8') as stream:
-        document = yaml.safe_load(stream)
+    document = load_yaml(path)
     try:
         palm, links, joints, limits, effort = (document[key] for key in (
             'palm', 'links', 'joints', 'limits', 'max_effort'))

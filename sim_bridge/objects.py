@@ -13,7 +13,6 @@ holes clockwise, whatever the file gave.
 """
 from __future__ import annotations
 
-import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -21,12 +20,15 @@ from dataclasses import dataclass, field
 import mapbox_earcut
 import numpy as np
 
+from grasp_vision.textfiles import load_json
+
 # What the simulated table, hands and solver handle; specs beyond are refused.
 SIZE_RANGE_M = (0.005, 1.0)  # the outline's largest extent
 THICKNESS_RANGE_M = (0.001, 0.5)
 MASS_RANGE_KG = (0.001, 50.0)
 FRICTION_RANGE = (0.01, 5.0)
 SCALE_RANGE = (0.01, 100.0)  # of a URDF object
+MAX_VERTICES = 1000  # of all outlines together: the tests for crossings are quadratic
 
 
 @dataclass(frozen=True)
@@ -104,15 +106,39 @@ def is_simple(polygon: np.ndarray) -> bool:
     return not (hits & ~adjacent).any()
 
 
-def point_in_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
-    """Even-odd rule test of points (M, 2) against a closed polygon (N, 2)."""
-    start, end = _segments(polygon)
+def _ray_crossings(points: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """Whether the ray from each point (M, 2) towards +x crosses each segment (S, 2): (M, S)."""
     px, py = points[:, None, 0], points[:, None, 1]
     (x0, y0), (x1, y1) = start.T[:, None], end.T[:, None]
     crosses = (y0 > py) != (y1 > py)
     with np.errstate(divide='ignore', invalid='ignore'):
         x = x0 + (py - y0) * (x1 - x0) / (y1 - y0)
-    return (crosses & (px < x)).sum(axis=1) % 2 == 1
+    return crosses & (px < x)
+
+
+def point_in_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """Even-odd rule test of points (M, 2) against a closed polygon (N, 2)."""
+    return _ray_crossings(points, *_segments(polygon)).sum(axis=1) % 2 == 1
+
+
+def _first_overlapped(hole: np.ndarray, earlier: list[np.ndarray]) -> int | None:
+    """Index of the first of the ``earlier`` holes that ``hole`` crosses, touches, lies in
+    or holds; None when it is clear of them all (all tested at once)."""
+    if not earlier:
+        return None
+    sizes = np.array([len(other) for other in earlier])
+    owners = np.repeat(np.arange(len(earlier)), sizes)
+    start = np.vstack(earlier)
+    following = np.arange(1, len(start) + 1)
+    following[np.cumsum(sizes) - 1] = np.cumsum(sizes) - sizes  # each ring closes on itself
+    end = start[following]
+    touched = segments_cross(*_segments(hole), start, end).any(axis=0)
+    around = _ray_crossings(hole[:1], start, end)[0]
+    overlapped = ((np.bincount(owners, touched, len(earlier)) > 0)
+                  | (np.bincount(owners, around, len(earlier)) % 2 == 1)
+                  | point_in_polygon(np.array([other[0] for other in earlier]), hole))
+    found = np.flatnonzero(overlapped)
+    return int(found[0]) if len(found) else None
 
 
 def _ring(points, what: str) -> np.ndarray:
@@ -168,6 +194,13 @@ def spec_from_document(document: dict, base_dir: str = '.') -> ObjectSpec | Urdf
                         _pose(document, name))
     if 'outer' not in document:
         raise ValueError(f'{name}: the spec has no "outer" outline')
+    given_holes = document.get('holes') or []
+    if not isinstance(given_holes, list):
+        raise ValueError(f'{name}: holes must be a list of outlines')
+    count = sum(len(ring) for ring in (document['outer'], *given_holes)
+                if isinstance(ring, (list, tuple)))
+    if count > MAX_VERTICES:
+        raise ValueError(f'{name}: the outlines have {count} vertices, more than {MAX_VERTICES}')
     outer = _ring(document['outer'], f'{name}: outer')
     size = float(np.ptp(outer, axis=0).max())
     if not SIZE_RANGE_M[0] <= size <= SIZE_RANGE_M[1]:
@@ -175,9 +208,6 @@ def spec_from_document(document: dict, base_dir: str = '.') -> ObjectSpec | Urdf
                          f'[{SIZE_RANGE_M[0]}, {SIZE_RANGE_M[1]}] m')
     if signed_area(outer) < 0:
         outer = outer[::-1]
-    given_holes = document.get('holes') or []
-    if not isinstance(given_holes, list):
-        raise ValueError(f'{name}: holes must be a list of outlines')
     standing = document.get('standing', False)
     if not isinstance(standing, bool):
         raise ValueError(f'{name}: standing must be true or false, got {standing!r}')
@@ -190,10 +220,9 @@ def spec_from_document(document: dict, base_dir: str = '.') -> ObjectSpec | Urdf
             raise ValueError(f'{name}: hole {index} is not inside the outer outline')
         if segments_cross(*_segments(hole), *_segments(outer)).any():
             raise ValueError(f'{name}: hole {index} touches the outer outline')
-        for other_index, other in enumerate(holes):
-            nested = point_in_polygon(hole[:1], other)[0] or point_in_polygon(other[:1], hole)[0]
-            if nested or segments_cross(*_segments(hole), *_segments(other)).any():
-                raise ValueError(f'{name}: holes {other_index} and {index} overlap')
+        other_index = _first_overlapped(hole, holes)
+        if other_index is not None:
+            raise ValueError(f'{name}: holes {other_index} and {index} overlap')
         holes.append(hole)
     pose = _pose(document, name)
     return ObjectSpec(name=name, outer=outer, holes=tuple(holes),
@@ -206,12 +235,7 @@ def spec_from_document(document: dict, base_dir: str = '.') -> ObjectSpec | Urdf
 
 def load_spec(path: str) -> ObjectSpec | UrdfSpec:
     """Read and validate an object-spec JSON file."""
-    with open(path, encoding='utf-8') as stream:
-        try:
-            document = json.load(stream)
-        except json.JSONDecodeError as error:
-            raise ValueError(f'{path}: not JSON ({error})') from error
-    return spec_from_document(document, os.path.dirname(os.path.abspath(path)))
+    return spec_from_document(load_json(path), os.path.dirname(os.path.abspath(path)))
 
 
 def triangulate(outer: np.ndarray, holes: tuple[np.ndarray, ...] = ()) -> np.ndarray:
@@ -231,36 +255,48 @@ def convex_pieces(outer: np.ndarray, holes: tuple[np.ndarray, ...] = ()) -> list
 
     Hertel-Mehlhorn: start from the earcut triangles (without the zero-area ones that
     collinear vertices give) and remove shared edges while the merged polygon stays convex.
+    Each piece in turn absorbs its first later neighbour (in the triangles' order) whose
+    union with it is convex, until none is. A neighbour refused once needs no second look,
+    nor do the pieces before: a union is convex when its angles at the shared edge's ends
+    are, and a piece only grows there.
     """
     vertices = np.vstack([outer, *holes])
-    pieces = [list(triangle) for triangle in triangulate(outer, holes)]
     least = 1e-9 * abs(signed_area(outer))  # earcut's slivers of collinear vertices: dropped
-    pieces = [p if signed_area(vertices[p]) > 0 else p[::-1] for p in pieces
-              if abs(signed_area(vertices[p])) > least]
-    merged = True
-    while merged:
-        merged = False
-        for i in range(len(pieces)):
-            for j in range(i + 1, len(pieces)):
-                union = _merge(pieces[i], pieces[j])
+    pieces = dict(enumerate(p if signed_area(vertices[p]) > 0 else p[::-1]
+                            for p in (list(triangle) for triangle in triangulate(outer, holes))
+                            if abs(signed_area(vertices[p])) > least))
+    owner = {edge: key for key, piece in pieces.items() for edge in _edges(piece)}
+    for key in list(pieces):
+        if key not in pieces:
+            continue
+        refused: set[int] = set()
+        while True:
+            neighbours = {owner.get((v, u), key) for u, v in _edges(pieces[key])}
+            for other in sorted(k for k in neighbours - refused if k > key):
+                union = _merge(pieces[key], pieces[other])
                 if union is not None and _is_convex(vertices[union]):
-                    pieces[i] = union
-                    del pieces[j]
-                    merged = True
+                    owner.update(dict.fromkeys(_edges(pieces.pop(other)), key))
+                    pieces[key] = union
                     break
-            if merged:
+                refused.add(other)
+            else:
                 break
-    return [vertices[p] for p in pieces]
+    return [vertices[p] for p in pieces.values()]
+
+
+def _edges(piece: list[int]) -> list[tuple[int, int]]:
+    """The directed edges (u, v) of a piece's vertex cycle."""
+    return list(zip(piece, piece[1:] + piece[:1], strict=True))
 
 
 def _merge(a: list[int], b: list[int]) -> list[int] | None:
     """The polygon a + b joined along one shared edge (both counter-clockwise), or None."""
-    for k in range(len(a)):
-        u, v = a[k], a[(k + 1) % len(a)]
-        for m in range(len(b)):
-            if b[m] == v and b[(m + 1) % len(b)] == u:
-                rest = [b[(m + 2 + s) % len(b)] for s in range(len(b) - 2)]
-                return a[:k + 1] + rest + a[k + 1:]
+    starts = {edge: m for m, edge in reversed(list(enumerate(_edges(b))))}
+    for k, (u, v) in enumerate(_edges(a)):
+        m = starts.get((v, u))
+        if m is not None:
+            rest = [b[(m + 2 + s) % len(b)] for s in range(len(b) - 2)]
+            return a[:k + 1] + rest + a[k + 1:]
     return None
 
 

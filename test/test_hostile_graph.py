@@ -5,6 +5,7 @@ The in-process node tests check each refusal's key; this one catches what kills 
 (an exception escaping a callback ends ``rclpy.spin``: the planner died on a JSON integer
 beyond the float range, the bridge on a URDF PyBullet could not load)."""
 import json
+import math
 import os
 import pathlib
 import time
@@ -123,6 +124,39 @@ def hostile_messages() -> list[tuple[str, object]]:
             + [('palm/target', m) for m in palms])
 
 
+def hostile_files(folder: pathlib.Path) -> dict[str, str]:
+    """Files a path parameter may name that would block or exhaust a reader or the sim:
+    name: path."""
+    os.mkfifo(folder / 'fifo.json')  # open() waits for a writer
+    (folder / 'deep.json').write_text('[' * 100_000 + ']' * 100_000)
+    (folder / 'many.json').write_text(json.dumps({'name': 'many', 'outer': [
+        [0.05 * math.cos(k * math.tau / 20_000), 0.05 * math.sin(k * math.tau / 20_000)]
+        for k in range(20_000)]}))  # the crossing test needed 6 GB
+    (folder / 'latin1.json').write_bytes(b'{"name": "caf\xe9"}')
+    (folder / 'bad.yaml').write_text('palm: [1, 2\n  : :')
+    return {'fifo': str(folder / 'fifo.json'), 'zero': '/dev/zero', 'directory': str(folder),
+            'deep': str(folder / 'deep.json'), 'many': str(folder / 'many.json'),
+            'latin1': str(folder / 'latin1.json'), 'yaml': str(folder / 'bad.yaml')}
+
+
+def refuse_hostile_files(runner, folder: pathlib.Path) -> None:
+    """Over DDS: the bridge refuses each object file with a reason when it is set, and a
+    hand file that is no YAML at the reset; then it takes its own hand file again."""
+    files = hostile_files(folder)
+    for name in ('fifo', 'zero', 'directory', 'deep', 'many', 'latin1'):
+        answer = runner.call(runner.client.set_parameters('sim_bridge', {'object': files[name]}),
+                             30.0, f'setting object to the {name} file')
+        reason = answer.results[0].reason
+        assert not answer.results[0].successful
+        assert ('20000 vertices' if name == 'many' else files[name]) in reason, reason
+    for value, success in ((files['yaml'], False), ('', True)):
+        answer = runner.call(runner.client.set_parameters('sim_bridge', {'hand_config': value}),
+                             30.0, 'setting hand_config')
+        assert answer.results[0].successful
+        reset = runner.call(runner.client.trigger('sim_bridge/reset'), 60.0, 'a reset')
+        assert reset.success == success and (success or 'not YAML' in reset.message)
+
+
 def test_hostile_messages_kill_no_node_process_and_a_trial_runs_after(tmp_path):
     setup = yaml.safe_load(pathlib.Path(hands.config_path('trials.yaml')).read_text())
     runner = trials.Trials(setup, int(os.environ['ROS_DOMAIN_ID']), str(tmp_path), seed=3)
@@ -141,6 +175,7 @@ def test_hostile_messages_kill_no_node_process_and_a_trial_runs_after(tmp_path):
         for topic, message in hostile_messages():
             publishers[topic].publish(message)
             time.sleep(0.05)
+        refuse_hostile_files(runner, tmp_path)
         futures = [runner.client.trigger('sim_bridge/reset') for _ in range(3)]
         futures.append(runner.client.trigger('planner/execute'))
         answers = [runner.call(future, 240.0, 'a call during the hostile burst')

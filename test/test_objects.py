@@ -11,6 +11,17 @@ PLATE = {'name': 'plate', 'outer': [[0, 0], [0.1, 0], [0.1, 0.06], [0, 0.06]],
          'thickness_m': 0.01, 'mass_kg': 0.2, 'friction': 0.5, 'pose': [0.1, 0.2, 0.3]}
 L_SHAPE = {'name': 'L', 'outer': [[0, 0], [0.1, 0], [0.1, 0.02], [0.02, 0.02], [0.02, 0.1],
                                   [0, 0.1]]}
+COMB = {'name': 'comb', 'outer': [[0.1, 0], [0.1, 0.03], *[
+    [0.1 - x, y] for k in range(20) for x, y in ((0.005 * k, 0.06), (0.005 * k + 0.0025, 0.03))],
+    [0, 0.06], [0, 0]]}  # 20 teeth on a bar
+PERFORATED = {'name': 'perforated', 'outer': [[0, 0], [0.1, 0], [0.1, 0.1], [0, 0.1]],
+              'holes': [[[0.01 + 0.02 * i, 0.01 + 0.02 * j], [0.02 + 0.02 * i, 0.01 + 0.02 * j],
+                         [0.01 + 0.02 * i, 0.02 + 0.02 * j]] for i in range(4) for j in range(4)]}
+
+
+def square(centre, half):
+    (x, y), h = centre, half
+    return [[x - h, y - h], [x + h, y - h], [x + h, y + h], [x - h, y + h]]
 
 
 def union_area(pieces):
@@ -31,6 +42,14 @@ def test_spec_fields_and_orientation():
     (dict(PLATE, holes=[[[0.2, 0.2], [0.3, 0.2], [0.3, 0.3]]]), 'not inside'),
     (dict(PLATE, holes=[[[0.05, 0.03], [0.15, 0.03], [0.15, 0.05]]]), 'not inside'),
     (dict(PLATE, holes=PLATE['holes'] * 2), 'overlap'),
+    (dict(PLATE, holes=[square((0.08, 0.03), 0.01), square((0.03, 0.03), 0.02),
+                        square((0.03, 0.03), 0.005)]), 'holes 1 and 2 overlap'),  # 2 in 1
+    (dict(PLATE, holes=[square((0.08, 0.03), 0.01), square((0.03, 0.03), 0.005),
+                        square((0.03, 0.03), 0.02)]), 'holes 1 and 2 overlap'),  # 1 in 2
+    (dict(PLATE, holes=[square((0.02, 0.03), 0.01), square((0.08, 0.03), 0.01),
+                        square((0.05, 0.03), 0.02)]), 'holes 0 and 2 overlap'),  # crossing
+    ({'outer': [[0.03 * np.cos(k * np.pi / 500), 0.03 * np.sin(k * np.pi / 500)]
+                for k in range(1000)], 'holes': [square((0, 0), 0.01)]}, '1004 vertices'),
     (dict(PLATE, thickness_m=0.0), 'thickness_m'),
     (dict(PLATE, mass_kg=-1), 'mass_kg'),
     (dict(PLATE, pose=[0, 0]), 'pose'),
@@ -50,7 +69,12 @@ def test_load_spec_reads_json(tmp_path):
         objects.load_spec(str(path))
 
 
-@pytest.mark.parametrize('document', [PLATE, L_SHAPE])
+def test_holes_clear_of_each_other_are_taken():
+    spec = objects.spec_from_document(PERFORATED)
+    assert len(spec.holes) == 16 and all(objects.signed_area(h) < 0 for h in spec.holes)
+
+
+@pytest.mark.parametrize('document', [PLATE, L_SHAPE, COMB, PERFORATED])
 def test_convex_pieces_cover_the_polygon_exactly(document):
     spec = objects.spec_from_document(document)
     pieces = objects.convex_pieces(spec.outer, spec.holes)

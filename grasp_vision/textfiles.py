@@ -1,0 +1,58 @@
+"""Reading the small text files that parameters name (object specs, hand and camera YAML).
+
+A parameter can be set over the graph to any path. Each reader here refuses, with a
+ValueError that names the file, what would otherwise block or exhaust a node: a path that
+is not a regular file (a FIFO blocks ``open``, ``/dev/zero`` never ends), a file over
+:data:`MAX_BYTES`, text that is not UTF-8, and JSON or YAML that does not parse or is
+nested too deeply for the parser's recursion.
+"""
+from __future__ import annotations
+
+import json
+import os
+import stat
+
+import yaml
+
+MAX_BYTES = 1 << 20  # the package's own files are a few kB
+
+
+def read_text(path: str) -> str:
+    """The UTF-8 text of the regular file at ``path``; ValueError on anything else (a
+    missing file raises OSError)."""
+    status = os.stat(path)
+    if not stat.S_ISREG(status.st_mode):
+        raise ValueError(f'{path}: not a regular file')
+    if status.st_size > MAX_BYTES:
+        raise ValueError(f'{path}: {status.st_size} bytes, more than {MAX_BYTES}')
+    with open(path, 'rb') as stream:
+        data = stream.read(MAX_BYTES + 1)
+    if len(data) > MAX_BYTES:
+        raise ValueError(f'{path}: more than {MAX_BYTES} bytes')
+    try:
+        return data.decode('utf-8')
+    except UnicodeDecodeError as error:
+        raise ValueError(f'{path}: not UTF-8 text ({error.reason} at byte {error.start})') \
+            from error
+
+
+def load_json(path: str):
+    """The JSON document in the file at ``path``; ValueError when it is not one."""
+    text = read_text(path)
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as error:
+        raise ValueError(f'{path}: not JSON ({error})') from error
+    except RecursionError as error:
+        raise ValueError(f'{path}: JSON nested too deeply') from error
+
+
+def load_yaml(path: str):
+    """The YAML document in the file at ``path``; ValueError when it is not one."""
+    text = read_text(path)
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        raise ValueError(f'{path}: not YAML ({" ".join(str(error).split())})') from error
+    except RecursionError as error:
+        raise ValueError(f'{path}: YAML nested too deeply') from error
