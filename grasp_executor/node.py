@@ -35,7 +35,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import CameraInfo, JointState
@@ -49,7 +48,7 @@ from grasp_vision.allocator import map_large_blocks, release_free_pages
 from grasp_vision.camera import PinholeCamera
 from grasp_vision.config import choice_check
 from grasp_vision.detector import document_stamp
-from grasp_vision.node import CheckedParameters, problem_status, run_node
+from grasp_vision.node import CheckedParameters, GuardedNode, problem_status, run_node
 from grasp_vision.problems import ProblemLog
 from sim_bridge import finger_units, hands
 
@@ -136,7 +135,7 @@ class RosRobot:
             time.sleep(0.002)
 
 
-class PlannerNode(Node):
+class PlannerNode(GuardedNode):
     """Thin ROS wrapper around the planning cores (:mod:`grasp_executor.direct`,
     :mod:`grasp_executor.standing`) and the phase executor."""
 

@@ -26,6 +26,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rcl_interfaces.srv import SetParameters
 from rclpy.exceptions import (
     InvalidParameterTypeException,
     InvalidParameterValueException,
@@ -34,6 +35,8 @@ from rclpy.exceptions import (
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_service import ParameterService
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import String
@@ -58,6 +61,52 @@ IMAGE_QOS = QoSProfile(depth=1, reliability=qos_profile_sensor_data.reliability,
                        history=qos_profile_sensor_data.history)
 BAD_ROS_ARGUMENTS = (rclpy_implementation.RCLInvalidROSArgsError,
                      rclpy_implementation.UnknownROSArgsError)
+
+
+class GuardedParameterService(ParameterService):
+    """rclpy's parameter services, except that sets of a parameter with an unknown type
+    code or an empty name are refused in the answer. rclpy raised ValueError for the first
+    out of the executor, which ended the node (as ros2/rclcpp#3257 did for C++ nodes), and
+    declared the second (its check for undeclared names skips the empty one)."""
+
+    def _set_parameters_callback(self, request, response):
+        for message in request.parameters:
+            answer = SetParameters.Response()
+            refusal = _refusal(message)
+            if refusal is None:
+                super()._set_parameters_callback(SetParameters.Request(parameters=[message]),
+                                                 answer)
+            else:
+                answer.results.append(refusal)
+            response.results.extend(answer.results)
+        return response
+
+    def _set_parameters_atomically_callback(self, request, response):
+        refusals = [_refusal(message) for message in request.parameters]
+        refused = [refusal for refusal in refusals if refusal is not None]
+        if refused:
+            response.result = refused[0]
+            return response
+        return super()._set_parameters_atomically_callback(request, response)
+
+
+def _refusal(message) -> SetParametersResult | None:
+    """Why a parameter message cannot be set, or None."""
+    if not message.name:
+        reason = 'a parameter needs a name'
+    elif message.value.type not in {kind.value for kind in Parameter.Type}:
+        reason = f'{message.name}: unknown parameter type {message.value.type}'
+    else:
+        return None
+    return SetParametersResult(successful=False, reason=reason)
+
+
+class GuardedNode(Node):
+    """A Node whose parameter services are :class:`GuardedParameterService`'s."""
+
+    def __init__(self, name: str, **kwargs) -> None:
+        super().__init__(name, start_parameter_services=False, **kwargs)
+        self._parameter_service = GuardedParameterService(self)
 
 
 def _descriptor(spec) -> ParameterDescriptor:
@@ -123,7 +172,7 @@ def problem_status(name: str, hardware_id: str, problems: ProblemLog, values: di
     return status
 
 
-class DetectorNode(Node):
+class DetectorNode(GuardedNode):
     """Thin ROS wrapper around :func:`grasp_vision.detector.detect`."""
 
     def __init__(self, **kwargs) -> None:

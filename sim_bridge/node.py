@@ -41,7 +41,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from grasp_vision.config import choice_check
 from grasp_vision.conversions import rgb_to_image
 from grasp_vision.detector import document_stamp
-from grasp_vision.node import CheckedParameters, problem_status, run_node
+from grasp_vision.node import CheckedParameters, GuardedNode, problem_status, run_node
 from grasp_vision.problems import ProblemLog
 from sim_bridge import bodies, finger_units, hand_sim, hands, library, trajectories, world
 from sim_bridge.trials import status_values
@@ -77,7 +77,7 @@ def _stamp(seconds: float) -> Time:
     return Time(sec=whole, nanosec=nanoseconds)
 
 
-class SimBridgeNode(Node):
+class SimBridgeNode(GuardedNode):
     """Steps the world on a timer and publishes what a camera and a tracker would."""
 
     def __init__(self, **kwargs) -> None:

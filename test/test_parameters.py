@@ -10,7 +10,9 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 pytest.importorskip('pybullet')
-from rcl_interfaces.msg import ParameterType  # noqa: E402
+from rcl_interfaces.msg import Parameter as ParameterMessage  # noqa: E402
+from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
+from rcl_interfaces.srv import SetParameters, SetParametersAtomically  # noqa: E402
 from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter, parameter_value_to_python  # noqa: E402
 from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
@@ -139,6 +141,38 @@ def test_every_parameter_refuses_bad_values_with_a_reason_and_takes_a_valid_one(
             assert result.successful, (name, value, result.reason)
             assert graph.value(name) == pytest.approx(value), name
             assert graph.set(name, before).successful, name
+    finally:
+        graph.close()
+
+
+
+@pytest.mark.parametrize('node_name', NODES)
+def test_parameter_messages_rclpy_cannot_read_are_refused_and_the_node_lives_on(node_name):
+    """A type code that is no parameter type, sent as a raw request: rclpy's service raised
+    ValueError out of the executor, which ended the node. An empty name: rclpy declared it."""
+    graph = Graph(NODES[node_name])
+    try:
+        name = next(n for n in graph.call(graph.client.list_parameters()).result.names
+                    if n not in ROS_OWN)
+        before = graph.value(name)
+        valid = Parameter(name, value=before).to_parameter_msg()
+        bogus = ParameterMessage(name=name, value=ParameterValue(type=200))
+        nameless = ParameterMessage(name='', value=ParameterValue(
+            type=ParameterType.PARAMETER_INTEGER, integer_value=1))
+        services = {kind: graph.helper.create_client(kind, f'/{node_name}/{path}') for kind, path
+                    in ((SetParameters, 'set_parameters'),
+                        (SetParametersAtomically, 'set_parameters_atomically'))}
+        results = graph.call(services[SetParameters].call_async(SetParameters.Request(
+            parameters=[bogus, nameless, valid]))).results
+        assert [r.successful for r in results] == [False, False, True]
+        assert results[0].reason == f'{name}: unknown parameter type 200'
+        assert results[1].reason == 'a parameter needs a name'
+        result = graph.call(services[SetParametersAtomically].call_async(
+            SetParametersAtomically.Request(parameters=[valid, bogus]))).result
+        assert not result.successful and 'unknown parameter type' in result.reason
+        assert graph.spinner.is_alive()
+        assert '' not in graph.call(graph.client.list_parameters()).result.names
+        assert graph.value(name) == before
     finally:
         graph.close()
 
