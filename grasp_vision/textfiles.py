@@ -38,21 +38,20 @@ def read_text(path: str) -> str:
 
 def load_json(path: str):
     """The JSON document in the file at ``path``; ValueError when it is not one."""
-    text = read_text(path)
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as error:
-        raise ValueError(f'{path}: not JSON ({error})') from error
-    except RecursionError as error:
-        raise ValueError(f'{path}: JSON nested too deeply') from error
+    return _parse(path, json.loads, json.JSONDecodeError, 'JSON')
 
 
 def load_yaml(path: str):
     """The YAML document in the file at ``path``; ValueError when it is not one."""
+    return _parse(path, yaml.safe_load, yaml.YAMLError, 'YAML')
+
+
+def _parse(path: str, parse, error_type: type[Exception], language: str):
     text = read_text(path)
     try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        raise ValueError(f'{path}: not YAML ({" ".join(str(error).split())})') from error
+        return parse(text)
+    except error_type as error:
+        reason = ' '.join(str(error).split())  # YAML's span several lines
+        raise ValueError(f'{path}: not {language} ({reason})') from error
     except RecursionError as error:
-        raise ValueError(f'{path}: YAML nested too deeply') from error
+        raise ValueError(f'{path}: {language} nested too deeply') from error
