@@ -61,6 +61,7 @@ IMAGE_QOS = QoSProfile(depth=1, reliability=qos_profile_sensor_data.reliability,
                        history=qos_profile_sensor_data.history)
 BAD_ROS_ARGUMENTS = (rclpy_implementation.RCLInvalidROSArgsError,
                      rclpy_implementation.UnknownROSArgsError)
+PARAMETER_TYPES = frozenset(kind.value for kind in Parameter.Type)  # codes rclpy can read
 
 
 class GuardedParameterService(ParameterService):
@@ -82,10 +83,9 @@ class GuardedParameterService(ParameterService):
         return response
 
     def _set_parameters_atomically_callback(self, request, response):
-        refusals = [_refusal(message) for message in request.parameters]
-        refused = [refusal for refusal in refusals if refusal is not None]
-        if refused:
-            response.result = refused[0]
+        refusal = next(filter(None, map(_refusal, request.parameters)), None)
+        if refusal is not None:
+            response.result = refusal
             return response
         return super()._set_parameters_atomically_callback(request, response)
 
@@ -94,7 +94,7 @@ def _refusal(message) -> SetParametersResult | None:
     """Why a parameter message cannot be set, or None."""
     if not message.name:
         reason = 'a parameter needs a name'
-    elif message.value.type not in {kind.value for kind in Parameter.Type}:
+    elif message.value.type not in PARAMETER_TYPES:
         reason = f'{message.name}: unknown parameter type {message.value.type}'
     else:
         return None

@@ -20,13 +20,10 @@ MAX_BYTES = 1 << 20  # the package's own files are a few kB
 def read_text(path: str) -> str:
     """The UTF-8 text of the regular file at ``path``; ValueError on anything else (a
     missing file raises OSError)."""
-    status = os.stat(path)
-    if not stat.S_ISREG(status.st_mode):
+    if not stat.S_ISREG(os.stat(path).st_mode):
         raise ValueError(f'{path}: not a regular file')
-    if status.st_size > MAX_BYTES:
-        raise ValueError(f'{path}: {status.st_size} bytes, more than {MAX_BYTES}')
     with open(path, 'rb') as stream:
-        data = stream.read(MAX_BYTES + 1)
+        data = stream.read(MAX_BYTES + 1)  # files in /proc report a size of 0
     if len(data) > MAX_BYTES:
         raise ValueError(f'{path}: more than {MAX_BYTES} bytes')
     try:

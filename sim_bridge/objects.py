@@ -129,8 +129,9 @@ def _first_overlapped(hole: np.ndarray, earlier: list[np.ndarray]) -> int | None
     sizes = np.array([len(other) for other in earlier])
     owners = np.repeat(np.arange(len(earlier)), sizes)
     start = np.vstack(earlier)
+    ends = np.cumsum(sizes)
     following = np.arange(1, len(start) + 1)
-    following[np.cumsum(sizes) - 1] = np.cumsum(sizes) - sizes  # each ring closes on itself
+    following[ends - 1] = ends - sizes  # each ring closes on its first vertex
     end = start[following]
     touched = segments_cross(*_segments(hole), start, end).any(axis=0)
     around = _ray_crossings(hole[:1], start, end)[0]
