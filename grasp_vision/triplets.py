@@ -257,8 +257,9 @@ def worst_combination_angle(points: np.ndarray, normals: np.ndarray, choices: np
     closed_at = np.full(count, np.inf) if closed_at is None else np.asarray(closed_at, float)
     closes = closed_at <= limit
     untested = ~closes
-    closes[untested] = is_force_closure(points[untested], normals[untested],
-                                        np.tan(limit)).all(axis=1)
+    if untested.any():
+        closes[untested] = is_force_closure(points[untested], normals[untested],
+                                            np.tan(limit)).all(axis=1)
     rows = np.flatnonzero(closes)
     open_at, closed_at = open_at[rows], closed_at[rows]
     low, high = np.zeros(len(rows)), np.full(len(rows), float(limit))
@@ -438,18 +439,23 @@ def _shortlist(points: np.ndarray, normals: np.ndarray, owners: np.ndarray,
     return first[kept], worst[kept]
 
 
-def _worst_angles(points: np.ndarray, normals: np.ndarray, coarse: np.ndarray, limit: float
+def _worst_angles(points: np.ndarray, normals: np.ndarray, ranked: np.ndarray, limit: float
                   ) -> np.ndarray:
-    """Worst exact closure angle (T,) over all sample combinations, given the worst over the
-    coarse ones: the others are only bisected where they do not close at that angle."""
+    """Worst exact closure angle (T,) over all sample combinations, given ``ranked``, the
+    worst over the coarse ones to :data:`RANKING_ITERATIONS` bisection steps (not all of them
+    close a step below it).
+
+    Where all combinations close at ``ranked`` the bisection resumes in the ranking's last
+    bracket; elsewhere it goes on above ``ranked``.
+    """
     fingers = np.arange(3)
     closes = is_force_closure(points[:, fingers, ALL_CHOICES], normals[:, fingers, ALL_CHOICES],
-                              np.tan(coarse)[:, None]).all(axis=1)
-    worst = coarse.copy()
-    if not closes.all():
-        worst[~closes] = worst_combination_angle(points[~closes], normals[~closes],
-                                                 ALL_CHOICES, limit, open_at=coarse[~closes])
-    return worst
+                              np.tan(ranked)[:, None]).all(axis=1)
+    return worst_combination_angle(points, normals, ALL_CHOICES, limit,
+                                   open_at=np.where(closes,
+                                                    ranked - limit / 2 ** RANKING_ITERATIONS,
+                                                    ranked),
+                                   closed_at=np.where(closes, ranked, np.inf))
 
 
 @dataclass(frozen=True)
@@ -497,10 +503,7 @@ def search_many(problems: list[Problem], mu: float, normal_margin: float,
                               min_length_px * DISTINCT_FRACTION)
     points, normals, combos, owners = points[keep], normals[keep], combos[keep], owners[keep]
     centroids = centroids[keep]
-    coarse = worst_combination_angle(points, normals, COARSE_CHOICES, limit,  # resumed
-                                     open_at=ranked - limit / 2 ** RANKING_ITERATIONS,
-                                     closed_at=ranked)
-    worst = _worst_angles(points, normals, coarse, limit)
+    worst = _worst_angles(points, normals, ranked, limit)
     mu_min = np.tan(worst + normal_margin)
     accepted = np.flatnonzero(worst < limit)
     _, focus, signs = _middle_foci(points, normals, True)
