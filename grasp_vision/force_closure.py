@@ -26,27 +26,44 @@ def cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
-def _edge_components(points: np.ndarray, directions: np.ndarray, mu: float | np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The (f_x, f_y, torque) components, each (2K, ...), of the edge wrenches of contacts
-    (..., K, 2): the K edges rotated by +atan(mu), then the K rotated by -atan(mu).
+class Contacts:
+    """Batches of contacts (N, ..., K, 2) with their directions, prepared for force-closure
+    tests at many friction coefficients: what does not depend on mu (unit directions, the
+    positions about the contacts' centroid and their RMS distance) is computed once.
 
-    The edge index comes first, so that picking edges copies whole rows of the batch.
+    Inside, components and contacts come first and the batch after them (2, K, N, ...), so
+    that each operation works on whole rows of the batch.
     """
-    pu, pv = _by_component(points)
-    du, dv = _by_component(directions)
-    size = np.sqrt(du * du + dv * dv)
-    du, dv = du / size, dv / size
-    half_angle = np.arctan(np.asarray(mu, dtype=float))
-    c, s = np.cos(half_angle), np.sin(half_angle)
-    count = len(pu)
-    cu, cv = pu - pu.sum(axis=0) / count, pv - pv.sum(axis=0) / count
-    length = np.sqrt((cu * cu + cv * cv).sum(axis=0) / count)
-    length = np.where(length > 0, length, 1.0)
-    fu = np.concatenate([c * du - s * dv, c * du + s * dv])
-    fv = np.concatenate([s * du + c * dv, c * dv - s * du])
-    cu, cv = np.concatenate([cu, cu]), np.concatenate([cv, cv])
-    return fu, fv, (cu * fv - cv * fu) / length
+
+    def __init__(self, points: np.ndarray, directions: np.ndarray) -> None:
+        pu, pv = _by_component(points)
+        du, dv = _by_component(directions)
+        size = np.sqrt(du * du + dv * dv)
+        self.directions = np.stack([du / size, dv / size])
+        count = len(pu)
+        cu, cv = pu - pu.sum(axis=0) / count, pv - pv.sum(axis=0) / count
+        length = np.sqrt((cu * cu + cv * cv).sum(axis=0) / count)
+        self.length = np.where(length > 0, length, 1.0)
+        self.centred = np.stack([np.concatenate([cu, cu]), np.concatenate([cv, cv])])
+
+    def edge_components(self, mu: float | np.ndarray, index: np.ndarray | None = None
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The (f_x, f_y, torque) components, each (2K, ...), of the edge wrenches: the K
+        edges rotated by +atan(mu), then the K rotated by -atan(mu); of the batch entries
+        ``index`` (along the first batch axis) only, when given."""
+        (du, dv), (cu, cv), length = self.directions, self.centred, self.length
+        if index is not None:
+            du, dv, cu, cv, length = (du[:, index], dv[:, index], cu[:, index], cv[:, index],
+                                      length[index])
+        half_angle = np.arctan(np.asarray(mu, dtype=float))
+        c, s = np.cos(half_angle), np.sin(half_angle)
+        fu = np.concatenate([c * du - s * dv, c * du + s * dv])
+        fv = np.concatenate([s * du + c * dv, c * dv - s * du])
+        return fu, fv, (cu * fv - cv * fu) / length
+
+    def closes(self, mu: float | np.ndarray, index: np.ndarray | None = None) -> np.ndarray:
+        """Force closure at friction mu (see :meth:`edge_components` for ``index``)."""
+        return _spans(*self.edge_components(mu, index))
 
 
 def _by_component(vectors: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -64,7 +81,8 @@ def edge_wrenches(points: np.ndarray, directions: np.ndarray, mu: float | np.nda
     leaves positive spanning unchanged and keeps the three components comparable.
     """
     return np.stack([np.moveaxis(component, 0, -1)
-                     for component in _edge_components(points, directions, mu)], axis=-1)
+                     for component in Contacts(points, directions).edge_components(mu)],
+                    axis=-1)
 
 
 @functools.lru_cache(maxsize=8)
@@ -127,7 +145,7 @@ def positively_spans(vectors: np.ndarray) -> np.ndarray:
 def is_force_closure(points: np.ndarray, directions: np.ndarray, mu: float | np.ndarray
                      ) -> np.ndarray:
     """Force closure of contacts (..., K, 2) with directions (..., K, 2) at friction mu."""
-    return _spans(*_edge_components(points, directions, mu))
+    return Contacts(points, directions).closes(mu)
 
 
 def closure_angle(points: np.ndarray, directions: np.ndarray, upper: float = np.pi / 2,
@@ -146,13 +164,13 @@ def closure_angle(points: np.ndarray, directions: np.ndarray, upper: float = np.
     points = points.reshape(-1, *points.shape[-2:])
     directions = directions.reshape(-1, *directions.shape[-2:])
     angle = np.full(len(points), np.pi / 2)
-    closing = (np.flatnonzero(is_force_closure(points, directions, np.tan(upper)))
-               if upper < np.pi / 2 else np.arange(len(points)))
-    points, directions = points[closing], directions[closing]
+    contacts = Contacts(points, directions)
+    closing = (np.flatnonzero(contacts.closes(np.tan(upper))) if upper < np.pi / 2
+               else np.arange(len(points)))
     low, high = np.zeros(len(closing)), np.full(len(closing), float(upper))
     for _ in range(iterations):
         middle = 0.5 * (low + high)
-        closed = is_force_closure(points, directions, np.tan(middle))
+        closed = contacts.closes(np.tan(middle), closing)
         high = np.where(closed, middle, high)
         low = np.where(closed, low, middle)
     angle[closing] = high

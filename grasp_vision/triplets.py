@@ -44,7 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grasp_vision.force_closure import closure_angle, cross2, is_force_closure
+from grasp_vision.force_closure import Contacts, closure_angle, cross2, is_force_closure
 from grasp_vision.regions import SAMPLES_PER_WINDOW as SAMPLES
 from grasp_vision.regions import Windows
 
@@ -251,28 +251,28 @@ def worst_combination_angle(points: np.ndarray, normals: np.ndarray, choices: np
     grows with the cones), so the result is the same.
     """
     fingers = np.arange(3)
-    points, normals = points[:, fingers, choices], normals[:, fingers, choices]
-    count = len(points)
+    count, width = len(points), len(choices)
+    contacts = Contacts(points[:, fingers, choices].reshape(-1, 3, 2),
+                        normals[:, fingers, choices].reshape(-1, 3, 2))
     open_at = np.zeros(count) if open_at is None else np.asarray(open_at, float)
     closed_at = np.full(count, np.inf) if closed_at is None else np.asarray(closed_at, float)
     closes = closed_at <= limit
-    untested = ~closes
-    if untested.any():
-        closes[untested] = is_force_closure(points[untested], normals[untested],
-                                            np.tan(limit)).all(axis=1)
+    untested = np.flatnonzero(~closes)
+    if len(untested):
+        sets = (untested[:, None] * width + np.arange(width)).ravel()
+        closes[untested] = contacts.closes(np.tan(limit), sets).reshape(-1, width).all(axis=1)
     rows = np.flatnonzero(closes)
     open_at, closed_at = open_at[rows], closed_at[rows]
     low, high = np.zeros(len(rows)), np.full(len(rows), float(limit))
-    candidates = np.ones((len(rows), len(choices)), bool)  # may still be the worst
+    candidates = np.ones((len(rows), width), bool)  # may still be the worst
     for _ in range(iterations):
         middle = 0.5 * (low + high)
         tested = (middle > open_at) & (middle < closed_at)
         row, combination = np.nonzero(candidates & tested[:, None])
         closed = np.ones_like(candidates)
         if len(row):
-            closed[row, combination] = is_force_closure(points[rows[row], combination],
-                                                        normals[rows[row], combination],
-                                                        np.tan(middle[row]))
+            closed[row, combination] = contacts.closes(np.tan(middle[row]),
+                                                       rows[row] * width + combination)
         all_closed = np.where(tested, closed.all(axis=1), middle >= closed_at)
         high = np.where(all_closed, middle, high)
         low = np.where(all_closed, low, middle)

@@ -130,6 +130,16 @@ def random_window_triplets(count, seed=4):
     return points, turned
 
 
+def counting_closes(sizes):
+    """A stand-in for ``Contacts.closes`` that appends the size of each test to ``sizes``."""
+    closes = force_closure.Contacts.closes
+
+    def counted(self, mu, index):
+        sizes.append(len(index))
+        return closes(self, mu, index)
+    return counted
+
+
 def test_bisections_resumed_from_known_angles_give_the_same_worst_angles(monkeypatch):
     points, normals = random_window_triplets(300)
     limit = np.arctan(0.4) - 0.035
@@ -140,8 +150,7 @@ def test_bisections_resumed_from_known_angles_give_the_same_worst_angles(monkeyp
         rough = triplets.worst_combination_angle(points, normals, choices, limit, 4)
         tested = []
         with monkeypatch.context() as patch:
-            patch.setattr(triplets, 'is_force_closure', lambda p, *args, seen=tested:
-                          seen.append(len(p)) or force_closure.is_force_closure(p, *args))
+            patch.setattr(force_closure.Contacts, 'closes', counting_closes(tested))
             resumed = triplets.worst_combination_angle(
                 points[closing], normals[closing], choices, limit,
                 open_at=rough[closing] - limit / 2 ** 4, closed_at=rough[closing])
