@@ -364,25 +364,48 @@ def _distinct_per_group(need: np.ndarray, groups: np.ndarray, limit: float, per_
                         ) -> np.ndarray:
     """Like :func:`_best_per_group`, skipping near-duplicates: a triplet whose three contacts
     (T, 3, 2) all lie within ``separation`` (px) of those of a better one kept, matched in
-    their best order. Each group's best ``DISTINCT_DEPTH * per_group`` are looked at."""
+    their best order. Each group's best ``DISTINCT_DEPTH * per_group`` are looked at.
+
+    Returned by rank within the group, then by group: each group's best, then each group's
+    second best, and so on.
+    """
     order = _ranked(need, groups, limit, tie)
     order = order[_rank_in_group(groups[order]) < DISTINCT_DEPTH * per_group]
-    labels, permuted = groups[order], contacts[order][:, _PERMUTATIONS]
-    alive = np.ones(len(order), bool)
-    kept = []
-    for _ in range(per_group):
-        if not alive.any():
-            break
-        rows = np.flatnonzero(alive)
-        _, first = np.unique(labels[rows], return_index=True)
-        best = rows[first]
-        kept.append(order[best])
-        alive[best] = False
-        rows = np.flatnonzero(alive)
-        picked = contacts[order[best]][np.searchsorted(labels[best], labels[rows])]
-        gaps = ((permuted[rows] - picked[:, None]) ** 2).sum(axis=-1)
-        alive[rows] = gaps.max(axis=-1).min(axis=-1) >= separation ** 2
-    return np.concatenate(kept) if kept else np.zeros(0, int)
+    labels = groups[order].tolist()
+    duplicates_of = _near_duplicates(contacts[order], groups[order], separation)
+    kept_by_group: dict[int, list[int]] = {}
+    kept: set[int] = set()
+    for row, label in enumerate(labels):
+        chosen = kept_by_group.setdefault(label, [])
+        if len(chosen) < per_group and not kept.intersection(duplicates_of.get(row, ())):
+            chosen.append(row)
+            kept.add(row)
+    picked = [chosen[rank] for rank in range(per_group)
+              for _, chosen in sorted(kept_by_group.items()) if rank < len(chosen)]
+    return order[np.array(picked, dtype=int)]
+
+
+def _near_duplicates(contacts: np.ndarray, labels: np.ndarray, separation: float
+                     ) -> dict[int, list[int]]:
+    """For each triplet (contacts (M, 3, 2)), the earlier ones with the same label whose
+    contacts all lie within ``separation`` of its own, matched in their best order.
+
+    Only pairs whose contact centroids lie within ``separation`` (a necessary condition,
+    taken with a margin) get the full test.
+    """
+    centres = contacts.mean(axis=1)
+    du = centres[:, None, 0] - centres[None, :, 0]
+    dv = centres[:, None, 1] - centres[None, :, 1]
+    close = (du * du + dv * dv <= 1.001 * separation ** 2 + 1e-9) & (labels[:, None] == labels)
+    earlier, later = np.nonzero(np.triu(close, 1))
+    offsets = contacts[later][:, _PERMUTATIONS] - contacts[earlier][:, None]  # (P, 6, 3, 2)
+    gaps = offsets[..., 0] ** 2 + offsets[..., 1] ** 2
+    worst_finger = np.maximum(np.maximum(gaps[..., 0], gaps[..., 1]), gaps[..., 2])
+    near = worst_finger.min(axis=-1) < separation ** 2
+    duplicates_of: dict[int, list[int]] = {}
+    for first, second in zip(earlier[near].tolist(), later[near].tolist(), strict=True):
+        duplicates_of.setdefault(second, []).append(first)
+    return duplicates_of
 
 
 def _ranked(need: np.ndarray, groups: np.ndarray, limit: float, tie: np.ndarray
