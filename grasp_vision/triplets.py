@@ -44,7 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grasp_vision.force_closure import Contacts, closure_angle, cross2, is_force_closure
+from grasp_vision.force_closure import Contacts, closure_angle, is_force_closure
 from grasp_vision.regions import SAMPLES_PER_WINDOW as SAMPLES
 from grasp_vision.regions import Windows
 
@@ -67,6 +67,7 @@ _DIRECTIONS = np.array([[1, 0], [-1, 0], [0, 1], [0, -1],
                         [0.7071, 0.7071], [-0.7071, 0.7071], [0.7071, -0.7071],
                         [-0.7071, -0.7071]])
 _MIDDLE = SAMPLES // 2
+_NEXT_CORNER = [1, 2, 0]
 _PERMUTATIONS = np.array(list(itertools.permutations(range(3))))
 
 
@@ -317,13 +318,18 @@ def focus_offsets(points: np.ndarray, focus: np.ndarray, centroids: np.ndarray) 
 
 
 def _triangle_distance(corners: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Distance (T,) of points (T, 2) from the triangles (T, 3, 2), zero inside."""
-    start, end = corners, np.roll(corners, -1, axis=1)
-    edge = end - start
-    t = np.clip(((points[:, None] - start) * edge).sum(axis=-1)
-                / np.maximum((edge * edge).sum(axis=-1), 1e-12), 0.0, 1.0)
-    nearest = np.linalg.norm(start + t[..., None] * edge - points[:, None], axis=-1).min(axis=1)
-    sides = cross2(edge, points[:, None] - start)
+    """Distance (T,) of points (T, 2) from the triangles (T, 3, 2), zero inside.
+
+    Written out per coordinate (reductions over tiny axes are slow).
+    """
+    su, sv = corners[..., 0], corners[..., 1]  # (T, 3) edge starts
+    eu, ev = su[:, _NEXT_CORNER] - su, sv[:, _NEXT_CORNER] - sv
+    pu, pv = points[:, 0, None] - su, points[:, 1, None] - sv
+    t = np.clip((pu * eu + pv * ev) / np.maximum(eu * eu + ev * ev, 1e-12), 0.0, 1.0)
+    du, dv = su + t * eu - points[:, 0, None], sv + t * ev - points[:, 1, None]
+    distances = np.sqrt(du * du + dv * dv)
+    nearest = np.minimum(np.minimum(distances[:, 0], distances[:, 1]), distances[:, 2])
+    sides = eu * pv - ev * pu
     inside = (sides >= 0).all(axis=1) | (sides <= 0).all(axis=1)
     return np.where(inside, 0.0, nearest)
 
