@@ -25,7 +25,8 @@ signs say whether each force points towards the contacts' centroid (see
 :func:`parallel_signs`).
 
 Speed: triplets whose normals cannot positively span the plane are culled, then the middle
-combination of every triplet is roughly bisected (ranking), the eight end-sample combinations
+combination of every triplet is roughly bisected (ranking; a triplet stops once enough
+others of its kind are known to close where it does not), the eight end-sample combinations
 of the best of each kind are bisected (numpy, all triplets of all objects at once); only the
 best triplets of each kind get the full 27-combination test. Later bisections skip the
 steps that earlier tests already decided (the same results, fewer tests).
@@ -44,7 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grasp_vision.force_closure import Contacts, closure_angle, is_force_closure
+from grasp_vision.force_closure import Contacts, is_force_closure
 from grasp_vision.regions import SAMPLES_PER_WINDOW as SAMPLES
 from grasp_vision.regions import Windows
 
@@ -438,6 +439,38 @@ def _middle_foci(points: np.ndarray, normals: np.ndarray, thorough: bool
     return need, focus, parallel_signs(points, normals, focus, signs)
 
 
+def _ranking_angles(points: np.ndarray, normals: np.ndarray, groups: np.ndarray, limit: float,
+                    depth: int) -> np.ndarray:
+    """Closure angles (T,) of contacts (T, 3, 2) to :data:`RANKING_ITERATIONS` bisection steps
+    on [0, ``limit``] (pi/2 where they do not close at ``limit``), exact for the best
+    ``depth`` of each group label and what ties with them.
+
+    A triplet stops being bisected once ``depth`` others of its group are known to close at
+    an angle where it does not: it then ranks after them whatever its angle, and keeps the
+    upper end of its bracket, which is not below its angle. The others are bisected as by
+    :func:`closure_angle`, so their angles are the same.
+    """
+    contacts = Contacts(points, normals)
+    angle = np.full(len(points), np.pi / 2)
+    closing = np.flatnonzero(contacts.closes(np.tan(limit)))
+    labels = groups[closing] * (2 ** RANKING_ITERATIONS + 1)
+    low, high = np.zeros(len(closing)), np.full(len(closing), float(limit))
+    live = np.arange(len(closing))
+    for _ in range(RANKING_ITERATIONS):
+        middle = 0.5 * (low[live] + high[live])
+        closed = contacts.closes(np.tan(middle), closing[live])
+        high[live] = np.where(closed, middle, high[live])
+        low[live] = np.where(closed, low[live], middle)
+        # Grid steps (exact integers) so that brackets compare exactly within a label.
+        known = np.sort(labels + np.rint(high / limit * 2 ** RANKING_ITERATIONS))
+        floor = labels[live] + np.rint(low[live] / limit * 2 ** RANKING_ITERATIONS)
+        below = (np.searchsorted(known, floor, side='right')
+                 - np.searchsorted(known, labels[live], side='left'))
+        live = live[below < depth]
+    angle[closing] = high
+    return angle
+
+
 def _shortlist(points: np.ndarray, normals: np.ndarray, owners: np.ndarray,
                centroids: np.ndarray, limit: float, per_kind: int, separation: float
                ) -> tuple[np.ndarray, np.ndarray]:
@@ -458,8 +491,8 @@ def _shortlist(points: np.ndarray, normals: np.ndarray, owners: np.ndarray,
     groups = owners * 3 + _kind_codes(signs)
     offsets = focus_offsets(points, focus, centroids)
     fingers, middle = np.arange(3), COARSE_CHOICES[0]
-    rough = closure_angle(points[:, fingers, middle], normals[:, fingers, middle], limit,
-                          RANKING_ITERATIONS)
+    rough = _ranking_angles(points[:, fingers, middle], normals[:, fingers, middle], groups,
+                            limit, DISTINCT_DEPTH * 2 * per_kind)
     first = _distinct_per_group(rough, groups, limit, 2 * per_kind, offsets,
                                 points[:, :, _MIDDLE], separation)
     worst = worst_combination_angle(points[first], normals[first], COARSE_CHOICES, limit,

@@ -161,3 +161,22 @@ def test_bisections_resumed_from_known_angles_give_the_same_worst_angles(monkeyp
         below = triplets.worst_combination_angle(points, normals, choices, limit,
                                                  open_at=known_open)
         assert np.array_equal(below, whole)
+
+
+def test_ranking_angles_are_exact_for_the_best_of_each_group_and_bound_the_rest():
+    points, normals = random_window_triplets(600, seed=7)
+    middle = points[:, :, SAMPLES_PER_WINDOW // 2], normals[:, :, SAMPLES_PER_WINDOW // 2]
+    limit = np.arctan(0.4) - 0.035
+    exact = force_closure.closure_angle(*middle, limit, triplets.RANKING_ITERATIONS)
+    groups = np.random.default_rng(8).integers(0, 3, len(points))
+    depth = 90  # about half of each group, so that many stop early
+    ranked = triplets._ranking_angles(*middle, groups, limit, depth)
+    assert (ranked >= exact).all() and (ranked > exact).sum() > 200  # many stopped early
+    tie = np.arange(len(points))[::-1].astype(float)
+    for group in range(3):
+        members = np.flatnonzero((groups == group) & (exact < limit))
+        assert len(members) > depth
+        best = members[np.lexsort((tie[members], exact[members]))][:depth]
+        assert np.array_equal(ranked[best], exact[best])
+        assert np.array_equal(members[np.lexsort((tie[members], ranked[members]))][:depth],
+                              best)
