@@ -31,30 +31,32 @@ class Contacts:
     tests at many friction coefficients: what does not depend on mu (unit directions, the
     positions about the contacts' centroid and their RMS distance) is computed once.
 
-    Inside, components and contacts come first and the batch after them (2, K, N, ...), so
-    that each operation works on whole rows of the batch.
+    Inside, one array holds it all, rows first and the batch after them (6K + 1, N, ...):
+    each operation works on whole rows of the batch, and picking batch entries is one gather.
     """
 
     def __init__(self, points: np.ndarray, directions: np.ndarray) -> None:
         pu, pv = _by_component(points)
         du, dv = _by_component(directions)
         size = np.sqrt(du * du + dv * dv)
-        self.directions = np.stack([du / size, dv / size])
         count = len(pu)
         cu, cv = pu - pu.sum(axis=0) / count, pv - pv.sum(axis=0) / count
         length = np.sqrt((cu * cu + cv * cv).sum(axis=0) / count)
-        self.length = np.where(length > 0, length, 1.0)
-        self.centred = np.stack([np.concatenate([cu, cu]), np.concatenate([cv, cv])])
+        # Rows: unit directions u, v (K each), centred positions u, v (each twice, once for
+        # each edge of the cone), the RMS spread.
+        self._count = count
+        self._rows = np.concatenate([du / size, dv / size, cu, cu, cv, cv,
+                                     np.where(length > 0, length, 1.0)[None]])
 
     def edge_components(self, mu: float | np.ndarray, index: np.ndarray | None = None
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The (f_x, f_y, torque) components, each (2K, ...), of the edge wrenches: the K
         edges rotated by +atan(mu), then the K rotated by -atan(mu); of the batch entries
         ``index`` (along the first batch axis) only, when given."""
-        (du, dv), (cu, cv), length = self.directions, self.centred, self.length
-        if index is not None:
-            du, dv, cu, cv, length = (du[:, index], dv[:, index], cu[:, index], cv[:, index],
-                                      length[index])
+        rows = self._rows if index is None else self._rows[:, index]
+        k = self._count
+        du, dv, cu, cv = rows[:k], rows[k:2 * k], rows[2 * k:4 * k], rows[4 * k:6 * k]
+        length = rows[6 * k]
         half_angle = np.arctan(np.asarray(mu, dtype=float))
         c, s = np.cos(half_angle), np.sin(half_angle)
         fu = np.concatenate([c * du - s * dv, c * du + s * dv])
