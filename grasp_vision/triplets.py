@@ -125,13 +125,18 @@ def compatible_pairs(windows: Windows) -> np.ndarray:
 
 
 def spanning_candidates(angles: np.ndarray, half_widths: np.ndarray) -> np.ndarray:
-    """Necessary condition: cone unions (T, 3) of the three windows can positively span."""
-    order = np.argsort(angles, axis=1)
-    sorted_angles = np.take_along_axis(angles, order, axis=1)
-    widths = np.take_along_axis(half_widths, order, axis=1)
-    gaps = np.diff(np.concatenate([sorted_angles, sorted_angles[:, :1] + 2 * np.pi], axis=1))
-    slack = widths + np.roll(widths, -1, axis=1)
-    return (gaps - slack < np.pi).all(axis=1)
+    """Necessary condition: cone unions (T, 3) of the three windows can positively span.
+
+    The three directions are put in order of angle by three compare-and-swaps (stable, as
+    numpy's sort of three), written out per column (reductions over tiny axes are slow).
+    """
+    a, w = [angles[:, k] for k in range(3)], [half_widths[:, k] for k in range(3)]
+    for i, j in ((0, 1), (1, 2), (0, 1)):
+        swap = a[i] > a[j]
+        a[i], a[j] = np.where(swap, a[j], a[i]), np.where(swap, a[i], a[j])
+        w[i], w[j] = np.where(swap, w[j], w[i]), np.where(swap, w[i], w[j])
+    return ((a[1] - a[0] - (w[0] + w[1]) < np.pi) & (a[2] - a[1] - (w[1] + w[2]) < np.pi)
+            & (a[0] + 2 * np.pi - a[2] - (w[2] + w[0]) < np.pi))
 
 
 def candidate_foci(points: np.ndarray, normals: np.ndarray, far_normals: int = 3,
