@@ -392,8 +392,9 @@ def _distinct_per_group(need: np.ndarray, groups: np.ndarray, limit: float, per_
         if len(chosen) < per_group and not kept.intersection(duplicates_of.get(row, ())):
             chosen.append(row)
             kept.add(row)
-    picked = [chosen[rank] for rank in range(per_group)
-              for _, chosen in sorted(kept_by_group.items()) if rank < len(chosen)]
+    by_label = [chosen for _, chosen in sorted(kept_by_group.items())]
+    picked = [chosen[rank] for rank in range(per_group) for chosen in by_label
+              if rank < len(chosen)]
     return order[np.array(picked, dtype=int)]
 
 
@@ -462,6 +463,8 @@ def _ranking_angles(points: np.ndarray, normals: np.ndarray, groups: np.ndarray,
     low, high = np.zeros(len(closing)), np.full(len(closing), float(limit))
     live = np.arange(len(closing))
     for _ in range(RANKING_ITERATIONS):
+        if not len(live):
+            break
         middle = 0.5 * (low[live] + high[live])
         closed = contacts.closes(np.tan(middle), closing[live])
         high[live] = np.where(closed, middle, high[live])
