@@ -45,7 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grasp_vision.force_closure import Contacts, is_force_closure
+from grasp_vision.force_closure import Contacts
 from grasp_vision.regions import SAMPLES_PER_WINDOW as SAMPLES
 from grasp_vision.regions import Windows
 
@@ -244,7 +244,8 @@ def best_foci(points: np.ndarray, normals: np.ndarray, thorough: bool, refine: b
 def worst_combination_angle(points: np.ndarray, normals: np.ndarray, choices: np.ndarray,
                             limit: float, iterations: int = 10,
                             open_at: np.ndarray | None = None,
-                            closed_at: np.ndarray | None = None) -> np.ndarray:
+                            closed_at: np.ndarray | None = None,
+                            probe_at: np.ndarray | None = None) -> np.ndarray:
     """Largest exact closure angle (rad, (T,)) over sample combinations of window triplets
     (T, 3, S, 2): the least half-angle at which all of them are force-closure.
 
@@ -255,7 +256,8 @@ def worst_combination_angle(points: np.ndarray, normals: np.ndarray, choices: np
     combination that is not force-closure at ``limit`` get pi/2. ``open_at`` and
     ``closed_at`` (T,) are angles where earlier tests found that not all the combinations
     close, and that all do: the steps they decide are not tested again (force closure only
-    grows with the cones), so the result is the same.
+    grows with the cones), so the result is the same. ``probe_at`` (T,) are angles tested
+    first, before the bisection: each becomes an ``open_at`` or a ``closed_at``.
     """
     fingers = np.arange(3)
     count, width = len(points), len(choices)
@@ -263,6 +265,11 @@ def worst_combination_angle(points: np.ndarray, normals: np.ndarray, choices: np
                         normals[:, fingers, choices].reshape(-1, 3, 2))
     open_at = np.zeros(count) if open_at is None else np.asarray(open_at, float)
     closed_at = np.full(count, np.inf) if closed_at is None else np.asarray(closed_at, float)
+    if probe_at is not None:
+        probe_at = np.asarray(probe_at, float)
+        closes = contacts.closes(np.repeat(np.tan(probe_at), width)).reshape(-1, width).all(axis=1)
+        open_at = np.where(closes, open_at, np.maximum(open_at, probe_at))
+        closed_at = np.where(closes, np.minimum(closed_at, probe_at), closed_at)
     closes = closed_at <= limit
     untested = np.flatnonzero(~closes)
     if len(untested):
@@ -383,11 +390,11 @@ def _distinct_per_group(need: np.ndarray, groups: np.ndarray, limit: float, per_
     """
     order = _ranked(need, groups, limit, tie)
     order = order[_rank_in_group(groups[order]) < DISTINCT_DEPTH * per_group]
-    labels = groups[order].tolist()
-    duplicates_of = _near_duplicates(contacts[order], groups[order], separation)
+    labels = groups[order]
+    duplicates_of = _near_duplicates(contacts[order], labels, separation)
     kept_by_group: dict[int, list[int]] = {}
     kept: set[int] = set()
-    for row, label in enumerate(labels):
+    for row, label in enumerate(labels.tolist()):
         chosen = kept_by_group.setdefault(label, [])
         if len(chosen) < per_group and not kept.intersection(duplicates_of.get(row, ())):
             chosen.append(row)
@@ -515,17 +522,12 @@ def _worst_angles(points: np.ndarray, normals: np.ndarray, ranked: np.ndarray, l
     worst over the coarse ones to :data:`RANKING_ITERATIONS` bisection steps (not all of them
     close a step below it).
 
-    Where all combinations close at ``ranked`` the bisection resumes in the ranking's last
-    bracket; elsewhere it goes on above ``ranked``.
+    All combinations are tested at ``ranked`` first: where they close, the bisection resumes
+    in the ranking's last bracket; elsewhere it goes on above ``ranked``.
     """
-    fingers = np.arange(3)
-    closes = is_force_closure(points[:, fingers, ALL_CHOICES], normals[:, fingers, ALL_CHOICES],
-                              np.tan(ranked)[:, None]).all(axis=1)
     return worst_combination_angle(points, normals, ALL_CHOICES, limit,
-                                   open_at=np.where(closes,
-                                                    ranked - limit / 2 ** RANKING_ITERATIONS,
-                                                    ranked),
-                                   closed_at=np.where(closes, ranked, np.inf))
+                                   open_at=ranked - limit / 2 ** RANKING_ITERATIONS,
+                                   probe_at=ranked)
 
 
 @dataclass(frozen=True)
