@@ -27,7 +27,7 @@ import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
-from grasp_executor import direct, executor  # noqa: E402
+from grasp_executor import baselines, direct, executor  # noqa: E402
 from grasp_vision import detector, drawing  # noqa: E402
 from grasp_vision.camera import PinholeCamera  # noqa: E402
 from grasp_vision.config import config_from_mapping, load_params_file  # noqa: E402
@@ -59,8 +59,19 @@ def shaken(sim: world.SimWorld, hand: hand_sim.SimHand, body: int) -> tuple[floa
     return trials.slip(np.array(objects), np.array(palms)), drop
 
 
-def trial(document: dict, config, mu: float, save: str | None, shake: bool = False
-          ) -> tuple[bool, str, float]:
+FAILURES = ('no candidate', 'none reachable', 'collision', 'closing', 'drop', 'slip')
+
+
+def trial(document: dict, config, mu: float, save: str | None, shake: bool = False,
+          source: str = 'detector') -> tuple[bool, str, float, str | None]:
+    """One object through render, detector, plan (``source``: the detector's triplets or a
+    baseline of :mod:`grasp_executor.baselines`) and execution; returns success, what
+    happened, the object's rise (m) and the failure's class (:data:`FAILURES`, None on
+    success): no candidate (the detector published no grasp, or the baseline's geometry
+    gave none), none reachable (the planner found no configuration), collision (approach or
+    descent failed: a finger blocked or touching nothing where the object should be),
+    closing, drop (lift or hold failed, or the object was not lifted 8 cm), slip (it left
+    the hand or moved more than 1 cm in it in the shake)."""
     spec = spec_from_document(document)
     sim = world.SimWorld()
     try:
@@ -72,12 +83,21 @@ def trial(document: dict, config, mu: float, save: str | None, shake: bool = Fal
         found = detector.detect(image, PinholeCamera.from_k(camera.k),
                                 dataclasses.replace(config, object_plane_depth_m=depth,
                                                     friction_coefficient=mu))
-        plan = direct.plan_direct(found.to_document(), camera.k, np.array(camera.position),
-                                  camera.optical_rotation(), MODEL, mu, 0.02)
+        arguments = (found.to_document(), camera.k, np.array(camera.position),
+                     camera.optical_rotation(), MODEL, mu, 0.02)
+        if source == 'detector':
+            plan = direct.plan_direct(*arguments)
+            if plan is None and not found.grasps:
+                return False, 'detector: no grasp candidate', 0.0, 'no candidate'
+        else:
+            plan = baselines.plan_baseline(source, *arguments)
+            if plan is None and not found.objects:
+                return False, 'no object segmented', 0.0, 'no candidate'
         if save:
-            _save(save, document['name'], image, found, plan)
+            _save(save, f"{document['name']}_{source}", image, found, plan)
         if plan is None:
-            return False, f'plan: none of {len(found.grasps)} triplets reachable', 0.0
+            return False, f'plan: none of {len(found.grasps)} triplets reachable', 0.0, \
+                'none reachable'
         hand = hand_sim.SimHand(sim, MODEL, HOME,
                                 sim.bullet.getQuaternionFromEuler([np.pi, 0, 0]))
         start = bodies.body_pose(sim.bullet, sim.client, body)[0][2]
@@ -86,18 +106,26 @@ def trial(document: dict, config, mu: float, save: str | None, shake: bool = Fal
             palm_height=lambda angles, tip: direct.palm_height(MODEL, angles, tip,
                                                                 plan.configuration))
         rise = float(bodies.body_pose(sim.bullet, sim.client, body)[0][2] - start)
-        outcome = f'rank {plan.rank} {found.grasps[plan.rank].kind} {phase}: {message}'
-        if not (shake and ok and rise >= 0.08):
-            return ok and rise >= 0.08, outcome, rise
+        label = 'baseline' if plan.rank < 0 else found.grasps[plan.rank].kind
+        outcome = f'rank {plan.rank} {label} {phase}: {message}'
+        if not ok:
+            failure = {'approach': 'collision', 'descend': 'collision',
+                       'close': 'closing'}.get(phase, 'drop')
+            return False, outcome, rise, failure
+        if rise < 0.08:
+            return False, outcome, rise, 'drop'
+        if not shake:
+            return True, outcome, rise, None
         slip, change = shaken(sim, hand, body)
         held = slip < trials.MAX_SLIP_M and rise + change >= 0.08
-        return held, f'{outcome}; shake: slip {slip:.3f} m, height {change:+.3f} m', rise
+        return held, f'{outcome}; shake: slip {slip:.3f} m, height {change:+.3f} m', rise, \
+            None if held else 'slip'
     finally:
         sim.close()
 
 
 def _save(folder: str, name: str, image, found, plan) -> None:
-    canvas = drawing.annotate(image, found, None if plan is None else plan.rank)
+    canvas = drawing.annotate(image, found, None if plan is None or plan.rank < 0 else plan.rank)
     os.makedirs(folder, exist_ok=True)
     cv2.imwrite(os.path.join(folder, f'{name}.png'), cv2.cvtColor(canvas, cv2.COLOR_RGB2BGR))
 
@@ -128,8 +156,8 @@ def main() -> None:
         kind = document['name'].rstrip('0123456789')
         if kinds and kind not in kinds:
             continue
-        ok, message, rise = trial(document, config, arguments.mu, arguments.save or None,
-                                  arguments.shake)
+        ok, message, rise, _ = trial(document, config, arguments.mu,
+                                     arguments.save or None, arguments.shake)
         results.setdefault(kind, []).append(ok)
         print(f"{document['name']}: {'lifted' if ok else 'FAILED'} rise {rise:+.3f} m  {message}",
               flush=True)

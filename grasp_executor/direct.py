@@ -115,12 +115,12 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
 
     Contacts are seen on the object's top face, the plane ``object_height_m`` above the
     table. Each triplet's contacts may move within the middle :data:`REGION_FRACTION` of their
-    robust regions. Among the reachable triplets of the first :data:`PLAN_BATCH` ranks that
-    has any, the one with the best detector score plus :data:`MARGIN_WEIGHT` times its
-    reachability margin, less :data:`LOAD_WEIGHT` times its largest weight share
-    (:func:`weight_shares`) beyond 1, is planned. The fingertip centres
-    at contact lie within :data:`LEVEL_TIP_SPREAD_M` of one height, the hand tilted where
-    needed.
+    robust regions. Among the reachable triplets of the first batch that has any
+    (:func:`_batches`: :data:`PLAN_BATCH` ranks of one guarantee), the one with the best
+    detector score plus :data:`MARGIN_WEIGHT` times its reachability margin, less
+    :data:`LOAD_WEIGHT` times its largest weight share (:func:`weight_shares`) beyond 1, is
+    planned. The fingertip centres at contact lie within :data:`LEVEL_TIP_SPREAD_M` of one
+    height, the hand tilted where needed.
     """
     outlines = objects_on_plane(document, k, camera_position, camera_rotation,
                                  object_height_m)
@@ -128,9 +128,9 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
                                    object_height_m)
     grasps = list(document.get('grasps', []))  # in rank order, as the detector publishes
     best = None
-    for start in range(0, len(grasps), PLAN_BATCH):
-        best = _best_reachable(model, mu, grasps[start:start + PLAN_BATCH], k, camera_position,
-                               camera_rotation, object_height_m, outlines, centroids)
+    for batch in _batches(grasps):
+        best = _best_reachable(model, mu, batch, k, camera_position, camera_rotation,
+                               object_height_m, outlines, centroids)
         if best is not None:
             break
     if best is None:
@@ -138,6 +138,21 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
     rank, found = best
     return DirectPlan(rank, found.points, found,
                       capture_phases(model, found, object_height_m, approach_height_m, lift_m))
+
+
+def _batches(grasps: list) -> list[list]:
+    """Consecutive runs of grasps with one guarantee (the detector ranks them tier by tier),
+    cut into batches of :data:`PLAN_BATCH`: a grasp of a weaker guarantee is planned only when
+    none of a stronger one is reachable."""
+    batches: list[list] = []
+    for grasp in grasps:
+        tier = grasp.get('guarantee', 'region')
+        last = batches[-1] if batches else None
+        if last and len(last) < PLAN_BATCH and last[-1].get('guarantee', 'region') == tier:
+            last.append(grasp)
+        else:
+            batches.append([grasp])
+    return batches
 
 
 def _best_reachable(model, mu, grasps, k, camera_position, camera_rotation, object_height_m,

@@ -20,6 +20,19 @@ from grasp_vision.camera import PinholeCamera
 from grasp_vision.config import DetectorConfig
 
 WINDOW_PITCH = 0.5  # spacing of the windows along a region, as a fraction of their length
+# What a grasp guarantees, in rank order (every grasp of a tier ranks below every grasp of
+# the tier before it; see _search_objects):
+# - 'region': the finger adaptation criterion and the robust test with the full positioning
+#   tolerance (position_tolerance_m per contact);
+# - 'reduced': regions of the criterion only one finger long: the contacts are robust over the
+#   finger's width, but the finger's body keeps on the region only within the reduced
+#   tolerance (half the window beyond the finger, per contact);
+# - 'point': no region of the criterion: contacts anywhere on the contour, each robust for a
+#   shift of its tolerance along the contour either way (the tolerance stated per contact).
+GUARANTEES = ('region', 'reduced', 'point')
+FALLBACK_BELOW = 3  # an object with fewer grasps than this is searched at the next tier
+POINT_TOLERANCES = (1.0, 0.5, 0.25)  # point tiers' tolerances, fractions of the configured one
+POINT_WINDOWS = 48  # point-tier windows per object (at most; their spacing along the contours)
 
 SCHEMA = 'grasp_vision/candidates/1'
 
@@ -31,11 +44,13 @@ class Contact:
     point: np.ndarray
     direction: np.ndarray
     region: np.ndarray  # (2, 2): start and end point on the boundary
+    tolerance_m: float = 0.0  # position error along the contour the contact was verified for
 
 
 @dataclass
 class Grasp:
-    """A ranked triplet: kind (squeeze, expand, mixed), its friction need and its score."""
+    """A ranked triplet: kind (squeeze, expand, mixed), its friction need, its score and
+    what it guarantees (one of :data:`GUARANTEES`)."""
 
     object_id: int
     kind: str
@@ -43,6 +58,12 @@ class Grasp:
     score: float
     focus: np.ndarray
     contacts: list[Contact]
+    guarantee: str = 'region'
+
+    @property
+    def tolerance_m(self) -> float:
+        """The smallest position error any of its contacts was verified for (m)."""
+        return min(c.tolerance_m for c in self.contacts)
 
 
 @dataclass
@@ -114,11 +135,13 @@ def _grasp_document(rank: int, grasp: Grasp) -> dict:
         'rank': rank,
         'object_id': grasp.object_id,
         'kind': grasp.kind,
+        'guarantee': grasp.guarantee,
         'mu_min': round(grasp.mu_min, 4),
         'score': round(grasp.score, 4),
         'focus_px': _round(grasp.focus),
         'contacts': [{'point_px': _round(c.point, 3), 'direction': _round(c.direction, 4),
-                      'region_px': _round(c.region, 3)} for c in grasp.contacts],
+                      'region_px': _round(c.region, 3),
+                      'tolerance_m': round(c.tolerance_m, 5)} for c in grasp.contacts],
     }
 
 
@@ -135,50 +158,84 @@ def _centroid(contours: list[contour_ops.Contour]) -> tuple[np.ndarray, float]:
     return moment / total, abs(total)
 
 
-def _contacts(windows: region_ops.Windows, index: int) -> Contact:
+def _contacts(windows: region_ops.Windows, index: int, tolerance_m: float) -> Contact:
     """The contact of a window: its middle sample and its end samples (the ones verified)."""
     middle = windows.points.shape[1] // 2
     return Contact(point=windows.points[index, middle], direction=windows.normals[index, middle],
-                   region=windows.points[index, [0, -1]])
+                   region=windows.points[index, [0, -1]], tolerance_m=tolerance_m)
 
 
 def _search_objects(objects: list[DetectedObject], config: DetectorConfig,
-                    min_length_px: float, finger_px: float, span_px: float) -> list[Grasp]:
-    """Ranked grasps of all objects, searched with two window lengths.
+                    min_length_px: float, finger_px: float, span_px: float,
+                    metres_per_px: float) -> list[Grasp]:
+    """Ranked grasps of all objects, searched tier by tier (:data:`GUARANTEES`).
 
-    Windows of the full minimal region length (finger plus tolerance on both sides) first,
-    their contacts over the finger's width (plus a pixel) in their middle. Objects that get
-    no grasp are searched again with windows of one finger width (plus a pixel) on all their
-    regions; objects with holes but no expanding grasp, on the holes' regions only. Per
-    object the best of both searches are kept.
+    1. ``region``: windows of the full minimal region length (finger plus tolerance on both
+       sides) on the criterion's regions, their contacts over the finger's width (plus a
+       pixel) in their middle.
+    2. ``reduced``, for objects with fewer than :data:`FALLBACK_BELOW` grasps: windows one
+       finger wide (plus a pixel) on all their regions; for objects with holes but no
+       expanding grasp, on the holes' regions.
+    3. ``point``, for objects that still have fewer: windows anywhere on their contours off
+       the image border where smoothing leaves the normals unbiased
+       (:func:`grasp_vision.regions.free_runs`), the criterion set aside, whose contacts span
+       the tolerance either side of the middle; tried at :data:`POINT_TOLERANCES` of
+       ``position_tolerance_m``, largest first, while the object has fewer than
+       :data:`FALLBACK_BELOW`.
+
+    Per object the best of each tier (:func:`grasp_vision.triplets.select`) follow the tiers
+    before them, up to ``max_grasps`` in all.
     """
     contact_px = finger_px + 1.0
-    found = _window_search(objects, [o.regions for o in objects], min_length_px, contact_px,
-                           config, min_length_px, span_px)
+    found = {o.object_id: [] for o in objects}
+
+    def add(todo, regions, window_px, contact, guarantee, tolerance_m, pitch_px=None,
+            distinct_px=min_length_px):
+        for obj, grasps in zip(todo, _window_search(todo, regions, window_px, contact, config,
+                                                    distinct_px, span_px, guarantee,
+                                                    tolerance_m, pitch_px), strict=True):
+            room = config.max_grasps - len(found[obj.object_id])
+            found[obj.object_id] += triplet_ops.select(grasps, config.max_grasps)[:room]
+
+    add(objects, [o.regions for o in objects], min_length_px, contact_px, 'region',
+        config.position_tolerance_m)
     retry = {}
-    for obj, grasps in zip(objects, found, strict=True):
+    for obj in objects:
         holes = [r for r in obj.regions if obj.contours[r.contour].kind == 'hole']
-        if not grasps:
+        grasps = found[obj.object_id]
+        if len(grasps) < FALLBACK_BELOW:
             retry[obj.object_id] = obj.regions
         elif holes and not any(g.kind == 'expand' for g in grasps):
             retry[obj.object_id] = holes
-    again = [o for o in objects if o.object_id in retry]
-    for obj, grasps in zip(again, _window_search(again, [retry[o.object_id] for o in again],
-                                                 1.05 * finger_px + 1.0, contact_px,
-                                                 config, min_length_px, span_px),
-                                  strict=True):
-        found[objects.index(obj)] = triplet_ops.select(found[objects.index(obj)] + grasps,
-                                                       config.max_grasps)
-    return [grasp for grasps in found for grasp in grasps]
+    again = [o for o in objects if o.object_id in retry and retry[o.object_id]]
+    reduced_px = 1.05 * finger_px + 1.0
+    if again:
+        add(again, [retry[o.object_id] for o in again], reduced_px, contact_px, 'reduced',
+            max(reduced_px - contact_px, 0.0) / 2 * metres_per_px)
+    for fraction in POINT_TOLERANCES:
+        todo = [o for o in objects if len(found[o.object_id]) < FALLBACK_BELOW]
+        if not todo:
+            break
+        tolerance_px = fraction * config.position_tolerance_m / metres_per_px
+        stretch = 2.0 * tolerance_px + 1.0
+        regions = [[r for k, c in enumerate(o.contours)
+                    for r in region_ops.free_runs(c, k, stretch)] for o in todo]
+        for obj, runs in zip(todo, regions, strict=True):
+            pitch = max(stretch, sum(r.length for r in runs) / POINT_WINDOWS)
+            add([obj], [runs], stretch, stretch, 'point', (stretch - 1.0) / 2 * metres_per_px,
+                pitch, finger_px)
+    return [grasp for obj in objects for grasp in found[obj.object_id]]
 
 
 def _window_search(objects: list[DetectedObject], regions: list[list[region_ops.Region]],
                    window_px: float, contact_px: float, config: DetectorConfig,
-                   min_length_px: float, span_px: float) -> list[list[Grasp]]:
+                   min_length_px: float, span_px: float, guarantee: str, tolerance_m: float,
+                   pitch_px: float | None = None) -> list[list[Grasp]]:
     """Grasps of each object from windows of ``window_px`` with contacts over their middle
-    ``contact_px`` (see :func:`grasp_vision.regions.build_windows`)."""
-    windows = [region_ops.build_windows(o.contours, r, window_px, contact_px,
-                                        WINDOW_PITCH * window_px)
+    ``contact_px`` (see :func:`grasp_vision.regions.build_windows`), every ``pitch_px``
+    (default: :data:`WINDOW_PITCH` windows)."""
+    pitch_px = WINDOW_PITCH * window_px if pitch_px is None else pitch_px
+    windows = [region_ops.build_windows(o.contours, r, window_px, contact_px, pitch_px)
                for o, r in zip(objects, regions, strict=True)]
     problems = [triplet_ops.Problem(w, o.centroid, max(np.sqrt(o.area_px / np.pi), 1.0),
                                     span_px)
@@ -186,7 +243,8 @@ def _window_search(objects: list[DetectedObject], regions: list[list[region_ops.
     found = triplet_ops.search_many(problems, config.friction_coefficient,
                                     config.normal_margin_rad, min_length_px, config.max_grasps)
     return [[Grasp(o.object_id, t.kind, t.mu_min, t.score, t.focus,
-                   [_contacts(w, k) for k in t.windows]) for t in triplets]
+                   [_contacts(w, k, tolerance_m) for k in t.windows], guarantee)
+             for t in triplets]
             for o, w, triplets in zip(objects, windows, found, strict=True)]
 
 
@@ -219,8 +277,9 @@ def detect(image: np.ndarray, camera: PinholeCamera, config: DetectorConfig) -> 
     searching = time.perf_counter()
     span_px = config.max_span_m / metres_per_px if config.max_span_m > 0 else np.inf
     detection.grasps = _search_objects(detection.objects, config, min_length_px, finger_px,
-                                       span_px)
-    detection.grasps.sort(key=lambda g: -g.score)
+                                       span_px, metres_per_px)
+    detection.grasps.sort(key=lambda g: (GUARANTEES.index(g.guarantee), -g.tolerance_m,
+                                         -g.score))
     finished = time.perf_counter()
     detection.timing_ms = {
         'total': (finished - started) * 1e3,

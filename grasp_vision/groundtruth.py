@@ -4,10 +4,11 @@ Used by the tests, the benchmark and the demo summary. A reported grasp (a ``gra
 of the candidates document) is *valid* when every contact lies within ``max_distance_px`` of
 the true boundary, every direction is within ``max_angle_rad`` of the true normal into the
 material (for a contact at a corner: of the corner's normal cone, see
-:meth:`Boundary.cone_normals`), every region is at least one finger width long with both
-ends on the boundary, and the grasp is force-closure (true normals) for every combination of
-region start, contact point and region end at ``mu``, and for the reported contacts at the
-reported ``mu_min``.
+:meth:`Boundary.cone_normals`), every region has both ends on the boundary and is at least
+one finger width long (for a ``region`` or ``reduced`` guarantee; a ``point`` contact's
+region is the stretch of its stated tolerance either side), and the grasp is force-closure
+(true normals) for every combination of region start, contact point and region end at
+``mu``, and for the reported contacts at the reported ``mu_min``.
 """
 from __future__ import annotations
 
@@ -107,7 +108,8 @@ def grasp_problems(grasp: dict, boundary: Boundary, mu: float, finger_px: float,
     end_distance, _ = boundary.nearest(np.vstack([starts, ends]))
     if (end_distance > max_distance_px).any():
         problems.append('region end off the boundary')
-    if (np.linalg.norm(ends - starts, axis=1) < finger_px).any():
+    if grasp.get('guarantee', 'region') != 'point' \
+            and (np.linalg.norm(ends - starts, axis=1) < finger_px).any():
         problems.append('region shorter than a finger')
     candidates = np.stack([starts, points, ends], axis=1)  # (3 contacts, 3 choices, 2)
     _, end_normals = boundary.nearest(np.vstack([starts, ends]))

@@ -14,9 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grasp_vision.contours import Contour
+from grasp_vision.contours import FINE_SIGMA_PX, SPACING_PX, Contour
 
 SAMPLES_PER_WINDOW = 3
+BIAS_REACH_PX = 2 * FINE_SIGMA_PX  # how far a smoothed normal sees a corner (biased_normals)
+BIAS_LIMIT_RAD = 0.1  # the difference of the turns either side that marks a biased normal
 END_TURN_RAD = 0.05  # an end grows while the fine normal stays this close to the edge's
 
 
@@ -75,6 +77,40 @@ def find_regions(contour: Contour, contour_index: int, curvature_limit_px: float
         good = _grown_ends(good, contour, end_growth_px)
     return [Region(contour_index, start, length) for start, length in _runs(good)
             if length >= min_length_px]
+
+
+def free_runs(contour: Contour, contour_index: int, min_length_px: float) -> list[Region]:
+    """The contour as regions with the criterion set aside: the maximal runs of at least
+    ``min_length_px`` off the image border whose normals are unbiased
+    (:func:`biased_normals`), or the whole closed contour when every sample is such."""
+    free = ~(contour.on_border | biased_normals(contour))
+    if free.all():
+        return [Region(contour_index, 0, len(free))]
+    if not free.any():
+        return []
+    return [Region(contour_index, start, length) for start, length in _runs(free)
+            if length * SPACING_PX >= min_length_px]
+
+
+def biased_normals(contour: Contour) -> np.ndarray:
+    """Samples (N,) whose normal may be biased by smoothing across a nearby corner.
+
+    A smoothed normal is unbiased where the contour turns alike on both sides of it (a
+    straight side, a circle, any slowly changing curvature); beside a corner one side turns
+    and the other does not. A sample is biased where the normal turns by more than
+    :data:`BIAS_LIMIT_RAD` more over the :data:`BIAS_REACH_PX` on one side than over those on
+    the other.
+    """
+    angles = np.unwrap(np.arctan2(contour.normals[:, 1], contour.normals[:, 0]))
+    count = len(angles)
+    reach = min(max(1, int(np.ceil(BIAS_REACH_PX / SPACING_PX))), count // 2)
+    one_turn = angles[-1] + np.angle(np.exp(1j * (angles[0] - angles[-1]))) - angles[0]
+    index = np.arange(count)
+    ahead = np.where(index + reach < count, angles[(index + reach) % count],
+                     angles[(index + reach) % count] + one_turn)
+    behind = np.where(index - reach >= 0, angles[index - reach],
+                      angles[index - reach] - one_turn)
+    return np.abs((ahead - angles) - (angles - behind)) > BIAS_LIMIT_RAD
 
 
 def _runs(good: np.ndarray) -> list[tuple[int, int]]:

@@ -40,11 +40,20 @@ def test_rectangle_gets_valid_grasps(angle):
     assert_all_valid(document, [shape])
 
 
-def test_disk_too_curved_gets_no_grasp():
+def test_disk_too_curved_gets_point_grasps_only():
+    """No grasp region on a disk curved beyond the criterion: its grasps are point contacts,
+    each verified for its stated tolerance along the outline, and valid on the true one."""
     shape = LIBRARY['disk_small'].moved(np.array([320.0, 240.0]))
     result, document = run([shape])
     assert len(result.objects) == 1 and result.objects[0].regions == []
-    assert document['grasps'] == []
+    assert document['grasps']
+    assert {g['guarantee'] for g in document['grasps']} == {'point'}
+    assert_all_valid(document, [shape])
+    for grasp in document['grasps']:
+        for contact in grasp['contacts']:
+            stretch = np.linalg.norm(np.subtract(*contact['region_px']))
+            tolerance_px = contact['tolerance_m'] / (0.5 / 600)
+            assert 0 < tolerance_px and stretch >= 2 * tolerance_px - 1.0
 
 
 def test_ring_gets_an_expanding_grasp_inside_its_hole():

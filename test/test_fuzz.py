@@ -157,8 +157,10 @@ def test_random_polygons_give_only_valid_grasps_or_none(shapes, seed):
         assert grasp['mu_min'] <= CONFIG.friction_coefficient
         assert groundtruth.grasp_problems(grasp, boundary, CONFIG.friction_coefficient,
                                           FINGER_PX) == [], grasp
-    scores = [grasp['score'] for grasp in document['grasps']]
-    assert scores == sorted(scores, reverse=True)
+    order = [(detector.GUARANTEES.index(grasp['guarantee']),
+              -min(c['tolerance_m'] for c in grasp['contacts']), -grasp['score'])
+             for grasp in document['grasps']]
+    assert order == sorted(order)  # tier by tier, the larger tolerance first, then by score
 
 
 numbers = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10, 10),
