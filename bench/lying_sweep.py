@@ -20,6 +20,7 @@ import dataclasses
 import os
 import sys
 import time
+from collections import Counter
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 
@@ -85,8 +86,9 @@ def trial(document: dict, config, mu: float, save: str | None, shake: bool = Fal
                                                     friction_coefficient=mu))
         arguments = (found.to_document(), camera.k, np.array(camera.position),
                      camera.optical_rotation(), MODEL, mu, 0.02)
+        rejected = Counter()
         if source == 'detector':
-            plan = direct.plan_direct(*arguments)
+            plan = direct.plan_direct(*arguments, rejected=rejected)
             if plan is None and not found.grasps:
                 return False, 'detector: no grasp candidate', 0.0, 'no candidate'
         else:
@@ -96,8 +98,8 @@ def trial(document: dict, config, mu: float, save: str | None, shake: bool = Fal
         if save:
             _save(save, f"{document['name']}_{source}", image, found, plan)
         if plan is None:
-            return False, f'plan: none of {len(found.grasps)} triplets reachable', 0.0, \
-                'none reachable'
+            return False, (f'plan: none of {len(found.grasps)} triplets reachable ('
+                           f'{direct.describe_rejections(rejected)})'), 0.0, 'none reachable'
         hand = hand_sim.SimHand(sim, MODEL, HOME,
                                 sim.bullet.getQuaternionFromEuler([np.pi, 0, 0]))
         start = bodies.body_pose(sim.bullet, sim.client, body)[0][2]
@@ -106,7 +108,10 @@ def trial(document: dict, config, mu: float, save: str | None, shake: bool = Fal
             palm_height=lambda angles, tip: direct.palm_height(MODEL, angles, tip,
                                                                 plan.configuration))
         rise = float(bodies.body_pose(sim.bullet, sim.client, body)[0][2] - start)
-        label = 'baseline' if plan.rank < 0 else found.grasps[plan.rank].kind
+        label = (f'{found.grasps[plan.rank].kind} {found.grasps[plan.rank].guarantee}'
+                 if plan.source == 'detector' else plan.source)
+        if plan.source == 'hand search':
+            label += f' (tolerance {plan.tolerance_m * 1e3:.0f} mm, mu_min {plan.mu_min:.2f})'
         outcome = f'rank {plan.rank} {label} {phase}: {message}'
         if not ok:
             failure = {'approach': 'collision', 'descend': 'collision',

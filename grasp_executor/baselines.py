@@ -130,4 +130,4 @@ def plan_baseline(source: str, document: dict, k: np.ndarray, camera_position: n
     if found is None:
         return None
     return direct.DirectPlan(-1, found.points, found, direct.capture_phases(
-        model, found, object_height_m, approach_height_m, lift_m))
+        model, found, object_height_m, approach_height_m, lift_m), source)

@@ -64,6 +64,8 @@ TILT_WEIGHT = 0.05
 # long on ten-triplet documents for the same plans: residuals are metres, 1e-5 is far below
 # LINE_TOLERANCE_M).
 SOLVER_TOLERANCE = 1e-5
+# Why a search end point is not a configuration, in the order they are checked.
+REJECTIONS = ('reach', 'friction cone', 'fingertip heights')
 
 
 def tip_centre(model: BarrettModel, angle: float) -> tuple[float, float]:
@@ -214,43 +216,59 @@ def _residuals(unknowns, model, segments, normals, fingers, limit, drops, max_ti
 
 
 def _evaluate(model, unknowns, segments, normals, fingers, limit, drops, max_tip_spread):
+    """The search's end point checked: (the first of :data:`REJECTIONS` it fails, or None),
+    contacts, reach, margin, senses and tilt."""
     fit = _fit(unknowns, model, segments, normals, fingers, drops)
     low, high = model.spread_limits
     least = np.where(fit.senses > 0, MIN_REACH, EXTEND_MIN_REACH)
     most = np.where(fit.senses > 0, MAX_REACH, EXTEND_MAX_REACH)
-    ok = (fit.distance.max() < LINE_TOLERANCE_M and (fit.angle < limit).all()
-          and (fit.tip > least).all() and (fit.tip < most).all()
-          and low <= unknowns[3] <= high and fit.fits_height(max_tip_spread))
+    if (fit.distance.max() >= LINE_TOLERANCE_M or not (fit.tip > least).all()
+            or not (fit.tip < most).all() or not low <= unknowns[3] <= high):
+        reason = 'reach'
+    elif not (fit.angle < limit).all():
+        reason = 'friction cone'
+    elif not fit.fits_height(max_tip_spread):
+        reason = 'fingertip heights'
+    else:
+        reason = None
     margin = min(float((limit - fit.angle).min()),
                  float(np.minimum(fit.tip - least, most - fit.tip).min()))
     tilt = (0.0, 0.0) if fit.tip_spread <= max_tip_spread else fit.tilt
-    return ok, fit.points, fit.reach, margin, fit.senses, tilt
+    return reason, fit.points, fit.reach, margin, fit.senses, tilt
 
 
 def find_configuration(model: BarrettModel, points: np.ndarray, normals: np.ndarray,
                        mu: float, margin_rad: float = 0.035,
                        segments: np.ndarray | None = None,
-                       accept: Callable[[Configuration], bool] | None = None,
+                       veto: Callable[[Configuration], str | None] | None = None,
                        max_tip_spread: float = np.inf) -> Configuration | None:
     """The best reachable configuration for contacts (3, 2) with force directions (3, 2).
 
     ``segments`` (3, 2, 2), when given, are the stretches of boundary where each contact may
     be placed (the detector's robust regions); a closing line then only has to cross its
-    segment, and the contact is where it does. ``accept`` vetoes configurations (collisions).
+    segment, and the contact is where it does. ``veto`` rejects configurations (collisions):
+    it returns why, or None to keep the configuration.
     ``max_tip_spread`` (m) bounds the height differences of the tip centres at contact with
     the palm level; beyond it the configuration is tilted to level them (``tilt``).
+    :func:`search_configuration` also says why nothing was found.
     """
-    points = np.asarray(points, float)
-    segments = (np.repeat(points[:, None], 2, axis=1) if segments is None
-                else np.asarray(segments, float))
-    normals = np.asarray(normals, float)
-    normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
-    limit = math.atan(mu) - margin_rad
-    drops = _drop_table(model)
-    centre = points.mean(axis=0)
-    bounds = ([-np.inf, -np.inf, -np.inf, model.spread_limits[0]],
-              [np.inf, np.inf, np.inf, model.spread_limits[1]])
-    best = None
+    return search_configuration(model, points, normals, mu, margin_rad, segments, veto,
+                                max_tip_spread)[0]
+
+
+def search_configuration(model: BarrettModel, points: np.ndarray, normals: np.ndarray,
+                         mu: float, margin_rad: float = 0.035,
+                         segments: np.ndarray | None = None,
+                         veto: Callable[[Configuration], str | None] | None = None,
+                         max_tip_spread: float = np.inf
+                         ) -> tuple[Configuration | None, str | None]:
+    """:func:`find_configuration`'s result and, when it is None, why: of the reasons met by
+    the search's end points (every finger assignment and starting spread), the one of the
+    furthest stage, in the order of :data:`REJECTIONS` then ``veto``'s (a triplet that
+    only collisions keep from the hand is reported as colliding, not as out of reach)."""
+    problem = _Problem.of(model, points, normals, mu, margin_rad, segments, max_tip_spread)
+    centre = problem.points.mean(axis=0)
+    best, why, stage = None, None, -1
     for f3 in range(3):
         others = [k for k in range(3) if k != f3]
         for order in (others, others[::-1]):
@@ -258,23 +276,85 @@ def find_configuration(model: BarrettModel, points: np.ndarray, normals: np.ndar
             fingers[order[0]], fingers[order[1]], fingers[f3] = 0, 1, 2
             # Start with F3 closing along its force direction when the force points towards
             # the contacts' centre (squeezing), else against it (extending into a hole).
-            towards = float(np.dot(normals[f3], centre - points[f3])) >= 0.0
-            yaw0 = math.atan2(-normals[f3][1], -normals[f3][0]) + (0.0 if towards else math.pi)
+            normal = problem.normals[f3]
+            towards = float(np.dot(normal, centre - problem.points[f3])) >= 0.0
+            yaw0 = math.atan2(-normal[1], -normal[0]) + (0.0 if towards else math.pi)
             for spread in (0.2, 0.8, 1.4):
-                guess = np.array([centre[0], centre[1], yaw0, spread])
-                solution = least_squares(_residuals, guess,
-                                         args=(model, segments, normals, fingers, limit,
-                                               drops, max_tip_spread),
-                                         bounds=bounds, ftol=SOLVER_TOLERANCE,
-                                         xtol=SOLVER_TOLERANCE, gtol=SOLVER_TOLERANCE)
-                ok, contacts, reach, margin, senses, tilt = _evaluate(
-                    model, solution.x, segments, normals, fingers, limit, drops, max_tip_spread)
-                if not ok or (best is not None and margin <= best.margin):
+                found, reason = problem.solve((centre[0], centre[1], yaw0), spread, fingers)
+                if reason is not None:
+                    if REJECTIONS.index(reason) > stage:
+                        why, stage = reason, REJECTIONS.index(reason)
                     continue
-                found = Configuration(tuple(float(v) for v in solution.x[:3]),
-                                      float(solution.x[3]), tuple(fingers),
-                                      tuple(float(r) for r in reach), margin,
-                                      tuple(int(v) for v in senses), contacts, tilt)
-                if accept is None or accept(found):
+                if best is not None and found.margin <= best.margin:
+                    continue
+                vetoed = None if veto is None else veto(found)
+                if vetoed is None:
                     best = found
-    return best
+                elif stage < len(REJECTIONS):
+                    why, stage = vetoed, len(REJECTIONS)
+    return best, None if best is not None else why
+
+
+def configuration_near(model: BarrettModel, points: np.ndarray, normals: np.ndarray,
+                       mu: float, palm: tuple[float, float, float], spread: float,
+                       fingers: tuple[int, int, int] = (0, 1, 2), margin_rad: float = 0.035,
+                       segments: np.ndarray | None = None,
+                       veto: Callable[[Configuration], str | None] | None = None,
+                       max_tip_spread: float = np.inf
+                       ) -> tuple[Configuration | None, str | None]:
+    """Like :func:`search_configuration`, but one search from a known palm pose and spread
+    with the finger of each contact given (``fingers``): for a caller that already placed
+    the hand (:mod:`grasp_executor.hand_search`)."""
+    problem = _Problem.of(model, points, normals, mu, margin_rad, segments, max_tip_spread)
+    found, reason = problem.solve(palm, spread, list(fingers))
+    if reason is None and veto is not None:
+        reason = veto(found)
+    return (found, None) if reason is None else (None, reason)
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """A triplet prepared for the configuration search: contacts (3, 2), unit force
+    directions (3, 2), segments (3, 2, 2), the friction limit (rad), the drop table and the
+    tip height spread allowed (m)."""
+
+    model: BarrettModel
+    points: np.ndarray
+    normals: np.ndarray
+    segments: np.ndarray
+    limit: float
+    drops: tuple[np.ndarray, np.ndarray]
+    max_tip_spread: float
+
+    @classmethod
+    def of(cls, model, points, normals, mu, margin_rad, segments, max_tip_spread):
+        points = np.asarray(points, float)
+        segments = (np.repeat(points[:, None], 2, axis=1) if segments is None
+                    else np.asarray(segments, float))
+        normals = np.asarray(normals, float)
+        normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+        return cls(model, points, normals, segments, math.atan(mu) - margin_rad,
+                   _drop_table(model), max_tip_spread)
+
+    def solve(self, palm, spread: float, fingers: list[int]
+              ) -> tuple[Configuration | None, str | None]:
+        """One least-squares search from ``palm`` (x, y, yaw) and ``spread``: the
+        configuration it ends at, or why that is not one (:data:`REJECTIONS`)."""
+        model = self.model
+        bounds = ([-np.inf, -np.inf, -np.inf, model.spread_limits[0]],
+                  [np.inf, np.inf, np.inf, model.spread_limits[1]])
+        guess = np.array([palm[0], palm[1], palm[2],
+                          float(np.clip(spread, *model.spread_limits))])
+        arguments = (model, self.segments, self.normals, fingers, self.limit, self.drops,
+                     self.max_tip_spread)
+        solution = least_squares(_residuals, guess, args=arguments, bounds=bounds,
+                                 ftol=SOLVER_TOLERANCE, xtol=SOLVER_TOLERANCE,
+                                 gtol=SOLVER_TOLERANCE)
+        reason, contacts, reach, margin, senses, tilt = _evaluate(
+            model, solution.x, self.segments, self.normals, fingers, self.limit, self.drops,
+            self.max_tip_spread)
+        if reason is not None:
+            return None, reason
+        return Configuration(tuple(float(v) for v in solution.x[:3]), float(solution.x[3]),
+                             tuple(fingers), tuple(float(r) for r in reach), margin,
+                             tuple(int(v) for v in senses), contacts, tilt), None

@@ -25,20 +25,22 @@ for thin objects (the close phase's ``tip_height_m``).
 from __future__ import annotations
 
 import math
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import brentq
 
+from grasp_executor import hand_search
 from grasp_executor.capture import Phase
 from grasp_executor.configuration import (
     Configuration,
     closing_lines,
-    find_configuration,
+    search_configuration,
     tip_centre,
     tip_offsets,
 )
-from grasp_executor.geometry import directions_to_plane, pixels_to_plane
+from grasp_executor.geometry import directions_to_plane, pixels_to_plane, weight_shares
 from sim_bridge.hands import BarrettModel
 from sim_bridge.objects import point_in_polygon, segments_cross
 
@@ -62,10 +64,15 @@ PLAN_BATCH = 10
 
 @dataclass(frozen=True)
 class DirectPlan:
-    rank: int  # rank of the executed triplet in the candidates document
+    rank: int  # rank of the executed triplet in the candidates document, -1 for none
     contacts: np.ndarray  # (3, 2) world contacts on the top plane
     configuration: Configuration
     phases: list[Phase]
+    # Where the contacts came from: 'detector' (the triplet of ``rank``), 'hand search'
+    # (:mod:`grasp_executor.hand_search`) or a baseline's name.
+    source: str = 'detector'
+    tolerance_m: float | None = None  # per-contact position error a hand-search grasp takes
+    mu_min: float | None = None  # its friction need
 
 
 def tip_floor(model: BarrettModel) -> float:
@@ -110,7 +117,7 @@ def contact_angle(model: BarrettModel, reach: float, sense: int = 1) -> float:
 def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
                 camera_rotation: np.ndarray, model: BarrettModel, mu: float,
                 object_height_m: float, approach_height_m: float = 0.3,
-                lift_m: float = 0.10) -> DirectPlan | None:
+                lift_m: float = 0.10, rejected: Counter | None = None) -> DirectPlan | None:
     """The best reachable triplet of ``document`` as a direct-capture plan, or None.
 
     Contacts are seen on the object's top face, the plane ``object_height_m`` above the
@@ -120,7 +127,12 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
     detector score plus :data:`MARGIN_WEIGHT` times its reachability margin, less
     :data:`LOAD_WEIGHT` times its largest weight share (:func:`weight_shares`) beyond 1, is
     planned. The fingertip centres at contact lie within :data:`LEVEL_TIP_SPREAD_M` of one
-    height, the hand tilted where needed.
+    height, the hand tilted where needed. ``rejected``, when given, counts why each triplet
+    tried and not reachable was rejected (:func:`describe_rejections`).
+
+    When no triplet is reachable, the hand's own search (:mod:`grasp_executor.hand_search`)
+    looks for a robust point-contact grasp on each object's contours, the largest object
+    first: the plan's ``source`` is then 'hand search' and ``tolerance_m`` what it tolerates.
     """
     outlines = objects_on_plane(document, k, camera_position, camera_rotation,
                                  object_height_m)
@@ -130,14 +142,39 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
     best = None
     for batch in _batches(grasps):
         best = _best_reachable(model, mu, batch, k, camera_position, camera_rotation,
-                               object_height_m, outlines, centroids)
+                               object_height_m, outlines, centroids, rejected)
         if best is not None:
             break
     if best is None:
-        return None
+        return _hand_plan(document, model, mu, outlines, centroids, object_height_m,
+                          approach_height_m, lift_m)
     rank, found = best
     return DirectPlan(rank, found.points, found,
                       capture_phases(model, found, object_height_m, approach_height_m, lift_m))
+
+
+def _hand_plan(document, model, mu, outlines, centroids, height, approach, lift
+               ) -> DirectPlan | None:
+    """The hand search's plan for the largest object it finds a grasp of, or None."""
+    try:
+        ids = [o['id'] for o in sorted(document.get('objects', []),
+                                       key=lambda o: -float(o.get('area_px', 0.0)))]
+    except (TypeError, KeyError, ValueError, AttributeError):
+        return None
+    for object_id in ids:
+        rings = outlines.get(object_id)
+        if not rings:
+            continue
+        grasp = hand_search.search_hand_grasp(
+            model, rings, mu, centroids.get(object_id),
+            veto=lambda c, rings=rings: finger_collision(model, c, rings),
+            max_tip_spread=LEVEL_TIP_SPREAD_M)
+        if grasp is not None:
+            found = grasp.configuration
+            return DirectPlan(-1, found.points, found,
+                              capture_phases(model, found, height, approach, lift),
+                              'hand search', grasp.tolerance_m, grasp.mu_min)
+    return None
 
 
 def _batches(grasps: list) -> list[list]:
@@ -156,9 +193,12 @@ def _batches(grasps: list) -> list[list]:
 
 
 def _best_reachable(model, mu, grasps, k, camera_position, camera_rotation, object_height_m,
-                    outlines, centroids) -> tuple[int, Configuration] | None:
-    """The rank and configuration of the most valuable reachable one of ``grasps``."""
+                    outlines, centroids, rejected: Counter | None
+                    ) -> tuple[int, Configuration] | None:
+    """The rank and configuration of the most valuable reachable one of ``grasps``; each
+    rejected one's reason counted in ``rejected``."""
     best, best_value = None, -math.inf
+    rejected = Counter() if rejected is None else rejected
     for grasp in grasps:
         try:  # a grasp the document gets wrong is left out
             points, normals, segments = _grasp_on_plane(grasp, k, camera_position,
@@ -167,11 +207,14 @@ def _best_reachable(model, mu, grasps, k, camera_position, camera_rotation, obje
             rings = outlines.get(grasp.get('object_id'), [])
             centroid = centroids.get(grasp.get('object_id'))
         except (ValueError, KeyError, TypeError, AttributeError):
+            rejected['malformed'] += 1
             continue
-        found = find_configuration(model, points, normals, mu, segments=segments,
-                                   accept=lambda c, rings=rings: fingers_clear(model, c, rings),
-                                   max_tip_spread=LEVEL_TIP_SPREAD_M)
+        found, why = search_configuration(
+            model, points, normals, mu, segments=segments,
+            veto=lambda c, rings=rings: finger_collision(model, c, rings),
+            max_tip_spread=LEVEL_TIP_SPREAD_M)
         if found is None:
+            rejected[why] += 1
             continue
         value = score + MARGIN_WEIGHT * found.margin
         if centroid is not None:
@@ -219,23 +262,22 @@ def _finite(values) -> np.ndarray:
     return array
 
 
-def weight_shares(contacts: np.ndarray, centroid: np.ndarray) -> np.ndarray:
-    """Share of the object's weight carried by each contact's vertical friction in a lift
-    (3,): the barycentric coordinates of the centre of mass in the contacts' triangle (top
-    view). Three point contacts at one height balance the weight w and its moments about the
-    horizontal axes only with vertical forces w * share; inside the triangle every share is
-    in [0, 1], outside one is negative (friction pressing down) and another above 1, and for
-    collinear contacts they are unbounded (inf)."""
-    system = np.vstack([np.asarray(contacts, float).T, np.ones(3)])
-    if abs(np.linalg.det(system)) < 1e-12:
-        return np.full(3, np.inf)
-    return np.linalg.solve(system, np.r_[np.asarray(centroid, float), 1.0])
+def describe_rejections(rejected: Counter) -> str:
+    """``rejected``'s counts in words, the most frequent first: '7 out of reach, 2 fingers
+    crossing'."""
+    words = {'reach': 'out of reach', 'friction cone': 'outside the friction cone',
+             'fingertip heights': 'fingertips not level within the tilt limit',
+             'malformed': 'malformed'}
+    return ', '.join(f'{n} {words.get(why, why)}' for why, n in rejected.most_common())
 
 
-def fingers_clear(model: BarrettModel, found: Configuration, rings: list[np.ndarray]) -> bool:
-    """Whether the fingers (seen from above: joint-to-tip segments, tips discs of the tip
-    radius) keep clear of each other at their contacts, and each fingertip descends clear of
-    the object's material and closes along its line to its contact without crossing it."""
+def finger_collision(model: BarrettModel, found: Configuration, rings: list[np.ndarray]
+                     ) -> str | None:
+    """Why the fingers of ``found`` collide, or None when they keep clear: 'fingers
+    crossing' when two of them (seen from above: joint-to-tip segments, tips discs of the
+    tip radius) cross or their tips come closer than :data:`TIP_GAP_M` at their contacts,
+    'collision with the object' when a fingertip would descend into the object's material or
+    cross it on its way along its line to its contact."""
     starts, directions = closing_lines(model, found.palm, found.spread)
     radius = model.link_width / 2
     tips = np.array([found.points[c] - found.senses[c] * radius * directions[f]
@@ -244,7 +286,7 @@ def fingers_clear(model: BarrettModel, found: Configuration, rings: list[np.ndar
     for i, j in ((0, 1), (0, 2), (1, 2)):  # fingers crossing each other or tips touching
         if np.linalg.norm(tips[i] - tips[j]) < 2 * radius + TIP_GAP_M or segments_cross(
                 joints[i:i + 1], tips[i:i + 1], joints[j:j + 1], tips[j:j + 1])[0]:
-            return False
+            return 'fingers crossing'
     ring = radius * 0.9 * np.array([[math.cos(a), math.sin(a)]
                                     for a in np.linspace(0.0, 2 * math.pi, 8, endpoint=False)])
     for contact, finger in enumerate(found.fingers):
@@ -253,8 +295,8 @@ def fingers_clear(model: BarrettModel, found: Configuration, rings: list[np.ndar
         centres = point - sense * back[:, None] * directions[finger]
         samples = (centres[:, None] + ring[None]).reshape(-1, 2)
         if _in_material(np.vstack([centres, samples]), rings).any():
-            return False
-    return True
+            return 'collision with the object'
+    return None
 
 
 def _in_material(points: np.ndarray, rings: list[np.ndarray]) -> np.ndarray:

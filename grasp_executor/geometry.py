@@ -85,3 +85,16 @@ def area_centroid(polygon: np.ndarray) -> np.ndarray:
     if abs(area) < 1e-12:
         return polygon.mean(axis=0)
     return np.array([((x + xn) * shoelace).sum(), ((y + yn) * shoelace).sum()]) / (6.0 * area)
+
+
+def weight_shares(contacts: np.ndarray, centroid: np.ndarray) -> np.ndarray:
+    """Share of the object's weight carried by each contact's vertical friction in a lift
+    (3,): the barycentric coordinates of the centre of mass in the contacts' triangle (top
+    view). Three point contacts at one height balance the weight w and its moments about the
+    horizontal axes only with vertical forces w * share; inside the triangle every share is
+    in [0, 1], outside one is negative (friction pressing down) and another above 1, and for
+    collinear contacts they are unbounded (inf)."""
+    system = np.vstack([np.asarray(contacts, float).T, np.ones(3)])
+    if abs(np.linalg.det(system)) < 1e-12:
+        return np.full(3, np.inf)
+    return np.linalg.solve(system, np.r_[np.asarray(centroid, float), 1.0])

@@ -28,6 +28,7 @@ import math
 import sys
 import threading
 import time
+from collections import Counter
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
@@ -418,17 +419,19 @@ class PlannerNode(GuardedNode):
         heights = (self.get_parameter('object_top_height_m').value,
                    self.get_parameter('approach_height_m').value,
                    self.get_parameter('lift_height_m').value)
+        rejected = Counter()
         if source == 'detector':
             plan = direct.plan_direct(self.document, self.camera_k, position, rotation, model,
-                                      mu, *heights)
+                                      mu, *heights, rejected=rejected)
         else:
             plan = baselines.plan_baseline(source, self.document, self.camera_k, position,
                                            rotation, model, mu, *heights)
         if plan is None:
             count = len(self.document.get('grasps', []))
+            why = f' ({direct.describe_rejections(rejected)})' if rejected else ''
             raise CaptureError(f'none of the {count} grasp candidates is reachable by the '
-                                'Barrett hand' if source == 'detector' else
-                                f'the {source} baseline found no grasp the hand reaches')
+                               f'Barrett hand{why}' if source == 'detector' else
+                               f'the {source} baseline found no grasp the hand reaches')
         settings = executor.ExecutionSettings(squeeze_rad=self.get_parameter('squeeze_rad').value)
 
         def run(robot, on_phase):

@@ -183,6 +183,10 @@ def _search_objects(objects: list[DetectedObject], config: DetectorConfig,
        ``position_tolerance_m``, largest first, while the object has fewer than
        :data:`FALLBACK_BELOW`.
 
+    Below the region tier the windows are shorter than a finger, so their overlap no longer
+    keeps two fingers apart: fingertips at the windows' middles must keep twice the tier's
+    tolerance between them (:func:`grasp_vision.triplets.tips_apart`).
+
     Per object the best of each tier (:func:`grasp_vision.triplets.select`) follow the tiers
     before them, up to ``max_grasps`` in all.
     """
@@ -191,9 +195,13 @@ def _search_objects(objects: list[DetectedObject], config: DetectorConfig,
 
     def add(todo, regions, window_px, contact, guarantee, tolerance_m, pitch_px=None,
             distinct_px=min_length_px):
+        # Below the region tier, windows are shorter than a finger: the fingertips are kept
+        # apart by twice the contacts' tolerance (each may err towards the other).
+        gap_px = 0.0 if guarantee == 'region' else 2.0 * tolerance_m / metres_per_px
         for obj, grasps in zip(todo, _window_search(todo, regions, window_px, contact, config,
                                                     distinct_px, span_px, guarantee,
-                                                    tolerance_m, pitch_px), strict=True):
+                                                    tolerance_m, pitch_px, finger_px, gap_px),
+                               strict=True):
             room = config.max_grasps - len(found[obj.object_id])
             found[obj.object_id] += triplet_ops.select(grasps, config.max_grasps)[:room]
 
@@ -230,15 +238,18 @@ def _search_objects(objects: list[DetectedObject], config: DetectorConfig,
 def _window_search(objects: list[DetectedObject], regions: list[list[region_ops.Region]],
                    window_px: float, contact_px: float, config: DetectorConfig,
                    min_length_px: float, span_px: float, guarantee: str, tolerance_m: float,
-                   pitch_px: float | None = None) -> list[list[Grasp]]:
+                   pitch_px: float | None = None, finger_px: float = 0.0,
+                   tip_gap_px: float = 0.0) -> list[list[Grasp]]:
     """Grasps of each object from windows of ``window_px`` with contacts over their middle
     ``contact_px`` (see :func:`grasp_vision.regions.build_windows`), every ``pitch_px``
-    (default: :data:`WINDOW_PITCH` windows)."""
+    (default: :data:`WINDOW_PITCH` windows); with ``tip_gap_px``, fingertips of
+    ``finger_px`` at the windows' middles keep that gap (:class:`grasp_vision.triplets.
+    Problem`)."""
     pitch_px = WINDOW_PITCH * window_px if pitch_px is None else pitch_px
     windows = [region_ops.build_windows(o.contours, r, window_px, contact_px, pitch_px)
                for o, r in zip(objects, regions, strict=True)]
     problems = [triplet_ops.Problem(w, o.centroid, max(np.sqrt(o.area_px / np.pi), 1.0),
-                                    span_px)
+                                    span_px, finger_px, tip_gap_px)
                 for o, w in zip(objects, windows, strict=True)]
     found = triplet_ops.search_many(problems, config.friction_coefficient,
                                     config.normal_margin_rad, min_length_px, config.max_grasps)

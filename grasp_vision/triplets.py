@@ -124,6 +124,17 @@ def compatible_pairs(windows: Windows) -> np.ndarray:
     return ~(same & overlap)
 
 
+def tips_apart(points: np.ndarray, normals: np.ndarray, finger_px: float, gap_px: float
+               ) -> np.ndarray:
+    """(R, R) True where two fingertips, discs of diameter ``finger_px`` touching contacts
+    ``points`` (R, 2) from outside the material (``normals`` (R, 2) point into it), keep at
+    least ``gap_px`` between their edges: their centres ``finger_px + gap_px`` apart. Two
+    contacts 1 cm apart on one face cannot both hold a 2 cm finger; a finger in a hole and
+    one outside its wall can be as close as the wall is thin."""
+    tips = points - finger_px / 2.0 * normals
+    return np.linalg.norm(tips[:, None] - tips[None], axis=-1) >= finger_px + gap_px
+
+
 def spanning_candidates(angles: np.ndarray, half_widths: np.ndarray) -> np.ndarray:
     """Necessary condition: cone unions (T, 3) of the three windows can positively span.
 
@@ -347,11 +358,13 @@ def _triangle_distance(corners: np.ndarray, points: np.ndarray) -> np.ndarray:
     return np.where(inside, 0.0, nearest)
 
 
-def _triplet_pool(windows: Windows, limit: float, max_span: float) -> np.ndarray:
+def _triplet_pool(windows: Windows, limit: float, max_span: float, finger_px: float = 0.0,
+                  tip_gap_px: float = 0.0) -> np.ndarray:
     """Window triplets (T, 3) that survive the cheap necessary conditions: no two windows
-    overlapping, no two middles farther apart than ``max_span`` (px), normals able to
-    positively span. At most :data:`MAX_POOL_WINDOWS` windows and :data:`MAX_POOL` triplets,
-    both subsampled evenly."""
+    overlapping, no two middles farther apart than ``max_span`` (px), fingertips at the
+    middles apart (:func:`tips_apart`), normals able to positively span. At most
+    :data:`MAX_POOL_WINDOWS` windows and :data:`MAX_POOL` triplets, both subsampled
+    evenly."""
     chosen = np.arange(windows.count)
     if windows.count > MAX_POOL_WINDOWS:
         chosen = np.unique(np.linspace(0, windows.count - 1, MAX_POOL_WINDOWS).round()
@@ -360,6 +373,8 @@ def _triplet_pool(windows: Windows, limit: float, max_span: float) -> np.ndarray
     middles = windows.points[:, _MIDDLE]
     near = np.linalg.norm(middles[:, None] - middles[None], axis=-1) <= max_span
     usable = compatible_pairs(windows) & near
+    if tip_gap_px > 0.0:
+        usable &= tips_apart(middles, windows.normals[:, _MIDDLE], finger_px, tip_gap_px)
     i, j, k = combos.T
     combos = combos[usable[i, j] & usable[i, k] & usable[j, k]]
     angles = np.arctan2(windows.normals[:, _MIDDLE, 1], windows.normals[:, _MIDDLE, 0])
@@ -533,12 +548,17 @@ def _worst_angles(points: np.ndarray, normals: np.ndarray, ranked: np.ndarray, l
 @dataclass(frozen=True)
 class Problem:
     """The windows of one object with the centroid (px) and radius (px) used in its score,
-    and the largest distance (px) between two contacts of a triplet (the hand's span)."""
+    the largest distance (px) between two contacts of a triplet (the hand's span) and the
+    fingertips: each a disc of diameter ``finger_px`` touching its contact from outside the
+    material, no two of them closer than ``tip_gap_px`` edge to edge (0: only the windows'
+    overlap is checked, :func:`compatible_pairs`)."""
 
     windows: Windows
     centroid: np.ndarray
     radius: float
     max_span: float = np.inf
+    finger_px: float = 0.0
+    tip_gap_px: float = 0.0
 
 
 def search(windows: Windows, mu: float, normal_margin: float, centroid: np.ndarray,
@@ -560,8 +580,8 @@ def search_many(problems: list[Problem], mu: float, normal_margin: float,
     limit = np.arctan(mu) - normal_margin
     if limit <= 0 or not problems:
         return results
-    pools = [_triplet_pool(p.windows, limit, p.max_span) if p.windows.count >= 3
-             else np.zeros((0, 3), int) for p in problems]
+    pools = [_triplet_pool(p.windows, limit, p.max_span, p.finger_px, p.tip_gap_px)
+             if p.windows.count >= 3 else np.zeros((0, 3), int) for p in problems]
     owners = np.concatenate([np.full(len(pool), k) for k, pool in enumerate(pools)]).astype(int)
     if len(owners) == 0:
         return results
