@@ -440,8 +440,13 @@ class PlannerNode(GuardedNode):
                 lambda angles, tip: direct.palm_height(model, angles, tip, plan.configuration),
                 on_phase)
 
-        return 'barrett', 'direct', run, {'rank': plan.rank,
-                                          'palm_tilt_rad': math.hypot(*plan.configuration.tilt)}
+        chosen = {'rank': plan.rank, 'source': plan.source,
+                  'palm_tilt_rad': math.hypot(*plan.configuration.tilt)}
+        if plan.tolerance_m is not None:  # the hand's own search: what its contacts tolerate
+            chosen.update(tolerance_m=plan.tolerance_m, mu_min=plan.mu_min)
+        if rejected:
+            chosen['rejected'] = direct.describe_rejections(rejected)
+        return 'barrett', 'direct', run, chosen
 
     def _plan_standing(self, position, rotation, mu):
         units = self.units

@@ -66,10 +66,17 @@ def random_object(family: str, split: str, seed: int, index: int) -> dict:
     rng = np.random.default_rng([seed, SPLITS.index(split), FAMILIES.index(family), index])
     name = f'{family}_{split}_{index}'
     for _ in range(50):  # a draw whose outline cannot be a valid spec is drawn again
-        shape = _SHAPES[family](rng, split) if family == 'mesh' else _SHAPES[family](rng)
+        source = None
+        if family == 'mesh':
+            mesh_id = int(rng.integers(*MESH_IDS[split]))
+            shape, source = _mesh(mesh_id), f'random_urdfs/{mesh_id:03d}'
+        else:
+            shape = _SHAPES[family](rng)
         if shape is None or not _valid(*shape):
             continue
         document = _document(name, family, *shape, rng)
+        if source:
+            document['source'] = source
         try:
             spec_from_document(document)
         except ValueError:
@@ -244,9 +251,7 @@ def _superellipse(rng):
     return points, []
 
 
-def _mesh(rng, split):
-    low, high = MESH_IDS[split]
-    index = int(rng.integers(low, high))
+def _mesh(index: int):
     vertices, faces = _read_obj(_mesh_path(index))
     triangles = vertices[faces][:, :, :2]
     return _traced(list(triangles), simplify_px=2.0)

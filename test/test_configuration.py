@@ -41,12 +41,35 @@ def test_contacts_out_of_reach_are_refused():
     points = np.array([[-0.5, 0.0], [0.5, 0.0], [0.0, 0.6]])
     normals = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, -1.0]])
     assert configuration.find_configuration(MODEL, points, normals, mu=0.4) is None
+    assert configuration.search_configuration(MODEL, points, normals, mu=0.4) == (None, 'reach')
 
 
 def test_forces_outside_the_closing_directions_are_refused():
     points, normals = contacts_from((0.0, 0.0, 0.0), 0.0, (0.05, 0.05, 0.06))
     tilted = np.array([[math.cos(a), math.sin(a)] for a in (1.2, -1.2, math.pi + 1.2)])
     assert configuration.find_configuration(MODEL, points, tilted, mu=0.4) is None
+    found, why = configuration.search_configuration(MODEL, points, tilted, mu=0.4)
+    assert found is None and why in ('friction cone', 'reach')
+
+
+def test_a_collision_veto_is_named_as_the_reason():
+    points, normals = contacts_from((0.0, 0.0, 0.0), 0.0, (0.05, 0.05, 0.06))
+    assert configuration.find_configuration(MODEL, points, normals, mu=0.4) is not None
+    found, why = configuration.search_configuration(
+        MODEL, points, normals, mu=0.4, veto=lambda c: 'collision with the object')
+    assert found is None and why == 'collision with the object'
+
+
+def test_the_search_from_a_known_pose_finds_that_pose():
+    palm, spread = (0.02, -0.01, 0.4), 0.5
+    points, normals = contacts_from(palm, spread, (0.06, 0.05, 0.06))
+    found, why = configuration.configuration_near(MODEL, points, normals, 0.4,
+                                                  (0.025, -0.012, 0.42), 0.45)
+    assert why is None and found.fingers == (0, 1, 2)
+    np.testing.assert_allclose(found.points, points, atol=configuration.LINE_TOLERANCE_M)
+    apart = points.mean(axis=0) + 6.0 * (points - points.mean(axis=0))  # beyond the span
+    assert configuration.configuration_near(MODEL, apart, normals, 0.4, palm,
+                                            spread) == (None, 'reach')
 
 
 def test_where_lines_meet_segments():
