@@ -60,6 +60,9 @@ LOAD_WEIGHT = 1.0  # value lost per unit of the largest weight share beyond 1
 # none of the earlier batches is reachable (the ten best-scored squeezes of an 11-13 cm ring
 # or frame span 11.5-12 cm, beyond the hand; lower ranks hold reachable ones).
 PLAN_BATCH = 10
+# The hand search (up to about a second per object) is tried on this many of the largest
+# objects when no triplet is reachable.
+HAND_SEARCH_OBJECTS = 3
 
 
 @dataclass(frozen=True)
@@ -155,16 +158,17 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
 
 def _hand_plan(document, model, mu, outlines, centroids, height, approach, lift
                ) -> DirectPlan | None:
-    """The hand search's plan for the largest object it finds a grasp of, or None."""
-    try:
-        ids = [o['id'] for o in sorted(document.get('objects', []),
-                                       key=lambda o: -float(o.get('area_px', 0.0)))]
-    except (TypeError, KeyError, ValueError, AttributeError):
-        return None
-    for object_id in ids:
-        rings = outlines.get(object_id)
-        if not rings:
+    """The hand search's plan for the largest of the :data:`HAND_SEARCH_OBJECTS` largest
+    objects (by ``area_px``) it finds a grasp of, or None."""
+    areas = {}
+    for obj in document.get('objects', []):
+        try:
+            areas[obj['id']] = float(obj.get('area_px', 0.0))
+        except (TypeError, KeyError, ValueError, AttributeError):
             continue
+    ids = sorted((i for i in outlines if outlines[i]), key=lambda i: -areas.get(i, 0.0))
+    for object_id in ids[:HAND_SEARCH_OBJECTS]:
+        rings = outlines[object_id]
         grasp = hand_search.search_hand_grasp(
             model, rings, mu, centroids.get(object_id),
             veto=lambda c, rings=rings: finger_collision(model, c, rings),
@@ -182,13 +186,14 @@ def _batches(grasps: list) -> list[list]:
     cut into batches of :data:`PLAN_BATCH`: a grasp of a weaker guarantee is planned only when
     none of a stronger one is reachable."""
     batches: list[list] = []
+    tiers: list = []
     for grasp in grasps:
-        tier = grasp.get('guarantee', 'region')
-        last = batches[-1] if batches else None
-        if last and len(last) < PLAN_BATCH and last[-1].get('guarantee', 'region') == tier:
-            last.append(grasp)
+        tier = grasp.get('guarantee', 'region') if isinstance(grasp, dict) else None
+        if batches and len(batches[-1]) < PLAN_BATCH and tiers[-1] == tier:
+            batches[-1].append(grasp)
         else:
             batches.append([grasp])
+            tiers.append(tier)
     return batches
 
 

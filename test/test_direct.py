@@ -1,6 +1,7 @@
 """Direct-capture planning and phase execution logic (ROS-free, no physics)."""
 import math
 import pathlib
+from collections import Counter
 
 import numpy as np
 import pytest
@@ -252,3 +253,28 @@ def test_a_lift_that_leaves_the_object_behind_fails():
     robot.move = lift_without_the_object
     ok, phase, message = executor.execute(robot, phases(), MODEL.proximal_joints)
     assert not ok and phase == 'lift' and 'no longer held' in message
+
+
+def test_batches_keep_one_guarantee_and_at_most_plan_batch_grasps():
+    grasps = ([{'rank': k, 'guarantee': 'region'} for k in range(12)]
+              + [{'rank': 12 + k, 'guarantee': 'point'} for k in range(3)]
+              + ['junk', 7])
+    batches = direct._batches(grasps)
+    assert [len(b) for b in batches] == [direct.PLAN_BATCH, 2, 3, 2]
+    for batch in batches[:3]:
+        assert len({g['guarantee'] for g in batch}) == 1
+    assert sum(batches, []) == grasps  # nothing lost, order kept
+    # a document without guarantees (older producers) is all 'region'
+    assert len(direct._batches([{'rank': 0}, {'rank': 1, 'guarantee': 'region'}])) == 1
+
+
+def test_hostile_documents_are_counted_as_malformed_not_fatal():
+    camera, top = world.overhead_camera(), 0.02
+    rejected = Counter()
+    document = {'objects': [{'id': [1], 'area_px': 'big', 'contours': 'none'}, 'junk'],
+                'grasps': ['junk', 7, {'rank': 'first'}]}
+    assert direct.plan_direct(document, camera.k, np.array(camera.position),
+                              camera.optical_rotation(), MODEL, 0.4, top,
+                              rejected=rejected) is None
+    assert rejected == Counter(malformed=3)
+    assert direct.describe_rejections(rejected) == '3 malformed'
