@@ -54,7 +54,10 @@ class ExecutionSettings:
     move_period_s: float = 0.03
     close_step_rad: float = 0.02
     close_period_s: float = 0.02
-    contact_effort: float = 0.8
+    # N m: a finger whose effort passes this has touched. 0.8 let the first finger to touch
+    # push a 30-40 g object aside before it counted; at 0.5, 149 of the 154 dev objects of
+    # bench/population_bench.py were lifted against 146 (free motion reads 0.02-0.05).
+    contact_effort: float = 0.5
     stall_rad: float = 0.3
     squeeze_rad: float = 0.35
     settle_s: float = 0.3
