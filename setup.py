@@ -27,7 +27,7 @@ setup(
             'detector = grasp_vision.node:main',
             'detect_image = grasp_vision.cli:main',
             'sim_bridge = sim_bridge.node:main',
-            'plan_capture = grasp_executor.cli:main',
+            'plan_capture = sim_bridge.plan_capture:main',
             'planner = grasp_executor.node:main',
             'run_trials = sim_bridge.trials:main',
         ],

@@ -28,11 +28,11 @@ import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
-from grasp_executor import baselines, direct, executor  # noqa: E402
+from grasp_executor import baselines, direct, executor, hands  # noqa: E402
 from grasp_vision import detector, drawing  # noqa: E402
 from grasp_vision.camera import PinholeCamera  # noqa: E402
 from grasp_vision.config import config_from_mapping, load_params_file  # noqa: E402
-from sim_bridge import bodies, hand_sim, hands, library, trials, world  # noqa: E402
+from sim_bridge import bodies, hand_sim, library, trials, world  # noqa: E402
 from sim_bridge.objects import spec_from_document  # noqa: E402
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..')

@@ -16,7 +16,8 @@ import time
 
 import numpy as np
 
-from sim_bridge import hand_sim, hands, library, world
+from grasp_executor import hands
+from sim_bridge import hand_sim, library, world
 
 CONFIG = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'barrett_bh8_282.yaml'
 

@@ -42,7 +42,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
-from sim_bridge import hands, library, trials, world  # noqa: E402
+from grasp_vision.config import config_path  # noqa: E402
+from sim_bridge import library, trials, world  # noqa: E402
 from sim_bridge.objects import load_spec, spec_from_document  # noqa: E402
 
 FRAME_COUNT = 24
@@ -95,7 +96,7 @@ def detector_soak(frames: int, rate_hz: float, seed: int, log_dir: str) -> dict:
     from grasp_vision.node import IMAGE_QOS, LATCHED
 
     images, camera = render_frames(seed)
-    with open(hands.config_path('trials.yaml'), encoding='utf-8') as stream:
+    with open(config_path('trials.yaml'), encoding='utf-8') as stream:
         settings = yaml.safe_load(stream)['overhead']['detector']
     log = open(os.path.join(log_dir, 'detector.log'), 'w', encoding='utf-8')  # noqa: SIM115
     process = subprocess.Popen(trials.node_command('detector', settings), stdout=log,
@@ -172,7 +173,7 @@ def detector_soak(frames: int, rate_hz: float, seed: int, log_dir: str) -> dict:
 def trial_specs(count: int, seed: int, folder: str) -> list[str]:
     """Paths of ``count`` specs: random lying objects, every :data:`PRISM_EVERY`-th an upright
     prism of config/objects/ (in turn)."""
-    prisms = [path for path in sorted(glob.glob(hands.config_path('objects', '*.json')))
+    prisms = [path for path in sorted(glob.glob(config_path('objects', '*.json')))
               if getattr(load_spec(path), 'standing', False)]
     rng = np.random.default_rng(seed)
     paths = []
@@ -190,7 +191,7 @@ def trial_specs(count: int, seed: int, folder: str) -> list[str]:
 
 
 def trials_soak(count: int, seed: int, log_dir: str) -> dict:
-    with open(hands.config_path('trials.yaml'), encoding='utf-8') as stream:
+    with open(config_path('trials.yaml'), encoding='utf-8') as stream:
         setup = yaml.safe_load(stream)
     paths = trial_specs(count, seed, tempfile.mkdtemp(prefix='soak_specs_'))
     results, memory, shared, died = [], {}, {}, ''

@@ -19,11 +19,11 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'
 
 import numpy as np  # noqa: E402
 
-from grasp_executor import cli, executor, standing  # noqa: E402
-from sim_bridge import bodies, finger_units, hand_sim, hands, library, world  # noqa: E402
+from grasp_executor import executor, hands, standing  # noqa: E402
+from sim_bridge import bodies, finger_units, hand_sim, library, plan_capture, world  # noqa: E402
 from sim_bridge.objects import spec_from_document  # noqa: E402
 
-UNITS = finger_units.load_finger_units(hands.default_hand_config('finger_units'))
+UNITS = hands.load_finger_units(hands.default_hand_config('finger_units'))
 
 
 def trial(document: dict) -> tuple[bool, str, float]:
@@ -36,7 +36,7 @@ def trial(document: dict) -> tuple[bool, str, float]:
         start = bodies.body_pose(sim.bullet, sim.client, body)[0][2]
         back = 0.5 * spec.thickness_m
         strategy, phases = standing.plan_standing(
-            cli.spec_triangle(spec), spec.mass_kg, spec.friction, UNITS.tip_radius, 0.0,
+            plan_capture.spec_triangle(spec), spec.mass_kg, spec.friction, UNITS.tip_radius, 0.0,
             standing.retract_y(back, UNITS.tip_radius), UNITS.max_effort)
         ok, phase, message = executor.execute_waypoints(hand_sim.InProcessRobot(units), UNITS,
                                                         phases)

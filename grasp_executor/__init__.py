@@ -1,8 +1,9 @@
-"""Grasp planner: finger configuration and capture-phase commands (SPEC 3.3, 3.4).
+"""Grasp planner (SPEC 3.3, 3.4), ROS-free except :mod:`node`.
 
-ROS-free so far: :mod:`capture` (paper B's direct-or-capture decision and conditions for
-standing objects), :mod:`configuration` (Barrett closing lines and the finger-configuration
-search), :mod:`geometry` (pixels to the table plane), :mod:`direct` (candidates to a direct
-capture plan), :mod:`executor` (phase execution with close-until-contact) and :mod:`cli`
-(``plan_capture``). The planner node comes with the rest of the planner issue.
+:mod:`hands` (the hands' models), :mod:`outline` (outline geometry), :mod:`geometry` (pixels
+to the table plane), :mod:`configuration` (Barrett closing lines and the finger-configuration
+search), :mod:`direct` (candidates to a Barrett plan), :mod:`hand_search` (the hand's own
+search when no candidate is reachable), :mod:`baselines`, :mod:`capture` and :mod:`standing`
+(paper B's direct-or-capture decision, conditions and phases for standing objects),
+:mod:`executor` (phase execution). Imports only :mod:`grasp_vision`, never the simulator.
 """

@@ -25,7 +25,7 @@ import cv2
 import numpy as np
 
 from grasp_executor.geometry import area_centroid
-from sim_bridge.objects import signed_area
+from grasp_executor.outline import signed_area
 
 GRAVITY = 9.81
 

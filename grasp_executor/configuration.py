@@ -2,7 +2,7 @@
 
 Seen from above with the palm parallel to the table and facing down, every finger closes
 along a line in the table plane: it starts at the finger's proximal joint and runs along its
-closing direction (palm-frame conventions in :mod:`sim_bridge.hands`; the palm faces down, so
+closing direction (palm-frame conventions in :mod:`grasp_executor.hands`; the palm faces down, so
 palm y is world -y). A triplet of contacts (points and force directions into the material, in
 table coordinates, metres) is reachable by a palm pose (x, y, yaw) and spread s when
 
@@ -39,8 +39,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
+from grasp_executor.hands import BarrettModel, tilt_rotation
 from grasp_vision.force_closure import cross2
-from sim_bridge.hands import BarrettModel, tilt_rotation
 
 LINE_TOLERANCE_M = 0.002
 MIN_REACH = 0.05
@@ -81,7 +81,7 @@ def tip_offsets(model: BarrettModel, angles, spread: float, yaw: float,
                 tilt: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
     """Fingertip-sphere centres (3, 3) of F1, F2, F3 relative to the palm origin (world
     axes, m) for proximal ``angles`` (3,), the palm facing down at ``yaw`` and tilted by
-    ``tilt`` (:func:`sim_bridge.hands.tilt_rotation`)."""
+    ``tilt`` (:func:`grasp_executor.hands.tilt_rotation`)."""
     starts, directions = closing_lines(model, (0.0, 0.0, yaw), spread)
     reach, drop = np.array([tip_centre(model, float(a)) for a in angles]).T
     level = np.column_stack([starts + reach[:, None] * directions, -drop])

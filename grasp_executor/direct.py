@@ -41,8 +41,8 @@ from grasp_executor.configuration import (
     tip_offsets,
 )
 from grasp_executor.geometry import directions_to_plane, pixels_to_plane, weight_shares
-from sim_bridge.hands import BarrettModel
-from sim_bridge.objects import point_in_polygon, segments_cross
+from grasp_executor.hands import BarrettModel
+from grasp_executor.outline import point_in_polygon, segments_cross
 
 SQUEEZE_RAD = 0.5  # planned closing limit past the expected contact angle
 REGION_FRACTION = 0.6  # part of each robust region the planner may move a contact in

@@ -24,7 +24,7 @@ import numpy as np
 
 from grasp_executor import standing
 from grasp_executor.capture import Phase
-from sim_bridge.finger_units import FingerUnitsModel
+from grasp_executor.hands import FingerUnitsModel
 
 PROBE_MIN_TRAVEL_M = 0.01  # a back face within this of the units' far reach leaves no room
 HOLD_EFFORT = 0.25  # N m (a tenth of the Barrett's): a finger pressing on the object
@@ -34,7 +34,7 @@ HOLD_LAG_FRACTION = 0.3  # of its squeeze a finger pressing on the object trails
 class Robot(Protocol):
     def move(self, palm: tuple[float, float, float, float], joints: dict[str, float]) -> None:
         """Command the palm (x, y, z, yaw[, tilt x, tilt y]; palm facing down, see
-        :func:`sim_bridge.hands.palm_quaternion`) and joint targets."""
+        :func:`grasp_executor.hands.palm_quaternion`) and joint targets."""
 
     def joints(self) -> tuple[dict[str, float], dict[str, float]]:
         """Current joint positions and efforts by name."""

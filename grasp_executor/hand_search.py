@@ -42,9 +42,10 @@ from grasp_executor.configuration import (
     configuration_near,
 )
 from grasp_executor.geometry import weight_shares
+from grasp_executor.hands import BarrettModel
+from grasp_executor.outline import signed_area
 from grasp_vision.force_closure import cross2
 from grasp_vision.triplets import ALL_CHOICES, worst_combination_angle
-from sim_bridge.hands import BarrettModel
 
 SPACING_M = 0.002  # contour resampling
 NORMAL_REACH_M = 0.003  # normals averaged over this much contour either side
@@ -99,8 +100,7 @@ def resample(rings: list[np.ndarray], spacing: float = SPACING_M) -> _Outline:
         ring = np.asarray(ring, float)
         if len(ring) < 3:
             continue
-        area = 0.5 * float(cross2(ring, np.roll(ring, -1, axis=0)).sum())
-        if (area < 0) == (number == 0):
+        if (signed_area(ring) < 0) == (number == 0):
             ring = ring[::-1]
         closed = np.vstack([ring, ring[:1]])
         arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(closed, axis=0),

@@ -43,7 +43,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from grasp_executor import baselines, capture, direct, executor, geometry, standing
+from grasp_executor import baselines, capture, direct, executor, geometry, hands, standing
 from grasp_executor.capture import Phase
 from grasp_vision.allocator import map_large_blocks, release_free_pages
 from grasp_vision.camera import PinholeCamera
@@ -51,7 +51,6 @@ from grasp_vision.config import choice_check
 from grasp_vision.detector import document_stamp
 from grasp_vision.node import CheckedParameters, GuardedNode, problem_status, run_node
 from grasp_vision.problems import ProblemLog
-from sim_bridge import finger_units, hands
 
 WORLD_FRAME = 'world'
 CLOCK_JITTER_S = 0.1  # joint_states this much older than the robot's time keep its clock
@@ -145,7 +144,7 @@ class PlannerNode(GuardedNode):
         self._declare_parameters()
         self.barrett = hands.load_barrett(
             self.get_parameter('barrett_config').value or hands.default_hand_config('barrett'))
-        self.units = finger_units.load_finger_units(
+        self.units = hands.load_finger_units(
             self.get_parameter('finger_units_config').value
             or hands.default_hand_config('finger_units'))
         self.document = None

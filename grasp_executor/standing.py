@@ -41,7 +41,7 @@ import numpy as np
 
 from grasp_executor import capture
 from grasp_executor.capture import Phase, Triangle, rotate_about
-from sim_bridge.finger_units import FingerUnitsModel
+from grasp_executor.hands import FingerUnitsModel
 
 LIFT_M = 0.10
 RETRACT_GAP_M = 0.01  # a retracted tip clears the object's back face by this much

@@ -3,11 +3,14 @@
 Every parameter has a default, a description, a unit and an inclusive range. The node declares
 them with ``ParameterDescriptor`` from :data:`PARAMETERS`; the CLI reads the same names from a
 ROS parameter YAML. :class:`DetectorConfig` is the frozen result passed to the core. The value
-checks (:func:`number_check`, :func:`choice_check`) serve the other nodes' parameters too.
+checks (:func:`number_check`, :func:`choice_check`) serve the other nodes' parameters too;
+:func:`config_path` finds the package's shipped files (parameters, hands, objects).
 """
 from __future__ import annotations
 
 import dataclasses
+import os
+import pathlib
 from dataclasses import dataclass
 from typing import Any
 
@@ -159,3 +162,13 @@ def load_params_file(path: str, node_name: str = 'detector') -> DetectorConfig:
                 raise ValueError(f'{path}: {key}.ros__parameters must be a mapping')
             merged.update(params)
     return config_from_mapping(merged)
+
+
+def config_path(*parts: str) -> str:
+    """Path of a file under the package's config folder: the installed package's
+    share/grasp_vision/config, else the source tree's config/."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return os.path.join(get_package_share_directory('grasp_vision'), 'config', *parts)
+    except (ImportError, LookupError, OSError):
+        return str(pathlib.Path(__file__).resolve().parents[1].joinpath('config', *parts))

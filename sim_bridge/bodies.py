@@ -17,15 +17,8 @@ import os
 import cv2
 import numpy as np
 
-from sim_bridge.objects import (
-    ObjectSpec,
-    convex_pieces,
-    is_simple,
-    mass_properties,
-    point_in_polygon,
-    signed_area,
-    triangulate,
-)
+from grasp_executor.outline import is_simple, point_in_polygon, signed_area
+from sim_bridge.objects import ObjectSpec, convex_pieces, triangulate
 
 COLLISION_MARGIN_M = 0.0005
 SIMPLIFY_TOLERANCE_M = 0.0005  # collision outlines may deviate this much from the spec
@@ -139,7 +132,7 @@ def create_object(bullet, client: int, spec: ObjectSpec, position: np.ndarray,
     extrusion) in the world. The OBJ files go to ``folder`` with fixed names: PyBullet's file
     cache keys meshes by path, so a folder may be used again only with caching off.
     """
-    props = mass_properties(spec)
+    props = spec.mass_properties()
     files = []
     for index, piece in enumerate(convex_pieces(*collision_outline(spec))):
         path = os.path.join(folder, f'piece{index}.obj')

@@ -1,4 +1,5 @@
-"""The two-finger-unit hand for standing objects (SPEC 3.4): model, URDF and simulation.
+"""The two-finger-unit hand for standing objects (SPEC 3.4) in the simulator: URDF and
+simulation of :class:`grasp_executor.hands.FingerUnitsModel`.
 
 Each unit is a fingertip sphere at the end of a rod along -y, carried by three prismatic
 joints (x, z, y) from a fixed base, so the tip moves in straight lines to any point near the
@@ -9,63 +10,15 @@ a tip pushes, so a tip stops on contact. ROS-free; PyBullet comes from the world
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
 
 import numpy as np
 
-from grasp_vision.textfiles import load_yaml
+from grasp_executor.hands import FingerUnitsModel
 from sim_bridge.hand_sim import ServoedHand
-from sim_bridge.hands import (
-    EFFORT_RANGE,
-    OFFSET_RANGE_M,
-    SIZE_RANGE_M,
-    model_joint_names,
-    model_limits,
-    model_number,
-    model_vector,
-)
 from sim_bridge.world import SimWorld
 
 SPINNING_FRICTION = 0.003
 LINK_MASS_KG = 0.05
-
-
-@dataclass(frozen=True)
-class FingerUnitsModel:
-    tip_radius: float
-    rod_length: float
-    rod_radius: float
-    homes: tuple[tuple[float, float, float], ...]
-    joints: tuple[tuple[str, str, str], ...]
-    limits: tuple[tuple[float, float], ...]  # x, z, y
-    max_effort: float
-
-    @property
-    def joint_names(self) -> tuple[str, ...]:
-        return tuple(name for unit in self.joints for name in unit)
-
-
-def load_finger_units(path: str) -> FingerUnitsModel:
-    """Read the finger-unit YAML; raises ValueError on a missing or bad entry."""
-    document = load_yaml(path)
-    try:
-        units, limits = document['units'], document['limits']
-        if not isinstance(units, list) or len(units) != 2:
-            raise ValueError(f'units must be a list of two units, got {units!r}')
-        if not isinstance(limits, list) or len(limits) != 3:
-            raise ValueError(f'limits must be three [lower, upper] pairs, got {limits!r}')
-        model = FingerUnitsModel(
-            tip_radius=model_number(document['tip_radius_m'], 'tip_radius_m', SIZE_RANGE_M),
-            rod_length=model_number(document['rod_length_m'], 'rod_length_m', SIZE_RANGE_M),
-            rod_radius=model_number(document['rod_radius_m'], 'rod_radius_m', SIZE_RANGE_M),
-            homes=tuple(model_vector(unit['home_m'], 3, 'home_m', OFFSET_RANGE_M)
-                        for unit in units),
-            joints=tuple(model_joint_names([(unit['joints'], 3, 'joints') for unit in units])),
-            limits=tuple(model_limits(pair, 'limits', OFFSET_RANGE_M) for pair in limits),
-            max_effort=model_number(document['max_effort_n'], 'max_effort_n', EFFORT_RANGE))
-    except (KeyError, TypeError, ValueError) as error:
-        raise ValueError(f'{path}: not a finger-unit description ({error})') from error
-    return model
 
 
 def _unit_urdf(model: FingerUnitsModel, index: int) -> str:

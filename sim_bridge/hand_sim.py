@@ -12,8 +12,9 @@ import os
 
 import numpy as np
 
-from sim_bridge import hands
-from sim_bridge.hands import BarrettModel, barrett_urdf
+from grasp_executor import hands
+from grasp_executor.hands import BarrettModel
+from sim_bridge.hand_urdf import barrett_urdf
 from sim_bridge.trajectories import Trajectory
 from sim_bridge.world import TICK_S, SimWorld
 
@@ -163,7 +164,7 @@ class InProcessRobot:
 
     def move(self, palm, joints: dict[str, float]) -> None:
         """Palm (x, y, z, yaw[, tilt x, tilt y]; facing down, see
-        :func:`sim_bridge.hands.palm_quaternion`) and joint targets, at once."""
+        :func:`grasp_executor.hands.palm_quaternion`) and joint targets, at once."""
         self.hand.set_palm_target([float(v) for v in palm[:3]], hands.palm_quaternion(palm))
         self.hand.set_targets(dict(joints))
 

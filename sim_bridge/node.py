@@ -38,13 +38,13 @@ from std_msgs.msg import Header, String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from grasp_executor import hands
 from grasp_vision.config import choice_check
 from grasp_vision.conversions import rgb_to_image
 from grasp_vision.detector import document_stamp
 from grasp_vision.node import CheckedParameters, GuardedNode, problem_status, run_node
 from grasp_vision.problems import ProblemLog
-from sim_bridge import bodies, finger_units, hand_sim, hands, library, trajectories, world
-from sim_bridge.trials import status_values
+from sim_bridge import bodies, finger_units, hand_sim, library, trajectories, world
 
 WORLD_FRAME = 'world'
 CAMERA_FRAME = 'camera_optical_frame'
@@ -167,7 +167,7 @@ class SimBridgeNode(GuardedNode):
             if hand == 'barrett':
                 model = hands.load_barrett(self._hand_config(hand))
             elif hand == 'finger_units':
-                model = finger_units.load_finger_units(self._hand_config(hand))
+                model = hands.load_finger_units(self._hand_config(hand))
         except (ValueError, OSError) as error:
             return False, f'refused: {error}'
         rng = np.random.default_rng(self.get_parameter('seed').value)
@@ -355,8 +355,9 @@ def main(args=None) -> None:
              (ValueError,))
 
 
-if __name__ == '__main__':
-    main()
+def status_values(status) -> dict[str, str]:
+    """A ``diagnostic_msgs/DiagnosticStatus``'s key-values as a dict."""
+    return {value.key: value.value for value in status.values}
 
 
 class TrialsClient(Node):
@@ -368,7 +369,7 @@ class TrialsClient(Node):
         super().__init__('run_trials', **kwargs)
         self.latest: dict[str, object] = {}
         self.counts: dict[str, int] = {}
-        self.statuses: list[DiagnosticStatus] = []
+        self.statuses: list[dict[str, str]] = []  # the key-values of capture/status
         self.documents: list[dict] = []
         self.images: list[Image] = []
         self.executed: tuple[dict, dict | None, Image | None] = ({}, None, None)
@@ -412,9 +413,10 @@ class TrialsClient(Node):
 
     def _on_status(self, message: DiagnosticStatus) -> None:
         with self.lock:
-            self.statuses.append(message)
+            values = status_values(message)
+            self.statuses.append(values)
             if message.message == 'planned':  # keep what the plan came from before it ages out
-                plan = status_values(message)
+                plan = values
                 stamp = plan.get('candidates_stamp')
                 self.executed = (
                     plan,
@@ -490,3 +492,7 @@ def _seconds(stamp) -> float:
 def _stamp_text(stamp) -> str:
     """A message stamp as :func:`grasp_vision.detector.document_stamp` writes one."""
     return f'{stamp.sec}.{stamp.nanosec:09d}'
+
+
+if __name__ == '__main__':
+    main()

@@ -15,11 +15,22 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import mapbox_earcut
 import numpy as np
 
+from grasp_executor.outline import (
+    MassProperties,
+    is_simple,
+    mass_properties,
+    point_in_polygon,
+    polygon_edges,
+    ray_crossings,
+    segments_cross,
+    signed_area,
+)
+from grasp_vision.force_closure import cross2
 from grasp_vision.textfiles import load_json
 
 # What the simulated table, hands and solver handle; specs beyond are refused.
@@ -44,6 +55,11 @@ class ObjectSpec:
     pose: tuple[float, float, float] = (0.0, 0.0, 0.0)  # x, y (m), yaw (rad)
     standing: bool = False
 
+    def mass_properties(self) -> MassProperties:
+        """Area, centroid and inertia at uniform density (:func:`grasp_executor.outline.
+        mass_properties`)."""
+        return mass_properties(self.outer, self.holes, self.mass_kg, self.thickness_m)
+
 
 @dataclass(frozen=True)
 class UrdfSpec:
@@ -53,72 +69,6 @@ class UrdfSpec:
     urdf: str
     scale: float = 1.0
     pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
-
-
-@dataclass(frozen=True)
-class MassProperties:
-    """Area (m^2), centroid (2,) in the polygon plane and inertia (3, 3) about the centroid.
-
-    Inertia axes: x, y in the polygon plane, z along the extrusion (kg m^2).
-    """
-
-    area: float
-    centroid: np.ndarray
-    inertia: np.ndarray = field(repr=False)
-
-
-def signed_area(polygon: np.ndarray) -> float:
-    x, y = polygon[:, 0], polygon[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
-
-
-def _segments(polygon: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    return polygon, np.roll(polygon, -1, axis=0)
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-
-
-def segments_cross(a0, a1, b0, b1) -> np.ndarray:
-    """Proper or touching intersections between every segment of set a and of set b (Na, Nb)."""
-    da, db = (a1 - a0)[:, None], (b1 - b0)[None]
-    offset = b0[None] - a0[:, None]
-    denominator = _cross(da, db)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        t = _cross(offset, db) / denominator
-        u = _cross(offset, da) / denominator
-    eps = 1e-12
-    within = (t >= -eps) & (t <= 1 + eps) & (u >= -eps) & (u <= 1 + eps)
-    return (np.abs(denominator) > eps) & within
-
-
-def is_simple(polygon: np.ndarray) -> bool:
-    """True when no two non-adjacent edges of the closed polygon touch or cross."""
-    count = len(polygon)
-    if count < 3 or abs(signed_area(polygon)) < 1e-12:
-        return False
-    start, end = _segments(polygon)
-    hits = segments_cross(start, end, start, end)
-    index = np.arange(count)
-    adjacent = ((index[:, None] - index[None]) % count <= 1) | ((index[None] - index[:, None])
-                                                               % count <= 1)
-    return not (hits & ~adjacent).any()
-
-
-def _ray_crossings(points: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
-    """Whether the ray from each point (M, 2) towards +x crosses each segment (S, 2): (M, S)."""
-    px, py = points[:, None, 0], points[:, None, 1]
-    (x0, y0), (x1, y1) = start.T[:, None], end.T[:, None]
-    crosses = (y0 > py) != (y1 > py)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        x = x0 + (py - y0) * (x1 - x0) / (y1 - y0)
-    return crosses & (px < x)
-
-
-def point_in_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
-    """Even-odd rule test of points (M, 2) against a closed polygon (N, 2)."""
-    return _ray_crossings(points, *_segments(polygon)).sum(axis=1) % 2 == 1
 
 
 def _first_overlapped(hole: np.ndarray, earlier: list[np.ndarray]) -> int | None:
@@ -133,8 +83,8 @@ def _first_overlapped(hole: np.ndarray, earlier: list[np.ndarray]) -> int | None
     following = np.arange(1, len(start) + 1)
     following[ends - 1] = ends - sizes  # each ring closes on its first vertex
     end = start[following]
-    touched = segments_cross(*_segments(hole), start, end).any(axis=0)
-    around = _ray_crossings(hole[:1], start, end)[0]
+    touched = segments_cross(*polygon_edges(hole), start, end).any(axis=0)
+    around = ray_crossings(hole[:1], start, end)[0]
     overlapped = ((np.bincount(owners, touched, len(earlier)) > 0)
                   | (np.bincount(owners, around, len(earlier)) % 2 == 1)
                   | point_in_polygon(np.array([other[0] for other in earlier]), hole))
@@ -219,7 +169,7 @@ def spec_from_document(document: dict, base_dir: str = '.') -> ObjectSpec | Urdf
             hole = hole[::-1]
         if not point_in_polygon(hole, outer).all():
             raise ValueError(f'{name}: hole {index} is not inside the outer outline')
-        if segments_cross(*_segments(hole), *_segments(outer)).any():
+        if segments_cross(*polygon_edges(hole), *polygon_edges(outer)).any():
             raise ValueError(f'{name}: hole {index} touches the outer outline')
         other_index = _first_overlapped(hole, holes)
         if other_index is not None:
@@ -248,7 +198,7 @@ def triangulate(outer: np.ndarray, holes: tuple[np.ndarray, ...] = ()) -> np.nda
 
 def _is_convex(polygon: np.ndarray) -> bool:
     edges = np.roll(polygon, -1, axis=0) - polygon
-    return bool((_cross(edges, np.roll(edges, -1, axis=0)) >= -1e-12).all())
+    return bool((cross2(edges, np.roll(edges, -1, axis=0)) >= -1e-12).all())
 
 
 def convex_pieces(outer: np.ndarray, holes: tuple[np.ndarray, ...] = ()) -> list[np.ndarray]:
@@ -299,27 +249,3 @@ def _merge(a: list[int], b: list[int]) -> list[int] | None:
             rest = [b[(m + 2 + s) % len(b)] for s in range(len(b) - 2)]
             return a[:k + 1] + rest + a[k + 1:]
     return None
-
-
-def mass_properties(spec: ObjectSpec) -> MassProperties:
-    """Area, centroid and inertia of the extruded polygon with holes at uniform density."""
-    area, first, second = 0.0, np.zeros(2), np.zeros(3)  # second: (Ixx_y2, Iyy_x2, Ixy)
-    for ring in (spec.outer, *spec.holes):
-        x, y = ring[:, 0], ring[:, 1]
-        xn, yn = np.roll(x, -1), np.roll(y, -1)
-        cross = x * yn - xn * y
-        area += cross.sum() / 2.0
-        first += [((x + xn) * cross).sum() / 6.0, ((y + yn) * cross).sum() / 6.0]
-        second += [((y * y + y * yn + yn * yn) * cross).sum() / 12.0,
-                   ((x * x + x * xn + xn * xn) * cross).sum() / 12.0,
-                   ((x * yn + 2 * x * y + 2 * xn * yn + xn * y) * cross).sum() / 24.0]
-    centroid = first / area
-    density = spec.mass_kg / area  # per unit area
-    y2 = second[0] - area * centroid[1] ** 2
-    x2 = second[1] - area * centroid[0] ** 2
-    xy = second[2] - area * centroid[0] * centroid[1]
-    thickness_term = spec.mass_kg * spec.thickness_m ** 2 / 12.0
-    inertia = np.array([[density * y2 + thickness_term, -density * xy, 0.0],
-                        [-density * xy, density * x2 + thickness_term, 0.0],
-                        [0.0, 0.0, density * (x2 + y2)]])
-    return MassProperties(area, centroid, inertia)

@@ -27,7 +27,8 @@ with the planner's choice (``<object>_candidates.json``), that camera frame with
 regions and the chosen triplet drawn (``<object>_frame.png``) and a plot of the capture
 (fingertip and object trajectories, ``<object>_phases.png``). A node that exits
 mid-run is reported and ends the run; nodes are stopped with SIGINT at the end. Each node's
-log (its command line first) goes to ``--log-dir``.
+log (its command line first) goes to ``--log-dir``. Exit status 0 when every trial passed the
+judge, 1 when one failed or the run broke off, 2 on bad arguments.
 """
 from __future__ import annotations
 
@@ -50,8 +51,9 @@ import numpy as np
 import yaml
 from scipy.spatial.transform import Rotation
 
+from grasp_executor import hands
+from grasp_vision.config import config_path
 from grasp_vision.detector import document_stamp
-from sim_bridge import finger_units, hands
 from sim_bridge.objects import load_spec
 
 MIN_LIFT_M = 0.08
@@ -85,7 +87,7 @@ def environment(domain_id: int) -> dict[str, str]:
     env = dict(os.environ)
     env.update(ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_DOMAIN_ID=str(domain_id),
                RMW_IMPLEMENTATION='rmw_fastrtps_cpp',
-               FASTRTPS_DEFAULT_PROFILES_FILE=hands.config_path('fastdds_localhost.xml'))
+               FASTRTPS_DEFAULT_PROFILES_FILE=config_path('fastdds_localhost.xml'))
     return env
 
 
@@ -105,16 +107,11 @@ def executable(name: str) -> str:
 
 def node_command(name: str, overrides: dict) -> list[str]:
     """The command line of one node: its YAML in config/, remaps, ``-p`` overrides."""
-    command = [executable(name), '--ros-args', '--params-file', hands.config_path(f'{name}.yaml')]
+    command = [executable(name), '--ros-args', '--params-file', config_path(f'{name}.yaml')]
     command += REMAPS.get(name, [])
     for key, value in overrides.items():
         command += ['-p', f'{key}:={value}']
     return command
-
-
-def status_values(status) -> dict[str, str]:
-    """A ``diagnostic_msgs/DiagnosticStatus``'s key-values as a dict."""
-    return {value.key: value.value for value in status.values}
 
 
 def shake_offset(elapsed_s: float) -> float:
@@ -204,7 +201,7 @@ class Trials:
         self.client = None
         try:
             self._start_client()
-            self.units = finger_units.load_finger_units(
+            self.units = hands.load_finger_units(
                 hands.default_hand_config('finger_units'))
             self.barrett = hands.load_barrett(hands.default_hand_config('barrett'))
             self.wait(self.client.ready, STARTUP_S, 'the nodes did not offer their services')
@@ -337,7 +334,7 @@ class Trials:
             self.wait_sim(1.0)  # the planner has not matched the detector yet (discovery)
         statuses = list(client.statuses)
         if statuses:
-            last = status_values(statuses[-1])
+            last = statuses[-1]
             result['strategy'] = last.get('strategy', 'none')
             result['phase_reached'] = last.get('phase', 'none')
         if not answer.success:
@@ -410,7 +407,7 @@ class Trials:
             recording.object.append(position)
             recording.tips.append(tips)
             if self.client.statuses:
-                phase = status_values(self.client.statuses[-1]).get('phase')
+                phase = self.client.statuses[-1].get('phase')
                 if not recording.phases or recording.phases[-1][1] != phase:
                     recording.phases.append((now, phase))
         return sample
@@ -478,7 +475,7 @@ def _summary_text(summary: dict) -> str:
             f"({', '.join(parts)}); median {summary['median_time_s']} s per trial")
 
 
-def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='run_trials', description=__doc__.splitlines()[0])
     parser.add_argument('--objects', nargs='+', metavar='SPEC.json',
                         help='object spec files (default: config/objects/*.json)')
@@ -495,12 +492,12 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument('--log-dir', help="folder for the nodes' logs (default: a temp folder)")
     parser.add_argument('--domain-id', type=int, default=1 + os.getpid() % 200,
                         help='ROS_DOMAIN_ID of the private graph (default: from the pid)')
-    return parser.parse_args(argv)
+    return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    arguments = parse_arguments(argv)
-    paths = arguments.objects or sorted(glob.glob(hands.config_path('objects', '*.json')))
+    arguments = build_parser().parse_args(argv)
+    paths = arguments.objects or sorted(glob.glob(config_path('objects', '*.json')))
     if not paths:
         print('run_trials: no object specs', file=sys.stderr)
         return 2
@@ -510,7 +507,7 @@ def main(argv: list[str] | None = None) -> int:
         except (OSError, ValueError) as error:
             print(f'run_trials: {path}: {error}', file=sys.stderr)
             return 2
-    with open(hands.config_path('trials.yaml'), encoding='utf-8') as stream:
+    with open(config_path('trials.yaml'), encoding='utf-8') as stream:
         setup = yaml.safe_load(stream)
     if arguments.rtf:
         setup.setdefault('sim_bridge', {})['real_time_factor'] = arguments.rtf
@@ -551,7 +548,7 @@ def main(argv: list[str] | None = None) -> int:
         if not arguments.json:
             written = sorted(os.listdir(arguments.out))
             print(f"wrote {len(written)} files to {arguments.out}/: {', '.join(written)}")
-    return 0 if results and all(r['object'] != 'run' for r in results) else 1
+    return 0 if results and all(r['success'] for r in results) else 1
 
 
 if __name__ == '__main__':

@@ -157,7 +157,7 @@ class SimWorld:
         x, y, yaw = np.add(spec.pose, jitter)
         if isinstance(spec, UrdfSpec):
             return self._add_urdf(spec, (x, y, yaw))
-        props = bodies.mass_properties(spec)
+        props = spec.mass_properties()
         margin = bodies.COLLISION_MARGIN_M
         if spec.standing:
             lowest = float(spec.outer[:, 1].min() - props.centroid[1])

@@ -5,8 +5,7 @@ import pathlib
 import numpy as np
 import pytest
 
-from grasp_executor import baselines, configuration, geometry
-from sim_bridge import hands
+from grasp_executor import baselines, configuration, geometry, hands
 
 MODEL = hands.load_barrett(str(pathlib.Path(__file__).resolve().parents[1] / 'config'
                                / 'barrett_bh8_282.yaml'))

@@ -65,7 +65,7 @@ def test_mass_and_inertia_reach_the_body(world, tmp_path):
     body = bodies.create_object(bullet, world, spec, [0, 0, 0.05], [0, 0, 0, 1], str(tmp_path))
     info = bullet.getDynamicsInfo(body, -1, physicsClientId=world)
     assert info[0] == pytest.approx(0.3)
-    expected = np.sort(np.linalg.eigvalsh(objects.mass_properties(spec).inertia))
+    expected = np.sort(np.linalg.eigvalsh(spec.mass_properties().inertia))
     np.testing.assert_allclose(np.sort(info[2]), expected, rtol=1e-6)
 
 

@@ -7,9 +7,9 @@ import cv2
 import numpy as np
 import pytest
 
-from grasp_executor import capture, cli, standing
-from sim_bridge import hands
-from sim_bridge.finger_units import load_finger_units
+from grasp_executor import capture, hands, standing
+from grasp_executor.hands import load_finger_units
+from sim_bridge import plan_capture
 
 UNITS = load_finger_units(hands.default_hand_config('finger_units'))
 
@@ -143,16 +143,16 @@ def test_plan_capture_cli(tmp_path, capsys):
     spec.write_text(json.dumps({'name': 'equilateral', 'outer': [[-0.04, 0], [0.04, 0],
                                                                   [0, 0.0693]],
                                 'mass_kg': 0.1, 'friction': 0.3, 'standing': True}))
-    assert cli.main(['--object', str(spec), '--json']) == 0
+    assert plan_capture.main(['--object', str(spec), '--json']) == 0
     document = json.loads(capsys.readouterr().out)
     assert document['strategy'] == 'capture' and document['top_angle_deg'] == pytest.approx(
         60.0, abs=0.1)
-    assert cli.main(['--object', str(spec), '--mu', '0.7', '--json']) == 0
+    assert plan_capture.main(['--object', str(spec), '--mu', '0.7', '--json']) == 0
     assert json.loads(capsys.readouterr().out)['strategy'] == 'direct'
     lying = tmp_path / 'box.json'
     lying.write_text(json.dumps({'name': 'box', 'outer': [[0, 0], [0.1, 0], [0.1, 0.05],
                                                           [0, 0.05]]}))
-    assert cli.main(['--object', str(lying)]) == 2
+    assert plan_capture.main(['--object', str(lying)]) == 2
     assert 'lying' in capsys.readouterr().err
 
 
@@ -165,7 +165,7 @@ def test_plan_capture_chooses_direct_exactly_up_to_twice_the_friction_angle(tmp_
         spec = tmp_path / 'prism.json'
         spec.write_text(json.dumps({'name': 'p', 'outer': [[-half, 0], [half, 0], [0, 0.08]],
                                     'friction': mu, 'standing': True}))
-        assert cli.main(['--object', str(spec), '--json']) == 0
+        assert plan_capture.main(['--object', str(spec), '--json']) == 0
         document = json.loads(capsys.readouterr().out)
         assert document['strategy'] == ('direct' if top <= boundary else 'capture')
         assert isinstance(document['within_reach'], bool)

@@ -8,9 +8,8 @@ import pytest
 from scipy.optimize import brentq
 from scipy.spatial.transform import Rotation
 
-from grasp_executor import configuration
+from grasp_executor import configuration, hands
 from grasp_vision.force_closure import cross2
-from sim_bridge import hands
 
 MODEL = hands.load_barrett(str(pathlib.Path(__file__).resolve().parents[1] / 'config'
                                / 'barrett_bh8_282.yaml'))

@@ -6,8 +6,8 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from grasp_executor import configuration, direct, executor
-from sim_bridge import hands, world
+from grasp_executor import configuration, direct, executor, hands
+from sim_bridge import world
 
 MODEL = hands.load_barrett(str(pathlib.Path(__file__).resolve().parents[1] / 'config'
                                / 'barrett_bh8_282.yaml'))

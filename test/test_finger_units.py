@@ -6,9 +6,10 @@ import pytest
 
 pytest.importorskip('pybullet')
 
+from grasp_executor import hands  # noqa: E402
 from sim_bridge import finger_units, world  # noqa: E402
 
-MODEL = finger_units.load_finger_units(str(pathlib.Path(__file__).resolve().parents[1]
+MODEL = hands.load_finger_units(str(pathlib.Path(__file__).resolve().parents[1]
                                            / 'config' / 'finger_units.yaml'))
 
 

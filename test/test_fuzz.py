@@ -16,6 +16,7 @@ import pytest
 from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
+from grasp_executor import outline
 from grasp_vision import detector, groundtruth, synthetic
 from grasp_vision.camera import PinholeCamera
 from grasp_vision.config import DetectorConfig
@@ -29,7 +30,7 @@ FINGER_PX = CONFIG.finger_width_m / CAMERA.metres_per_pixel(CONFIG.object_plane_
 # are not what it meets, and the generated polygons have no shorter edges.
 MIN_EDGE_PX = 0.5 * FINGER_PX
 # Blunt corners, turning by more than the normals' margin but too little to break a region at
-# the finger's scale (README, known limits): the smoothed normals at a contact just beside
+# the finger's scale (docs/design.md): the smoothed normals at a contact just beside
 # one are off the face's by up to half the turn, which the robust test does not allow for.
 BLUNT_TURN_RAD = (0.05, 0.8)
 # The segmentation takes the colour of most of the view for the table (README, known limits).
@@ -235,8 +236,8 @@ def test_random_object_specs_are_refused_with_a_reason_or_built_right(sim_world,
     for piece in pieces:
         assert _area(piece) > 0
         middle = piece.mean(axis=0, keepdims=True)
-        assert objects.point_in_polygon(middle, spec.outer)[0]
-        assert not any(objects.point_in_polygon(middle, hole)[0] for hole in spec.holes)
+        assert outline.point_in_polygon(middle, spec.outer)[0]
+        assert not any(outline.point_in_polygon(middle, hole)[0] for hole in spec.holes)
     sim_world.reset()
     body = sim_world.add_object(spec)
     bullet, client = sim_world.bullet, sim_world.client

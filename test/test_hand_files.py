@@ -5,7 +5,7 @@ import copy
 import pytest
 import yaml
 
-from sim_bridge import finger_units, hands
+from grasp_executor import hands
 
 BARRETT = yaml.safe_load(open(hands.default_hand_config('barrett'), encoding='utf-8'))
 UNITS = yaml.safe_load(open(hands.default_hand_config('finger_units'), encoding='utf-8'))
@@ -29,7 +29,7 @@ def write(tmp_path, document) -> str:
 
 def test_the_shipped_hand_files_load():
     assert hands.load_barrett(hands.default_hand_config('barrett')).knuckle == 0.05
-    assert finger_units.load_finger_units(hands.default_hand_config('finger_units')).rod_length \
+    assert hands.load_finger_units(hands.default_hand_config('finger_units')).rod_length \
         == 0.2
 
 
@@ -68,4 +68,4 @@ def test_a_bad_barrett_file_is_refused_with_the_reason(tmp_path, path, value, re
 ])
 def test_a_bad_finger_unit_file_is_refused_with_the_reason(tmp_path, path, value, reason):
     with pytest.raises(ValueError, match=reason):
-        finger_units.load_finger_units(write(tmp_path, edited(UNITS, path, value)))
+        hands.load_finger_units(write(tmp_path, edited(UNITS, path, value)))

@@ -8,10 +8,9 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from grasp_executor import direct, hand_search
+from grasp_executor import direct, hand_search, hands
 from grasp_executor.configuration import closing_lines
 from grasp_vision.force_closure import is_force_closure
-from sim_bridge import hands
 
 MODEL = hands.load_barrett(str(pathlib.Path(__file__).resolve().parents[1] / 'config'
                                / 'barrett_bh8_282.yaml'))

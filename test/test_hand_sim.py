@@ -6,8 +6,9 @@ import pytest
 
 pytest.importorskip('pybullet')
 
+from grasp_executor import hands  # noqa: E402
 from grasp_executor.configuration import tip_offsets  # noqa: E402
-from sim_bridge import bodies, hand_sim, hands, library, objects, world  # noqa: E402
+from sim_bridge import bodies, hand_sim, hand_urdf, library, objects, world  # noqa: E402
 
 MODEL = hands.load_barrett(str(pathlib.Path(__file__).resolve().parents[1] / 'config'
                                / 'barrett_bh8_282.yaml'))
@@ -29,11 +30,11 @@ def palm_down(sim):
 
 
 def test_urdf_has_the_configured_joints_and_the_shipped_file_is_current():
-    text = hands.barrett_urdf(MODEL)
+    text = hand_urdf.barrett_urdf(MODEL)
     for name in MODEL.joint_names:
         assert f'name="{name}"' in text
     shipped = pathlib.Path(__file__).resolve().parents[1] / 'urdf' / 'barrett_bh8_282.urdf'
-    assert shipped.read_text() == text  # regenerate: python -m sim_bridge.hands config/...
+    assert shipped.read_text() == text  # regenerate: python -m sim_bridge.hand_urdf config/...
 
 
 def test_hand_follows_joint_targets_with_coupled_distal_joints(sim):

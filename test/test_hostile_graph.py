@@ -22,7 +22,8 @@ from sensor_msgs.msg import CameraInfo, Image, JointState  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E402
 
-from sim_bridge import hands, trials  # noqa: E402
+from grasp_vision.config import config_path  # noqa: E402
+from sim_bridge import trials  # noqa: E402
 from sim_bridge.node import LATCHED  # noqa: E402
 
 NAN = float('nan')
@@ -158,7 +159,7 @@ def refuse_hostile_files(runner, folder: pathlib.Path) -> None:
 
 
 def test_hostile_messages_kill_no_node_process_and_a_trial_runs_after(tmp_path):
-    setup = yaml.safe_load(pathlib.Path(hands.config_path('trials.yaml')).read_text())
+    setup = yaml.safe_load(pathlib.Path(config_path('trials.yaml')).read_text())
     runner = trials.Trials(setup, int(os.environ['ROS_DOMAIN_ID']), str(tmp_path), seed=3)
     try:
         sender = rclpy.create_node('hostile_sender', context=runner.context)
@@ -182,7 +183,7 @@ def test_hostile_messages_kill_no_node_process_and_a_trial_runs_after(tmp_path):
                    for future in futures]
         assert all(answer.message for answer in answers)
         runner.check_nodes()
-        result = runner.run(hands.config_path('objects', 'box_8x6.json'), None, None)
+        result = runner.run(config_path('objects', 'box_8x6.json'), None, None)
         runner.check_nodes()
         assert not result['error'] and result['phase_reached'] != 'none', result
         runner.executor.remove_node(sender)

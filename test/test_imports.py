@@ -5,9 +5,10 @@ import sys
 
 import pytest
 
-CORES = ['grasp_vision.detector', 'grasp_vision.cli', 'grasp_vision.drawing', 'grasp_executor.cli',
-         'grasp_vision.groundtruth', 'grasp_executor.configuration', 'grasp_executor.direct',
-         'grasp_executor.executor', 'grasp_executor.baselines', 'sim_bridge.objects',
+CORES = ['grasp_vision.detector', 'grasp_vision.cli', 'grasp_vision.drawing',
+         'grasp_vision.groundtruth', 'grasp_executor.hands', 'grasp_executor.outline',
+         'grasp_executor.configuration', 'grasp_executor.direct', 'grasp_executor.executor',
+         'grasp_executor.baselines', 'sim_bridge.objects', 'sim_bridge.plan_capture',
          'sim_bridge.bodies', 'sim_bridge.world', 'sim_bridge.library']
 
 

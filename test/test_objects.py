@@ -4,6 +4,7 @@ import json
 import numpy as np
 import pytest
 
+from grasp_executor import outline
 from sim_bridge import objects
 
 PLATE = {'name': 'plate', 'outer': [[0, 0], [0.1, 0], [0.1, 0.06], [0, 0.06]],
@@ -25,13 +26,13 @@ def square(centre, half):
 
 
 def union_area(pieces):
-    return sum(objects.signed_area(p) for p in pieces)
+    return sum(outline.signed_area(p) for p in pieces)
 
 
 def test_spec_fields_and_orientation():
     clockwise = dict(PLATE, outer=PLATE['outer'][::-1])
     spec = objects.spec_from_document(clockwise)
-    assert objects.signed_area(spec.outer) > 0 and objects.signed_area(spec.holes[0]) < 0
+    assert outline.signed_area(spec.outer) > 0 and outline.signed_area(spec.holes[0]) < 0
     assert (spec.thickness_m, spec.mass_kg, spec.friction) == (0.01, 0.2, 0.5)
     assert spec.pose == (0.1, 0.2, 0.3) and not spec.standing
 
@@ -71,7 +72,7 @@ def test_load_spec_reads_json(tmp_path):
 
 def test_holes_clear_of_each_other_are_taken():
     spec = objects.spec_from_document(PERFORATED)
-    assert len(spec.holes) == 16 and all(objects.signed_area(h) < 0 for h in spec.holes)
+    assert len(spec.holes) == 16 and all(outline.signed_area(h) < 0 for h in spec.holes)
 
 
 @pytest.mark.parametrize('document', [PLATE, L_SHAPE, COMB, PERFORATED])
@@ -79,21 +80,21 @@ def test_convex_pieces_cover_the_polygon_exactly(document):
     spec = objects.spec_from_document(document)
     pieces = objects.convex_pieces(spec.outer, spec.holes)
     assert all(objects._is_convex(p) for p in pieces)
-    assert union_area(pieces) == pytest.approx(objects.mass_properties(spec).area)
+    assert union_area(pieces) == pytest.approx(spec.mass_properties().area)
     assert len(pieces) < len(objects.triangulate(spec.outer, spec.holes))
     rng = np.random.default_rng(0)
     samples = rng.uniform(spec.outer.min(axis=0), spec.outer.max(axis=0), (400, 2))
-    inside = objects.point_in_polygon(samples, spec.outer)
+    inside = outline.point_in_polygon(samples, spec.outer)
     for hole in spec.holes:
-        inside &= ~objects.point_in_polygon(samples, hole)
+        inside &= ~outline.point_in_polygon(samples, hole)
     covered = np.zeros(len(samples), bool)
     for piece in pieces:
-        covered |= objects.point_in_polygon(samples, piece)
+        covered |= outline.point_in_polygon(samples, piece)
     assert (covered == inside).mean() > 0.99  # boundary points may differ
 
 
 def test_mass_properties_of_a_plate_with_a_hole():
-    props = objects.mass_properties(objects.spec_from_document(PLATE))
+    props = objects.spec_from_document(PLATE).mass_properties()
     assert props.area == pytest.approx(0.006 - 0.0004)
     np.testing.assert_allclose(props.centroid, [(0.006 * 0.05 - 0.0004 * 0.03) / 0.0056, 0.03])
     density = 0.2 / 0.0056
@@ -103,6 +104,6 @@ def test_mass_properties_of_a_plate_with_a_hole():
 
 
 def test_l_shape_centroid_and_product_of_inertia():
-    props = objects.mass_properties(objects.spec_from_document(L_SHAPE))
+    props = objects.spec_from_document(L_SHAPE).mass_properties()
     np.testing.assert_allclose(props.centroid, [0.116 / 3.6, 0.116 / 3.6], rtol=1e-9)
     assert props.inertia[0, 1] > 0  # arms along +x and +y: the integral of x y dm is negative

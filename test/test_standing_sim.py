@@ -7,11 +7,11 @@ import pytest
 
 pytest.importorskip('pybullet')
 
-from grasp_executor import capture, cli, executor, standing  # noqa: E402
-from sim_bridge import finger_units, hand_sim, hands, trials, world  # noqa: E402
+from grasp_executor import capture, executor, hands, standing  # noqa: E402
+from sim_bridge import finger_units, hand_sim, plan_capture, trials, world  # noqa: E402
 from sim_bridge.objects import spec_from_document  # noqa: E402
 
-UNITS = finger_units.load_finger_units(hands.default_hand_config('finger_units'))
+UNITS = hands.load_finger_units(hands.default_hand_config('finger_units'))
 
 
 def prism(top_deg: float, height: float = 0.07, apex_shift: float = 0.0, mass: float = 0.1):
@@ -30,7 +30,7 @@ def run(spec, strategy=None, shake=False) -> tuple[str, float]:
         body = sim.add_object(spec)
         units = finger_units.SimFingerUnits(sim, UNITS)
         sim.step(0.3)
-        triangle = cli.spec_triangle(spec)
+        triangle = plan_capture.spec_triangle(spec)
         retract = standing.retract_y(0.5 * spec.thickness_m, UNITS.tip_radius)
         if strategy == 'direct':
             chosen = 'direct'

@@ -2,8 +2,9 @@
 import numpy as np
 import pytest
 
+from grasp_executor import hands
 from grasp_executor.configuration import tip_offsets
-from sim_bridge import hands, trials
+from sim_bridge import trials
 
 MODEL = hands.load_barrett(hands.default_hand_config('barrett'))
 

@@ -6,6 +6,7 @@ import pytest
 
 pytest.importorskip('pybullet')
 
+from grasp_executor import outline  # noqa: E402
 from sim_bridge import bodies, objects, trials, world  # noqa: E402
 
 
@@ -100,12 +101,12 @@ def test_random_outlines_spawn_rest_and_appear_where_their_pose_says(sim):
         rows, cols = np.nonzero(mask == body)
         top = camera.project(np.array([position + [0.0, 0.0, 0.005]]))[0]
         assert np.hypot(cols.mean() - top[0], rows.mean() - top[1]) < 3.0
-        centroid = objects.mass_properties(spec).centroid
+        centroid = spec.mass_properties().centroid
         rotation = np.array(sim.bullet.getMatrixFromQuaternion(
             bodies.body_pose(sim.bullet, sim.client, body)[1])).reshape(3, 3)
         for hole in spec.holes:  # a hole shows the table through it
             middle = hole.mean(axis=0)
-            if not objects.point_in_polygon(middle[None], hole)[0]:
+            if not outline.point_in_polygon(middle[None], hole)[0]:
                 continue
             world_point = position + rotation @ np.append(middle - centroid, 0.0)
             u, v = np.round(camera.project(world_point[None])[0]).astype(int)

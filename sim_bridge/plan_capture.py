@@ -22,9 +22,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from grasp_executor import capture, standing
-from sim_bridge.finger_units import FingerUnitsModel, load_finger_units
-from sim_bridge.hands import default_hand_config
-from sim_bridge.objects import ObjectSpec, load_spec, mass_properties
+from grasp_executor.hands import FingerUnitsModel, default_hand_config, load_finger_units
+from sim_bridge.objects import ObjectSpec, load_spec
 
 
 def _plain(value):
@@ -41,7 +40,7 @@ def _plain(value):
 
 def spec_triangle(spec: ObjectSpec) -> capture.Triangle:
     """The triangle of a standing spec in the world x-z plane at the spec's pose (yaw 0)."""
-    centroid = mass_properties(spec).centroid
+    centroid = spec.mass_properties().centroid
     triangle = capture.triangle_of_outline(spec.outer, centroid)
     shift = np.array([spec.pose[0] - centroid[0], 0.0])
     return capture.Triangle(triangle.a + shift, triangle.left + shift, triangle.right + shift,
@@ -69,7 +68,7 @@ def plan_document(spec: ObjectSpec, mu: float, hand: FingerUnitsModel) -> dict:
                               for p in phases]})
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='plan_capture', description=__doc__.splitlines()[0])
     parser.add_argument('--object', required=True, metavar='SPEC.json')
     parser.add_argument('--mu', type=float, help='assumed friction coefficient')
@@ -77,7 +76,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                         metavar='FINGER_UNITS.yaml',
                         help='two-finger-unit hand description (default: %(default)s)')
     parser.add_argument('--json', action='store_true')
-    arguments = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    arguments = build_parser().parse_args(argv)
     try:
         spec = load_spec(arguments.object)
         if not isinstance(spec, ObjectSpec) or not spec.standing:

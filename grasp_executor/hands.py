@@ -1,27 +1,31 @@
-"""Hand models shared with the planner: the Barrett BH8-282-type hand as a URDF (SPEC 3.3).
+"""The hands' models for planning: the Barrett BH8-282-type hand (SPEC 3.3) and the two finger
+units (SPEC 3.4), read from their YAML files (``config/barrett_bh8_282.yaml``,
+``config/finger_units.yaml``), every value checked against the ranges below.
 
-ROS-free and PyBullet-free. The hand's YAML (``config/barrett_bh8_282.yaml``) gives the palm,
-link lengths, joint names, limits and the distal coupling; :func:`barrett_urdf` turns it into
-a URDF with simple collision geometry (capsule links, cylinder palm).
+ROS-free and PyBullet-free; the simulator builds its bodies from the same models
+(:mod:`sim_bridge.hand_urdf`, :mod:`sim_bridge.finger_units`).
 
-Palm frame: origin at the centre of the palm surface, z out of the palm towards the object,
-F3 on +x, F1 on (-x, +y) and F2 on (-x, -y) (positions from the YAML). Closing directions
-in the palm plane: F3 along -x, F1 along (cos s, -sin s) and F2 along (cos s, sin s) for the
-spread s (bh_j11_joint = bh_j21_joint = s): s = 0 puts F1 and F2 side by side against F3,
-s = pi/3 spaces the three closing lines 120 degrees apart through one point on the x axis,
-s = pi/2 opposes F1 and F2.
-Finger flexion q = 0 points a finger straight out of the palm; positive q flexes it towards its
-closing direction; the distal joint follows ``distal_coupling * q``.
+Barrett palm frame: origin at the centre of the palm surface, z out of the palm towards the
+object, F3 on +x, F1 on (-x, +y) and F2 on (-x, -y) (positions from the YAML). Closing
+directions in the palm plane: F3 along -x, F1 along (cos s, -sin s) and F2 along
+(cos s, sin s) for the spread s (bh_j11_joint = bh_j21_joint = s): s = 0 puts F1 and F2 side
+by side against F3, s = pi/3 spaces the three closing lines 120 degrees apart through one
+point on the x axis, s = pi/2 opposes F1 and F2. Finger flexion q = 0 points a finger
+straight out of the palm; positive q flexes it towards its closing direction; the distal
+joint follows ``distal_coupling * q``.
+
+Finger units: each fingertip sphere sits at the end of a rod along -y, carried by three
+prismatic joints (x, z, y) from a fixed base. Joint positions are the tip's offsets from its
+home point (world frame, metres); efforts are forces (N) and limit how hard a tip pushes.
 """
 from __future__ import annotations
 
 import math
-import os
-import pathlib
 from dataclasses import dataclass
 
 from scipy.spatial.transform import Rotation
 
+from grasp_vision.config import config_path
 from grasp_vision.textfiles import load_yaml
 
 HAND_FILES = {'barrett': 'barrett_bh8_282.yaml', 'finger_units': 'finger_units.yaml'}
@@ -31,16 +35,6 @@ OFFSET_RANGE_M = (-1.0, 1.0)
 LIMIT_RANGE = (-2.0 * math.pi, 2.0 * math.pi)
 EFFORT_RANGE = (0.001, 10_000.0)
 COUPLING_RANGE = (0.0, 2.0)
-
-
-def config_path(*parts: str) -> str:
-    """Path of a file under the package's config folder: the installed package's
-    share/grasp_vision/config, else the source tree's config/."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        return os.path.join(get_package_share_directory('grasp_vision'), 'config', *parts)
-    except (ImportError, LookupError, OSError):
-        return str(pathlib.Path(__file__).resolve().parents[1].joinpath('config', *parts))
 
 
 def default_hand_config(hand: str) -> str:
@@ -163,88 +157,39 @@ def load_barrett(path: str) -> BarrettModel:
     return model
 
 
-def _capsule_link(name: str, length: float, radius: float, mass: float) -> str:
-    core = max(length - 2 * radius, 1e-3)
-    inertia = mass * (3 * radius ** 2 + length ** 2) / 12
-    return f"""  <link name="{name}">
-    <inertial><origin xyz="0 0 {length / 2}"/><mass value="{mass}"/>
-      <inertia ixx="{inertia}" iyy="{inertia}" izz="{mass * radius ** 2 / 2}" ixy="0" ixz="0"
-               iyz="0"/></inertial>
-    <collision><origin xyz="0 0 {length / 2}"/>
-      <geometry><capsule radius="{radius}" length="{core}"/></geometry></collision>
-    <visual><origin xyz="0 0 {length / 2}"/>
-      <geometry><capsule radius="{radius}" length="{core}"/></geometry></visual>
-  </link>
-"""
+@dataclass(frozen=True)
+class FingerUnitsModel:
+    tip_radius: float
+    rod_length: float
+    rod_radius: float
+    homes: tuple[tuple[float, float, float], ...]
+    joints: tuple[tuple[str, str, str], ...]
+    limits: tuple[tuple[float, float], ...]  # x, z, y
+    max_effort: float
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(name for unit in self.joints for name in unit)
 
 
-def barrett_urdf(model: BarrettModel, link_mass: float = 0.05, palm_mass: float = 1.0) -> str:
-    """URDF text of the hand (see the module docstring for frames and joint signs)."""
-    r, h = model.palm_radius, model.palm_height
-    palm_inertia = palm_mass * (3 * r ** 2 + h ** 2) / 12
-    parts = [f"""<?xml version="1.0"?>
-<robot name="barrett_bh8_282">
-  <link name="bh_palm">
-    <inertial><origin xyz="0 0 {-h / 2}"/><mass value="{palm_mass}"/>
-      <inertia ixx="{palm_inertia}" iyy="{palm_inertia}" izz="{palm_mass * r ** 2 / 2}"
-               ixy="0" ixz="0" iyz="0"/></inertial>
-    <collision><origin xyz="0 0 {-h / 2}"/>
-      <geometry><cylinder radius="{r}" length="{h}"/></geometry></collision>
-    <visual><origin xyz="0 0 {-h / 2}"/>
-      <geometry><cylinder radius="{r}" length="{h}"/></geometry></visual>
-  </link>
-"""]
-    headings = [0.0, 0.0, math.pi]  # closing direction of each finger at zero spread
-    radius = model.link_width / 2
-    for finger, ((bx, by), heading) in enumerate(zip(model.finger_bases, headings,
-                                                     strict=True)):
-        number = finger + 1
-        knuckle, proximal, distal = (f'bh_finger_{number}{k}_link' for k in (1, 2, 3))
-        parts.append(f"""  <link name="{knuckle}">
-    <inertial><mass value="{link_mass}"/>
-      <inertia ixx="1e-5" iyy="1e-5" izz="1e-5" ixy="0" ixz="0" iyz="0"/></inertial>
-  </link>
-""")
-        if finger < 2:
-            axis = '0 0 -1' if finger == 0 else '0 0 1'  # F1 and F2 spread mirrored
-            low, high = model.spread_limits
-            effort = model.max_effort['spread']
-            parts.append(f"""  <joint name="{model.spread_joints[finger]}" type="revolute">
-    <parent link="bh_palm"/><child link="{knuckle}"/>
-    <origin xyz="{bx} {by} 0" rpy="0 0 {heading}"/><axis xyz="{axis}"/>
-    <limit lower="{low}" upper="{high}" effort="{effort}" velocity="2.0"/>
-  </joint>
-""")
-        else:
-            parts.append(f"""  <joint name="bh_f3_base_joint" type="fixed">
-    <parent link="bh_palm"/><child link="{knuckle}"/>
-    <origin xyz="{bx} {by} 0" rpy="0 0 {heading}"/>
-  </joint>
-""")
-        parts.append(_capsule_link(proximal, model.proximal, radius, link_mass))
-        parts.append(_capsule_link(distal, model.distal, radius, link_mass))
-        for joint, parent, child, origin, limits, effort in (
-                (model.proximal_joints[finger], knuckle, proximal, f'{-model.knuckle} 0 0',
-                 model.proximal_limits, model.max_effort['proximal']),
-                (model.distal_joints[finger], proximal, distal, f'0 0 {model.proximal}',
-                 model.distal_limits, model.max_effort['distal'])):
-            parts.append(f"""  <joint name="{joint}" type="revolute">
-    <parent link="{parent}"/><child link="{child}"/>
-    <origin xyz="{origin}"/><axis xyz="0 1 0"/>
-    <limit lower="{limits[0]}" upper="{limits[1]}" effort="{effort}" velocity="2.0"/>
-  </joint>
-""")
-    parts.append('</robot>\n')
-    return ''.join(parts)
-
-
-def main() -> None:
-    """``python -m sim_bridge.hands HAND.yaml``: print the hand's URDF (how urdf/ is made)."""
-    import sys
-    if len(sys.argv) != 2:
-        sys.exit('usage: python -m sim_bridge.hands HAND.yaml > HAND.urdf')
-    sys.stdout.write(barrett_urdf(load_barrett(sys.argv[1])))
-
-
-if __name__ == '__main__':
-    main()
+def load_finger_units(path: str) -> FingerUnitsModel:
+    """Read the finger-unit YAML; raises ValueError on a missing or bad entry."""
+    document = load_yaml(path)
+    try:
+        units, limits = document['units'], document['limits']
+        if not isinstance(units, list) or len(units) != 2:
+            raise ValueError(f'units must be a list of two units, got {units!r}')
+        if not isinstance(limits, list) or len(limits) != 3:
+            raise ValueError(f'limits must be three [lower, upper] pairs, got {limits!r}')
+        model = FingerUnitsModel(
+            tip_radius=model_number(document['tip_radius_m'], 'tip_radius_m', SIZE_RANGE_M),
+            rod_length=model_number(document['rod_length_m'], 'rod_length_m', SIZE_RANGE_M),
+            rod_radius=model_number(document['rod_radius_m'], 'rod_radius_m', SIZE_RANGE_M),
+            homes=tuple(model_vector(unit['home_m'], 3, 'home_m', OFFSET_RANGE_M)
+                        for unit in units),
+            joints=tuple(model_joint_names([(unit['joints'], 3, 'joints') for unit in units])),
+            limits=tuple(model_limits(pair, 'limits', OFFSET_RANGE_M) for pair in limits),
+            max_effort=model_number(document['max_effort_n'], 'max_effort_n', EFFORT_RANGE))
+    except (KeyError, TypeError, ValueError) as error:
+        raise ValueError(f'{path}: not a finger-unit description ({error})') from error
+    return model
