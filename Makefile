@@ -14,10 +14,25 @@ export RMW_IMPLEMENTATION := rmw_fastrtps_cpp
 
 install: $(STAMP)
 
-$(STAMP): requirements.txt setup.py setup.cfg
+# The interface package (ament_cmake) is built with CMake and installed into the venv, which
+# is the ROS prefix of the Jazzy wheels: its Python module and libraries land where rclpy's
+# own are found. The rosidl typesupport lookup reads AMENT_PREFIX_PATH only.
+INTERFACES := grasp_vision_interfaces
+INTERFACE_FILES := $(wildcard $(INTERFACES)/msg/*.msg $(INTERFACES)/action/*.action) \
+	$(INTERFACES)/CMakeLists.txt $(INTERFACES)/package.xml
+INTERFACE_BUILD := $(VENV)/build/$(INTERFACES)
+
+$(STAMP): requirements.txt setup.py setup.cfg $(INTERFACE_FILES)
 	python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip==23.2.1
 	$(PY) -m pip install --quiet -r requirements.txt
+	rm -rf $(INTERFACE_BUILD)
+	AMENT_PREFIX_PATH=$(VENV) PATH=$(VENV)/bin:$$PATH cmake -S $(INTERFACES) \
+		-B $(INTERFACE_BUILD) -DCMAKE_INSTALL_PREFIX=$(VENV) -DPython3_EXECUTABLE=$(PY) \
+		-DBUILD_TESTING=OFF --log-level=WARNING > $(VENV)/interfaces_build.log
+	AMENT_PREFIX_PATH=$(VENV) PATH=$(VENV)/bin:$$PATH cmake --build $(INTERFACE_BUILD) -j2 \
+		>> $(VENV)/interfaces_build.log
+	cmake --install $(INTERFACE_BUILD) >> $(VENV)/interfaces_build.log
 	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 

@@ -1,14 +1,14 @@
-"""Planner success through ``~/execute``: random held-out lying objects in the sim (issue 4).
+"""Planner success through ``~/execute_grasp``: random held-out lying objects in the sim (issue 4).
 
     .venv/bin/python bench/planner_trials.py [--lying N] [--seed S] [--rtf RTF]
 
 Runs the sim_bridge, detector and planner nodes in this process on a private localhost
 graph; for each object (:func:`sim_bridge.library.random_lying`: eight kinds, with and
 without holes): set the sim's ``object`` and ``scene``, ``~/reset``, wait for grasp
-candidates of the new scene, call ``planner/execute``, and judge in the sim: success when
-the object's centre of mass ends at least 0.08 m above where it started. Detector and planner
-assume mu = 0.5 (the sim's finger-object friction is 0.6). Prints one line per trial and the
-rate.
+candidates of the new scene, send a ``planner/execute_grasp`` goal, and judge in the sim:
+success when the object's centre of mass ends at least 0.08 m above where it started.
+Detector and planner assume mu = 0.5 (the sim's finger-object friction is 0.6). Prints one
+line per trial and the rate.
 
 Upright prisms go through ``run_trials`` instead (``bench/heldout_specs.py`` writes random
 ones): in one process the finger units' guarded moves (a command and a 20 ms wait per
@@ -35,13 +35,15 @@ os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', os.path.join(
 
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
+from rclpy.action import ActionClient  # noqa: E402
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
-from std_msgs.msg import String  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from grasp_executor.node import PlannerNode  # noqa: E402
 from grasp_vision.node import DetectorNode  # noqa: E402
+from grasp_vision_interfaces.action import ExecuteGrasp  # noqa: E402
+from grasp_vision_interfaces.msg import GraspCandidates  # noqa: E402
 from sim_bridge import bodies, library  # noqa: E402
 from sim_bridge.node import SimBridgeNode  # noqa: E402
 
@@ -71,9 +73,9 @@ class Graph:
                                      cli_args=CAMERA + ['--params-file', DETECTOR_PARAMS])
         self.planner = PlannerNode(context=self.context, cli_args=CAMERA)
         self.helper = rclpy.create_node('planner_trials', context=self.context)
-        self.execute = self.helper.create_client(Trigger, 'planner/execute')
+        self.execute = ActionClient(self.helper, ExecuteGrasp, 'planner/execute_grasp')
         self.documents = 0
-        self.helper.create_subscription(String, 'grasp_candidates', self._count, 10)
+        self.helper.create_subscription(GraspCandidates, 'grasp_candidates', self._count, 10)
         self.reset = self.helper.create_client(Trigger, 'sim_bridge/reset')
         self.executors = [SingleThreadedExecutor(context=self.context),
                           MultiThreadedExecutor(num_threads=3, context=self.context)]
@@ -93,6 +95,14 @@ class Graph:
             return None
         return future.result()
 
+    def goal(self, timeout: float):
+        """The result of one ExecuteGrasp goal (rank -1), None when none came in time."""
+        sent = self.execute.send_goal_async(ExecuteGrasp.Goal())
+        if not wait_for(sent.done, 30.0) or not sent.result().accepted:
+            return None
+        done = sent.result().get_result_async()
+        return done.result().result if wait_for(done.done, timeout) else None
+
     def trial(self, path: str, scene: str, mu: float, depth: float) -> dict:
         self.sim.set_parameters([Parameter('object', value=path),
                                  Parameter('scene', value=scene)])
@@ -108,7 +118,7 @@ class Graph:
                         60.0):
             return {'success': False, 'error': 'no grasp candidates after the reset'}
         start = bodies.body_pose(self.sim.world.bullet, self.sim.world.client, self.sim.body)[0]
-        response = self.call(self.execute, 300.0)
+        response = self.goal(300.0)
         end = bodies.body_pose(self.sim.world.bullet, self.sim.world.client, self.sim.body)[0]
         rise = float(end[2] - start[2])
         message = 'timeout' if response is None else response.message

@@ -91,9 +91,9 @@ def detector_soak(frames: int, rate_hz: float, seed: int, log_dir: str) -> dict:
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import CameraInfo, Image
-    from std_msgs.msg import String
 
     from grasp_vision.node import IMAGE_QOS, LATCHED
+    from grasp_vision_interfaces.msg import GraspCandidates
 
     images, camera = render_frames(seed)
     with open(config_path('trials.yaml'), encoding='utf-8') as stream:
@@ -114,12 +114,11 @@ def detector_soak(frames: int, rate_hz: float, seed: int, log_dir: str) -> dict:
 
     def on_candidates(message):
         arrived = node.get_clock().now().nanoseconds * 1e-9  # before parsing the document
-        document = json.loads(message.data)
-        sent = document['stamp']['sec'] + 1e-9 * document['stamp']['nanosec']
+        sent = message.header.stamp.sec + 1e-9 * message.header.stamp.nanosec
         latencies.append(arrived - sent)
-        core_ms.append(document['timing_ms']['total'])
+        core_ms.append(message.processing_ms)
 
-    node.create_subscription(String, 'grasp_candidates', on_candidates, LATCHED)
+    node.create_subscription(GraspCandidates, 'grasp_candidates', on_candidates, LATCHED)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     spinner = threading.Thread(target=executor.spin, daemon=True)

@@ -120,7 +120,8 @@ def contact_angle(model: BarrettModel, reach: float, sense: int = 1) -> float:
 def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
                 camera_rotation: np.ndarray, model: BarrettModel, mu: float,
                 object_height_m: float, approach_height_m: float = 0.3,
-                lift_m: float = 0.10, rejected: Counter | None = None) -> DirectPlan | None:
+                lift_m: float = 0.10, rejected: Counter | None = None,
+                hand_search: bool = True) -> DirectPlan | None:
     """The best reachable triplet of ``document`` as a direct-capture plan, or None.
 
     Contacts are seen on the object's top face, the plane ``object_height_m`` above the
@@ -136,6 +137,7 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
     When no triplet is reachable, the hand's own search (:mod:`grasp_executor.hand_search`)
     looks for a robust point-contact grasp on each object's contours, the largest object
     first: the plan's ``source`` is then 'hand search' and ``tolerance_m`` what it tolerates.
+    ``hand_search`` False leaves that out (a goal that names one triplet).
     """
     outlines = objects_on_plane(document, k, camera_position, camera_rotation,
                                  object_height_m)
@@ -150,7 +152,7 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
             break
     if best is None:
         return _hand_plan(document, model, mu, outlines, centroids, object_height_m,
-                          approach_height_m, lift_m)
+                          approach_height_m, lift_m) if hand_search else None
     rank, found = best
     return DirectPlan(rank, found.points, found,
                       capture_phases(model, found, object_height_m, approach_height_m, lift_m))

@@ -1,12 +1,17 @@
 """The ``planner`` node: grasp candidates in, a capture executed on the robot (SPEC 4).
 
-Subscribes ``grasp_candidates`` (the detector's JSON document), ``camera_info`` (K: the
-document holds pixels), ``camera_pose`` (the optical frame in ``world``; parameter
-``camera_pose`` is the fallback for a static calibration), ``joint_states`` and
-``palm/pose``. Service ``~/execute`` (``std_srvs/Trigger``) plans on the newest candidates
-and runs the capture phase by phase; publishes ``hand/joint_trajectory``, ``palm/target``
+Subscribes ``grasp_candidates`` (``grasp_vision_interfaces/GraspCandidates``, converted
+once into the candidates document by :mod:`grasp_vision.candidates_msg`; an inconsistent
+message is refused whole), ``camera_info`` (K), ``camera_pose`` (the optical frame in
+``world``; parameter ``camera_pose`` is the fallback for a static calibration),
+``joint_states`` and ``palm/pose``. Serves the action ``~/execute_grasp``
+(``grasp_vision_interfaces/ExecuteGrasp``): a goal plans on the newest candidates (``rank``
+-1: the planner's choice; a rank >= 0: that triplet only) and runs the capture phase by
+phase, with feedback at each phase; publishes ``hand/joint_trajectory``, ``palm/target``
 (world frame) and ``capture/status`` (``DiagnosticStatus``: phase, strategy and the checked
-conditions as key-values) at each phase transition.
+conditions as key-values) at each phase transition. One goal runs at a time: a goal sent
+while one runs is rejected. A cancel stops the running phase at its next step, opens the
+hand and lifts clear, and the goal ends CANCELED.
 
 Which capture follows from the camera's pose: looking down, the object lies on the table
 and the Barrett hand grasps it directly (SPEC 3.3); looking side-on along world y, the object
@@ -18,8 +23,7 @@ publishers a little out of step do not turn it back) and commands are stamped wi
 phase fails when it takes longer than its plan plus ``phase_timeout_s`` of wall time, when
 the robot's ``joint_states`` stop for ``joint_states_timeout_s``, and when the robot's clock
 goes back by more than :data:`CLOCK_JITTER_S` (it was reset). On failure the hand opens and
-lifts clear, and ``~/execute`` answers with the phase and the reason. A second ``~/execute``
-while one runs is refused.
+lifts clear, and the goal is aborted with the phase and the reason.
 """
 from __future__ import annotations
 
@@ -35,22 +39,24 @@ from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import CameraInfo, JointState
-from std_msgs.msg import String
-from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from grasp_executor import baselines, capture, direct, executor, geometry, hands, standing
 from grasp_executor.capture import Phase
 from grasp_vision.allocator import map_large_blocks, release_free_pages
 from grasp_vision.camera import PinholeCamera
+from grasp_vision.candidates_msg import CandidatesError, message_to_document
 from grasp_vision.config import choice_check
 from grasp_vision.detector import document_stamp
 from grasp_vision.node import CheckedParameters, GuardedNode, problem_status, run_node
 from grasp_vision.problems import ProblemLog
+from grasp_vision_interfaces.action import ExecuteGrasp
+from grasp_vision_interfaces.msg import GraspCandidates
 
 WORLD_FRAME = 'world'
 CLOCK_JITTER_S = 0.1  # joint_states this much older than the robot's time keep its clock
@@ -66,6 +72,10 @@ class CaptureError(Exception):
     """A capture cannot go on; the message says why."""
 
 
+class CancelledError(CaptureError):
+    """The ExecuteGrasp goal was cancelled: the running phase stops."""
+
+
 def _seconds(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
@@ -74,8 +84,10 @@ class RosRobot:
     """The :class:`grasp_executor.executor.Robot` of the planner: commands go out on topics,
     time and joint states come from ``joint_states``."""
 
-    def __init__(self, node: PlannerNode, timeout_s: float, stall_s: float) -> None:
+    def __init__(self, node: PlannerNode, timeout_s: float, stall_s: float,
+                 cancelled=lambda: False) -> None:
         self.node, self.timeout_s, self.stall_s = node, timeout_s, stall_s
+        self.cancelled = cancelled  # () -> bool: the goal's cancel was requested
         self.phase_started = time.monotonic()
         self.phase_budget = timeout_s
 
@@ -132,6 +144,8 @@ class RosRobot:
                 raise CaptureError(f'phase exceeded its {self.phase_budget:.1f} s budget')
             if self.node.context_shutdown():
                 raise CaptureError('the node is shutting down')
+            if self.cancelled():
+                raise CancelledError('cancelled')
             time.sleep(0.002)
 
 
@@ -159,7 +173,7 @@ class PlannerNode(GuardedNode):
         self.problems = ProblemLog(self.get_logger())
         self.captures = {'run': 0, 'succeeded': 0, 'last': 'none'}
         sensing = MutuallyExclusiveCallbackGroup()  # in order: the robot's clock never jumps
-        self.create_subscription(String, 'grasp_candidates', self._on_candidates, 2,
+        self.create_subscription(GraspCandidates, 'grasp_candidates', self._on_candidates, 2,
                                  callback_group=sensing)
         self.create_subscription(CameraInfo, 'camera_info', self._on_camera_info,
                                  qos_profile_sensor_data, callback_group=sensing)
@@ -172,8 +186,10 @@ class PlannerNode(GuardedNode):
         self.status_pub = self.create_publisher(DiagnosticStatus, 'capture/status', 10)
         self.create_subscription(PoseStamped, 'palm/pose', self._on_palm_pose, 10,
                                  callback_group=sensing)
-        self.create_service(Trigger, '~/execute', self._on_execute,
-                            callback_group=ReentrantCallbackGroup())
+        self.action_server = ActionServer(
+            self, ExecuteGrasp, '~/execute_grasp', execute_callback=self._on_goal,
+            goal_callback=self._accept_goal, cancel_callback=self._accept_cancel,
+            callback_group=ReentrantCallbackGroup())
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_timer(1.0, self._publish_diagnostics, callback_group=sensing)
 
@@ -243,25 +259,15 @@ class PlannerNode(GuardedNode):
         array.header.stamp = self.get_clock().now().to_msg()
         self.diagnostics_pub.publish(array)
 
-    def _on_candidates(self, message: String) -> None:
+    def _on_candidates(self, message: GraspCandidates) -> None:
+        if message.schema != SCHEMA:
+            self.problems.report('schema', f'grasp_candidates ignored: schema is not {SCHEMA!r}')
+            return
         try:
-            document = json.loads(message.data, parse_int=_json_int)
-        except (ValueError, RecursionError) as error:  # JSONDecodeError is a ValueError
-            self.problems.report('json', f'grasp_candidates ignored: not JSON ({error!r})')
+            document = message_to_document(message)
+        except CandidatesError as error:
+            self.problems.report('structure', f'grasp_candidates ignored: {error}')
             return
-        if not isinstance(document, dict) or document.get('schema') != SCHEMA:
-            self.problems.report('schema',
-                                 f'grasp_candidates ignored: schema is not {SCHEMA!r}')
-            return
-        if not all(isinstance(document.get(key, []), list)
-                   and all(isinstance(entry, dict) for entry in document.get(key, []))
-                   for key in ('grasps', 'objects')):
-            self.problems.report('structure', 'grasp_candidates ignored: "grasps" and '
-                                 '"objects" must be lists of objects')
-            return
-        if _has_non_finite(document):
-            self.problems.report('non_finite', 'grasp_candidates hold NaN or infinite numbers: '
-                                 'the grasps and objects with them are left out')
         self.document = document
         stamp = document_stamp(document)  # the image's time, else the robot's time of arrival
         self.document_stamp = self.robot_time() if stamp is None else float(stamp)
@@ -332,58 +338,92 @@ class PlannerNode(GuardedNode):
                                                  message=message, hardware_id='grasp_executor',
                                                  values=values))
 
-    def _on_execute(self, request, response):
+    def _accept_goal(self, goal) -> GoalResponse:
+        """One capture at a time: a goal while one runs is rejected, as is a rank below -1."""
+        if self.busy.locked() or goal.rank < -1:
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    def _accept_cancel(self, goal_handle) -> CancelResponse:
+        return CancelResponse.ACCEPT
+
+    def _on_goal(self, goal_handle) -> ExecuteGrasp.Result:
+        result = ExecuteGrasp.Result(strategy='none', phase='none')
         if not self.busy.acquire(blocking=False):
-            response.success, response.message = False, 'refused: a capture is running'
-            return response
+            result.message = 'rejected: a capture is running'
+            goal_handle.abort()
+            return result
         try:
-            response.success, response.message = self._execute()
+            outcome = self._execute(goal_handle)
+            result.success, result.strategy, result.phase, result.message = outcome
         except Exception as error:  # a bug must not take the node down: report it
-            self.get_logger().error(f'~/execute failed unexpectedly: {error!r}')
+            self.get_logger().error(f'execute_grasp failed unexpectedly: {error!r}')
             self._status(DiagnosticStatus.ERROR, 'none', 'internal', repr(error))
-            response.success, response.message = False, f'internal error: {error!r}'
+            result.message = f'internal error: {error!r}'
         finally:
             self.captures['run'] += 1
-            self.captures['succeeded'] += int(response.success)
-            self.captures['last'] = response.message
+            self.captures['succeeded'] += int(result.success)
+            self.captures['last'] = result.message
             release_free_pages()  # the capture's temporaries: see grasp_vision.allocator
             self.busy.release()
-        return response
+        if goal_handle.is_cancel_requested and not result.success:
+            goal_handle.canceled()
+        elif result.success:
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+        return result
 
-    def _execute(self) -> tuple[bool, str]:
+    def _execute(self, goal_handle) -> tuple[bool, str, str, str]:
+        """(success, strategy, phase reached, message) of one goal."""
+
+        def feedback(phase: str, message: str) -> None:
+            goal_handle.publish_feedback(ExecuteGrasp.Feedback(phase=phase, message=message))
+
+        feedback('plan', 'planning on the newest candidates')
         try:
-            hand, strategy, run, chosen = self._plan()
+            hand, strategy, run, chosen = self._plan(goal_handle.request.rank)
         except CaptureError as error:
             self._status(DiagnosticStatus.ERROR, 'none', 'plan', str(error))
-            return False, f'plan: {error}'
+            return False, 'none', 'plan', f'plan: {error}'
         self._status(DiagnosticStatus.OK, strategy, 'plan', 'planned', {
             'candidates_stamp': document_stamp(self.document) or 'none', **chosen})
         robot = RosRobot(self, self.get_parameter('phase_timeout_s').value,
-                         self.get_parameter('joint_states_timeout_s').value)
+                         self.get_parameter('joint_states_timeout_s').value,
+                         lambda: goal_handle.is_cancel_requested)
         current = {'phase': 'plan', 'count': 0}
 
         def on_phase(phase):
+            if goal_handle.is_cancel_requested:
+                raise CancelledError('cancelled')
             current['phase'] = phase.name
             current['count'] += 1
             waypoints = phase.targets.get('waypoints')
             robot.start_phase(waypoints[-1][0] if waypoints else PROBE_BUDGET_S)
             self._status(DiagnosticStatus.OK, strategy, phase.name, 'running', phase.conditions)
+            feedback(phase.name, f'{strategy}: {phase.name}')
 
         try:
             ok, phase, message = run(robot, on_phase)
+        except CancelledError:
+            ok, phase, message = False, current['phase'], 'cancelled'
         except (CaptureError, ValueError) as error:
             ok, phase, message = False, current['phase'], str(error)
         if ok:
             self._status(DiagnosticStatus.OK, strategy, phase, 'done')
-            return True, f"{strategy}: done ({current['count']} phases)"
+            return True, strategy, phase, f"{strategy}: done ({current['count']} phases)"
         self._status(DiagnosticStatus.ERROR, strategy, phase, message)
+        robot.cancelled = lambda: False  # the retreat runs to its end
+        feedback('retreat', 'opening the hand and lifting clear')
         self._retreat(robot, hand)
-        return False, f'{strategy} failed in {phase}: {message}'
+        if message == 'cancelled':
+            return False, strategy, phase, f'{strategy} cancelled in {phase}: hand opened'
+        return False, strategy, phase, f'{strategy} failed in {phase}: {message}'
 
-    def _plan(self):
+    def _plan(self, rank: int = -1):
         """(hand, strategy, run(robot, on_phase), what was chosen) for the newest candidates:
-        the executed grasp's rank in the document for the Barrett, the object's for the
-        finger units."""
+        the executed grasp's rank in the document for the Barrett (``rank`` >= 0: that grasp
+        only), the object's for the finger units."""
         if self.document is None:
             raise CaptureError('no grasp candidates received yet')
         age = self.robot_time() - self.document_stamp
@@ -401,8 +441,11 @@ class PlannerNode(GuardedNode):
         look_down = -rotation[2, 2]  # optical axis (z) against world up
         mu = self.get_parameter('friction_coefficient').value
         if look_down > math.cos(0.5):
-            return self._plan_lying(position, rotation, mu)
+            return self._plan_lying(position, rotation, mu, rank)
         if abs(look_down) < math.sin(0.3):
+            if rank != -1:
+                raise CaptureError(f'rank {rank}: a standing object is captured as a whole '
+                                   '(its largest silhouette); send rank -1')
             return self._plan_standing(position, rotation, mu)
         raise CaptureError('the camera looks neither down at the table nor side-on')
 
@@ -411,22 +454,29 @@ class PlannerNode(GuardedNode):
         if missing:
             raise CaptureError(f"joint_states lack the hand's joints {missing}")
 
-    def _plan_lying(self, position, rotation, mu):
+    def _plan_lying(self, position, rotation, mu, rank: int = -1):
         model = self.barrett
         self._require_joints(model.spread_joints + model.proximal_joints)
+        document = self.document
+        if rank >= 0:
+            chosen = [g for g in document.get('grasps', []) if g.get('rank') == rank]
+            if not chosen:
+                raise CaptureError(f"no grasp of rank {rank} among the "
+                                   f"{len(document.get('grasps', []))} candidates")
+            document = {**document, 'grasps': chosen}
         source = self.get_parameter('grasp_source').value
         heights = (self.get_parameter('object_top_height_m').value,
                    self.get_parameter('approach_height_m').value,
                    self.get_parameter('lift_height_m').value)
         rejected = Counter()
         if source == 'detector':
-            plan = direct.plan_direct(self.document, self.camera_k, position, rotation, model,
-                                      mu, *heights, rejected=rejected)
+            plan = direct.plan_direct(document, self.camera_k, position, rotation, model,
+                                      mu, *heights, rejected=rejected, hand_search=rank < 0)
         else:
-            plan = baselines.plan_baseline(source, self.document, self.camera_k, position,
+            plan = baselines.plan_baseline(source, document, self.camera_k, position,
                                            rotation, model, mu, *heights)
         if plan is None:
-            count = len(self.document.get('grasps', []))
+            count = len(document.get('grasps', []))
             why = f' ({direct.describe_rejections(rejected)})' if rejected else ''
             raise CaptureError(f'none of the {count} grasp candidates is reachable by the '
                                f'Barrett hand{why}' if source == 'detector' else
@@ -554,29 +604,6 @@ def _joint_state_problem(message: JointState) -> tuple[str, str] | None:
         return ('joint_states_non_finite',
                 'joint_states ignored: a position, velocity or effort is NaN or infinite')
     return None
-
-
-def _json_int(text: str) -> int | float:
-    """A JSON integer; one beyond the float range is infinite (then reported as non-finite)."""
-    value = int(text)
-    if abs(value) <= sys.float_info.max:
-        return value
-    return math.inf if value > 0 else -math.inf
-
-
-def _has_non_finite(value) -> bool:
-    """Whether a parsed JSON value holds a NaN or infinite number anywhere (iteratively: a
-    document may nest deeper than Python's recursion limit)."""
-    pending = [value]
-    while pending:
-        item = pending.pop()
-        if isinstance(item, float) and not math.isfinite(item):
-            return True
-        if isinstance(item, dict):
-            pending.extend(item.values())
-        elif isinstance(item, list):
-            pending.extend(item)
-    return False
 
 
 def _text(value) -> str:

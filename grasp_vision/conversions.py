@@ -4,19 +4,19 @@ Images: ``sensor_msgs/Image`` <-> ndarray for mono8, mono16, rgb8, bgr8, rgba8 a
 honouring ``step`` row padding and ``is_bigendian`` for 16-bit data. Colour arrays are
 returned in the message's own channel order (the segmentation is channel-order agnostic);
 :func:`image_to_rgb` gives RGB for drawing. Camera: ``sensor_msgs/CameraInfo`` ->
-:class:`PinholeCamera`. Results: :class:`Detection` -> ``PoseArray`` / ``MarkerArray`` /
-JSON ``String``, poses in the camera optical frame on the object plane.
+:class:`PinholeCamera`. Results: :class:`Detection` -> ``PoseArray`` / ``MarkerArray``,
+poses in the camera optical frame on the object plane (the candidates message:
+:mod:`grasp_vision.candidates_msg`).
 """
 from __future__ import annotations
 
 import array
-import json
 import math
 
 import numpy as np
 from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion
 from sensor_msgs.msg import CameraInfo, Image
-from std_msgs.msg import ColorRGBA, Header, String
+from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from grasp_vision.camera import PinholeCamera
@@ -102,10 +102,6 @@ def grasps_to_pose_array(detection: Detection, camera: PinholeCamera, depth_m: f
             poses.append(Pose(position=Point(x=float(x), y=float(y), z=float(z)),
                               orientation=_quaternion_about_z(angle)))
     return PoseArray(header=header, poses=poses)
-
-
-def document_to_string(document: dict) -> String:
-    return String(data=json.dumps(document))
 
 
 def grasps_to_markers(detection: Detection, camera: PinholeCamera, depth_m: float,

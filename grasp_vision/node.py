@@ -3,7 +3,8 @@
 Subscribes ``image`` (sensor-data QoS, keep last 1: a slow frame never queues a backlog, the
 next callback sees the newest frame) and ``camera_info``. Publishes, stamped with the image's
 header: ``grasps`` (PoseArray, three poses per triplet, best first, in the camera optical
-frame on the object plane), ``grasp_candidates`` (String with the JSON document,
+frame on the object plane), ``grasp_candidates`` (``grasp_vision_interfaces/
+GraspCandidates``: the candidates document typed, by :mod:`grasp_vision.candidates_msg`;
 reliable + transient local so late joiners get the last result), ``grasp_markers``
 (MarkerArray) and ``debug_image`` (both built only while someone subscribes), and
 ``/diagnostics`` (1 Hz). Every problem with the input is logged once per distinct kind,
@@ -39,10 +40,9 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_service import ParameterService
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, Image
-from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
-from grasp_vision import conversions, detector, drawing
+from grasp_vision import candidates_msg, conversions, detector, drawing
 from grasp_vision.allocator import keep_heap_pages
 from grasp_vision.config import (
     PARAMETERS,
@@ -53,6 +53,7 @@ from grasp_vision.config import (
     number_check,
 )
 from grasp_vision.problems import ProblemLog
+from grasp_vision_interfaces.msg import GraspCandidates
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -193,7 +194,7 @@ class DetectorNode(GuardedNode):
         self._window_frames = 0
         self.rate_hz = 0.0
         self.grasps_pub = self.create_publisher(PoseArray, 'grasps', 10)
-        self.candidates_pub = self.create_publisher(String, 'grasp_candidates', LATCHED)
+        self.candidates_pub = self.create_publisher(GraspCandidates, 'grasp_candidates', LATCHED)
         self.markers_pub = self.create_publisher(MarkerArray, 'grasp_markers', 10)
         self.debug_pub = self.create_publisher(Image, 'debug_image', qos_profile_sensor_data)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -267,10 +268,8 @@ class DetectorNode(GuardedNode):
         header = message.header
         self.grasps_pub.publish(conversions.grasps_to_pose_array(result, self.camera, depth,
                                                                  header))
-        document = result.to_document(None)
-        document['stamp'] = {'sec': header.stamp.sec, 'nanosec': header.stamp.nanosec}
-        document['frame_id'] = header.frame_id
-        self.candidates_pub.publish(conversions.document_to_string(document))
+        self.candidates_pub.publish(candidates_msg.document_to_message(
+            result.to_document(None), header, self.camera, depth))
         if self.markers_pub.get_subscription_count() > 0:
             self.markers_pub.publish(conversions.grasps_to_markers(result, self.camera, depth,
                                                                    header))
@@ -305,7 +304,7 @@ class DetectorNode(GuardedNode):
 USAGE = """usage: detector [--help] [--ros-args --params-file PARAMS.yaml -p NAME:=VALUE ...]
 
 ROS 2 node of grasp_vision: subscribes image and camera_info, publishes grasps (PoseArray),
-grasp_candidates (JSON String), grasp_markers, debug_image and /diagnostics.
+grasp_candidates (GraspCandidates), grasp_markers, debug_image and /diagnostics.
 
 parameters:
 """

@@ -17,7 +17,6 @@ simulated second).
 """
 from __future__ import annotations
 
-import json
 import os
 import sys
 import threading
@@ -28,22 +27,26 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from rcl_interfaces.srv import SetParameters
+from rclpy.action import ActionClient
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import CameraInfo, Image, JointState
-from std_msgs.msg import Header, String
+from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from grasp_executor import hands
+from grasp_vision.candidates_msg import CandidatesError, message_to_document
 from grasp_vision.config import choice_check
 from grasp_vision.conversions import rgb_to_image
 from grasp_vision.detector import document_stamp
 from grasp_vision.node import CheckedParameters, GuardedNode, problem_status, run_node
 from grasp_vision.problems import ProblemLog
+from grasp_vision_interfaces.action import ExecuteGrasp
+from grasp_vision_interfaces.msg import GraspCandidates
 from sim_bridge import bodies, finger_units, hand_sim, library, trajectories, world
 
 WORLD_FRAME = 'world'
@@ -360,6 +363,24 @@ def status_values(status) -> dict[str, str]:
     return {value.key: value.value for value in status.values}
 
 
+class GoalCall:
+    """The pending result of an action goal, polled like a service call's future."""
+
+    def __init__(self) -> None:
+        self._done = threading.Event()
+        self._result = None
+
+    def finish(self, result) -> None:
+        self._result = result
+        self._done.set()
+
+    def done(self) -> bool:
+        return self._done.is_set()
+
+    def result(self):
+        return self._result
+
+
 class TrialsClient(Node):
     """The ROS side of ``run_trials`` (:mod:`sim_bridge.trials`): keeps the newest message of
     each topic it watches, calls the nodes' services and publishes the shake's commands.
@@ -381,12 +402,13 @@ class TrialsClient(Node):
             self.create_subscription(kind, topic, lambda m, t=topic: self._keep(t, m), 10)
         self.create_subscription(Image, 'camera/image_raw', self._on_image,
                                  qos_profile_sensor_data)
-        self.create_subscription(String, 'grasp_candidates', self._on_candidates, 10)
+        self.create_subscription(GraspCandidates, 'grasp_candidates', self._on_candidates, 10)
         self.create_subscription(DiagnosticStatus, 'capture/status', self._on_status, 50)
         self.palm_pub = self.create_publisher(PoseStamped, 'palm/target', 10)
         self.trajectory_pub = self.create_publisher(JointTrajectory, 'hand/joint_trajectory', 10)
         self.triggers = {name: self.create_client(Trigger, name)
-                         for name in ('sim_bridge/reset', 'planner/execute')}
+                         for name in ('sim_bridge/reset',)}
+        self.execute_client = ActionClient(self, ExecuteGrasp, 'planner/execute_grasp')
         self.parameter_clients = {name: self.create_client(SetParameters,
                                                            f'{name}/set_parameters')
                                   for name in ('sim_bridge', 'detector', 'planner')}
@@ -396,10 +418,10 @@ class TrialsClient(Node):
             self.latest[topic] = message
             self.counts[topic] = self.counts.get(topic, 0) + 1
 
-    def _on_candidates(self, message: String) -> None:
+    def _on_candidates(self, message: GraspCandidates) -> None:
         try:
-            document = json.loads(message.data)
-        except (ValueError, RecursionError):  # not JSON, or nested too deep
+            document = message_to_document(message)
+        except CandidatesError:  # the planner refuses it too
             return
         with self.lock:
             self.documents.append(document)
@@ -430,12 +452,31 @@ class TrialsClient(Node):
         to each other's topics are in the graph (besides this node's own)."""
         services = all(c.service_is_ready() for c in (*self.triggers.values(),
                                                        *self.parameter_clients.values()))
+        services = services and self.execute_client.server_is_ready()
         return services and all(self.count_subscribers(topic) >= 2 for topic in (
             'grasp_candidates', 'camera/image_raw', 'joint_states', 'hand/joint_trajectory'))
 
     def trigger(self, name: str):
         """Start a ``std_srvs/Trigger`` call; returns its future."""
         return self.triggers[name].call_async(Trigger.Request())
+
+    def execute_grasp(self, rank: int = -1) -> GoalCall:
+        """Send an ``ExecuteGrasp`` goal; the call's result is the action's result (a
+        rejected goal gives success False and says so)."""
+        call = GoalCall()
+
+        def on_goal(future) -> None:
+            handle = future.result()
+            if not handle.accepted:
+                call.finish(ExecuteGrasp.Result(strategy='none', phase='none',
+                                                message='goal rejected by the planner'))
+                return
+            handle.get_result_async().add_done_callback(
+                lambda done: call.finish(done.result().result))
+
+        self.execute_client.send_goal_async(ExecuteGrasp.Goal(rank=rank)).add_done_callback(
+            on_goal)
+        return call
 
     def set_parameters(self, node: str, values: dict):
         """Start setting parameters of ``node``; returns the future."""

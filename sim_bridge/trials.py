@@ -11,8 +11,9 @@ Starts ``sim_bridge``, ``detector`` and ``planner`` as separate processes -- the
 (``config/trials.yaml``), the sim's ``object`` and ``scene`` (standing specs: side),
 ``sim_bridge/reset``, :data:`FRESH_DOCUMENTS` fresh grasp-candidate documents (of frames
 taken at least :data:`SETTLE_S` after the reset),
-``planner/execute`` (called again, a simulated second later, while the planner answers that
-it has no candidates yet: right after start-up its subscription may still be matching). Then the
+an ``ExecuteGrasp`` goal on ``planner/execute_grasp`` (sent again, a simulated second later,
+while the planner answers that it has no candidates yet: right after start-up its
+subscription may still be matching). Then the
 judge, in the sim: the object's centre at least :data:`MIN_LIFT_M` above where it rested,
 still so after a :data:`HOLD_S` hold, and through a shake of the palm (the finger units'
 tips) of :data:`SHAKE_AMPLITUDE_M` up and down at :data:`SHAKE_HZ` for :data:`SHAKE_S`,
@@ -327,8 +328,8 @@ class Trials:
         sample = self._sampler(scene, recording)
         for _ in range(EXECUTE_RETRIES):
             client.statuses.clear()
-            answer = self.call(client.trigger('planner/execute'), EXECUTE_S,
-                               'planner/execute', sample)
+            answer = self.call(client.execute_grasp(), EXECUTE_S, 'planner/execute_grasp',
+                               sample)
             if NOT_YET not in answer.message:
                 break
             self.wait_sim(1.0)  # the planner has not matched the detector yet (discovery)

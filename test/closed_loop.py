@@ -4,23 +4,25 @@ import time
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.action import ActionClient
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
 from grasp_executor.node import PlannerNode
 from grasp_vision.node import DetectorNode
+from grasp_vision_interfaces.action import ExecuteGrasp
 from sim_bridge.node import SimBridgeNode
 
 CAMERA = ['--ros-args', '-r', 'image:=camera/image_raw', '-r', 'camera_info:=camera/camera_info']
 
 
 class ClosedLoop:
-    """sim_bridge, detector and planner with a helper node that watches ``capture/status`` and
-    calls ``planner/execute``; the simulator and the detector spin on one thread, the planner
-    and the helper on a multi-threaded executor (the planner's service waits on its
-    subscriptions; rclpy's multi-threaded executor would slow the simulator's fast timer
-    several-fold)."""
+    """sim_bridge, detector and planner with a helper node that watches ``capture/status``
+    and sends ``planner/execute_grasp`` goals; the simulator and the detector spin on one
+    thread, the planner and the helper on a multi-threaded executor (the planner's goals wait
+    on its subscriptions; rclpy's multi-threaded executor would slow the simulator's fast
+    timer several-fold)."""
 
     def __init__(self, scene: str, sim_params=(), planner_params=()) -> None:
         self.context = rclpy.Context()
@@ -43,7 +45,7 @@ class ClosedLoop:
         self.statuses: list[DiagnosticStatus] = []
         self.helper.create_subscription(DiagnosticStatus, 'capture/status',
                                         self.statuses.append, 50)
-        self.client = self.helper.create_client(Trigger, 'planner/execute')
+        self.client = ActionClient(self.helper, ExecuteGrasp, 'planner/execute_grasp')
         self.reset_client = self.helper.create_client(Trigger, 'sim_bridge/reset')
         self.world_executor = SingleThreadedExecutor(context=self.context)
         self.planner_executor = MultiThreadedExecutor(num_threads=3, context=self.context)
@@ -73,12 +75,33 @@ class ClosedLoop:
         assert self.wait_for(future.done, timeout)
         return future.result()
 
-    def execute(self, timeout: float = 240.0):
-        """``planner/execute`` once the planner has candidates, camera info and pose."""
+    def ready(self, timeout: float = 60.0) -> None:
+        """Wait until the planner has candidates, camera info and pose."""
         planner = self.planner
         assert self.wait_for(lambda: planner.document is not None and planner.camera_k is not None
-                             and planner.camera_pose is not None, 60.0)
-        return self.call(self.client, timeout)
+                             and planner.camera_pose is not None, timeout)
+        assert self.client.wait_for_server(timeout_sec=timeout)
+
+    def send_goal(self, rank: int = -1, feedback=None, timeout: float = 30.0):
+        """Send an ExecuteGrasp goal; returns its goal handle (accepted or not)."""
+        future = self.client.send_goal_async(ExecuteGrasp.Goal(rank=rank),
+                                             feedback_callback=feedback)
+        assert self.wait_for(future.done, timeout)
+        return future.result()
+
+    def result(self, handle, timeout: float = 240.0):
+        """The ``(status, result)`` of an accepted goal."""
+        future = handle.get_result_async()
+        assert self.wait_for(future.done, timeout)
+        answer = future.result()
+        return answer.status, answer.result
+
+    def execute(self, rank: int = -1, timeout: float = 240.0):
+        """One ExecuteGrasp goal once the planner is ready; returns its result."""
+        self.ready()
+        handle = self.send_goal(rank)
+        assert handle.accepted
+        return self.result(handle, timeout)[1]
 
     def lowest_point(self) -> float:
         """Height (m) of the lowest point of the simulated object."""

@@ -1,7 +1,8 @@
-"""The ament layout: colcon builds the package, ``ros2 run`` finds its executables, and the
-closed loop runs from the install: three node processes started from
-``lib/grasp_vision`` with the YAML files of ``share/grasp_vision/config`` and the camera topic
-remapped by ``--ros-args -r``."""
+"""The ament layout: the README's colcon line builds both packages (the interface package
+nested in the repository and the root package), ``ros2 run`` finds the executables, and the
+closed loop runs from the install: three node processes started from ``lib/grasp_vision``
+with the YAML files of ``share/grasp_vision/config`` and the camera topic remapped by
+``--ros-args -r``, talking over the install's typed messages and action."""
 import json
 import os
 import pathlib
@@ -13,7 +14,15 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PACKAGE_FILES = ['package.xml', 'setup.py', 'setup.cfg', 'resource', 'config', 'urdf',
-                 'grasp_vision', 'grasp_executor', 'sim_bridge']
+                 'grasp_vision', 'grasp_executor', 'sim_bridge', 'grasp_vision_interfaces']
+
+
+def readme_colcon_line() -> list[str]:
+    """The README's one ``colcon build`` line, as arguments."""
+    text = (ROOT / 'README.md').read_text(encoding='utf-8')
+    (line,) = [line.strip() for line in text.splitlines()
+               if line.strip().startswith('cd ~/ws && colcon build')]
+    return line.split('&&', 1)[1].split()
 
 
 @pytest.fixture(scope='module')
@@ -28,14 +37,24 @@ def built(tmp_path_factory):
             shutil.copytree(path, source / name, ignore=shutil.ignore_patterns('__pycache__'))
         else:
             shutil.copy(path, source / name)
-    colcon = pathlib.Path(sys.executable).with_name('colcon')
-    environment = dict(os.environ, COLCON_LOG_PATH=str(tmp_path / 'log'))
-    subprocess.run([str(colcon), 'build', '--base-paths', 'src'], cwd=tmp_path, check=True,
-                   capture_output=True, text=True, timeout=600, env=environment)
+    command = readme_colcon_line()
+    assert command[:2] == ['colcon', 'build']
+    command[0] = str(pathlib.Path(sys.executable).with_name('colcon'))
+    venv = pathlib.Path(sys.prefix)
+    environment = dict(os.environ, COLCON_LOG_PATH=str(tmp_path / 'log'),
+                       AMENT_PREFIX_PATH=str(venv),  # what sourcing ROS 2 (here: the venv) sets
+                       PATH=f"{venv / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}")
+    done = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=900,
+                          env=environment)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     install = tmp_path / 'install' / 'grasp_vision'
-    (site,) = install.glob('lib/python3*/site-packages')
+    interfaces = tmp_path / 'install' / 'grasp_vision_interfaces'
+    sites = [next(prefix.glob('lib/python3*/site-packages')) for prefix in (install, interfaces)]
     # what sourcing install/setup.bash does
-    sourced = dict(os.environ, PYTHONPATH=str(site), AMENT_PREFIX_PATH=str(install))
+    sourced = dict(os.environ, PYTHONPATH=os.pathsep.join(map(str, sites)),
+                   AMENT_PREFIX_PATH=os.pathsep.join(map(str, (install, interfaces, venv))),
+                   LD_LIBRARY_PATH=os.pathsep.join(filter(None, (
+                       str(interfaces / 'lib'), os.environ.get('LD_LIBRARY_PATH', '')))))
     return tmp_path, install, sourced
 
 
@@ -58,13 +77,19 @@ def test_colcon_build_gives_the_ros2_run_layout(built):
     where = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,
                            timeout=120, check=True, env=sourced, cwd=tmp_path)
     assert where.stdout.startswith(str(site))
+    interfaces = tmp_path / 'install' / 'grasp_vision_interfaces'
+    probe = ('from grasp_vision_interfaces.action import ExecuteGrasp; '
+             'import grasp_vision_interfaces; print(grasp_vision_interfaces.__file__)')
+    where = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,
+                           timeout=120, check=True, env=sourced, cwd=tmp_path)
+    assert where.stdout.startswith(str(interfaces)), where.stdout
     done = subprocess.run([str(executable), '--help'], capture_output=True, text=True,
                           timeout=120, check=True, env=sourced, cwd=tmp_path)
     assert 'friction_coefficient' in done.stdout and 'grasp_candidates' in done.stdout
     planner = subprocess.run([str(install / 'lib' / 'grasp_vision' / 'planner'), '--help'],
                              capture_output=True, text=True, timeout=120, check=True,
                              env=sourced, cwd=tmp_path)
-    assert '~/execute' in planner.stdout
+    assert '~/execute_grasp' in planner.stdout
 
 
 def test_a_closed_loop_trial_runs_from_the_install(built):

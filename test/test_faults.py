@@ -1,7 +1,7 @@
 """Faults during a capture, through the three nodes' topics (SPEC 6): the object knocked
-away, a finger jammed, the simulator reset, the detector gone, ``~/execute`` called twice at
+away, a finger jammed, the simulator reset, the detector gone, two ExecuteGrasp goals at
 once. The planner fails or refuses with the phase and the reason, opens the hand, and the
-next ``~/execute`` works."""
+next goal works; a goal cancelled while it runs ends CANCELED with the hand opened."""
 import time
 
 import numpy as np
@@ -9,10 +9,13 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 pytest.importorskip('pybullet')
+from action_msgs.msg import GoalStatus  # noqa: E402
 from closed_loop import ClosedLoop  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
+
+from grasp_vision_interfaces.action import ExecuteGrasp  # noqa: E402
 
 OPEN_RAD = 0.15  # proximal joints below this: the hand is open
 JAMMED_RAD = 0.8  # where a finger is jammed (flexed)
@@ -58,24 +61,52 @@ def assert_failed_and_opened(loop, response, phases, reason: str, fingers=slice(
 
 
 def execute_started_on_phase(loop, phase: str, fault):
-    """Call ``~/execute``, run ``fault()`` once the capture reaches ``phase``, return the
-    answer."""
-    assert loop.wait_for(lambda: loop.planner.document is not None, 60.0)
-    future = loop.client.call_async(Trigger.Request())
+    """Send an ExecuteGrasp goal, run ``fault()`` once the capture reaches ``phase``, return
+    the goal's result."""
+    loop.ready()
+    handle = loop.send_goal()
+    assert handle.accepted
     when_phase(loop, phase)
     fault()
-    assert loop.wait_for(future.done, 240.0)
-    return future.result()
+    return loop.result(handle)[1]
 
 
-def test_two_executes_at_once_one_is_refused_the_other_captures(loop):
-    assert loop.wait_for(lambda: loop.planner.document is not None, 60.0)
-    first = loop.client.call_async(Trigger.Request())
-    second = loop.client.call_async(Trigger.Request())
-    assert loop.wait_for(lambda: first.done() and second.done(), 240.0)
-    answers = sorted([first.result(), second.result()], key=lambda r: r.success)
-    assert answers[0].message == 'refused: a capture is running'
-    assert answers[1].success, answers[1].message
+def test_two_goals_at_once_one_is_turned_away_the_other_captures(loop):
+    loop.ready()
+    futures = [loop.client.send_goal_async(ExecuteGrasp.Goal()) for _ in range(2)]
+    assert loop.wait_for(lambda: all(f.done() for f in futures), 30.0)
+    handles = [f.result() for f in futures]
+    outcomes = [loop.result(h) if h.accepted else (None, None) for h in handles]
+    succeeded = [result for _, result in outcomes if result is not None and result.success]
+    assert len(succeeded) == 1, [r.message for _, r in outcomes if r is not None]
+    other = next(k for k, (_, result) in enumerate(outcomes) if result is not succeeded[0])
+    # rejected at once, or (both accepted before either ran) aborted when it started
+    assert not handles[other].accepted or (
+        outcomes[other][0] == GoalStatus.STATUS_ABORTED
+        and outcomes[other][1].message == 'rejected: a capture is running')
+    assert loop.lowest_point() > 0.08
+
+
+def test_a_goal_cancelled_at_its_first_feedback_ends_canceled_and_the_next_one_works(loop):
+    loop.ready()
+    feedback = []
+    handle = loop.send_goal(feedback=lambda message: feedback.append(message.feedback))
+    assert handle.accepted
+    assert loop.wait_for(lambda: feedback, 30.0)
+    cancelled = time.monotonic()
+    handle.cancel_goal_async()
+    status, result = loop.result(handle, timeout=30.0)
+    assert time.monotonic() - cancelled < 10.0
+    assert status == GoalStatus.STATUS_CANCELED and not result.success
+    assert 'cancelled' in result.message
+    assert (proximal_angles(loop) < OPEN_RAD).all(), proximal_angles(loop)
+    reset_and_wait_for_candidates(loop)
+    phases = []
+    loop.ready()
+    handle = loop.send_goal(feedback=lambda message: phases.append(message.feedback.phase))
+    status, result = loop.result(handle)
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.success, result.message
+    assert len(set(phases)) >= 3, phases
     assert loop.lowest_point() > 0.08
 
 
@@ -145,7 +176,8 @@ def test_without_the_detector_a_capture_finishes_and_the_next_is_refused_until_i
     assert loop.call(loop.reset_client).success
     assert loop.wait_for(lambda: loop.planner.robot_time() < before, 30.0)
     time.sleep(1.0)
-    response = loop.call(loop.client)
+    status, response = loop.result(loop.send_goal())
+    assert status == GoalStatus.STATUS_ABORTED
     assert not response.success and response.message.startswith('plan:'), response.message
     loop.detector = loop.new_detector()
     loop.world_executor.add_node(loop.detector)

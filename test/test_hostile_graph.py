@@ -19,10 +19,16 @@ from builtin_interfaces.msg import Duration  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
 from sensor_msgs.msg import CameraInfo, Image, JointState  # noqa: E402
-from std_msgs.msg import String  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E402
 
 from grasp_vision.config import config_path  # noqa: E402
+from grasp_vision_interfaces.msg import (  # noqa: E402
+    CandidateObject,
+    Contour,
+    Grasp,
+    GraspCandidates,
+    GraspContact,
+)
 from sim_bridge import trials  # noqa: E402
 from sim_bridge.node import LATCHED  # noqa: E402
 
@@ -65,21 +71,24 @@ def trajectory(names, points):
     return message
 
 
-def document(objects: list, grasps: list = (), **extra) -> String:
-    """A candidates document; the string 'HUGE' stands for an integer beyond the float range."""
-    text = json.dumps({'schema': 'grasp_vision/candidates/1', 'objects': objects,
-                       'grasps': list(grasps), **extra})
-    return String(data=text.replace('"HUGE"', '1' + '0' * 400))
+def candidates(objects=(), grasps=(), sec: int = 0) -> GraspCandidates:
+    message = GraspCandidates(schema='grasp_vision/candidates/1', width=640, height=480,
+                              objects=list(objects), grasps=list(grasps))
+    message.header.stamp.sec = sec
+    return message
 
 
-CONTACT = {'point_px': [300, 240], 'direction': [1, 0], 'region_px': [[300, 230], [300, 250]]}
-SQUARE = [{'id': 0, 'area_px': 900, 'centroid_px': [320, 240], 'contours': [
-    {'kind': 'outer', 'points_px': [[300, 220], [340, 220], [340, 260], [300, 260]]}]}]
+def square(object_id: int = 0, points=(300.0, 220.0, 340.0, 220.0, 340.0, 260.0, 300.0,
+                                       260.0), kind: str = 'outer') -> CandidateObject:
+    return CandidateObject(id=object_id, area_px=900.0, centroid_px=[320.0, 240.0],
+                           contours=[Contour(kind=kind, points_px=list(points))])
 
 
-def grasp(object_id=0, kind='squeeze', mu_min=0.1, contacts=(CONTACT,) * 3) -> dict:
-    return {'rank': 0, 'object_id': object_id, 'kind': kind, 'mu_min': mu_min, 'score': 1,
-            'contacts': contacts}
+def grasp(object_id: int = 0, kind: str = 'squeeze', mu_min: float = 0.1, **contact) -> Grasp:
+    fields = {'point_px': [300.0, 240.0], 'direction': [1.0, 0.0],
+              'region_px': [300.0, 230.0, 300.0, 250.0], 'tolerance_m': 0.004, **contact}
+    return Grasp(object_id=object_id, kind=kind, guarantee='region', mu_min=mu_min, score=1.0,
+                 contacts=[GraspContact(**fields)] * 3)
 
 
 def hostile_messages() -> list[tuple[str, object]]:
@@ -92,16 +101,18 @@ def hostile_messages() -> list[tuple[str, object]]:
               image('mono8', 48, 64, 64, 48 * 64, sec=-5)]
     infos = [info([0.0] * 9), info([1e308, 0, 319.5, 0, 1e308, 239.5, 0, 0, 1]),
              info(K[:8] + [0.0]), info(K, d=[NAN] * 100), info(K[:2] + [1e9] + K[3:])]
+    big = [float(v) for v in range(200_000)]
     documents = [
-        document([{'id': 0, 'centroid_px': ['HUGE', 1]}]),
-        document([], stamp={'sec': 'HUGE', 'nanosec': -1}),
-        document(SQUARE, [grasp(contacts={})]),
-        document(SQUARE, [grasp(kind='bogus', mu_min='x', contacts=[CONTACT, CONTACT])]),
-        document(SQUARE, [grasp(object_id=7)]),
-        document([{'id': 0, 'contours': [{'kind': 'outer', 'points_px': [
-            [1e308, 1e308], [-1e308, 1e308], [0, -1e308]]}]}]),
-        String(data='"a string"'), String(data='null'), String(data='1e999'),
-        String(data='[' * 100_000)]
+        candidates([square(points=[1e308, 1e308, -1e308, 1e308, 0.0, -1e308])]),
+        candidates([square(points=big)]),  # 100 000 points
+        candidates([square(points=[NAN] * 8)]),
+        candidates([square(points=[1.0, 2.0, 3.0])]),  # not pairs
+        candidates([square(kind='bogus')]),
+        candidates([square()], [grasp(object_id=7)]),
+        candidates([square()], [grasp(kind='bogus', mu_min=NAN)]),
+        candidates([square()], [grasp(tolerance_m=-1.0)]),
+        candidates([square(), square()], sec=2**31 - 1),
+        candidates([square()], [grasp()] * 5000)]
     joint_states = [JointState(name=[f'j{k}' for k in range(10_000)], position=[0.0] * 10_000),
                     JointState(name=['a', 'a'], position=[0.0, 0.0]),
                     JointState(name=HAND, position=[NAN, 0.0, 0.0, 0.0]),
@@ -165,7 +176,7 @@ def test_hostile_messages_kill_no_node_process_and_a_trial_runs_after(tmp_path):
         sender = rclpy.create_node('hostile_sender', context=runner.context)
         runner.executor.add_node(sender)
         kinds = {'camera/image_raw': Image, 'camera/camera_info': CameraInfo,
-                 'grasp_candidates': String, 'joint_states': JointState,
+                 'grasp_candidates': GraspCandidates, 'joint_states': JointState,
                  'palm/pose': PoseStamped, 'camera_pose': PoseStamped,
                  'hand/joint_trajectory': JointTrajectory, 'palm/target': PoseStamped}
         publishers = {topic: sender.create_publisher(
@@ -178,7 +189,8 @@ def test_hostile_messages_kill_no_node_process_and_a_trial_runs_after(tmp_path):
             time.sleep(0.05)
         refuse_hostile_files(runner, tmp_path)
         futures = [runner.client.trigger('sim_bridge/reset') for _ in range(3)]
-        futures.append(runner.client.trigger('planner/execute'))
+        futures.append(runner.client.execute_grasp())
+        futures.append(runner.client.execute_grasp(rank=10_000))
         answers = [runner.call(future, 240.0, 'a call during the hostile burst')
                    for future in futures]
         assert all(answer.message for answer in answers)

@@ -1,5 +1,4 @@
 """The detector node on a private rclpy Context: topics, QoS, parameters, bad input."""
-import json
 import subprocess
 import sys
 import time
@@ -14,10 +13,12 @@ from rclpy.exceptions import InvalidParameterValueException  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import CameraInfo, Image  # noqa: E402
-from std_msgs.msg import Header, String  # noqa: E402
+from std_msgs.msg import Header  # noqa: E402
 
 from grasp_vision import conversions, synthetic  # noqa: E402
+from grasp_vision.candidates_msg import message_to_document  # noqa: E402
 from grasp_vision.node import IMAGE_QOS, LATCHED, DetectorNode  # noqa: E402
+from grasp_vision_interfaces.msg import GraspCandidates  # noqa: E402
 
 DEADLINE_S = 30.0
 
@@ -35,7 +36,8 @@ class Harness:
         self.executor.add_node(self.helper)
         self.received = {'grasps': [], 'grasp_candidates': [], 'debug_image': [],
                          '/diagnostics': []}
-        for topic, kind, qos in [('grasps', PoseArray, 10), ('grasp_candidates', String, LATCHED),
+        for topic, kind, qos in [('grasps', PoseArray, 10),
+                                 ('grasp_candidates', GraspCandidates, LATCHED),
                                  ('/diagnostics', DiagnosticArray, 10)]:
             self.helper.create_subscription(kind, topic, self.received[topic].append, qos)
         self.image_pub = self.helper.create_publisher(Image, 'image', IMAGE_QOS)
@@ -92,7 +94,7 @@ def test_image_in_grasps_out(harness):
     assert harness.spin_until(lambda: harness.received['grasps']
                               and harness.received['grasp_candidates'])
     poses = harness.received['grasps'][-1]
-    document = json.loads(harness.received['grasp_candidates'][-1].data)
+    document = message_to_document(harness.received['grasp_candidates'][-1])
     assert poses.header.stamp.sec == 42 and poses.header.frame_id == 'camera_optical'
     assert document['schema'] == 'grasp_vision/candidates/1' and document['grasps']
     assert len(poses.poses) == 3 * len(document['grasps'])
@@ -261,8 +263,8 @@ def test_hostile_images_are_refused_with_a_reason_and_the_node_keeps_answering(h
         assert harness.spin_until(lambda stamp=2000 + index: any(
             p.header.stamp.sec == stamp for p in harness.received['grasps'])), index
     big_endian = next(d for d in reversed(harness.received['grasp_candidates'])
-                      if json.loads(d.data)['stamp']['sec'] == 1000 + len(hostile) - 1)
-    assert json.loads(big_endian.data)['grasps']  # the byte-swapped ring was read correctly
+                      if d.header.stamp.sec == 1000 + len(hostile) - 1)
+    assert big_endian.grasps  # the byte-swapped ring was read correctly
 
 
 @pytest.mark.parametrize('k', [(float('nan'), 0, 319.5, 0, 600.0, 239.5, 0, 0, 1.0),

@@ -4,7 +4,6 @@ It must keep working on the newest frame (the latency of its answers from the im
 stays bounded, and does not grow), drop what it cannot process, and not grow its memory.
 The detector runs as its own process (``python -m grasp_vision.node``), as on a robot.
 """
-import json
 import os
 import signal
 import subprocess
@@ -20,10 +19,10 @@ from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
 from sensor_msgs.msg import CameraInfo, Image  # noqa: E402
-from std_msgs.msg import String  # noqa: E402
 from test_node import ring_message  # noqa: E402
 
 from grasp_vision.node import IMAGE_QOS, LATCHED  # noqa: E402
+from grasp_vision_interfaces.msg import GraspCandidates  # noqa: E402
 from sim_bridge import trials  # noqa: E402
 
 RATE_HZ = 100.0
@@ -79,9 +78,9 @@ def test_at_100_hz_the_detector_stays_on_the_newest_frame_and_its_memory_does_no
     answers, processed = [], []
 
     def on_candidates(message):
-        document = json.loads(message.data)
         now = node.get_clock().now().nanoseconds * 1e-9
-        answers.append((now, now - _stamp_s(document['stamp'])))
+        stamp = message.header.stamp
+        answers.append((now, now - _stamp_s({'sec': stamp.sec, 'nanosec': stamp.nanosec})))
 
     def on_diagnostics(array):
         for status in array.status:
@@ -89,7 +88,7 @@ def test_at_100_hz_the_detector_stays_on_the_newest_frame_and_its_memory_does_no
             if status.name.startswith('detector') and 'frames_processed' in values:
                 processed.append(int(values['frames_processed']))
 
-    node.create_subscription(String, 'grasp_candidates', on_candidates, LATCHED)
+    node.create_subscription(GraspCandidates, 'grasp_candidates', on_candidates, LATCHED)
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
     publisher = Publisher(node)
     executor = SingleThreadedExecutor(context=context)

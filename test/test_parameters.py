@@ -1,7 +1,6 @@
 """Every parameter of the three nodes, set over the parameter services as ``ros2 param set``
 does: out-of-range and wrong-type values are rejected with a reason and change nothing; a
 valid value is taken and acts without a restart (SPEC 6)."""
-import json
 import math
 import threading
 import time
@@ -13,15 +12,16 @@ pytest.importorskip('pybullet')
 from rcl_interfaces.msg import Parameter as ParameterMessage  # noqa: E402
 from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically  # noqa: E402
+from rclpy.action import ActionClient  # noqa: E402
 from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter, parameter_value_to_python  # noqa: E402
 from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import String  # noqa: E402
-from std_srvs.srv import Trigger  # noqa: E402
 
 from grasp_executor.node import PlannerNode  # noqa: E402
 from grasp_vision.node import DetectorNode  # noqa: E402
+from grasp_vision_interfaces.action import ExecuteGrasp  # noqa: E402
+from grasp_vision_interfaces.msg import GraspCandidates  # noqa: E402
 from sim_bridge import world  # noqa: E402
 from sim_bridge.node import SimBridgeNode  # noqa: E402
 
@@ -185,13 +185,13 @@ def test_detector_parameter_set_acts_on_the_next_frame():
         harness.wait_for_subscribers()
         harness.send(ring_message(stamp_sec=1))
         assert harness.spin_until(lambda: harness.received['grasp_candidates'])
-        assert len(json.loads(harness.received['grasp_candidates'][-1].data)['grasps']) > 1
+        assert len(harness.received['grasp_candidates'][-1].grasps) > 1
         (result,) = harness.node.set_parameters([Parameter('max_grasps', value=1)])
         assert result.successful
         harness.send(ring_message(stamp_sec=2))
-        assert harness.spin_until(lambda: json.loads(
-            harness.received['grasp_candidates'][-1].data)['stamp']['sec'] == 2)
-        assert len(json.loads(harness.received['grasp_candidates'][-1].data)['grasps']) == 1
+        assert harness.spin_until(
+            lambda: harness.received['grasp_candidates'][-1].header.stamp.sec == 2)
+        assert len(harness.received['grasp_candidates'][-1].grasps) == 1
     finally:
         harness.close()
 
@@ -219,26 +219,32 @@ def test_bridge_rate_parameters_act_without_a_reset():
 def test_planner_parameter_set_acts_on_the_next_execute():
     graph = Graph(NODES['planner'])
     try:
-        publisher = graph.helper.create_publisher(String, 'grasp_candidates', 10)
+        publisher = graph.helper.create_publisher(GraspCandidates, 'grasp_candidates', 10)
         joints = graph.helper.create_publisher(JointState, 'joint_states', 10)
-        execute = graph.helper.create_client(Trigger, 'planner/execute')
+        execute = ActionClient(graph.helper, ExecuteGrasp, 'planner/execute_grasp')
         planner = graph.node
         deadline = time.monotonic() + 30.0
         while (publisher.get_subscription_count() == 0 or joints.get_subscription_count() == 0
                ) and time.monotonic() < deadline:
             time.sleep(0.01)
-        publisher.publish(String(data=json.dumps({
-            'schema': 'grasp_vision/candidates/1', 'grasps': [], 'objects': [],
-            'stamp': {'sec': 1, 'nanosec': 0}})))
+        candidates = GraspCandidates(schema='grasp_vision/candidates/1', width=640, height=480)
+        candidates.header.stamp.sec = 1
+        publisher.publish(candidates)
         state = JointState()
         state.header.stamp.sec = 6
         joints.publish(state)
         while (planner.document is None or planner.robot_time() < 6.0) \
                 and time.monotonic() < deadline:
             time.sleep(0.01)
-        assert 'old' in graph.call(execute.call_async(Trigger.Request())).message
+        assert execute.wait_for_server(timeout_sec=30.0)
+
+        def outcome():
+            handle = graph.call(execute.send_goal_async(ExecuteGrasp.Goal()))
+            return graph.call(handle.get_result_async()).result.message
+
+        assert 'old' in outcome()
         assert graph.set('candidates_max_age_s', 10).successful  # an integer is taken
-        assert 'camera_info' in graph.call(execute.call_async(Trigger.Request())).message
+        assert 'camera_info' in outcome()
         assert planner._pose_parameter() is None
         assert graph.set('camera_pose', [0.1, 0.2, 1.0, 1.0, 0.0, 0.0, 0.0]).successful
         position, rotation = planner._pose_parameter()

@@ -1,5 +1,5 @@
 """The planner node with the sim_bridge and detector nodes on one private rclpy Context:
-``~/execute`` captures what the camera sees, through the topics (SPEC 4)."""
+an ExecuteGrasp goal captures what the camera sees, through the topics (SPEC 4)."""
 import functools
 import threading
 import time
@@ -8,17 +8,24 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 pytest.importorskip('pybullet')
+from action_msgs.msg import GoalStatus  # noqa: E402
 from closed_loop import ClosedLoop  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
+from rclpy.action import ActionClient  # noqa: E402
 from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import String  # noqa: E402
-from std_srvs.srv import Trigger  # noqa: E402
 
 from grasp_executor import configuration  # noqa: E402
-from grasp_executor.node import CaptureError, PlannerNode, RosRobot  # noqa: E402
+from grasp_executor.node import SCHEMA, CaptureError, PlannerNode, RosRobot  # noqa: E402
+from grasp_vision_interfaces.action import ExecuteGrasp  # noqa: E402
+from grasp_vision_interfaces.msg import (  # noqa: E402
+    CandidateObject,
+    Contour,
+    Grasp,
+    GraspCandidates,
+)
 
 
 @pytest.fixture()
@@ -90,51 +97,76 @@ def publish_and_wait(publisher, message, measure, deadline: float):
     return measure()
 
 
-def test_without_candidates_execute_refuses_and_bad_documents_are_ignored(lone_planner):
+def candidates(stamp_sec: int = 1, objects=(), grasps=(), schema=SCHEMA) -> GraspCandidates:
+    message = GraspCandidates(schema=schema, width=640, height=480, objects=list(objects),
+                              grasps=list(grasps))
+    message.header.stamp.sec = stamp_sec
+    return message
+
+
+def square(object_id: int = 0, points=(100.0, 100.0, 200.0, 100.0, 200.0, 200.0, 100.0,
+                                       200.0)) -> CandidateObject:
+    return CandidateObject(id=object_id, area_px=1e4, centroid_px=[150.0, 150.0],
+                           contours=[Contour(kind='outer', points_px=list(points))])
+
+
+def goal(helper_client, rank: int, deadline: float):
+    """(accepted, status, result) of one ExecuteGrasp goal."""
+    sent = helper_client.send_goal_async(ExecuteGrasp.Goal(rank=rank))
+    wait_for(sent.done, deadline)
+    handle = sent.result()
+    if not handle.accepted:
+        return False, None, None, handle
+    done = handle.get_result_async()
+    wait_for(done.done, deadline)
+    return True, done.result().status, done.result().result, handle
+
+
+def test_goals_without_candidates_and_inconsistent_candidates_get_clear_answers(lone_planner):
     planner, helper = lone_planner
-    publisher = helper.create_publisher(String, 'grasp_candidates', 10)
+    publisher = helper.create_publisher(GraspCandidates, 'grasp_candidates', 10)
     diagnostics = []
     helper.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, 10)
-    client = helper.create_client(Trigger, 'planner/execute')
-    deadline = time.monotonic() + 20.0
+    client = ActionClient(helper, ExecuteGrasp, 'planner/execute_grasp')
+    deadline = time.monotonic() + 30.0
     wait_for(lambda: publisher.get_subscription_count() > 0, deadline)
-    for text in ('not json', '{"schema": "grasp_vision/candidates/0", "grasps": []}',
-                 '{"schema": "grasp_vision/candidates/1", "grasps": "all", "objects": [1]}',
-                 '{"schema": "grasp_vision/candidates/1", "grasps": [], "objects": '
-                 '[{"id": 0, "centroid_px": [NaN, 1.0]}]}'):
-        publish_and_wait(publisher, String(data=text),  # one at a time: the planner keeps two
-                         lambda: len(planner.problems.counts), deadline)
-    assert set(planner.problems.counts) == {'json', 'schema', 'structure', 'non_finite'}
-    publisher.publish(String(data='[' * 100_000))  # deeper than the recursion limit
-    wait_for(lambda: planner.problems.counts['json'] >= 2, deadline)
-    assert planner.problems.counts['json'] == 2
-    assert planner.document['objects'][0]['id'] == 0  # kept: only its object is left out
-    huge = '1' + '0' * 400  # beyond the float range: OverflowError in the callback before
-    publish_and_wait(publisher, String(data='{"schema": "grasp_vision/candidates/1", "grasps": '
-                                       f'[], "objects": [{{"id": 0, "centroid_px": [{huge}, 1]}}],'
-                                       f' "stamp": {{"sec": {huge}, "nanosec": 0}}}}'),
-                     lambda: planner.problems.counts['non_finite'], deadline)
-    assert planner.problems.counts['non_finite'] == 2
-    assert planner.document_stamp == planner.robot_time()  # not a stamp: the time of arrival
-    planner.document = None
-    future = client.call_async(Trigger.Request())
-    wait_for(future.done, deadline)
-    response = future.result()
-    assert not response.success and 'no grasp candidates' in response.message
+    assert client.wait_for_server(timeout_sec=20.0)
+    accepted, status, result, _ = goal(client, -1, deadline)
+    assert accepted and status == GoalStatus.STATUS_ABORTED and not result.success
+    assert 'no grasp candidates' in result.message and result.phase == 'plan'
+    assert not goal(client, -2, deadline)[0]  # a rank below -1 is rejected at once
+    lonely = Grasp(object_id=5, kind='squeeze', guarantee='region')
+    for message, key in ((candidates(schema='grasp_vision/candidates/0'), 'schema'),
+                         (candidates(objects=[square(points=[1.0, 2.0, 3.0])]), 'structure'),
+                         (candidates(objects=[square(0), square(0)]), 'structure'),
+                         (candidates(objects=[square()], grasps=[lonely]), 'structure')):
+        count = planner.problems.counts.get(key, 0)
+        publish_and_wait(publisher, message,  # one at a time: the planner keeps two
+                         functools.partial(planner.problems.counts.get, key, 0), deadline)
+        assert planner.problems.counts.get(key, 0) == count + 1, key
+        assert planner.document is None  # refused whole
+    good = candidates(stamp_sec=0, objects=[square()])
+    publish_and_wait(publisher, good, lambda: planner.document, deadline)
+    assert planner.document['objects'][0]['contours'][0]['points_px'][1] == [200.0, 100.0]
+    accepted, status, result, handle = goal(client, 7, deadline)
+    assert accepted and status == GoalStatus.STATUS_ABORTED
+    assert 'camera_info' in result.message or 'rank 7' in result.message, result.message
+    late = handle.cancel_goal_async()  # a cancel after the result: refused, nothing breaks
+    wait_for(late.done, deadline)
+    assert late.result().goals_canceling == []
 
     def planner_values():
         for array in diagnostics:
             for status in array.status:
                 values = {v.key: v.value for v in status.values}
-                if status.name.startswith('planner') and values['captures_run'] == '1':
+                if status.name.startswith('planner') and values['captures_run'] == '2':
                     return status, values
         return None, None
 
     wait_for(lambda: planner_values()[0] is not None, deadline)
     status, values = planner_values()
     assert status.level == DiagnosticStatus.WARN
-    assert values['problem.json'] == '2' and values['problem.non_finite'] == '2'
-    assert 'no grasp candidates' in values['last_capture']
+    assert values['problem.schema'] == '1' and values['problem.structure'] == '3'
 
 
 def test_unusable_joint_states_and_palm_poses_are_reported_and_change_nothing(lone_planner):

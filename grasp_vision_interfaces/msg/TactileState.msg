@@ -1,0 +1,3 @@
+# All tactile pads of a hand at one instant.
+std_msgs/Header header
+TactilePad[] pads
