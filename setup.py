@@ -30,6 +30,7 @@ setup(
             'plan_capture = sim_bridge.plan_capture:main',
             'planner = grasp_executor.node:main',
             'run_trials = sim_bridge.trials:main',
+            'grasp_tool = grasp_executor.grasp_tool:main',
         ],
     },
 )

@@ -192,6 +192,7 @@ class PlannerNode(GuardedNode):
             callback_group=ReentrantCallbackGroup())
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_timer(1.0, self._publish_diagnostics, callback_group=sensing)
+        self.log_ready(f'action {self.get_fully_qualified_name()}/execute_grasp')
 
     def _declare_parameters(self) -> None:
         table = CheckedParameters(self)

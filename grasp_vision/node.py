@@ -109,6 +109,15 @@ class GuardedNode(Node):
         super().__init__(name, start_parameter_services=False, **kwargs)
         self._parameter_service = GuardedParameterService(self)
 
+    def log_ready(self, *more: str) -> None:
+        """One log line: the node is up, with the (resolved) topics it subscribes and
+        publishes and ``more`` (its services, actions)."""
+        plumbing = {'/parameter_events', '/rosout'}
+        subscribed = sorted({s.topic_name for s in self.subscriptions} - plumbing)
+        published = sorted({p.topic_name for p in self.publishers} - plumbing)
+        self.get_logger().info('; '.join([f"ready: subscribes {', '.join(subscribed)}",
+                                          f"publishes {', '.join(published)}", *more]))
+
 
 def _descriptor(spec) -> ParameterDescriptor:
     """Description and range; float parameters also accept integers (``25`` for ``25.0``)."""
@@ -202,6 +211,7 @@ class DetectorNode(GuardedNode):
                                  qos_profile_sensor_data)
         self.create_subscription(Image, 'image', self._on_image, IMAGE_QOS)
         self.create_timer(1.0, self._publish_diagnostics)
+        self.log_ready()
 
     def _on_set_parameters(self, parameters) -> SetParametersResult:
         """Validate a change of detector parameters and apply it from the next frame."""

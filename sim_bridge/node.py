@@ -112,6 +112,7 @@ class SimBridgeNode(GuardedNode):
             raise ValueError(message)
         self.tick_timer = self.create_timer(self._tick_period_s(), self._tick)
         self.add_post_set_parameters_callback(self._on_parameters_set)
+        self.log_ready(f'service {self.get_fully_qualified_name()}/reset')
 
     def _declare_parameters(self) -> None:
         table = CheckedParameters(self)

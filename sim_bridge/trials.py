@@ -490,7 +490,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="lying objects: the planner's grasp_source baseline instead of "
                         "the detector's triplets")
     parser.add_argument('--out', help='folder for trials.jsonl, frames and plots')
-    parser.add_argument('--log-dir', help="folder for the nodes' logs (default: a temp folder)")
+    parser.add_argument('--log-dir', help="folder for the nodes' logs (default: OUT/logs with "
+                        '--out, else a temp folder)')
     parser.add_argument('--domain-id', type=int, default=1 + os.getpid() % 200,
                         help='ROS_DOMAIN_ID of the private graph (default: from the pid)')
     return parser
@@ -515,7 +516,8 @@ def main(argv: list[str] | None = None) -> int:
     if arguments.baseline:
         setup.setdefault('overhead', {}).setdefault('planner', {})['grasp_source'] = (
             arguments.baseline)
-    log_dir = arguments.log_dir or tempfile.mkdtemp(prefix='run_trials_')
+    log_dir = arguments.log_dir or (os.path.join(arguments.out, 'logs') if arguments.out
+                                    else tempfile.mkdtemp(prefix='run_trials_'))
     os.makedirs(log_dir, exist_ok=True)
     if arguments.out:
         os.makedirs(arguments.out, exist_ok=True)

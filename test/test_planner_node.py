@@ -1,6 +1,7 @@
 """The planner node with the sim_bridge and detector nodes on one private rclpy Context:
 an ExecuteGrasp goal captures what the camera sees, through the topics (SPEC 4)."""
 import functools
+import json
 import threading
 import time
 
@@ -18,6 +19,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from grasp_executor import configuration  # noqa: E402
+from grasp_executor.node import LATCHED as SCHEMA_QOS  # noqa: E402
 from grasp_executor.node import SCHEMA, CaptureError, PlannerNode, RosRobot  # noqa: E402
 from grasp_vision_interfaces.action import ExecuteGrasp  # noqa: E402
 from grasp_vision_interfaces.msg import (  # noqa: E402
@@ -239,3 +241,21 @@ def test_a_robot_whose_joint_states_stop_fails_the_phase_after_the_watchdog():
     with pytest.raises(CaptureError, match='joint_states stopped for 0.2 s'):
         robot.wait(1.0)
     assert 0.2 <= time.monotonic() - started < 5.0
+
+
+def test_grasp_tool_sends_goals_and_echoes_candidates(lone_planner, capsys):
+    from grasp_executor import grasp_tool
+
+    planner, helper = lone_planner
+    assert grasp_tool.main(['goal']) == 1  # no candidates yet: aborted at plan
+    out = capsys.readouterr().out
+    assert 'feedback: plan' in out and 'result: ABORTED' in out and 'no grasp candidates' in out
+    publisher = helper.create_publisher(GraspCandidates, 'grasp_candidates', SCHEMA_QOS)
+    publisher.publish(candidates(stamp_sec=3, objects=[square()]))
+    assert grasp_tool.main(['echo', '--json']) == 0
+    document = json.loads(capsys.readouterr().out)
+    assert document['stamp'] == {'sec': 3, 'nanosec': 0} and len(document['objects']) == 1
+    assert grasp_tool.main(['echo']) == 0
+    assert '1 objects, 0 grasps' in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        grasp_tool.main(['fly'])

@@ -5,6 +5,7 @@ import re
 
 import pytest
 
+from grasp_executor.grasp_tool import build_parser as grasp_tool_parser
 from grasp_vision.cli import build_parser as detect_image_parser
 from grasp_vision.config import PARAMETERS
 from sim_bridge.plan_capture import build_parser as plan_capture_parser
@@ -38,12 +39,22 @@ def test_the_parameter_reader_finds_the_nodes_tables():
         declared('sim_bridge/node.py'))
 
 
+def long_options(parser) -> list[str]:
+    """Every ``--option`` of a parser and of its subcommands."""
+    found = []
+    for action in parser._actions:
+        found += [o for o in action.option_strings if o.startswith('--') and o != '--help']
+        if isinstance(action.choices, dict):  # subcommands
+            for sub in action.choices.values():
+                found += long_options(sub)
+    return found
+
+
 @pytest.mark.parametrize('parser', [detect_image_parser, plan_capture_parser,
-                                    run_trials_parser])
+                                    run_trials_parser, grasp_tool_parser])
 def test_every_command_line_option_is_in_the_readme(parser):
     usage = parser()
-    options = [option for action in usage._actions for option in action.option_strings
-               if option.startswith('--') and option != '--help']
+    options = long_options(usage)
     assert options
     missing = [option for option in options if option not in README]
     assert not missing, f'{usage.prog}: {missing}'
