@@ -61,6 +61,7 @@ from grasp_vision_interfaces.msg import GraspCandidates
 WORLD_FRAME = 'world'
 CLOCK_JITTER_S = 0.1  # joint_states this much older than the robot's time keep its clock
 FUTURE_TOLERANCE_S = 1.0  # candidates stamped this far after the robot's time are stale
+DEPTH_TOLERANCE = 0.05  # the detector's object-plane depth may differ this much (fraction)
 SCHEMA = 'grasp_vision/candidates/1'
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -269,9 +270,32 @@ class PlannerNode(GuardedNode):
         except CandidatesError as error:
             self.problems.report('structure', f'grasp_candidates ignored: {error}')
             return
+        self._check_depth(message.object_plane_depth_m)
         self.document = document
         stamp = document_stamp(document)  # the image's time, else the robot's time of arrival
         self.document_stamp = self.robot_time() if stamp is None else float(stamp)
+
+    def _check_depth(self, depth_m: float) -> None:
+        """Warn (once) when the detector's object-plane depth contradicts the camera pose: a
+        camera looking down from height h sees a lying object's top face, at
+        ``object_top_height_m``, (h - top) / cos(tilt) away along its axis. (The planner maps
+        the pixels with its own K, pose and height; the detector's depth sizes its regions.)"""
+        pose = self.camera_pose if self.camera_pose is not None else self._pose_parameter()
+        if pose is None or not depth_m > 0.0:
+            return
+        position, rotation = pose
+        look_down = -rotation[2, 2]
+        if look_down <= math.cos(0.5):
+            return  # side-on: the plane is found by the probe, not from this depth
+        expected = (position[2] - self.get_parameter('object_top_height_m').value) / look_down
+        if abs(depth_m - expected) > DEPTH_TOLERANCE * expected:
+            self.problems.report(
+                'object_plane_depth', f'the detector sizes fingers, tolerances and the span '
+                f'in pixels for an object plane {depth_m:.3f} m away (object_plane_depth_m), '
+                f'but the camera is {position[2]:.3f} m above the table, so a top face at '
+                f'object_top_height_m is {expected:.3f} m away: its grasp regions are '
+                f"{abs(depth_m / expected - 1) * 100:.0f} % off in size; set the detector's "
+                'object_plane_depth_m')
 
     def _on_camera_info(self, message: CameraInfo) -> None:
         try:

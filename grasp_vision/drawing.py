@@ -4,7 +4,8 @@ Colours are given as RGB and the input image is assumed RGB (grey is expanded). 
 object contours (outer green, holes cyan), grasp regions by the finger adaptation criterion
 (yellow), and the best grasp of each object: its three regions (magenta), contact points
 with force directions (white arrows) and, when it lies in the image, the focus of the forces
-(red), labelled with kind and mu_min.
+(red), labelled with the object, the grasp's number within that object (from 1), kind,
+guarantee and mu_min; a legend of the colours at the top left.
 """
 from __future__ import annotations
 
@@ -46,35 +47,77 @@ def annotate(image: np.ndarray, detection: Detection, chosen: int | None = None)
             cv2.polylines(canvas, [_fixed(contour.points[index])], False, _REGION, 2,
                           cv2.LINE_AA, _SHIFT)
     drawn = set()
+    numbers = _numbers([grasp.object_id for grasp in detection.grasps])
     for rank, grasp in enumerate(detection.grasps):
         if grasp.object_id in drawn or chosen not in (None, rank):
             continue
         drawn.add(grasp.object_id)
         _draw_grasp(canvas, [(c.point, c.direction, c.region) for c in grasp.contacts],
-                    grasp.focus, f'#{rank} {grasp.kind} mu_min={grasp.mu_min:.2f}')
+                    grasp.focus, _label(grasp.object_id, numbers[rank], grasp.kind,
+                                        grasp.guarantee, grasp.mu_min))
+    _legend(canvas)
     return canvas
 
 
-def annotate_document(image: np.ndarray, document: dict, chosen: int | None) -> np.ndarray:
+def _numbers(object_ids: list[int]) -> list[int]:
+    """Each grasp's number among its object's grasps, in rank order, from 1."""
+    seen: dict[int, int] = {}
+    numbers = []
+    for object_id in object_ids:
+        seen[object_id] = seen.get(object_id, 0) + 1
+        numbers.append(seen[object_id])
+    return numbers
+
+
+def _label(object_id, number: int, kind: str, guarantee: str, mu_min: float) -> str:
+    return f'object {object_id} grasp {number}: {kind} ({guarantee}) mu_min {mu_min:.2f}'
+
+
+def _text(canvas: np.ndarray, text: str, anchor: tuple[int, int], colour=_CONTACT) -> None:
+    for thickness, shade in ((3, (0, 0, 0)), (1, colour)):
+        cv2.putText(canvas, text, anchor, cv2.FONT_HERSHEY_SIMPLEX, 0.42, shade, thickness,
+                    cv2.LINE_AA)
+
+
+def _legend(canvas: np.ndarray) -> None:
+    """The colours' meaning, top left."""
+    rows = (('outer contour', _OUTER), ('hole contour', _HOLE), ('grasp region', _REGION),
+            ('grasp shown: its regions', _GRASP), ('contact, finger force', _CONTACT),
+            ('focus of the forces', _FOCUS))
+    for k, (text, colour) in enumerate(rows):
+        y = 14 + 15 * k
+        cv2.line(canvas, (6, y - 4), (24, y - 4), colour, 3, cv2.LINE_AA)
+        _text(canvas, text, (30, y))
+
+
+def annotate_document(image: np.ndarray, document: dict, chosen: int | None,
+                      caption: str = '') -> np.ndarray:
     """An RGB uint8 copy of ``image`` with a candidates document (SPEC 5) drawn on it: the
     objects' contours, every published grasp's regions (yellow) and the grasp of rank
-    ``chosen`` (as :func:`annotate` draws a grasp)."""
+    ``chosen`` (as :func:`annotate` draws a grasp), the legend, and ``caption`` along the
+    bottom."""
     canvas = _to_rgb8(image)
     for obj in document.get('objects', []):
         for contour in obj.get('contours', []):
             colour = _OUTER if contour.get('kind') == 'outer' else _HOLE
             cv2.polylines(canvas, [_fixed(np.asarray(contour['points_px'], float))], True,
                           colour, 1, cv2.LINE_AA, _SHIFT)
-    for grasp in document.get('grasps', []):
+    grasps = document.get('grasps', [])
+    numbers = _numbers([grasp.get('object_id') for grasp in grasps])
+    for grasp, number in zip(grasps, numbers, strict=True):
         contacts = [(np.asarray(c['point_px'], float), np.asarray(c['direction'], float),
                      np.asarray(c['region_px'], float)) for c in grasp['contacts']]
         if grasp.get('rank') == chosen:
             _draw_grasp(canvas, contacts, np.asarray(grasp['focus_px'], float),
-                        f"#{chosen} {grasp['kind']} mu_min={grasp['mu_min']:.2f}")
+                        _label(grasp.get('object_id'), number, grasp['kind'],
+                               grasp.get('guarantee', 'region'), grasp['mu_min']))
         else:
             for _, _, region in contacts:
                 cv2.line(canvas, *(tuple(int(v) for v in _fixed(p).ravel()) for p in region),
                          _REGION, 2, cv2.LINE_AA, _SHIFT)
+    _legend(canvas)
+    if caption:
+        _text(canvas, caption[:110], (6, canvas.shape[0] - 8))
     return canvas
 
 
@@ -92,7 +135,4 @@ def _draw_grasp(canvas: np.ndarray, contacts, focus: np.ndarray, label: str) -> 
     if 0 <= u < canvas.shape[1] and 0 <= v < canvas.shape[0]:
         cv2.drawMarker(canvas, (int(u), int(v)), _FOCUS, cv2.MARKER_CROSS, 12, 2)
     anchor = tuple(int(c) for c in np.min([c[0] for c in contacts], axis=0) + [0, -10])
-    cv2.putText(canvas, label, anchor, cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 3,
-                cv2.LINE_AA)
-    cv2.putText(canvas, label, anchor, cv2.FONT_HERSHEY_SIMPLEX, 0.45, _CONTACT, 1,
-                cv2.LINE_AA)
+    _text(canvas, label, anchor)

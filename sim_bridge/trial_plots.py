@@ -8,11 +8,15 @@ import numpy as np
 from grasp_vision import conversions, drawing
 
 
-def save_frame(path: str, image, document: dict, plan: dict) -> bool:
+def save_frame(path: str, image, document: dict, plan: dict, outcome: str = '') -> bool:
     """The camera ``image`` (a ``sensor_msgs/Image``) with the executed candidates
-    ``document``'s regions and the chosen triplet (``plan['rank']``) drawn."""
+    ``document``'s regions and the chosen triplet (``plan['rank']``) drawn, with a legend
+    and the plan and its ``outcome`` written along the bottom."""
     rank = int(plan['rank']) if 'rank' in plan else None
-    canvas = drawing.annotate_document(conversions.image_to_array(image), document, rank)
+    source = plan.get('source', plan.get('strategy', ''))
+    caption = f"plan: {source} rank {rank if rank is not None else '-'}; {outcome}".strip()
+    canvas = drawing.annotate_document(conversions.image_to_array(image), document, rank,
+                                       caption)
     return bool(cv2.imwrite(path, cv2.cvtColor(canvas, cv2.COLOR_RGB2BGR)))
 
 

@@ -115,6 +115,24 @@ def node_command(name: str, overrides: dict) -> list[str]:
     return command
 
 
+def typed_values(values: dict[str, str]) -> dict:
+    """Status key-values (all strings) with numbers and booleans as such; stamps stay text."""
+    typed = {}
+    for key, text in values.items():
+        value: object = text
+        if text in ('True', 'False'):
+            value = text == 'True'
+        elif not key.endswith('stamp'):
+            for kind in (int, float):
+                try:
+                    value = kind(text)
+                    break
+                except ValueError:
+                    continue
+        typed[key] = value
+    return typed
+
+
 def shake_offset(elapsed_s: float) -> float:
     """Vertical offset (m) of the shake ``elapsed_s`` after its start."""
     return SHAKE_AMPLITUDE_M * math.sin(2.0 * math.pi * SHAKE_HZ * elapsed_s)
@@ -310,7 +328,7 @@ class Trials:
             result['error'] = str(error)
         result['time_s'] = round(time.monotonic() - started, 1)
         if out:
-            self._save(out, spec.name, scene, recording)
+            self._save(out, spec.name, scene, recording, result)
         return result
 
     def _trial(self, path: str, scene: str, result: dict, recording: Recording) -> None:
@@ -446,16 +464,20 @@ class Trials:
         self.wait_sim(0.3, sample)
         return slip(np.array(objects), np.array(grips))
 
-    def _save(self, out: str, name: str, scene: str, recording: Recording) -> None:
+    def _save(self, out: str, name: str, scene: str, recording: Recording,
+              result: dict) -> None:
         from sim_bridge import trial_plots
         plan, document, image = self.client.executed
+        plan = typed_values(plan)
         if plan and document is not None:
             with open(os.path.join(out, f'{name}_candidates.json'), 'w',
                       encoding='utf-8') as stream:
-                json.dump({'executed': plan, 'document': document}, stream)
+                json.dump({'executed': plan, 'document': document}, stream, indent=1)
             if image is not None:
+                outcome = ('lifted and held' if result['success'] else
+                           f"FAILED in {result['phase_reached']}: {result['error']}")
                 trial_plots.save_frame(os.path.join(out, f'{name}_frame.png'), image,
-                                       document, plan)
+                                       document, plan, outcome)
         if recording.times:
             trial_plots.save_phases(os.path.join(out, f'{name}_phases.png'), name, scene,
                                     recording)

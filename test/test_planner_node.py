@@ -259,3 +259,19 @@ def test_grasp_tool_sends_goals_and_echoes_candidates(lone_planner, capsys):
     assert '1 objects, 0 grasps' in capsys.readouterr().out
     with pytest.raises(SystemExit):
         grasp_tool.main(['fly'])
+
+
+def test_a_detector_depth_that_contradicts_the_camera_pose_is_reported_once(lone_planner):
+    planner, helper = lone_planner
+    (result,) = planner.set_parameters([Parameter(  # looking straight down from 0.6 m
+        'camera_pose', value=[0.0, 0.0, 0.6, 1.0, 0.0, 0.0, 0.0])])
+    assert result.successful
+    publisher = helper.create_publisher(GraspCandidates, 'grasp_candidates', 10)
+    deadline = time.monotonic() + 20.0
+    wait_for(lambda: publisher.get_subscription_count() > 0, deadline)
+    for stamp, depth in ((1, 0.58), (2, 0.5), (3, 0.5)):  # the top face is 0.58 m away
+        message = candidates(stamp_sec=stamp, objects=[square()])
+        message.object_plane_depth_m = depth
+        publish_and_wait(publisher, message, lambda: planner.document_stamp, deadline)
+    assert planner.problems.counts.get('object_plane_depth') == 2
+    assert '14 % off' in planner.problems.last

@@ -26,3 +26,10 @@ def test_slip_is_the_largest_move_relative_to_the_palm():
     assert trials.slip(palm + [0.01, 0.0, 0.0], palm) == 0.0
     lagging = palm + [[0.0, 0.0, 0.0], [0.0, 0.0, -0.004], [0.0, 0.0, 0.003], [0.0, 0.0, 0.0]]
     assert trials.slip(lagging, palm) == pytest.approx(0.004)
+
+
+def test_status_values_are_typed_for_the_trial_files():
+    assert trials.typed_values({'rank': '3', 'palm_tilt_rad': '0.25', 'source': 'detector',
+                                'ok': 'True', 'candidates_stamp': '2.500000000'}) == {
+        'rank': 3, 'palm_tilt_rad': 0.25, 'source': 'detector', 'ok': True,
+        'candidates_stamp': '2.500000000'}
