@@ -66,7 +66,11 @@ def _goal(node, executor, arguments) -> int:
 
     sent = client.send_goal_async(ExecuteGrasp.Goal(rank=arguments.rank),
                                   feedback_callback=on_feedback)
-    if not _spin_until(node, executor, sent.done, TIMEOUT_S) or not sent.result().accepted:
+    if not _spin_until(node, executor, sent.done, TIMEOUT_S):
+        print(f'grasp_tool: {arguments.action} did not answer the goal in {TIMEOUT_S:.0f} s',
+              file=sys.stderr)
+        return 1
+    if not sent.result().accepted:
         print('grasp_tool: goal rejected (a capture is running, or the rank is below -1)',
               file=sys.stderr)
         return 1

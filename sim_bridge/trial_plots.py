@@ -14,7 +14,9 @@ def save_frame(path: str, image, document: dict, plan: dict, outcome: str = '') 
     and the plan and its ``outcome`` written along the bottom."""
     rank = int(plan['rank']) if 'rank' in plan else None
     source = plan.get('source', plan.get('strategy', ''))
-    caption = f"plan: {source} rank {rank if rank is not None else '-'}; {outcome}".strip()
+    place = (f"object {plan.get('object_id', '-')}" if rank is None else
+             f'published rank {rank + 1}' if rank >= 0 else "the hand's own search")
+    caption = f'plan: {source}, {place}; {outcome}'  # ranks counted from 1, as in the labels
     canvas = drawing.annotate_document(conversions.image_to_array(image), document, rank,
                                        caption)
     return bool(cv2.imwrite(path, cv2.cvtColor(canvas, cv2.COLOR_RGB2BGR)))

@@ -198,10 +198,8 @@ def test_hostile_messages_kill_no_node_process_and_a_trial_runs_after(tmp_path):
         result = runner.run(config_path('objects', 'box_8x6.json'), None, None)
         runner.check_nodes()
         assert not result['error'] and result['phase_reached'] != 'none', result
-        runner.executor.remove_node(sender)
-        sender.destroy_node()
-    finally:
-        runner.close()
+    finally:  # the sender goes with the runner's executor and context (destroying it while
+        runner.close()  # the executor spins raced its wait set: InvalidHandle in the thread)
     for log in tmp_path.glob('*.log'):
         assert 'Traceback' not in log.read_text(), log.name
 

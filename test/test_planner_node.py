@@ -243,22 +243,41 @@ def test_a_robot_whose_joint_states_stop_fails_the_phase_after_the_watchdog():
     assert 0.2 <= time.monotonic() - started < 5.0
 
 
-def test_grasp_tool_sends_goals_and_echoes_candidates(lone_planner, capsys):
+def test_grasp_tool_sends_goals_and_echoes_candidates(capsys):
     from grasp_executor import grasp_tool
 
-    planner, helper = lone_planner
-    assert grasp_tool.main(['goal']) == 1  # no candidates yet: aborted at plan
-    out = capsys.readouterr().out
-    assert 'feedback: plan' in out and 'result: ABORTED' in out and 'no grasp candidates' in out
-    publisher = helper.create_publisher(GraspCandidates, 'grasp_candidates', SCHEMA_QOS)
-    publisher.publish(candidates(stamp_sec=3, objects=[square()]))
-    assert grasp_tool.main(['echo', '--json']) == 0
-    document = json.loads(capsys.readouterr().out)
-    assert document['stamp'] == {'sec': 3, 'nanosec': 0} and len(document['objects']) == 1
-    assert grasp_tool.main(['echo']) == 0
-    assert '1 objects, 0 grasps' in capsys.readouterr().out
-    with pytest.raises(SystemExit):
-        grasp_tool.main(['fly'])
+    context = rclpy.Context()  # a namespace of its own: no other test's planner answers
+    rclpy.init(context=context)
+    planner = PlannerNode(context=context, namespace='grasp_tool_test')
+    helper = rclpy.create_node('grasp_tool_helper', namespace='grasp_tool_test',
+                               context=context)
+    executor = MultiThreadedExecutor(num_threads=3, context=context)
+    executor.add_node(planner)
+    executor.add_node(helper)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    try:
+        action = '/grasp_tool_test/planner/execute_grasp'
+        assert grasp_tool.main(['goal', '--action', action]) == 1  # no candidates yet
+        out, err = capsys.readouterr()
+        assert 'feedback: plan' in out and 'result: ABORTED' in out, out + err
+        assert 'no grasp candidates' in out
+        publisher = helper.create_publisher(GraspCandidates, 'grasp_candidates', SCHEMA_QOS)
+        publisher.publish(candidates(stamp_sec=3, objects=[square()]))
+        topic = '/grasp_tool_test/grasp_candidates'
+        assert grasp_tool.main(['echo', '--json', '--topic', topic]) == 0
+        document = json.loads(capsys.readouterr().out)
+        assert document['stamp'] == {'sec': 3, 'nanosec': 0} and len(document['objects']) == 1
+        assert grasp_tool.main(['echo', '--topic', topic]) == 0
+        assert '1 objects, 0 grasps' in capsys.readouterr().out
+        with pytest.raises(SystemExit):
+            grasp_tool.main(['fly'])
+    finally:
+        executor.shutdown()
+        spinner.join(timeout=10.0)
+        planner.destroy_node()
+        helper.destroy_node()
+        rclpy.try_shutdown(context=context)
 
 
 def test_a_detector_depth_that_contradicts_the_camera_pose_is_reported_once(lone_planner):
