@@ -23,7 +23,8 @@ def declared(source: str) -> list[str]:
 
 
 def test_readme_is_a_guide_not_a_notebook():
-    assert len(README) <= MAX_CHARS, f'README.md has {len(README)} characters'
+    size = len(README.encode('utf-8'))  # bytes, as `wc -c` counts them: at most as many
+    assert size <= MAX_CHARS, f'README.md has {size} bytes'  # characters
 
 
 @pytest.mark.parametrize('name', [spec.name for spec in PARAMETERS]
