@@ -28,7 +28,8 @@ table coordinates, metres) is reachable by a palm pose (x, y, yaw) and spread s 
 Every assignment of F3 to one of the contacts (and F1/F2 to the other two, both orders) is
 solved by least squares from three starting spreads (palm over the contacts' centroid, F3's
 line along its contact's force); the best reachable one is kept, scored by its smallest
-friction and reach margins.
+friction and reach margins. A search given ``stop`` asks it before every solve and raises
+:class:`SearchStoppedError` once it answers True (a cancelled goal ends its planning at once).
 """
 from __future__ import annotations
 
@@ -56,6 +57,18 @@ FLEX_SOFT = (0.15, 0.7)
 EXTEND_SOFT = (0.05, 0.3)
 SOFT_CONE = 0.7
 SOFT_WEIGHT = 0.1
+
+
+class SearchStoppedError(Exception):
+    """A search's ``stop`` answered True: the caller no longer wants its result."""
+
+
+def check_stop(stop: Callable[[], bool] | None) -> None:
+    """Raise :class:`SearchStoppedError` when ``stop`` is given and answers True."""
+    if stop is not None and stop():
+        raise SearchStoppedError('the search was stopped')
+
+
 # Largest palm tilt (rad) that levels the fingertips, and the weight (m per rad) of its
 # excess in the search.
 MAX_TILT_RAD = 0.4
@@ -260,7 +273,8 @@ def search_configuration(model: BarrettModel, points: np.ndarray, normals: np.nd
                          mu: float, margin_rad: float = 0.035,
                          segments: np.ndarray | None = None,
                          veto: Callable[[Configuration], str | None] | None = None,
-                         max_tip_spread: float = np.inf
+                         max_tip_spread: float = np.inf,
+                         stop: Callable[[], bool] | None = None
                          ) -> tuple[Configuration | None, str | None]:
     """:func:`find_configuration`'s result and, when it is None, why: of the reasons met by
     the search's end points (every finger assignment and starting spread), the one of the
@@ -280,6 +294,7 @@ def search_configuration(model: BarrettModel, points: np.ndarray, normals: np.nd
             towards = float(np.dot(normal, centre - problem.points[f3])) >= 0.0
             yaw0 = math.atan2(-normal[1], -normal[0]) + (0.0 if towards else math.pi)
             for spread in (0.2, 0.8, 1.4):
+                check_stop(stop)
                 found, reason = problem.solve((centre[0], centre[1], yaw0), spread, fingers)
                 if reason is not None:
                     if REJECTIONS.index(reason) > stage:
@@ -300,11 +315,13 @@ def configuration_near(model: BarrettModel, points: np.ndarray, normals: np.ndar
                        fingers: tuple[int, int, int] = (0, 1, 2), margin_rad: float = 0.035,
                        segments: np.ndarray | None = None,
                        veto: Callable[[Configuration], str | None] | None = None,
-                       max_tip_spread: float = np.inf
+                       max_tip_spread: float = np.inf,
+                       stop: Callable[[], bool] | None = None
                        ) -> tuple[Configuration | None, str | None]:
     """Like :func:`search_configuration`, but one search from a known palm pose and spread
     with the finger of each contact given (``fingers``): for a caller that already placed
     the hand (:mod:`grasp_executor.hand_search`)."""
+    check_stop(stop)
     problem = _Problem.of(model, points, normals, mu, margin_rad, segments, max_tip_spread)
     found, reason = problem.solve(palm, spread, list(fingers))
     if reason is None and veto is not None:

@@ -121,7 +121,7 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
                 camera_rotation: np.ndarray, model: BarrettModel, mu: float,
                 object_height_m: float, approach_height_m: float = 0.3,
                 lift_m: float = 0.10, rejected: Counter | None = None,
-                hand_search: bool = True) -> DirectPlan | None:
+                hand_search: bool = True, stop=None) -> DirectPlan | None:
     """The best reachable triplet of ``document`` as a direct-capture plan, or None.
 
     Contacts are seen on the object's top face, the plane ``object_height_m`` above the
@@ -137,7 +137,9 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
     When no triplet is reachable, the hand's own search (:mod:`grasp_executor.hand_search`)
     looks for a robust point-contact grasp on each object's contours, the largest object
     first: the plan's ``source`` is then 'hand search' and ``tolerance_m`` what it tolerates.
-    ``hand_search`` False leaves that out (a goal that names one triplet).
+    ``hand_search`` False leaves that out (a goal that names one triplet). ``stop``, a
+    callable asked before every configuration solve, ends the planning with
+    :class:`grasp_executor.configuration.SearchStoppedError` once it answers True.
     """
     outlines = objects_on_plane(document, k, camera_position, camera_rotation,
                                  object_height_m)
@@ -147,18 +149,18 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
     best = None
     for batch in _batches(grasps):
         best = _best_reachable(model, mu, batch, k, camera_position, camera_rotation,
-                               object_height_m, outlines, centroids, rejected)
+                               object_height_m, outlines, centroids, rejected, stop)
         if best is not None:
             break
     if best is None:
         return _hand_plan(document, model, mu, outlines, centroids, object_height_m,
-                          approach_height_m, lift_m) if hand_search else None
+                          approach_height_m, lift_m, stop) if hand_search else None
     rank, found = best
     return DirectPlan(rank, found.points, found,
                       capture_phases(model, found, object_height_m, approach_height_m, lift_m))
 
 
-def _hand_plan(document, model, mu, outlines, centroids, height, approach, lift
+def _hand_plan(document, model, mu, outlines, centroids, height, approach, lift, stop
                ) -> DirectPlan | None:
     """The hand search's plan for the largest of the :data:`HAND_SEARCH_OBJECTS` largest
     objects (by ``area_px``) it finds a grasp of, or None."""
@@ -174,7 +176,7 @@ def _hand_plan(document, model, mu, outlines, centroids, height, approach, lift
         grasp = hand_search.search_hand_grasp(
             model, rings, mu, centroids.get(object_id),
             veto=lambda c, rings=rings: finger_collision(model, c, rings),
-            max_tip_spread=LEVEL_TIP_SPREAD_M)
+            max_tip_spread=LEVEL_TIP_SPREAD_M, stop=stop)
         if grasp is not None:
             found = grasp.configuration
             return DirectPlan(-1, found.points, found,
@@ -200,7 +202,7 @@ def _batches(grasps: list) -> list[list]:
 
 
 def _best_reachable(model, mu, grasps, k, camera_position, camera_rotation, object_height_m,
-                    outlines, centroids, rejected: Counter | None
+                    outlines, centroids, rejected: Counter | None, stop=None
                     ) -> tuple[int, Configuration] | None:
     """The rank and configuration of the most valuable reachable one of ``grasps``; each
     rejected one's reason counted in ``rejected``."""
@@ -219,7 +221,7 @@ def _best_reachable(model, mu, grasps, k, camera_position, camera_rotation, obje
         found, why = search_configuration(
             model, points, normals, mu, segments=segments,
             veto=lambda c, rings=rings: finger_collision(model, c, rings),
-            max_tip_spread=LEVEL_TIP_SPREAD_M)
+            max_tip_spread=LEVEL_TIP_SPREAD_M, stop=stop)
         if found is None:
             rejected[why] += 1
             continue

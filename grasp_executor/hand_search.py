@@ -148,10 +148,12 @@ def first_entries(starts: np.ndarray, directions: np.ndarray, outline: _Outline,
 def search_hand_grasp(model: BarrettModel, rings: list[np.ndarray], mu: float,
                       centroid: np.ndarray | None = None, veto=None,
                       max_tip_spread: float = np.inf,
-                      normal_margin: float = NORMAL_MARGIN_RAD) -> HandGrasp | None:
+                      normal_margin: float = NORMAL_MARGIN_RAD,
+                      stop=None) -> HandGrasp | None:
     """The best robust point-contact grasp of the object ``rings`` (module docstring) that
     the hand reaches, or None. ``centroid`` (2,) ranks grasps by how evenly the contacts
-    share the weight; ``veto`` and ``max_tip_spread`` go to the configuration search."""
+    share the weight; ``veto``, ``max_tip_spread`` and ``stop`` go to the configuration
+    search (:class:`grasp_executor.configuration.SearchStoppedError`)."""
     outline = resample(rings)
     outer = np.flatnonzero(outline.ring == 0)[::F3_EVERY]
     limit = math.atan(mu) - normal_margin
@@ -186,7 +188,7 @@ def search_hand_grasp(model: BarrettModel, rings: list[np.ndarray], mu: float,
         if len(robust) == 0:
             continue
         found = _configured(model, outline, (palms, spreads, samples), around, worst, robust,
-                            mu, centroid, veto, max_tip_spread, normal_margin)
+                            mu, centroid, veto, max_tip_spread, normal_margin, stop)
         if found is not None:
             configuration, worst_angle, normals = found
             return HandGrasp(configuration, float(math.tan(worst_angle + normal_margin)),
@@ -233,7 +235,7 @@ def _poses(model, outline, outer, length, radius):
 
 
 def _configured(model, outline, poses, around, worst, robust, mu, centroid, veto,
-                max_tip_spread, normal_margin):
+                max_tip_spread, normal_margin, stop):
     """The first of the robust poses, best first, that the configuration search from the
     pose confirms: (configuration, worst closure angle, contact normals) or None."""
     palms, spreads, samples = poses
@@ -256,7 +258,7 @@ def _configured(model, outline, poses, around, worst, robust, mu, centroid, veto
         found, _ = configuration_near(model, points, outline.normals[samples[i]], mu,
                                       tuple(palms[i]), float(spreads[i]),
                                       margin_rad=normal_margin, segments=segments, veto=veto,
-                                      max_tip_spread=max_tip_spread)
+                                      max_tip_spread=max_tip_spread, stop=stop)
         if found is not None:
             return found, float(worst[i]), outline.normals[samples[i]]
     return None

@@ -48,6 +48,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from grasp_executor import baselines, capture, direct, executor, geometry, hands, standing
 from grasp_executor.capture import Phase
+from grasp_executor.configuration import SearchStoppedError
 from grasp_vision.allocator import map_large_blocks, release_free_pages
 from grasp_vision.camera import PinholeCamera
 from grasp_vision.candidates_msg import CandidatesError, message_to_document
@@ -407,7 +408,11 @@ class PlannerNode(GuardedNode):
 
         feedback('plan', 'planning on the newest candidates')
         try:
-            hand, strategy, run, chosen = self._plan(goal_handle.request.rank)
+            hand, strategy, run, chosen = self._plan(
+                goal_handle.request.rank, lambda: goal_handle.is_cancel_requested)
+        except SearchStoppedError:
+            self._status(DiagnosticStatus.WARN, 'none', 'plan', 'cancelled')
+            return False, 'none', 'plan', 'cancelled in plan: the hand did not move'
         except CaptureError as error:
             self._status(DiagnosticStatus.ERROR, 'none', 'plan', str(error))
             return False, 'none', 'plan', f'plan: {error}'
@@ -445,10 +450,11 @@ class PlannerNode(GuardedNode):
             return False, strategy, phase, f'{strategy} cancelled in {phase}: hand opened'
         return False, strategy, phase, f'{strategy} failed in {phase}: {message}'
 
-    def _plan(self, rank: int = -1):
+    def _plan(self, rank: int = -1, stop=None):
         """(hand, strategy, run(robot, on_phase), what was chosen) for the newest candidates:
         the executed grasp's rank in the document for the Barrett (``rank`` >= 0: that grasp
-        only), the object's for the finger units."""
+        only), the object's for the finger units. ``stop`` () -> bool ends the Barrett's
+        search with :class:`grasp_executor.configuration.SearchStoppedError`."""
         if self.document is None:
             raise CaptureError('no grasp candidates received yet')
         age = self.robot_time() - self.document_stamp
@@ -466,7 +472,7 @@ class PlannerNode(GuardedNode):
         look_down = -rotation[2, 2]  # optical axis (z) against world up
         mu = self.get_parameter('friction_coefficient').value
         if look_down > math.cos(0.5):
-            return self._plan_lying(position, rotation, mu, rank)
+            return self._plan_lying(position, rotation, mu, rank, stop)
         if abs(look_down) < math.sin(0.3):
             if rank != -1:
                 raise CaptureError(f'rank {rank}: a standing object is captured as a whole '
@@ -479,7 +485,7 @@ class PlannerNode(GuardedNode):
         if missing:
             raise CaptureError(f"joint_states lack the hand's joints {missing}")
 
-    def _plan_lying(self, position, rotation, mu, rank: int = -1):
+    def _plan_lying(self, position, rotation, mu, rank: int = -1, stop=None):
         model = self.barrett
         self._require_joints(model.spread_joints + model.proximal_joints)
         document = self.document
@@ -496,7 +502,8 @@ class PlannerNode(GuardedNode):
         rejected = Counter()
         if source == 'detector':
             plan = direct.plan_direct(document, self.camera_k, position, rotation, model,
-                                      mu, *heights, rejected=rejected, hand_search=rank < 0)
+                                      mu, *heights, rejected=rejected, hand_search=rank < 0,
+                                      stop=stop)
         else:
             plan = baselines.plan_baseline(source, document, self.camera_k, position,
                                            rotation, model, mu, *heights)

@@ -98,6 +98,25 @@ def test_later_ranks_are_planned_only_when_no_earlier_batch_is_reachable():
     assert plan.rank == direct.PLAN_BATCH - 1  # the first batch has one: later ones wait
 
 
+def test_a_stop_ends_the_planning_at_its_next_solve_and_a_silent_one_changes_nothing():
+    camera, top = world.overhead_camera(), 0.02
+    _, _, grasp = _known_grasp(camera, top)
+    document = {'grasps': [_spread_out(grasp, 0), {**grasp, 'rank': 1}]}
+    arguments = (camera.k, np.array(camera.position), camera.optical_rotation(), MODEL, 0.4,
+                 top)
+    asked = []
+
+    def stop():
+        asked.append(True)
+        return len(asked) > 3
+
+    with pytest.raises(configuration.SearchStoppedError):
+        direct.plan_direct(document, *arguments, stop=stop)
+    assert len(asked) == 4  # asked before each solve: the fourth answer ended it
+    plan = direct.plan_direct(document, *arguments, stop=lambda: False)
+    assert plan is not None and plan.rank == 1
+
+
 def test_non_finite_values_leave_out_their_grasp_or_object_and_nothing_else():
     camera, top = world.overhead_camera(), 0.02
     _, _, grasp = _known_grasp(camera, top)

@@ -41,13 +41,21 @@ def proximal_angles(loop) -> np.ndarray:
 
 
 def reset_and_wait_for_candidates(loop) -> None:
-    """Reset the simulator; wait until the planner holds candidates of the new scene."""
-    before = loop.planner.robot_time()
-    assert loop.call(loop.reset_client).success
+    """Reset the simulator; wait until the planner holds candidates of the new scene: the
+    second document to arrive after the robot's clock went back (the first may come from a
+    frame rendered before the reset), and a fresh one."""
     planner = loop.planner
-    assert loop.wait_for(lambda: planner.robot_time() < before and planner.document is not None
-                         and planner.document_stamp < before - 1.0
-                         and planner.robot_time() - planner.document_stamp < 0.6, 60.0)
+    before = planner.robot_time()
+    assert loop.call(loop.reset_client).success
+    assert loop.wait_for(lambda: planner.robot_time() < before, 60.0)
+    documents = [planner.document]
+
+    def fresh() -> bool:
+        if planner.document is not documents[-1]:
+            documents.append(planner.document)
+        return len(documents) > 2 and planner.robot_time() - planner.document_stamp < 0.6
+
+    assert loop.wait_for(fresh, 60.0)
 
 
 def assert_failed_and_opened(loop, response, phases, reason: str, fingers=slice(None)) -> None:

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from grasp_executor import direct, hand_search, hands
-from grasp_executor.configuration import closing_lines
+from grasp_executor.configuration import SearchStoppedError, closing_lines
 from grasp_vision.force_closure import is_force_closure
 
 MODEL = hands.load_barrett(str(pathlib.Path(__file__).resolve().parents[1] / 'config'
@@ -78,6 +78,8 @@ def assert_robust(polygon, grasp):
     rectangle(0.09, 0.06),
 ], ids=['cross', 'stick', 'box'])
 def test_grasps_of_small_features_are_found_and_robust_as_stated(polygon):
+    with pytest.raises(SearchStoppedError):  # a stopped search ends before any solve
+        hand_search.search_hand_grasp(MODEL, [polygon], 0.6, stop=lambda: True)
     grasp = hand_search.search_hand_grasp(MODEL, [polygon], 0.6, polygon.mean(axis=0),
                                           veto=lambda c: direct.finger_collision(
                                               MODEL, c, [polygon]))
