@@ -11,8 +11,8 @@
     position_tolerance_m: 0.004
     # Finger adaptation criterion: largest contour curvature magnitude inside a grasp region (1/m). Range [0.1, 10000.0].
     curvature_threshold: 40.0
-    # Distance from the camera to the object plane along the optical axis (m). Range [0.01, 20.0].
-    object_plane_depth_m: 0.5
+    # Distance from the camera to the object plane along the optical axis (m); 0.58 suits the simulator's overhead camera (0.6 m above the table, 2 cm objects). Range [0.01, 20.0].
+    object_plane_depth_m: 0.58
     # Largest number of grasp triplets published per object, best first (the search keeps at most 21: 7 per kind). Range [1, 200].
     max_grasps: 20
     # Largest distance between the middles of two contact regions of one triplet: the hand's span (m); 0 for no limit. Range [0.0, 10.0].

@@ -44,8 +44,10 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec('curvature_threshold', 40.0,
                   'Finger adaptation criterion: largest contour curvature magnitude inside a '
                   'grasp region (1/m).', 0.1, 10000.0),
-    ParameterSpec('object_plane_depth_m', 0.5,
-                  'Distance from the camera to the object plane along the optical axis (m).',
+    ParameterSpec('object_plane_depth_m', 0.58,
+                  'Distance from the camera to the object plane along the optical axis (m); '
+                  "0.58 suits the simulator's overhead camera (0.6 m above the table, 2 cm "
+                  'objects).',
                   0.01, 20.0),
     ParameterSpec('max_grasps', 20,
                   'Largest number of grasp triplets published per object, best first (the search '
@@ -80,7 +82,7 @@ class DetectorConfig:
     finger_width_m: float = 0.02
     position_tolerance_m: float = 0.004
     curvature_threshold: float = 40.0
-    object_plane_depth_m: float = 0.5
+    object_plane_depth_m: float = 0.58
     max_grasps: int = 20
     max_span_m: float = 0.12
     min_object_area_px: int = 400

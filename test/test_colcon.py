@@ -2,13 +2,18 @@
 nested in the repository and the root package), ``ros2 run`` finds the executables, and the
 closed loop runs from the install: three node processes started from ``lib/grasp_vision``
 with the YAML files of ``share/grasp_vision/config`` and the camera topic remapped by
-``--ros-args -r``, talking over the install's typed messages and action."""
+``--ros-args -r``, talking over the install's typed messages and action; and the installed
+``grasp_tool`` against those nodes: typed candidates, a goal cancelled at its first feedback,
+a simulator reset and the next goal's feedback and success."""
 import json
 import os
 import pathlib
 import shutil
+import signal
 import subprocess
 import sys
+import threading
+import time
 
 import pytest
 
@@ -120,3 +125,74 @@ def test_a_closed_loop_trial_runs_from_the_install(built):
     assert executed['document']['grasps'][rank]['rank'] == rank
     assert (out / 'box_11x7_frame.png').stat().st_size > 0
     assert (out / 'box_11x7_phases.png').stat().st_size > 0
+
+
+class InstalledGraph:
+    """The three nodes started from the install, with its YAML files, on this test's
+    domain; :meth:`tool` runs the installed ``grasp_tool`` and gives its lines, each with the
+    wall time it was printed at."""
+
+    def __init__(self, install: pathlib.Path, environment: dict, logs: pathlib.Path) -> None:
+        from sim_bridge.trials import NODES, REMAPS
+        self.install, self.environment = install, environment
+        config = install / 'share' / 'grasp_vision' / 'config'
+        logs.mkdir(exist_ok=True)
+        self.processes = []
+        for name in NODES:
+            command = [str(install / 'lib' / 'grasp_vision' / name), '--ros-args',
+                       '--params-file', str(config / f'{name}.yaml'), *REMAPS.get(name, [])]
+            with open(logs / f'{name}.log', 'w', encoding='utf-8') as log:
+                self.processes.append(subprocess.Popen(command, env=environment, stdout=log,
+                                                       stderr=subprocess.STDOUT))
+
+    def tool(self, *arguments: str, timeout: float = 240.0) -> tuple[int, list]:
+        """(exit status, [(seconds since the start, line), ...]) of one grasp_tool run."""
+        started = time.monotonic()
+        process = subprocess.Popen([str(self.install / 'lib' / 'grasp_vision' / 'grasp_tool'),
+                                    *arguments], env=self.environment, text=True,
+                                   stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        lines = []
+        deadline = threading.Timer(timeout, process.kill)
+        deadline.start()
+        try:
+            for line in process.stdout:
+                lines.append((time.monotonic() - started, line.rstrip()))
+            return process.wait(), lines
+        finally:
+            deadline.cancel()
+
+    def close(self) -> None:
+        for process in self.processes:
+            process.send_signal(signal.SIGINT)
+        for process in self.processes:
+            try:
+                process.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+
+
+def test_the_installed_nodes_serve_typed_candidates_goals_feedback_cancel_and_reset(built):
+    tmp_path, install, sourced = built
+    graph = InstalledGraph(install, sourced, tmp_path / 'graph_logs')
+    try:
+        code, lines = graph.tool('echo', '--count', '2', timeout=120.0)
+        assert code == 0, lines
+        assert sum('grasps' in text for _, text in lines) == 2, lines  # typed, consistent
+        # cancelled at its first feedback: CANCELED within 10 s, the hand opened
+        code, lines = graph.tool('goal', '--cancel-after', '0')
+        first = next(t for t, text in lines if text.startswith('feedback:'))
+        done, result = next((t, text) for t, text in lines if text.startswith('result:'))
+        assert code == 1 and result.startswith('result: CANCELED success=False'), lines
+        assert done - first < 10.0, lines
+        code, lines = graph.tool('reset')
+        assert code == 0 and lines[-1][1].startswith('success=True'), lines
+        code, lines = graph.tool('echo', '--count', '3', timeout=120.0)  # the new scene's
+        assert code == 0, lines
+        code, lines = graph.tool('goal')
+        phases = {text.split(':')[1].strip() for _, text in lines
+                  if text.startswith('feedback:')}
+        assert code == 0 and lines[-1][1].startswith('result: SUCCEEDED success=True'), lines
+        assert len(phases) >= 3, lines
+    finally:
+        graph.close()

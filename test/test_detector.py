@@ -8,7 +8,8 @@ from grasp_vision import detector, groundtruth, synthetic, triplets
 from grasp_vision.camera import PinholeCamera
 from grasp_vision.config import DetectorConfig
 
-CONFIG = DetectorConfig(max_span_m=0.0)  # the synthetic objects are hand-agnostic: no span limit
+# the synthetic scenes are seen 0.5 m away (f = 600 px) and hand-agnostic: no span limit
+CONFIG = DetectorConfig(max_span_m=0.0, object_plane_depth_m=0.5)
 CAMERA = PinholeCamera.default_for(640, 480)
 FINGER_PX = 0.02 / (0.5 / 600)
 LIBRARY = synthetic.shape_library()

@@ -23,7 +23,7 @@ from grasp_vision.config import DetectorConfig
 from sim_bridge import objects, world
 
 CAMERA = PinholeCamera.default_for(640, 480)
-CONFIG = DetectorConfig(max_span_m=0.0)
+CONFIG = DetectorConfig(max_span_m=0.0, object_plane_depth_m=0.5)  # scenes 0.5 m away
 FINGER_PX = CONFIG.finger_width_m / CAMERA.metres_per_pixel(CONFIG.object_plane_depth_m)
 # Features smaller than half a finger are smoothed away by design (SPEC 3.1: curvature at the
 # finger's scale): a finger bridges a notch that small, so the exact polygon's normals there

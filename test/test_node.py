@@ -21,6 +21,7 @@ from grasp_vision.node import IMAGE_QOS, LATCHED, DetectorNode  # noqa: E402
 from grasp_vision_interfaces.msg import GraspCandidates  # noqa: E402
 
 DEADLINE_S = 30.0
+DEPTH_M = 0.5  # the synthetic scenes are drawn 0.5 m away (f = 600 px)
 
 
 class Harness:
@@ -29,7 +30,8 @@ class Harness:
     def __init__(self, overrides=()):
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
-        self.node = DetectorNode(context=self.context, parameter_overrides=list(overrides))
+        self.node = DetectorNode(context=self.context, parameter_overrides=[
+            Parameter('object_plane_depth_m', value=DEPTH_M), *overrides])
         self.helper = rclpy.create_node('detector_test_helper', context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -99,7 +101,8 @@ def test_image_in_grasps_out(harness):
     assert document['schema'] == 'grasp_vision/candidates/1' and document['grasps']
     assert len(poses.poses) == 3 * len(document['grasps'])
     first = poses.poses[0].position
-    assert first.z == pytest.approx(0.5) and abs(first.x) < 0.2 and abs(first.y) < 0.2
+    assert first.z == pytest.approx(DEPTH_M)
+    assert abs(first.x) < 0.2 and abs(first.y) < 0.2
     assert {g['kind'] for g in document['grasps']} >= {'expand'}
 
 
