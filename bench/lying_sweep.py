@@ -84,7 +84,7 @@ def trial(document: dict, config, mu: float, save: str | None, shake: bool = Fal
         found = detector.detect(image, PinholeCamera.from_k(camera.k),
                                 dataclasses.replace(config, object_plane_depth_m=depth,
                                                     friction_coefficient=mu))
-        arguments = (found.to_document(), camera.k, np.array(camera.position),
+        arguments = (found.to_candidates(), camera.k, np.array(camera.position),
                      camera.optical_rotation(), MODEL, mu, 0.02)
         rejected = Counter()
         if source == 'detector':

@@ -1,7 +1,7 @@
 """Baseline grasp choices for the success benchmark (issue 5), ROS-free.
 
 Both use the planner's hand model, phases and executor, and the object's outer contour from
-the candidates document (world x, y on the top plane, metres), but none of the detector's
+the candidates (world x, y on the top plane, metres), but none of the detector's
 regions or force-closure test:
 
 - ``centroid``: the Barrett's three fingers at 120 degrees (spread pi/3) around the
@@ -22,6 +22,7 @@ from grasp_executor.configuration import Configuration, closing_lines, find_conf
 from grasp_executor.geometry import area_centroid
 from grasp_executor.hands import BarrettModel
 from grasp_executor.outline import signed_area
+from grasp_vision.candidates import Candidates
 
 SOURCES = ('detector', 'centroid', 'antipodal')
 
@@ -112,19 +113,18 @@ def _resampled(outline: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return points, np.column_stack([-edges[:, 1], edges[:, 0]])
 
 
-def plan_baseline(source: str, document: dict, k: np.ndarray, camera_position: np.ndarray,
+def plan_baseline(source: str, candidates: Candidates, k: np.ndarray, camera_position: np.ndarray,
                   camera_rotation: np.ndarray, model: BarrettModel, mu: float,
                   object_height_m: float, approach_height_m: float = 0.3,
                   lift_m: float = 0.10) -> direct.DirectPlan | None:
     """A direct-capture plan (rank -1) of the largest object by baseline ``source``
     (``centroid`` or ``antipodal``), or None when it gives no configuration."""
-    outlines = direct.objects_on_plane(document, k, camera_position, camera_rotation,
+    outlines = direct.objects_on_plane(candidates, k, camera_position, camera_rotation,
                                         object_height_m)
-    try:  # the largest object's outer contour; a document that gets it wrong has none
-        largest = max(document.get('objects', []), key=lambda o: float(o.get('area_px', 0.0)))
-        outline = outlines[largest['id']][0]
-    except (ValueError, TypeError, KeyError, AttributeError, IndexError):
+    largest = candidates.largest()
+    if largest is None or largest.id not in outlines:  # none, or its contour does not project
         return None
+    outline = outlines[largest.id][0]
     found = (centroid_tripod(model, outline) if source == 'centroid'
              else antipodal_pinch(model, outline, mu))
     if found is None:

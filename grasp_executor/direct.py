@@ -1,10 +1,10 @@
 """Direct capture of a lying object by the Barrett-type hand (SPEC 3.3), ROS-free.
 
-From a candidates document (SPEC 5) and the camera (K and its pose in the world), each
-ranked triplet's contacts go to the object's top plane, then to a finger configuration
-(:mod:`grasp_executor.configuration`); the best reachable one (detector score,
-reachability margin, and how evenly the contacts can share the weight in the lift:
-:func:`plan_direct`) gives the plan. Phases, in world coordinates (metres, radians), palm
+From the typed candidates (:class:`grasp_vision.candidates.Candidates`) and the camera (K
+and its pose in the world), each ranked triplet's contacts go to the object's top plane, then
+to a finger configuration (:mod:`grasp_executor.configuration`); the best reachable one
+(detector score, reachability margin, and how evenly the contacts can share the weight in the
+lift: :func:`plan_direct`) gives the plan. Phases, in world coordinates (metres, radians), palm
 facing down and tilted by the configuration's ``tilt`` (fingertips level at contact):
 
 1. ``approach``: palm above the grasp centre at ``approach_height_m``, spread set, fingers open;
@@ -43,6 +43,7 @@ from grasp_executor.configuration import (
 from grasp_executor.geometry import directions_to_plane, pixels_to_plane, weight_shares
 from grasp_executor.hands import BarrettModel
 from grasp_executor.outline import point_in_polygon, segments_cross
+from grasp_vision.candidates import CandidateGrasp, Candidates
 
 SQUEEZE_RAD = 0.5  # planned closing limit past the expected contact angle
 REGION_FRACTION = 0.6  # part of each robust region the planner may move a contact in
@@ -67,7 +68,7 @@ HAND_SEARCH_OBJECTS = 3
 
 @dataclass(frozen=True)
 class DirectPlan:
-    rank: int  # rank of the executed triplet in the candidates document, -1 for none
+    rank: int  # rank of the executed triplet among the candidates, -1 for none
     contacts: np.ndarray  # (3, 2) world contacts on the top plane
     configuration: Configuration
     phases: list[Phase]
@@ -117,12 +118,12 @@ def contact_angle(model: BarrettModel, reach: float, sense: int = 1) -> float:
     return brentq(lambda q: tip_centre(model, q)[0] - target, 0.0, high)
 
 
-def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
+def plan_direct(candidates: Candidates, k: np.ndarray, camera_position: np.ndarray,
                 camera_rotation: np.ndarray, model: BarrettModel, mu: float,
                 object_height_m: float, approach_height_m: float = 0.3,
                 lift_m: float = 0.10, rejected: Counter | None = None,
                 hand_search: bool = True, stop=None) -> DirectPlan | None:
-    """The best reachable triplet of ``document`` as a direct-capture plan, or None.
+    """The best reachable triplet of ``candidates`` as a direct-capture plan, or None.
 
     Contacts are seen on the object's top face, the plane ``object_height_m`` above the
     table. Each triplet's contacts may move within the middle :data:`REGION_FRACTION` of their
@@ -141,35 +142,29 @@ def plan_direct(document: dict, k: np.ndarray, camera_position: np.ndarray,
     callable asked before every configuration solve, ends the planning with
     :class:`grasp_executor.configuration.SearchStoppedError` once it answers True.
     """
-    outlines = objects_on_plane(document, k, camera_position, camera_rotation,
+    outlines = objects_on_plane(candidates, k, camera_position, camera_rotation,
                                  object_height_m)
-    centroids = centroids_on_plane(document, k, camera_position, camera_rotation,
+    centroids = centroids_on_plane(candidates, k, camera_position, camera_rotation,
                                    object_height_m)
-    grasps = list(document.get('grasps', []))  # in rank order, as the detector publishes
     best = None
-    for batch in _batches(grasps):
+    for batch in _batches(list(candidates.grasps)):  # in rank order, as published
         best = _best_reachable(model, mu, batch, k, camera_position, camera_rotation,
                                object_height_m, outlines, centroids, rejected, stop)
         if best is not None:
             break
     if best is None:
-        return _hand_plan(document, model, mu, outlines, centroids, object_height_m,
+        return _hand_plan(candidates, model, mu, outlines, centroids, object_height_m,
                           approach_height_m, lift_m, stop) if hand_search else None
     rank, found = best
     return DirectPlan(rank, found.points, found,
                       capture_phases(model, found, object_height_m, approach_height_m, lift_m))
 
 
-def _hand_plan(document, model, mu, outlines, centroids, height, approach, lift, stop
+def _hand_plan(candidates, model, mu, outlines, centroids, height, approach, lift, stop
                ) -> DirectPlan | None:
     """The hand search's plan for the largest of the :data:`HAND_SEARCH_OBJECTS` largest
     objects (by ``area_px``) it finds a grasp of, or None."""
-    areas = {}
-    for obj in document.get('objects', []):
-        try:
-            areas[obj['id']] = float(obj.get('area_px', 0.0))
-        except (TypeError, KeyError, ValueError, AttributeError):
-            continue
+    areas = {obj.id: obj.area_px for obj in candidates.objects}
     ids = sorted((i for i in outlines if outlines[i]), key=lambda i: -areas.get(i, 0.0))
     for object_id in ids[:HAND_SEARCH_OBJECTS]:
         rings = outlines[object_id]
@@ -185,14 +180,14 @@ def _hand_plan(document, model, mu, outlines, centroids, height, approach, lift,
     return None
 
 
-def _batches(grasps: list) -> list[list]:
+def _batches(grasps: list[CandidateGrasp]) -> list[list[CandidateGrasp]]:
     """Consecutive runs of grasps with one guarantee (the detector ranks them tier by tier),
     cut into batches of :data:`PLAN_BATCH`: a grasp of a weaker guarantee is planned only when
     none of a stronger one is reachable."""
     batches: list[list] = []
     tiers: list = []
     for grasp in grasps:
-        tier = grasp.get('guarantee', 'region') if isinstance(grasp, dict) else None
+        tier = grasp.guarantee
         if batches and len(batches[-1]) < PLAN_BATCH and tiers[-1] == tier:
             batches[-1].append(grasp)
         else:
@@ -209,15 +204,15 @@ def _best_reachable(model, mu, grasps, k, camera_position, camera_rotation, obje
     best, best_value = None, -math.inf
     rejected = Counter() if rejected is None else rejected
     for grasp in grasps:
-        try:  # a grasp the document gets wrong is left out
+        try:  # a grasp that does not project (a contact above the horizon) is left out
             points, normals, segments = _grasp_on_plane(grasp, k, camera_position,
                                                         camera_rotation, object_height_m)
-            rank, score = int(grasp['rank']), float(grasp.get('score', 0.0))
-            rings = outlines.get(grasp.get('object_id'), [])
-            centroid = centroids.get(grasp.get('object_id'))
-        except (ValueError, KeyError, TypeError, AttributeError):
-            rejected['malformed'] += 1
+        except ValueError:
+            rejected['off plane'] += 1
             continue
+        rank, score = grasp.rank, grasp.score
+        rings = outlines.get(grasp.object_id, [])
+        centroid = centroids.get(grasp.object_id)
         found, why = search_configuration(
             model, points, normals, mu, segments=segments,
             veto=lambda c, rings=rings: finger_collision(model, c, rings),
@@ -234,41 +229,34 @@ def _best_reachable(model, mu, grasps, k, camera_position, camera_rotation, obje
     return best
 
 
-def objects_on_plane(document: dict, k, position, rotation, height
+def objects_on_plane(candidates: Candidates, k, position, rotation, height
                       ) -> dict[int, list[np.ndarray]]:
     """Each object's contours (outer and holes) on the plane ``height``, by object id;
     objects whose contours do not project are left out (not checked for collisions)."""
     outlines = {}
-    for obj in document.get('objects', []):
+    for obj in candidates.objects:
         try:
-            outlines[obj['id']] = [pixels_to_plane(_finite(c['points_px']), k, position,
-                                                   rotation, height)[:, :2]
-                                   for c in obj.get('contours', [])]
-        except (ValueError, KeyError, TypeError, AttributeError):
+            outlines[obj.id] = [pixels_to_plane(c.points_px, k, position, rotation,
+                                                height)[:, :2] for c in obj.contours]
+        except ValueError:
             continue
     return outlines
 
 
-def centroids_on_plane(document: dict, k, position, rotation, height
+def centroids_on_plane(candidates: Candidates, k, position, rotation, height
                        ) -> dict[int, np.ndarray]:
     """Each object's area centroid (2,) on the plane ``height``, by object id (the centre of
     mass's top view for a uniform plate); objects without a usable centroid are left out."""
     centroids = {}
-    for obj in document.get('objects', []):
+    for obj in candidates.objects:
+        if obj.centroid_px is None:
+            continue
         try:
-            centroids[obj['id']] = pixels_to_plane(_finite(obj['centroid_px']), k, position,
-                                                   rotation, height)[0, :2]
-        except (ValueError, KeyError, TypeError, AttributeError):
+            centroids[obj.id] = pixels_to_plane(obj.centroid_px[None], k, position, rotation,
+                                                height)[0, :2]
+        except ValueError:
             continue
     return centroids
-
-
-def _finite(values) -> np.ndarray:
-    """``values`` as a float array; raises ValueError when any is NaN or infinite."""
-    array = np.asarray(values, float)
-    if not np.isfinite(array).all():
-        raise ValueError('non-finite values')
-    return array
 
 
 def describe_rejections(rejected: Counter) -> str:
@@ -276,7 +264,7 @@ def describe_rejections(rejected: Counter) -> str:
     crossing'."""
     words = {'reach': 'out of reach', 'friction cone': 'outside the friction cone',
              'fingertip heights': 'fingertips not level within the tilt limit',
-             'malformed': 'malformed'}
+             'off plane': 'not on the top plane in front of the camera'}
     return ', '.join(f'{n} {words.get(why, why)}' for why, n in rejected.most_common())
 
 
@@ -315,13 +303,12 @@ def _in_material(points: np.ndarray, rings: list[np.ndarray]) -> np.ndarray:
     return crossings % 2 == 1
 
 
-def _grasp_on_plane(grasp: dict, k, position, rotation, height):
+def _grasp_on_plane(grasp: CandidateGrasp, k, position, rotation, height):
     """Contact points (3, 2), force directions (3, 2) and usable segments (3, 2, 2) of a
-    candidates-document grasp on the plane ``height`` (world x, y)."""
-    contacts = grasp['contacts']
-    pixels = _finite([c['point_px'] for c in contacts]).reshape(3, 2)
-    image_directions = _finite([c['direction'] for c in contacts]).reshape(3, 2)
-    ends = _finite([c['region_px'] for c in contacts]).reshape(3, 2, 2)
+    grasp on the plane ``height`` (world x, y)."""
+    pixels = np.array([c.point_px for c in grasp.contacts])
+    image_directions = np.array([c.direction for c in grasp.contacts])
+    ends = np.array([c.region_px for c in grasp.contacts])
     points = pixels_to_plane(pixels, k, position, rotation, height)[:, :2]
     normals = directions_to_plane(pixels, image_directions, k, position, rotation, height)
     ends = pixels_to_plane(ends.reshape(6, 2), k, position, rotation, height)[:, :2]

@@ -1,7 +1,8 @@
 """The ``planner`` node: grasp candidates in, a capture executed on the robot (SPEC 4).
 
 Subscribes ``grasp_candidates`` (``grasp_vision_interfaces/GraspCandidates``, converted
-once into the candidates document by :mod:`grasp_vision.candidates_msg`; an inconsistent
+once into typed :class:`grasp_vision.candidates.Candidates` by
+:mod:`grasp_vision.candidates_msg`; an inconsistent
 message is refused whole), ``camera_info`` (K), ``camera_pose`` (the optical frame in
 ``world``; parameter ``camera_pose`` is the fallback for a static calibration),
 ``joint_states`` and ``palm/pose``. Serves the action ``~/execute_grasp``
@@ -51,9 +52,9 @@ from grasp_executor.capture import Phase
 from grasp_executor.configuration import SearchStoppedError
 from grasp_vision.allocator import map_large_blocks, release_free_pages
 from grasp_vision.camera import PinholeCamera
-from grasp_vision.candidates_msg import CandidatesError, message_to_document
+from grasp_vision.candidates import Candidates
+from grasp_vision.candidates_msg import CandidatesError, message_to_candidates
 from grasp_vision.config import choice_check
-from grasp_vision.detector import document_stamp
 from grasp_vision.node import CheckedParameters, GuardedNode, problem_status, run_node
 from grasp_vision.problems import ProblemLog
 from grasp_vision_interfaces.action import ExecuteGrasp
@@ -163,8 +164,8 @@ class PlannerNode(GuardedNode):
         self.units = hands.load_finger_units(
             self.get_parameter('finger_units_config').value
             or hands.default_hand_config('finger_units'))
-        self.document = None
-        self.document_stamp = -math.inf
+        self.candidates: Candidates | None = None  # the newest, typed once at the edge
+        self.candidates_stamp = -math.inf  # their image's robot time (s)
         self.camera_k = None
         self.camera_pose = None  # from the camera_pose topic
         self.joint_values: dict[str, tuple[float, float]] = {}  # name: (position, effort)
@@ -257,7 +258,7 @@ class PlannerNode(GuardedNode):
             {'capturing': self.busy.locked(), 'captures_run': self.captures['run'],
              'captures_succeeded': self.captures['succeeded'],
              'last_capture': self.captures['last'],
-             'candidates': 'received' if self.document is not None else 'none'})
+             'candidates': 'received' if self.candidates is not None else 'none'})
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self.diagnostics_pub.publish(array)
@@ -267,14 +268,13 @@ class PlannerNode(GuardedNode):
             self.problems.report('schema', f'grasp_candidates ignored: schema is not {SCHEMA!r}')
             return
         try:
-            document = message_to_document(message)
+            candidates = message_to_candidates(message)
         except CandidatesError as error:
             self.problems.report('structure', f'grasp_candidates ignored: {error}')
             return
         self._check_depth(message.object_plane_depth_m)
-        self.document = document
-        stamp = document_stamp(document)  # the image's time, else the robot's time of arrival
-        self.document_stamp = self.robot_time() if stamp is None else float(stamp)
+        self.candidates = candidates
+        self.candidates_stamp = float(candidates.stamp_text)  # the image's robot time
 
     def _check_depth(self, depth_m: float) -> None:
         """Warn (once) when the detector's object-plane depth contradicts the camera pose: a
@@ -321,8 +321,8 @@ class PlannerNode(GuardedNode):
             return
         now = _seconds(message.header.stamp)
         restarted = now < self.robot_time() - CLOCK_JITTER_S
-        if restarted and self.document_stamp > now + FUTURE_TOLERANCE_S:
-            self.document = None  # the robot's clock restarted (a sim reset): stale candidates
+        if restarted and self.candidates_stamp > now + FUTURE_TOLERANCE_S:
+            self.candidates = None  # the robot's clock restarted (a sim reset): stale ones
         efforts = message.effort if len(message.effort) == len(message.name) else [0.0] * len(
             message.name)
         merged = {} if restarted else dict(self.joint_values)  # a new dict: executes read it
@@ -417,7 +417,7 @@ class PlannerNode(GuardedNode):
             self._status(DiagnosticStatus.ERROR, 'none', 'plan', str(error))
             return False, 'none', 'plan', f'plan: {error}'
         self._status(DiagnosticStatus.OK, strategy, 'plan', 'planned', {
-            'candidates_stamp': document_stamp(self.document) or 'none', **chosen})
+            'candidates_stamp': self.candidates.stamp_text, **chosen})
         robot = RosRobot(self, self.get_parameter('phase_timeout_s').value,
                          self.get_parameter('joint_states_timeout_s').value,
                          lambda: goal_handle.is_cancel_requested)
@@ -452,12 +452,12 @@ class PlannerNode(GuardedNode):
 
     def _plan(self, rank: int = -1, stop=None):
         """(hand, strategy, run(robot, on_phase), what was chosen) for the newest candidates:
-        the executed grasp's rank in the document for the Barrett (``rank`` >= 0: that grasp
+        the executed grasp's rank among the candidates for the Barrett (``rank`` >= 0: that grasp
         only), the object's for the finger units. ``stop`` () -> bool ends the Barrett's
         search with :class:`grasp_executor.configuration.SearchStoppedError`."""
-        if self.document is None:
+        if self.candidates is None:
             raise CaptureError('no grasp candidates received yet')
-        age = self.robot_time() - self.document_stamp
+        age = self.robot_time() - self.candidates_stamp
         if age > self.get_parameter('candidates_max_age_s').value:
             raise CaptureError(f'the newest grasp candidates are {age:.1f} s old')
         if age < -FUTURE_TOLERANCE_S:
@@ -488,27 +488,26 @@ class PlannerNode(GuardedNode):
     def _plan_lying(self, position, rotation, mu, rank: int = -1, stop=None):
         model = self.barrett
         self._require_joints(model.spread_joints + model.proximal_joints)
-        document = self.document
+        candidates = self.candidates
         if rank >= 0:
-            chosen = [g for g in document.get('grasps', []) if g.get('rank') == rank]
-            if not chosen:
-                raise CaptureError(f"no grasp of rank {rank} among the "
-                                   f"{len(document.get('grasps', []))} candidates")
-            document = {**document, 'grasps': chosen}
+            candidates = candidates.only_rank(rank)
+            if not candidates.grasps:
+                raise CaptureError(f'no grasp of rank {rank} among the '
+                                   f'{len(self.candidates.grasps)} candidates')
         source = self.get_parameter('grasp_source').value
         heights = (self.get_parameter('object_top_height_m').value,
                    self.get_parameter('approach_height_m').value,
                    self.get_parameter('lift_height_m').value)
         rejected = Counter()
         if source == 'detector':
-            plan = direct.plan_direct(document, self.camera_k, position, rotation, model,
+            plan = direct.plan_direct(candidates, self.camera_k, position, rotation, model,
                                       mu, *heights, rejected=rejected, hand_search=rank < 0,
                                       stop=stop)
         else:
-            plan = baselines.plan_baseline(source, document, self.camera_k, position,
+            plan = baselines.plan_baseline(source, candidates, self.camera_k, position,
                                            rotation, model, mu, *heights)
         if plan is None:
-            count = len(document.get('grasps', []))
+            count = len(candidates.grasps)
             why = f' ({direct.describe_rejections(rejected)})' if rejected else ''
             raise CaptureError(f'none of the {count} grasp candidates is reachable by the '
                                f'Barrett hand{why}' if source == 'detector' else
@@ -535,22 +534,16 @@ class PlannerNode(GuardedNode):
         if abs(rotation[1, 2]) < math.cos(0.1):
             raise CaptureError("the side camera must look along world y, the finger units' "
                                 'approach axis')
-        objects = self.document.get('objects', [])
-        if not objects:
+        target = self.candidates.largest()
+        if target is None:
             raise CaptureError('no object in the grasp candidates')
         try:  # the largest object's outer contour
-            target = max(objects, key=lambda o: float(o.get('area_px', 0.0)))
-            outer = next(c['points_px'] for c in target.get('contours', [])
-                         if c.get('kind') == 'outer')
-            points, depth = geometry.silhouette_to_plane(np.asarray(outer, float),
-                                                         self.camera_k, position, rotation)
+            points, depth = geometry.silhouette_to_plane(target.outer, self.camera_k, position,
+                                                         rotation)
             triangle = capture.triangle_of_silhouette(points[:, [0, 2]],
                                                       pixel_m=depth / self.camera_k[0, 0])
-        except StopIteration as error:
-            raise CaptureError('standing object: the largest object has no outer contour'
-                               ) from error
-        except (ValueError, TypeError, KeyError, AttributeError) as error:
-            raise CaptureError(f'standing object: {error!r}') from error
+        except ValueError as error:
+            raise CaptureError(f'standing object: {error}') from error
         front_y = float(points[:, 1].mean())
         depth_m = self.get_parameter('standing_depth_m').value
         mass = self.get_parameter('object_mass_kg').value
@@ -565,7 +558,7 @@ class PlannerNode(GuardedNode):
                 standing.retract_y(back, units.tip_radius), units.max_effort)
             return executor.execute_waypoints(robot, units, phases, on_phase=on_phase)
 
-        return 'finger_units', strategy, run, {'object_id': target.get('id', 0)}
+        return 'finger_units', strategy, run, {'object_id': target.id}
 
     def _retreat(self, robot: RosRobot, hand: str) -> None:
         """Open the hand and lift clear after a failure (best effort, logged)."""

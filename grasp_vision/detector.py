@@ -17,6 +17,7 @@ from grasp_vision import regions as region_ops
 from grasp_vision import segmentation as segmentation_ops
 from grasp_vision import triplets as triplet_ops
 from grasp_vision.camera import PinholeCamera
+from grasp_vision.candidates import GUARANTEES, SCHEMA, Candidates
 from grasp_vision.config import DetectorConfig
 
 WINDOW_PITCH = 0.5  # spacing of the windows along a region, as a fraction of their length
@@ -29,12 +30,11 @@ WINDOW_PITCH = 0.5  # spacing of the windows along a region, as a fraction of th
 #   tolerance (half the window beyond the finger, per contact);
 # - 'point': no region of the criterion: contacts anywhere on the contour, each robust for a
 #   shift of its tolerance along the contour either way (the tolerance stated per contact).
-GUARANTEES = ('region', 'reduced', 'point')
+# (GUARANTEES, in that order, is grasp_vision.candidates')
 FALLBACK_BELOW = 3  # an object with fewer grasps than this is searched at the next tier
 POINT_TOLERANCES = (1.0, 0.5, 0.25)  # point tiers' tolerances, fractions of the configured one
 POINT_WINDOWS = 48  # point-tier windows per object (at most; their spacing along the contours)
 
-SCHEMA = 'grasp_vision/candidates/1'
 
 
 @dataclass
@@ -99,6 +99,15 @@ class Detection:
             'grasps': [_grasp_document(rank, grasp) for rank, grasp in enumerate(self.grasps)],
             'timing_ms': {key: round(value, 3) for key, value in self.timing_ms.items()},
         }
+
+    def to_candidates(self, stamp: tuple[int, int] | None = None, frame_id: str = ''
+                      ) -> Candidates:
+        """The typed candidates of the document (the same rounding), with the image's
+        ``stamp`` (sec, nanosec) and ``frame_id``."""
+        document = self.to_document()
+        if stamp is not None:
+            document.update(stamp={'sec': stamp[0], 'nanosec': stamp[1]}, frame_id=frame_id)
+        return Candidates.from_document(document)
 
 
 def document_stamp(document: dict) -> str | None:

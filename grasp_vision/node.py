@@ -278,8 +278,8 @@ class DetectorNode(GuardedNode):
         header = message.header
         self.grasps_pub.publish(conversions.grasps_to_pose_array(result, self.camera, depth,
                                                                  header))
-        self.candidates_pub.publish(candidates_msg.document_to_message(
-            result.to_document(None), header, self.camera, depth))
+        self.candidates_pub.publish(candidates_msg.candidates_to_message(
+            result.to_candidates(), header, self.camera, depth))
         if self.markers_pub.get_subscription_count() > 0:
             self.markers_pub.publish(conversions.grasps_to_markers(result, self.camera, depth,
                                                                    header))

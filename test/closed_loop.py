@@ -78,7 +78,8 @@ class ClosedLoop:
     def ready(self, timeout: float = 60.0) -> None:
         """Wait until the planner has candidates, camera info and pose."""
         planner = self.planner
-        assert self.wait_for(lambda: planner.document is not None and planner.camera_k is not None
+        assert self.wait_for(lambda: planner.candidates is not None
+                             and planner.camera_k is not None
                              and planner.camera_pose is not None, timeout)
         assert self.client.wait_for_server(timeout_sec=timeout)
 

@@ -1,12 +1,12 @@
 """Direct-capture planning and phase execution logic (ROS-free, no physics)."""
 import math
 import pathlib
-from collections import Counter
 
 import numpy as np
 import pytest
 
 from grasp_executor import configuration, direct, executor, hands
+from grasp_vision.candidates import Candidates, grasp_from_document, object_from_document
 from sim_bridge import world
 
 MODEL = hands.load_barrett(str(pathlib.Path(__file__).resolve().parents[1] / 'config'
@@ -32,6 +32,13 @@ def test_two_fingers_against_one_share_the_squeeze():
     assert [weights[n] for n in MODEL.proximal_joints] == pytest.approx([0.5, 0.5, 1.0])
 
 
+def typed(document: dict) -> Candidates:
+    """The candidates of a test document, whose grasps may name objects it leaves out
+    (objects without an outline to keep clear of)."""
+    return Candidates(tuple(object_from_document(o) for o in document.get('objects', [])),
+                      tuple(grasp_from_document(g) for g in document['grasps']))
+
+
 def _known_grasp(camera, top):
     """Contacts (3, 2) of a known reachable configuration and its candidates-document grasp
     (rank 0, score 0.8, object 0) seen by ``camera`` on the plane ``top``."""
@@ -42,7 +49,8 @@ def _known_grasp(camera, top):
     ahead = camera.project(np.column_stack([points + 0.005 * directions, np.full(3, top)]))
     image_directions = (ahead - pixels) / np.linalg.norm(ahead - pixels, axis=1, keepdims=True)
     sideways = np.column_stack([-image_directions[:, 1], image_directions[:, 0]])
-    return points, directions, {'rank': 0, 'score': 0.8, 'object_id': 0, 'contacts': [
+    return points, directions, {
+        'rank': 0, 'score': 0.8, 'object_id': 0, 'kind': 'squeeze', 'mu_min': 0.2, 'contacts': [
         {'point_px': p.tolist(), 'direction': d.tolist(),
          'region_px': [(p - 10 * t).tolist(), (p + 10 * t).tolist()]}
         for p, d, t in zip(pixels, image_directions, sideways, strict=True)]}
@@ -63,10 +71,13 @@ def test_the_plan_prefers_a_triplet_around_the_centre_of_mass():
     inside = camera.project(np.array([[*points.mean(axis=0), top]]))[0]
     outside = camera.project(np.array([[*(points[0] + 3 * (points[0] - points.mean(axis=0))),
                                         top]]))[0]
-    document = {'objects': [{'id': 0, 'centroid_px': outside.tolist(), 'contours': []},
-                            {'id': 1, 'centroid_px': inside.tolist(), 'contours': []}],
+    def dot(centre):  # a one-pixel outline at the centroid, clear of every finger
+        return [{'kind': 'outer', 'points_px': (centre + [[0, 0], [1, 0], [0, 1]]).tolist()}]
+
+    document = {'objects': [{'id': 0, 'centroid_px': outside.tolist(), 'contours': dot(outside)},
+                            {'id': 1, 'centroid_px': inside.tolist(), 'contours': dot(inside)}],
                 'grasps': [grasp, {**grasp, 'rank': 1, 'score': 0.5, 'object_id': 1}]}
-    plan = direct.plan_direct(document, camera.k, np.array(camera.position),
+    plan = direct.plan_direct(typed(document), camera.k, np.array(camera.position),
                               camera.optical_rotation(), MODEL, 0.4, top)
     assert plan is not None and plan.rank == 1
 
@@ -89,19 +100,19 @@ def test_later_ranks_are_planned_only_when_no_earlier_batch_is_reachable():
     far = [_spread_out(grasp, rank) for rank in range(direct.PLAN_BATCH)]
     later = [{**grasp, 'rank': rank, 'score': 0.5} for rank in range(direct.PLAN_BATCH,
                                                                        direct.PLAN_BATCH + 2)]
-    plan = direct.plan_direct({'grasps': far + later}, camera.k, np.array(camera.position),
-                              camera.optical_rotation(), MODEL, 0.4, top)
+    arguments = (camera.k, np.array(camera.position), camera.optical_rotation(), MODEL, 0.4,
+                 top)
+    plan = direct.plan_direct(typed({'grasps': far + later}), *arguments)
     assert plan is not None and plan.rank == direct.PLAN_BATCH
     far[-1] = {**grasp, 'rank': direct.PLAN_BATCH - 1, 'score': 0.1}
-    plan = direct.plan_direct({'grasps': far + later}, camera.k, np.array(camera.position),
-                              camera.optical_rotation(), MODEL, 0.4, top)
+    plan = direct.plan_direct(typed({'grasps': far + later}), *arguments)
     assert plan.rank == direct.PLAN_BATCH - 1  # the first batch has one: later ones wait
 
 
 def test_a_stop_ends_the_planning_at_its_next_solve_and_a_silent_one_changes_nothing():
     camera, top = world.overhead_camera(), 0.02
     _, _, grasp = _known_grasp(camera, top)
-    document = {'grasps': [_spread_out(grasp, 0), {**grasp, 'rank': 1}]}
+    document = typed({'grasps': [_spread_out(grasp, 0), {**grasp, 'rank': 1}]})
     arguments = (camera.k, np.array(camera.position), camera.optical_rotation(), MODEL, 0.4,
                  top)
     asked = []
@@ -117,27 +128,11 @@ def test_a_stop_ends_the_planning_at_its_next_solve_and_a_silent_one_changes_not
     assert plan is not None and plan.rank == 1
 
 
-def test_non_finite_values_leave_out_their_grasp_or_object_and_nothing_else():
-    camera, top = world.overhead_camera(), 0.02
-    _, _, grasp = _known_grasp(camera, top)
-    nan = float('nan')
-    broken = {**grasp, 'contacts': [{**grasp['contacts'][0], 'point_px': [nan, 1.0]},
-                                    *grasp['contacts'][1:]]}
-    document = {'objects': [{'id': 0, 'centroid_px': [nan, nan], 'contours': [
-        {'kind': 'outer', 'points_px': [[nan, 0.0], [1.0, 1.0], [2.0, 0.0]]}]}],
-        'grasps': [broken, {**grasp, 'rank': 1}]}
-    plan = direct.plan_direct(document, camera.k, np.array(camera.position),
-                              camera.optical_rotation(), MODEL, 0.4, top)
-    assert plan is not None and plan.rank == 1
-    assert direct.plan_direct({'grasps': [broken]}, camera.k, np.array(camera.position),
-                              camera.optical_rotation(), MODEL, 0.4, top) is None
-
-
-def test_a_plan_from_a_document_built_on_a_known_configuration():
+def test_a_plan_from_candidates_built_on_a_known_configuration():
     camera = world.overhead_camera()
     top = 0.02
     points, directions, grasp = _known_grasp(camera, top)
-    document = {'grasps': [grasp]}
+    document = typed({'grasps': [grasp]})
     plan = direct.plan_direct(document, camera.k, np.array(camera.position),
                               camera.optical_rotation(), MODEL, 0.4, top)
     assert plan is not None and plan.rank == 0
@@ -275,25 +270,11 @@ def test_a_lift_that_leaves_the_object_behind_fails():
 
 
 def test_batches_keep_one_guarantee_and_at_most_plan_batch_grasps():
-    grasps = ([{'rank': k, 'guarantee': 'region'} for k in range(12)]
-              + [{'rank': 12 + k, 'guarantee': 'point'} for k in range(3)]
-              + ['junk', 7])
+    _, _, grasp = _known_grasp(world.overhead_camera(), 0.02)
+    grasps = [grasp_from_document({**grasp, 'rank': k, 'guarantee': tier})
+              for k, tier in enumerate(['region'] * 12 + ['point'] * 3 + ['reduced'] * 2)]
     batches = direct._batches(grasps)
     assert [len(b) for b in batches] == [direct.PLAN_BATCH, 2, 3, 2]
-    for batch in batches[:3]:
-        assert len({g['guarantee'] for g in batch}) == 1
+    for batch in batches:
+        assert len({g.guarantee for g in batch}) == 1
     assert sum(batches, []) == grasps  # nothing lost, order kept
-    # a document without guarantees (older producers) is all 'region'
-    assert len(direct._batches([{'rank': 0}, {'rank': 1, 'guarantee': 'region'}])) == 1
-
-
-def test_hostile_documents_are_counted_as_malformed_not_fatal():
-    camera, top = world.overhead_camera(), 0.02
-    rejected = Counter()
-    document = {'objects': [{'id': [1], 'area_px': 'big', 'contours': 'none'}, 'junk'],
-                'grasps': ['junk', 7, {'rank': 'first'}]}
-    assert direct.plan_direct(document, camera.k, np.array(camera.position),
-                              camera.optical_rotation(), MODEL, 0.4, top,
-                              rejected=rejected) is None
-    assert rejected == Counter(malformed=3)
-    assert direct.describe_rejections(rejected) == '3 malformed'

@@ -48,12 +48,12 @@ def reset_and_wait_for_candidates(loop) -> None:
     before = planner.robot_time()
     assert loop.call(loop.reset_client).success
     assert loop.wait_for(lambda: planner.robot_time() < before, 60.0)
-    documents = [planner.document]
+    documents = [planner.candidates]
 
     def fresh() -> bool:
-        if planner.document is not documents[-1]:
-            documents.append(planner.document)
-        return len(documents) > 2 and planner.robot_time() - planner.document_stamp < 0.6
+        if planner.candidates is not documents[-1]:
+            documents.append(planner.candidates)
+        return len(documents) > 2 and planner.robot_time() - planner.candidates_stamp < 0.6
 
     assert loop.wait_for(fresh, 60.0)
 
@@ -162,8 +162,8 @@ def test_a_simulator_reset_in_the_lift_fails_the_capture_and_the_next_one_works(
                                         lambda: loop.reset_client.call_async(Trigger.Request()))
     assert_failed_and_opened(loop, response, ('lift',), 'reset')
     planner = loop.planner
-    assert loop.wait_for(lambda: planner.document is not None
-                         and planner.robot_time() - planner.document_stamp < 0.6, 60.0)
+    assert loop.wait_for(lambda: planner.candidates is not None
+                         and planner.robot_time() - planner.candidates_stamp < 0.6, 60.0)
     response = loop.execute()
     assert response.success, response.message
     assert loop.lowest_point() > 0.08
@@ -190,7 +190,7 @@ def test_without_the_detector_a_capture_finishes_and_the_next_is_refused_until_i
     loop.detector = loop.new_detector()
     loop.world_executor.add_node(loop.detector)
     planner = loop.planner
-    assert loop.wait_for(lambda: planner.document is not None
-                         and planner.robot_time() - planner.document_stamp < 0.6, 60.0)
+    assert loop.wait_for(lambda: planner.candidates is not None
+                         and planner.robot_time() - planner.candidates_stamp < 0.6, 60.0)
     response = loop.execute()
     assert response.success, response.message

@@ -301,21 +301,25 @@ def mutated_candidates(draw):
 
 @FUZZ
 @given(mutated_candidates(), st.sampled_from(('detector', 'centroid', 'antipodal')))
-def test_mangled_candidate_documents_are_planned_or_refused_never_raise(document, source):
+def test_mangled_candidate_documents_are_refused_at_the_edge_or_planned(document, source):
     from test_direct import MODEL
 
     from grasp_executor import baselines, direct
+    from grasp_vision.candidates import Candidates, CandidatesError
 
     camera = world.overhead_camera()
     arguments = (camera.k, np.array(camera.position), camera.optical_rotation(), MODEL, 0.6,
                  0.02)
-    if not isinstance(document, dict) or not all(
-            isinstance(document.get(key, []), list) for key in ('grasps', 'objects')):
-        return  # the planner node refuses these before planning ('structure')
+    try:  # the one conversion into typed data: it refuses, naming the problem, or types
+        candidates = Candidates.from_document(document)
+    except CandidatesError as error:
+        assert str(error)
+        event('refused at the edge')
+        return
     if source == 'detector':
-        plan = direct.plan_direct(document, *arguments)
+        plan = direct.plan_direct(candidates, *arguments)
     else:
-        plan = baselines.plan_baseline(source, document, *arguments)
+        plan = baselines.plan_baseline(source, candidates, *arguments)
     event('planned' if plan is not None else 'refused')
     if plan is not None:
         assert all(np.isfinite(phase.targets['palm']).all() for phase in plan.phases)

@@ -10,6 +10,7 @@ import pytest
 
 from grasp_executor import direct, hand_search, hands
 from grasp_executor.configuration import SearchStoppedError, closing_lines
+from grasp_vision.candidates import Candidates
 from grasp_vision.force_closure import is_force_closure
 
 MODEL = hands.load_barrett(str(pathlib.Path(__file__).resolve().parents[1] / 'config'
@@ -149,14 +150,15 @@ def test_the_plan_falls_back_to_the_hand_search_and_says_so():
     pixels = polygon * [1.0, -1.0] * (500.0 / depth) + [320.0, 240.0]
     far = [[100.0, 100.0], [600.0, 100.0], [350.0, 470.0]]
     contacts = [{'point_px': p, 'direction': [0.0, 1.0], 'region_px': [p, p]} for p in far]
+    # (a grasp of the detector's beyond the hand's reach)
     document = {
         'objects': [{'id': 0, 'area_px': 1000.0, 'centroid_px': [320.0, 240.0],
                      'contours': [{'kind': 'outer', 'points_px': pixels.tolist()}]}],
         'grasps': [{'rank': 0, 'object_id': 0, 'kind': 'squeeze', 'score': 0.5,
-                    'guarantee': 'region', 'contacts': contacts}]}
+                    'mu_min': 0.3, 'guarantee': 'region', 'contacts': contacts}]}
     rejected = Counter()
-    plan = direct.plan_direct(document, k, position, rotation, MODEL, 0.6, height,
-                              rejected=rejected)
+    plan = direct.plan_direct(Candidates.from_document(document), k, position, rotation,
+                              MODEL, 0.6, height, rejected=rejected)
     assert plan is not None and plan.source == 'hand search' and plan.rank == -1
     assert plan.tolerance_m in hand_search.TOLERANCES_M
     assert sum(rejected.values()) == 1

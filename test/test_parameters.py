@@ -233,7 +233,7 @@ def test_planner_parameter_set_acts_on_the_next_execute():
         state = JointState()
         state.header.stamp.sec = 6
         joints.publish(state)
-        while (planner.document is None or planner.robot_time() < 6.0) \
+        while (planner.candidates is None or planner.robot_time() < 6.0) \
                 and time.monotonic() < deadline:
             time.sleep(0.01)
         assert execute.wait_for_server(timeout_sec=30.0)

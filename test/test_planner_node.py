@@ -146,10 +146,10 @@ def test_goals_without_candidates_and_inconsistent_candidates_get_clear_answers(
         publish_and_wait(publisher, message,  # one at a time: the planner keeps two
                          functools.partial(planner.problems.counts.get, key, 0), deadline)
         assert planner.problems.counts.get(key, 0) == count + 1, key
-        assert planner.document is None  # refused whole
+        assert planner.candidates is None  # refused whole
     good = candidates(stamp_sec=0, objects=[square()])
-    publish_and_wait(publisher, good, lambda: planner.document, deadline)
-    assert planner.document['objects'][0]['contours'][0]['points_px'][1] == [200.0, 100.0]
+    publish_and_wait(publisher, good, lambda: planner.candidates, deadline)
+    assert planner.candidates.objects[0].contours[0].points_px[1].tolist() == [200.0, 100.0]
     accepted, status, result, handle = goal(client, 7, deadline)
     assert accepted and status == GoalStatus.STATUS_ABORTED
     assert 'camera_info' in result.message or 'rank 7' in result.message, result.message
@@ -291,6 +291,6 @@ def test_a_detector_depth_that_contradicts_the_camera_pose_is_reported_once(lone
     for stamp, depth in ((1, 0.58), (2, 0.5), (3, 0.5)):  # the top face is 0.58 m away
         message = candidates(stamp_sec=stamp, objects=[square()])
         message.object_plane_depth_m = depth
-        publish_and_wait(publisher, message, lambda: planner.document_stamp, deadline)
+        publish_and_wait(publisher, message, lambda: planner.candidates_stamp, deadline)
     assert planner.problems.counts.get('object_plane_depth') == 2
     assert '14 % off' in planner.problems.last
