@@ -44,6 +44,7 @@ from visualization_msgs.msg import MarkerArray
 
 from grasp_vision import candidates_msg, conversions, detector, drawing
 from grasp_vision.allocator import keep_heap_pages
+from grasp_vision.candidates import CandidatesError
 from grasp_vision.config import (
     PARAMETERS,
     SPECS,
@@ -278,8 +279,13 @@ class DetectorNode(GuardedNode):
         header = message.header
         self.grasps_pub.publish(conversions.grasps_to_pose_array(result, self.camera, depth,
                                                                  header))
-        self.candidates_pub.publish(candidates_msg.candidates_to_message(
-            result.to_candidates(), header, self.camera, depth))
+        try:
+            typed = result.to_candidates()
+        except CandidatesError as error:  # a detector bug: say so, publish no candidates
+            self.problems.report('candidates', f'the detection is not consistent: {error}')
+        else:
+            self.candidates_pub.publish(candidates_msg.candidates_to_message(
+                typed, header, self.camera, depth))
         if self.markers_pub.get_subscription_count() > 0:
             self.markers_pub.publish(conversions.grasps_to_markers(result, self.camera, depth,
                                                                    header))

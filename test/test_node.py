@@ -90,6 +90,25 @@ def ring_message(stamp_sec=42, encoding='rgb8'):
     return message
 
 
+def test_an_inconsistent_detection_is_reported_and_not_published(harness, monkeypatch):
+    from grasp_vision import detector
+
+    real = detector.detect
+
+    def zero_direction(*arguments):
+        found = real(*arguments)
+        found.grasps[0].contacts[0].direction = np.zeros(2)  # a detector bug
+        return found
+
+    monkeypatch.setattr(detector, 'detect', zero_direction)
+    harness.wait_for_subscribers()
+    harness.send(ring_message())
+    assert harness.spin_until(lambda: harness.node.problems.counts.get('candidates', 0) == 1
+                              and harness.received['grasps'])
+    harness.spin_until(lambda: harness.received['grasp_candidates'], timeout=1.0)
+    assert not harness.received['grasp_candidates']  # nothing inconsistent went out
+
+
 def test_image_in_grasps_out(harness):
     harness.wait_for_subscribers()
     harness.send(ring_message())
