@@ -19,9 +19,8 @@ import numpy as np
 
 from grasp_executor import direct
 from grasp_executor.configuration import Configuration, closing_lines, find_configuration
-from grasp_executor.geometry import area_centroid
 from grasp_executor.hands import BarrettModel
-from grasp_executor.outline import signed_area
+from grasp_executor.outline import area_centroid, signed_area
 from grasp_vision.candidates import Candidates
 
 SOURCES = ('detector', 'centroid', 'antipodal')

@@ -24,8 +24,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from grasp_executor.geometry import area_centroid
-from grasp_executor.outline import signed_area
+from grasp_executor.outline import area_centroid, signed_area
 
 GRAVITY = 9.81
 

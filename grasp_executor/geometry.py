@@ -75,18 +75,6 @@ def silhouette_to_plane(pixels: np.ndarray, k: np.ndarray, position: np.ndarray,
     return position + rays * (depth / along)[:, None], depth
 
 
-def area_centroid(polygon: np.ndarray) -> np.ndarray:
-    """Area centroid (2,) of a simple polygon (N, 2), either orientation; the vertex mean
-    when it has no area."""
-    x, y = polygon[:, 0], polygon[:, 1]
-    xn, yn = np.roll(x, -1), np.roll(y, -1)
-    shoelace = x * yn - xn * y
-    area = shoelace.sum() / 2.0
-    if abs(area) < 1e-12:
-        return polygon.mean(axis=0)
-    return np.array([((x + xn) * shoelace).sum(), ((y + yn) * shoelace).sum()]) / (6.0 * area)
-
-
 def weight_shares(contacts: np.ndarray, centroid: np.ndarray) -> np.ndarray:
     """Share of the object's weight carried by each contact's vertical friction in a lift
     (3,): the barycentric coordinates of the centre of mass in the contacts' triangle (top

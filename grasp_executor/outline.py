@@ -79,15 +79,30 @@ def point_in_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     return ray_crossings(points, *polygon_edges(polygon)).sum(axis=1) % 2 == 1
 
 
+def _shoelace(ring: np.ndarray):
+    """x, y, the next vertex's x, y, and the shoelace terms x_i y_(i+1) - x_(i+1) y_i."""
+    x, y = ring[:, 0], ring[:, 1]
+    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    return x, y, xn, yn, x * yn - xn * y
+
+
+def area_centroid(polygon: np.ndarray) -> np.ndarray:
+    """Area centroid (2,) of a simple polygon (N, 2), either orientation; the vertex mean
+    when it has no area."""
+    x, y, xn, yn, cross = _shoelace(polygon)
+    area = cross.sum() / 2.0
+    if abs(area) < 1e-12:
+        return polygon.mean(axis=0)
+    return np.array([((x + xn) * cross).sum(), ((y + yn) * cross).sum()]) / (6.0 * area)
+
+
 def mass_properties(outer: np.ndarray, holes: tuple[np.ndarray, ...], mass_kg: float,
                     thickness_m: float) -> MassProperties:
     """Area, centroid and inertia of the polygon ``outer`` (counter-clockwise) with ``holes``
     (clockwise), extruded by ``thickness_m``, at uniform density."""
     area, first, second = 0.0, np.zeros(2), np.zeros(3)  # second: (Ixx_y2, Iyy_x2, Ixy)
     for ring in (outer, *holes):
-        x, y = ring[:, 0], ring[:, 1]
-        xn, yn = np.roll(x, -1), np.roll(y, -1)
-        cross = x * yn - xn * y
+        x, y, xn, yn, cross = _shoelace(ring)
         area += cross.sum() / 2.0
         first += [((x + xn) * cross).sum() / 6.0, ((y + yn) * cross).sum() / 6.0]
         second += [((y * y + y * yn + yn * yn) * cross).sum() / 12.0,

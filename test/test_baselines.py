@@ -5,7 +5,8 @@ import pathlib
 import numpy as np
 import pytest
 
-from grasp_executor import baselines, configuration, geometry, hands
+from grasp_executor import baselines, configuration, hands
+from grasp_executor import outline as outline_ops
 
 MODEL = hands.load_barrett(str(pathlib.Path(__file__).resolve().parents[1] / 'config'
                                / 'barrett_bh8_282.yaml'))
@@ -19,7 +20,7 @@ def box(width, height, centre=(0.0, 0.0)):
 def test_area_centroid_of_an_l_shape():
     outline = np.array([[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]], float)
     # squares of area 1 at (0.5, 0.5), (1.5, 0.5), (0.5, 1.5)
-    np.testing.assert_allclose(geometry.area_centroid(outline), [5 / 6, 5 / 6])
+    np.testing.assert_allclose(outline_ops.area_centroid(outline), [5 / 6, 5 / 6])
 
 
 def test_tripod_meets_at_the_centroid_and_touches_the_outline():
