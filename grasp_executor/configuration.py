@@ -58,17 +58,6 @@ EXTEND_SOFT = (0.05, 0.3)
 SOFT_CONE = 0.7
 SOFT_WEIGHT = 0.1
 
-
-class SearchStoppedError(Exception):
-    """A search's ``stop`` answered True: the caller no longer wants its result."""
-
-
-def check_stop(stop: Callable[[], bool] | None) -> None:
-    """Raise :class:`SearchStoppedError` when ``stop`` is given and answers True."""
-    if stop is not None and stop():
-        raise SearchStoppedError('the search was stopped')
-
-
 # Largest palm tilt (rad) that levels the fingertips, and the weight (m per rad) of its
 # excess in the search.
 MAX_TILT_RAD = 0.4
@@ -124,6 +113,16 @@ def _drop_table(model: BarrettModel) -> tuple[np.ndarray, np.ndarray]:
         0.0, model.proximal_limits[1], 200)]).T
     end = int(np.argmax(reach)) + 1
     return reach[:end], drop[:end]
+
+
+class SearchStoppedError(Exception):
+    """A search's ``stop`` answered True: the caller no longer wants its result."""
+
+
+def check_stop(stop: Callable[[], bool] | None) -> None:
+    """Raise :class:`SearchStoppedError` when ``stop`` is given and answers True."""
+    if stop is not None and stop():
+        raise SearchStoppedError('the search was stopped')
 
 
 @dataclass(frozen=True)

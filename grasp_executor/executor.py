@@ -13,6 +13,12 @@ behind the squeeze command of :data:`HOLD_LAG_FRACTION` of the squeeze. Fingers 
 closed onto their commands without effort hold nothing, and the phase fails (the object
 slipped out or stayed on the table). Before closing, every finger must have reached its
 preshape: one that has not is blocked, and the descend phase fails.
+
+The finger units (:func:`execute_waypoints`) carry a lifted object by friction alone, so
+after their ``lift`` and ``hold`` phases the vertical load on their z joints (the sum of the
+z efforts, less what they read at the end of the first phase's moves, before any guarded
+move, with the tips still in free space) must be at least
+:data:`HELD_LOAD_N`: a dropped object leaves them carrying nothing, and the phase fails.
 """
 from __future__ import annotations
 
@@ -29,6 +35,10 @@ from grasp_executor.hands import FingerUnitsModel
 PROBE_MIN_TRAVEL_M = 0.01  # a back face within this of the units' far reach leaves no room
 HOLD_EFFORT = 0.25  # N m (a tenth of the Barrett's): a finger pressing on the object
 HOLD_LAG_FRACTION = 0.3  # of its squeeze a finger pressing on the object trails its command
+# N: the least vertical load the finger units carry with an object in their grip (10 g; a
+# held 0.1 kg prism reads 0.98 N, a dropped one 0.00 N).
+HELD_LOAD_N = 0.1
+CARRIED_PHASES = ('lift', 'hold')  # finger-unit phases after which the object must be held
 
 
 class Robot(Protocol):
@@ -72,6 +82,7 @@ def execute_waypoints(robot: Robot, hand: FingerUnitsModel, phases: list[Phase],
     next-to-last waypoint, makes the guarded moves, and goes to its last waypoint shifted by
     where the tips touched; so are all later phases."""
     offsets = np.zeros((2, 3))
+    empty = None  # the z joints' reading with nothing in the grip
     for planned in phases:
         phase = standing.shifted(planned, offsets)
         if on_phase is not None:
@@ -84,6 +95,8 @@ def execute_waypoints(robot: Robot, hand: FingerUnitsModel, phases: list[Phase],
         played = slice(None, -1) if touch else slice(None)
         robot.play(names, positions[played], times[played], efforts[played])
         robot.wait(float(times[played][-1]) + settle_s)
+        if empty is None:
+            empty = vertical_load(robot, hand)
         if touch:
             found = _touch(robot, hand, phase)
             if found is None:
@@ -94,7 +107,18 @@ def execute_waypoints(robot: Robot, hand: FingerUnitsModel, phases: list[Phase],
             final = np.array(phase.targets['waypoints'][-1][1:], float) + found
             _command(robot, hand, phase, final, phase.targets['effort_n'], times[-1] - times[-2])
             robot.wait(float(times[-1] - times[-2]) + settle_s)
+        if phase.name in CARRIED_PHASES:
+            carried = vertical_load(robot, hand) - empty
+            if carried < HELD_LOAD_N:
+                return False, phase.name, (f'the object is no longer held: the fingers carry '
+                                           f'{carried:.2f} N, under {HELD_LOAD_N} N')
     return True, phases[-1].name, 'done'
+
+
+def vertical_load(robot: Robot, hand: FingerUnitsModel) -> float:
+    """The sum of the finger units' z-joint efforts (N, up positive)."""
+    _, efforts = robot.joints()
+    return float(sum(efforts.get(unit[1], 0.0) for unit in hand.joints))
 
 
 def _touch(robot: Robot, hand: FingerUnitsModel, phase: Phase) -> np.ndarray | None:

@@ -21,10 +21,11 @@ def prism(top_deg: float, height: float = 0.07, apex_shift: float = 0.0, mass: f
         'mass_kg': mass, 'friction': 0.3, 'standing': True})
 
 
-def run(spec, strategy=None, shake=False) -> tuple[str, float]:
+def run(spec, strategy=None, shake=False, outcome=None) -> tuple[str, float]:
     """Plan from the known spec, play every phase; returns the strategy and the object's
     lowest point above the table (m) at the end; with ``shake``, then the object's largest
-    slip relative to the tips in the judge's shake (m) instead."""
+    slip relative to the tips in the judge's shake (m) instead. The executor must succeed,
+    or, with ``outcome`` (a list), its (success, phase, message) is appended there."""
     sim = world.SimWorld()
     try:
         body = sim.add_object(spec)
@@ -42,7 +43,10 @@ def run(spec, strategy=None, shake=False) -> tuple[str, float]:
                                                     UNITS.max_effort)
         ok, phase, message = executor.execute_waypoints(hand_sim.InProcessRobot(units), UNITS,
                                                         phases)
-        assert ok, f'{phase}: {message}'
+        if outcome is None:
+            assert ok, f'{phase}: {message}'
+        else:
+            outcome.append((ok, phase, message))
         if shake:
             return chosen, shake_slip(sim, units, body)
         return chosen, sim.bullet.getAABB(body, physicsClientId=sim.client)[0][2]
@@ -75,8 +79,11 @@ def test_capture_lifts_an_equilateral_prism_that_a_direct_pinch_drops():
     assert capture.choose_strategy(math.radians(60), 0.3) == 'capture'
     strategy, lowest = run(equilateral)
     assert strategy == 'capture' and lowest > 0.08
-    _, lowest = run(equilateral, 'direct')  # the same sim, at the hand's largest squeeze
+    outcome = []
+    _, lowest = run(equilateral, 'direct', outcome=outcome)  # at the largest squeeze
     assert lowest < 0.01
+    ok, phase, message = outcome[0]  # and the executor says so
+    assert not ok and phase == 'lift' and 'no longer held' in message, outcome
 
 
 @pytest.mark.parametrize('top_deg, apex_shift, mass', [(45, 0.3, 0.2), (75, -0.3, 0.05)])
