@@ -52,7 +52,7 @@ from grasp_executor.capture import Phase
 from grasp_executor.configuration import SearchStoppedError
 from grasp_vision.allocator import map_large_blocks, release_free_pages
 from grasp_vision.camera import PinholeCamera
-from grasp_vision.candidates import Candidates
+from grasp_vision.candidates import SCHEMA, Candidates
 from grasp_vision.candidates_msg import CandidatesError, message_to_candidates
 from grasp_vision.config import choice_check
 from grasp_vision.node import CheckedParameters, GuardedNode, problem_status, run_node
@@ -64,7 +64,6 @@ WORLD_FRAME = 'world'
 CLOCK_JITTER_S = 0.1  # joint_states this much older than the robot's time keep its clock
 FUTURE_TOLERANCE_S = 1.0  # candidates stamped this far after the robot's time are stale
 DEPTH_TOLERANCE = 0.05  # the detector's object-plane depth may differ this much (fraction)
-SCHEMA = 'grasp_vision/candidates/1'
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 PROBE_SLACK_M = 0.03  # the back-face probe may go this far in front of the seen front face
@@ -165,7 +164,6 @@ class PlannerNode(GuardedNode):
             self.get_parameter('finger_units_config').value
             or hands.default_hand_config('finger_units'))
         self.candidates: Candidates | None = None  # the newest, typed once at the edge
-        self.candidates_stamp = -math.inf  # their image's robot time (s)
         self.camera_k = None
         self.camera_pose = None  # from the camera_pose topic
         self.joint_values: dict[str, tuple[float, float]] = {}  # name: (position, effort)
@@ -274,7 +272,12 @@ class PlannerNode(GuardedNode):
             return
         self._check_depth(message.object_plane_depth_m)
         self.candidates = candidates
-        self.candidates_stamp = float(candidates.stamp_text)  # the image's robot time
+
+    @property
+    def candidates_stamp(self) -> float:
+        """The newest candidates' image stamp on the robot's clock (s); -inf for none."""
+        candidates = self.candidates
+        return -math.inf if candidates is None else candidates.stamp_s
 
     def _check_depth(self, depth_m: float) -> None:
         """Warn (once) when the detector's object-plane depth contradicts the camera pose: a

@@ -29,8 +29,7 @@ class MassProperties:
 
 def signed_area(polygon: np.ndarray) -> float:
     """Shoelace area of a closed polygon (N, 2): positive when counter-clockwise."""
-    x, y = polygon[:, 0], polygon[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+    return 0.5 * float(_shoelace(polygon)[4].sum())
 
 
 def polygon_edges(polygon: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

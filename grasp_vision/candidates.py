@@ -192,7 +192,7 @@ class Candidates:
     stamp: tuple[int, int] | None = None  # the image's (sec, nanosec)
     frame_id: str = ''
     processing_ms: float = 0.0
-    timing_ms: dict[str, float] = field(default_factory=dict)  # per stage, as detected
+    timing_ms: dict[str, float] = field(default_factory=dict)  # per stage ('total' too)
     schema: str = SCHEMA
 
     def __post_init__(self) -> None:
@@ -214,6 +214,11 @@ class Candidates:
                 raise CandidatesError(f'grasp {grasp.rank} names object {grasp.object_id}, '
                                       'which is not there')
         return self
+
+    @property
+    def stamp_s(self) -> float:
+        """The image stamp in seconds, -inf when there is none."""
+        return -math.inf if self.stamp is None else self.stamp[0] + self.stamp[1] * 1e-9
 
     @property
     def stamp_text(self) -> str | None:
@@ -277,7 +282,7 @@ class Candidates:
                                       'region_px': c.region_px.tolist(),
                                       'tolerance_m': c.tolerance_m} for c in g.contacts]}
                        for g in self.grasps],
-            'timing_ms': dict(self.timing_ms) or {'total': self.processing_ms},
+            'timing_ms': dict(self.timing_ms),
         }
         if self.stamp is not None:
             document['stamp'] = {'sec': self.stamp[0], 'nanosec': self.stamp[1]}

@@ -23,6 +23,7 @@ import numpy as np
 
 from grasp_vision import detector, drawing, groundtruth, synthetic
 from grasp_vision.camera import PinholeCamera, load_camera_yaml, write_camera_yaml
+from grasp_vision.candidates import SCHEMA
 from grasp_vision.config import DetectorConfig, load_params_file
 
 DEFAULT_FOCAL_PX = 600.0
@@ -92,7 +93,7 @@ def process(paths: Sequence[str], config: DetectorConfig, cameras: CameraSource,
         except (ValueError, OSError) as error:
             status = 1
             if as_json:
-                print(json.dumps({'schema': detector.SCHEMA, 'image': path,
+                print(json.dumps({'schema': SCHEMA, 'image': path,
                                   'error': str(error)}), flush=True)
             else:
                 print(f'{path}: error: {error}', file=sys.stderr)

@@ -17,7 +17,14 @@ from grasp_vision import regions as region_ops
 from grasp_vision import segmentation as segmentation_ops
 from grasp_vision import triplets as triplet_ops
 from grasp_vision.camera import PinholeCamera
-from grasp_vision.candidates import GUARANTEES, SCHEMA, Candidates
+from grasp_vision.candidates import (
+    GUARANTEES,
+    CandidateContact,
+    CandidateContour,
+    CandidateGrasp,
+    CandidateObject,
+    Candidates,
+)
 from grasp_vision.config import DetectorConfig
 
 WINDOW_PITCH = 0.5  # spacing of the windows along a region, as a fraction of their length
@@ -88,26 +95,32 @@ class Detection:
     grasps: list[Grasp] = field(default_factory=list)
     timing_ms: dict[str, float] = field(default_factory=dict)
 
-    def to_document(self, image: str | None = None) -> dict:
-        """The JSON-ready candidates document of SPEC 5 (lists and floats only)."""
-        return {
-            'schema': SCHEMA,
-            'image': image,
-            'width': self.width,
-            'height': self.height,
-            'objects': [_object_document(obj) for obj in self.objects],
-            'grasps': [_grasp_document(rank, grasp) for rank, grasp in enumerate(self.grasps)],
-            'timing_ms': {key: round(value, 3) for key, value in self.timing_ms.items()},
-        }
-
     def to_candidates(self, stamp: tuple[int, int] | None = None, frame_id: str = ''
                       ) -> Candidates:
-        """The typed candidates of the document (the same rounding), with the image's
-        ``stamp`` (sec, nanosec) and ``frame_id``."""
-        document = self.to_document()
-        if stamp is not None:
-            document.update(stamp={'sec': stamp[0], 'nanosec': stamp[1]}, frame_id=frame_id)
-        return Candidates.from_document(document)
+        """The typed candidates, grasps ranked in order, with the image's ``stamp`` (sec,
+        nanosec) and ``frame_id``; pixels rounded to 0.01 px (contacts and region ends to
+        0.001 px), directions to 1e-4. Raises :class:`grasp_vision.candidates.CandidatesError`
+        when the detection is not consistent."""
+        objects = tuple(CandidateObject(
+            obj.object_id, tuple(CandidateContour(c.kind, np.round(c.points, 2))
+                                 for c in obj.contours),
+            round(float(obj.area_px), 1), np.round(obj.centroid, 2), bool(obj.touches_border))
+            for obj in self.objects)
+        grasps = tuple(CandidateGrasp(
+            rank, grasp.object_id, grasp.kind, round(float(grasp.mu_min), 4),
+            round(float(grasp.score), 4),
+            tuple(CandidateContact(np.round(c.point, 3), np.round(c.direction, 4),
+                                   np.round(c.region, 3), round(float(c.tolerance_m), 5))
+                  for c in grasp.contacts), grasp.guarantee, np.round(grasp.focus, 2))
+            for rank, grasp in enumerate(self.grasps))
+        timing = {key: round(value, 3) for key, value in self.timing_ms.items()}
+        return Candidates(objects, grasps, self.width, self.height, stamp, frame_id,
+                          timing.get('total', 0.0), timing).check_references()
+
+    def to_document(self, image: str | None = None) -> dict:
+        """The JSON-ready candidates document of SPEC 5 (lists and floats only): that of
+        :meth:`to_candidates`."""
+        return self.to_candidates().to_document(image)
 
 
 def document_stamp(document: dict) -> str | None:
@@ -122,36 +135,6 @@ def document_stamp(document: dict) -> str | None:
             or not 0 <= nanosec < 1_000_000_000:
         return None
     return f'{sec}.{nanosec:09d}'
-
-
-def _round(values: np.ndarray, digits: int = 2) -> list:
-    return np.round(np.asarray(values, dtype=float), digits).tolist()
-
-
-def _object_document(obj: DetectedObject) -> dict:
-    return {
-        'id': obj.object_id,
-        'area_px': round(obj.area_px, 1),
-        'centroid_px': _round(obj.centroid),
-        'touches_border': obj.touches_border,
-        'contours': [{'kind': c.kind, 'points_px': _round(c.points)}
-                     for c in obj.contours],
-    }
-
-
-def _grasp_document(rank: int, grasp: Grasp) -> dict:
-    return {
-        'rank': rank,
-        'object_id': grasp.object_id,
-        'kind': grasp.kind,
-        'guarantee': grasp.guarantee,
-        'mu_min': round(grasp.mu_min, 4),
-        'score': round(grasp.score, 4),
-        'focus_px': _round(grasp.focus),
-        'contacts': [{'point_px': _round(c.point, 3), 'direction': _round(c.direction, 4),
-                      'region_px': _round(c.region, 3),
-                      'tolerance_m': round(c.tolerance_m, 5)} for c in grasp.contacts],
-    }
 
 
 def _centroid(contours: list[contour_ops.Contour]) -> tuple[np.ndarray, float]:
