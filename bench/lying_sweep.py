@@ -106,7 +106,8 @@ def trial(document: dict, config, mu: float, save: str | None, shake: bool = Fal
         ok, phase, message = executor.execute(
             hand_sim.InProcessRobot(hand), plan.phases, MODEL.proximal_joints,
             palm_height=lambda angles, tip: direct.palm_height(MODEL, angles, tip,
-                                                                plan.configuration))
+                                                                plan.configuration),
+            distal_joints=MODEL.distal_joints)
         rise = float(bodies.body_pose(sim.bullet, sim.client, body)[0][2] - start)
         label = (f'{found.grasps[plan.rank].kind} {found.grasps[plan.rank].guarantee}'
                  if plan.source == 'detector' else plan.source)

@@ -6,13 +6,15 @@ phase each proximal joint advances in small steps (flexing, or opening for a fin
 ``senses`` entry is -1) until its finger has contact -- its effort exceeds
 ``contact_effort`` or it lags its command by ``stall_rad`` (motion stopped) -- and is then
 held ``squeeze_rad`` (times the phase's ``force_weights``, which balance the closing forces)
-past the angle where it stopped, like the Barrett's TorqueSwitch; fingers that reach their
-planned angle without contact fail the phase. After each later phase (lift, hold) at least
-two fingers must still press on something: an effort above :data:`HOLD_EFFORT` or a lag
-behind the squeeze command of :data:`HOLD_LAG_FRACTION` of the squeeze. Fingers that
-closed onto their commands without effort hold nothing, and the phase fails (the object
-slipped out or stayed on the table). Before closing, every finger must have reached its
-preshape: one that has not is blocked, and the descend phase fails.
+past the angle where it stopped, like the Barrett's TorqueSwitch; the palm follows the
+fingers as measured (or as commanded, where that is lower), not ahead of them; fingers that
+reach their planned angle without contact fail the phase. After each later phase (lift,
+hold) at least two fingers must still press on something: a proximal effort above
+:data:`HOLD_EFFORT`, a distal effort above :data:`HOLD_DISTAL_EFFORT` (with
+``distal_joints``) or a lag behind the squeeze command of :data:`HOLD_LAG_FRACTION` of the
+squeeze. Fingers that closed onto their commands without effort hold nothing, and the phase
+fails (the object slipped out or stayed on the table). Before closing, every finger must
+have reached its preshape: one that has not is blocked, and the descend phase fails.
 
 The finger units (:func:`execute_waypoints`) carry a lifted object by friction alone, so
 after their ``lift`` and ``hold`` phases the vertical load on their z joints (the sum of the
@@ -34,6 +36,11 @@ from grasp_executor.hands import FingerUnitsModel
 
 PROBE_MIN_TRAVEL_M = 0.01  # a back face within this of the units' far reach leaves no room
 HOLD_EFFORT = 0.25  # N m (a tenth of the Barrett's): a finger pressing on the object
+# N m (a tenth of the Barrett's distal limit): a finger whose distal link presses on the
+# object. A contact whose force passes near the proximal axis loads only the distal joint (a
+# lifted mesh held by two distal links read 0.14-0.16 N m there and 0.05 on its proximal
+# joint); fingers closing on nothing read 0.01.
+HOLD_DISTAL_EFFORT = 0.1
 HOLD_LAG_FRACTION = 0.3  # of its squeeze a finger pressing on the object trails its command
 # N: the least vertical load the finger units carry with an object in their grip (10 g; a
 # held 0.1 kg prism reads 0.98 N, a dropped one 0.00 N).
@@ -228,8 +235,12 @@ def probe_back_face(robot: Robot, hand: FingerUnitsModel, point_xz: np.ndarray,
 def execute(robot: Robot, phases: list[Phase], proximal_joints: tuple[str, ...],
             settings: ExecutionSettings = ExecutionSettings(),
             palm_height: Callable[[dict[str, float], float], float] | None = None,
-            on_phase: Callable[[Phase], None] | None = None) -> tuple[bool, str, str]:
+            on_phase: Callable[[Phase], None] | None = None,
+            distal_joints: tuple[str, ...] = ()) -> tuple[bool, str, str]:
     """Run the phases; returns (success, phase reached, message).
+
+    ``distal_joints`` (one per proximal joint, in order) lets the hold checks count a finger
+    whose distal joint carries the load as pressing.
 
     ``palm_height(angles, tip_height)`` gives the palm height (m) that puts the fingertips at
     ``tip_height`` for proximal angles; with it, the palm follows the closing fingers so the
@@ -274,7 +285,8 @@ def execute(robot: Robot, phases: list[Phase], proximal_joints: tuple[str, ...],
                 return False, phase.name, (f"{', '.join(blocked)} did not reach the preshape "
                                            'before closing: blocked')
         if squeezes and phase.name != 'close':
-            free = _not_pressing(robot, joints, squeezes)
+            free = _not_pressing(robot, joints, squeezes,
+                                 dict(zip(proximal_joints, distal_joints, strict=False)))
             if len(free) > 1:
                 return False, phase.name, (f"{', '.join(free)} closed onto their squeeze "
                                            'targets without effort: the object is no longer '
@@ -289,13 +301,15 @@ def _off_target(robot: Robot, commands: dict[str, float], tolerance: float) -> l
             if abs(positions[name] - command) > tolerance]
 
 
-def _not_pressing(robot: Robot, commands: dict[str, float], squeezes: dict[str, float]
-                  ) -> list[str]:
-    """Fingers (names) with an effort below :data:`HOLD_EFFORT` that trail their commands by
-    less than :data:`HOLD_LAG_FRACTION` of their signed ``squeezes``: nothing stops them."""
+def _not_pressing(robot: Robot, commands: dict[str, float], squeezes: dict[str, float],
+                  distal: dict[str, str]) -> list[str]:
+    """Fingers (names) with an effort below :data:`HOLD_EFFORT`, a ``distal`` joint's effort
+    below :data:`HOLD_DISTAL_EFFORT`, that trail their commands by less than
+    :data:`HOLD_LAG_FRACTION` of their signed ``squeezes``: nothing stops them."""
     positions, efforts = robot.joints()
     return [name for name, squeeze in squeezes.items()
             if abs(efforts[name]) < HOLD_EFFORT
+            and abs(efforts.get(distal.get(name, ''), 0.0)) < HOLD_DISTAL_EFFORT
             and (commands[name] - positions[name]) * np.sign(squeeze)
             < HOLD_LAG_FRACTION * abs(squeeze)]
 
@@ -315,15 +329,21 @@ def _close(robot, palm, joints, planned, proximal, weights, senses, settings, fo
     command = {name: joints.get(name, 0.0) for name in proximal}
     contact = {name: False for name in proximal}
 
-    def palm_at(command):
-        return palm if follow is None else (*palm[:2], follow(command), *palm[3:])
+    def palm_at(angles):
+        return palm if follow is None else (*palm[:2], follow(angles), *palm[3:])
 
+    positions, _ = robot.joints()
     while not all(contact.values()):
         for name in proximal:
             if not contact[name]:
                 step = senses.get(name, 1) * settings.close_step_rad
                 command[name] = _toward(command[name] + step, planned[name], senses.get(name, 1))
-        robot.move(palm_at(command), {**joints, **command})
+        # The palm follows the lower of each finger's command and measured angle (its tip
+        # the lower): following the commands alone, which lead the lagging fingers, lowered
+        # the palm ahead of them and drove the tips of thin objects' grasps into the table.
+        lagging = {name: min(command[name], positions.get(name, command[name]))
+                   for name in proximal}
+        robot.move(palm_at(lagging), {**joints, **command})
         robot.wait(settings.close_period_s)
         positions, efforts = robot.joints()
         for name in proximal:

@@ -521,7 +521,7 @@ class PlannerNode(GuardedNode):
             return executor.execute(
                 robot, plan.phases, model.proximal_joints, settings,
                 lambda angles, tip: direct.palm_height(model, angles, tip, plan.configuration),
-                on_phase)
+                on_phase, model.distal_joints)
 
         chosen = {'rank': plan.rank, 'source': plan.source,
                   'palm_tilt_rad': math.hypot(*plan.configuration.tilt)}

@@ -269,6 +269,72 @@ def test_a_lift_that_leaves_the_object_behind_fails():
     assert not ok and phase == 'lift' and 'no longer held' in message
 
 
+class LaggingRobot(FakeRobot):
+    """Fingers that trail their commands by ``lag`` rad."""
+
+    def __init__(self, stops, lag):
+        super().__init__(stops)
+        self.lag = lag
+
+    def move(self, palm, joints):
+        super().move(palm, joints)
+        for name in MODEL.proximal_joints:
+            if name in joints and self.positions[name] < self.stops.get(name, math.inf):
+                self.positions[name] = max(0.0, joints[name] - self.lag)
+
+
+def test_the_palm_follows_the_lagging_fingers_not_their_commands():
+    robot = LaggingRobot({'bh_j12_joint': 0.3, 'bh_j22_joint': 0.3, 'bh_j32_joint': 0.3}, 0.06)
+    followed = []
+
+    def palm_height(angles, tip_height):
+        followed.append((dict(angles), dict(robot.positions)))
+        return 0.13
+
+    close = phases()
+    close[2] = direct.Phase('close', close[2].targets,
+                            {**close[2].conditions, 'tip_height_m': 0.011})
+    executor.execute(robot, close, MODEL.proximal_joints, palm_height=palm_height)
+    # every height asked for the fingers where they were, never where they were sent
+    assert len(followed) > 5
+    for angles, measured in followed:
+        for name in MODEL.proximal_joints:
+            assert angles[name] <= measured.get(name, 0.0) + 1e-12
+
+
+class DistalLoadRobot(FakeRobot):
+    """Once lifted, only F3 presses with its proximal joint; F1's distal joint carries the
+    rest (``distal_effort`` N m); F2 has closed onto its command."""
+
+    def __init__(self, distal_effort):
+        super().__init__({'bh_j12_joint': 0.2, 'bh_j22_joint': 0.3, 'bh_j32_joint': 0.25})
+        self.distal_effort, self.lowered, self.lifted = distal_effort, False, False
+
+    def move(self, palm, joints):
+        self.lowered = self.lowered or palm[2] <= 0.13 + 1e-9
+        if self.lowered and palm[2] > 0.13 + 1e-9:  # rising from the grasp height
+            self.lifted = True
+            self.stops = {'bh_j32_joint': 0.25}
+        super().move(palm, joints)
+
+    def joints(self):
+        positions, efforts = super().joints()
+        if self.lifted:
+            positions['bh_j12_joint'] = positions['bh_j22_joint'] = 10.0  # past any lag test
+            efforts['bh_j13_joint'] = self.distal_effort
+        return positions, efforts
+
+
+@pytest.mark.parametrize('distal_effort, held', [(0.15, True), (0.01, False)])
+def test_a_finger_whose_distal_joint_carries_the_load_is_pressing(distal_effort, held):
+    robot = DistalLoadRobot(distal_effort)
+    ok, phase, message = executor.execute(robot, phases(), MODEL.proximal_joints,
+                                          distal_joints=MODEL.distal_joints)
+    assert ok == held and phase == 'lift', message
+    if not held:
+        assert 'bh_j12_joint, bh_j22_joint closed onto their squeeze targets' in message
+
+
 def test_batches_keep_one_guarantee_and_at_most_plan_batch_grasps():
     _, _, grasp = _known_grasp(world.overhead_camera(), 0.02)
     grasps = [grasp_from_document({**grasp, 'rank': k, 'guarantee': tier})
