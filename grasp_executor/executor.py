@@ -309,7 +309,7 @@ def _not_pressing(robot: Robot, commands: dict[str, float], squeezes: dict[str, 
     positions, efforts = robot.joints()
     return [name for name, squeeze in squeezes.items()
             if abs(efforts[name]) < HOLD_EFFORT
-            and abs(efforts.get(distal.get(name, ''), 0.0)) < HOLD_DISTAL_EFFORT
+            and (name not in distal or abs(efforts.get(distal[name], 0.0)) < HOLD_DISTAL_EFFORT)
             and (commands[name] - positions[name]) * np.sign(squeeze)
             < HOLD_LAG_FRACTION * abs(squeeze)]
 

@@ -113,6 +113,7 @@ def _reset(node, executor, arguments) -> int:
 def _echo(node, executor, arguments) -> int:
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+    from grasp_vision.candidates import stamp_text
     from grasp_vision.candidates_msg import CandidatesError, message_to_document
     from grasp_vision_interfaces.msg import GraspCandidates
 
@@ -138,7 +139,7 @@ def _echo(node, executor, arguments) -> int:
             continue
         best = document['grasps'][0] if document['grasps'] else None
         stamp = message.header.stamp
-        print(f"{stamp.sec}.{stamp.nanosec:09d} {message.header.frame_id}: "
+        print(f"{stamp_text(stamp.sec, stamp.nanosec)} {message.header.frame_id}: "
               f"{len(document['objects'])} objects, {len(document['grasps'])} grasps"
               + (f"; best {best['kind']} ({best['guarantee']}) of object {best['object_id']}, "
                  f"mu_min {best['mu_min']:.3f}" if best else ''), flush=True)

@@ -77,6 +77,12 @@ def _choice(value, choices: tuple[str, ...], what: str) -> str:
     return value
 
 
+
+def stamp_text(sec: int, nanosec: int) -> str:
+    """An image stamp as the candidates carry it in text: ``'sec.nanosec'``, nine digits of
+    nanoseconds."""
+    return f'{sec}.{nanosec:09d}'
+
 @dataclass(frozen=True)
 class CandidateContour:
     """One closed contour of an object: 'outer' or 'hole', points (N >= 3, 2) in pixels."""
@@ -223,7 +229,7 @@ class Candidates:
     @property
     def stamp_text(self) -> str | None:
         """The image stamp as ``'sec.nanosec'`` (nine digits of nanoseconds), or None."""
-        return None if self.stamp is None else f'{self.stamp[0]}.{self.stamp[1]:09d}'
+        return None if self.stamp is None else stamp_text(*self.stamp)
 
     def object(self, object_id: int) -> CandidateObject | None:
         return next((obj for obj in self.objects if obj.id == object_id), None)

@@ -24,6 +24,7 @@ from grasp_vision.candidates import (
     CandidateGrasp,
     CandidateObject,
     Candidates,
+    stamp_text,
 )
 from grasp_vision.config import DetectorConfig
 
@@ -134,7 +135,7 @@ def document_stamp(document: dict) -> str | None:
     if not all(isinstance(v, int) and not isinstance(v, bool) for v in (sec, nanosec)) \
             or not 0 <= nanosec < 1_000_000_000:
         return None
-    return f'{sec}.{nanosec:09d}'
+    return stamp_text(sec, nanosec)
 
 
 def _centroid(contours: list[contour_ops.Contour]) -> tuple[np.ndarray, float]:

@@ -39,6 +39,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from grasp_executor import hands
+from grasp_vision.candidates import stamp_text
 from grasp_vision.candidates_msg import CandidatesError, message_to_document
 from grasp_vision.config import choice_check
 from grasp_vision.conversions import rgb_to_image
@@ -446,7 +447,8 @@ class TrialsClient(Node):
                     next((d for d in reversed(self.documents)
                           if document_stamp(d) == stamp), None),
                     next((m for m in reversed(self.images)
-                          if _stamp_text(m.header.stamp) == stamp), None))
+                          if stamp_text(m.header.stamp.sec, m.header.stamp.nanosec)
+                          == stamp), None))
 
     def ready(self) -> bool:
         """Whether every service the trials use has a server and the nodes' subscriptions
@@ -531,9 +533,6 @@ def _seconds(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
-def _stamp_text(stamp) -> str:
-    """A message stamp as :func:`grasp_vision.detector.document_stamp` writes one."""
-    return f'{stamp.sec}.{stamp.nanosec:09d}'
 
 
 if __name__ == '__main__':
