@@ -45,6 +45,10 @@ HOLD_LAG_FRACTION = 0.3  # of its squeeze a finger pressing on the object trails
 # N: the least vertical load the finger units carry with an object in their grip (10 g; a
 # held 0.1 kg prism reads 0.98 N, a dropped one 0.00 N).
 HELD_LOAD_N = 0.1
+# of its effort limit: the least push along a guarded move with which a stalled tip has
+# touched. A tip against the prism's back face pushes with the whole limit (0.147 of 0.147 N);
+# a free tip reads under 0.06 N while it moves and about 0 while it holds a late command.
+GUARD_PUSH_FRACTION = 0.5
 CARRIED_PHASES = ('lift', 'hold')  # finger-unit phases after which the object must be held
 
 
@@ -159,9 +163,11 @@ def _guarded(robot: Robot, hand: FingerUnitsModel, phase: Phase, start: np.ndarr
     """Guarded moves of the ``active`` tips (F1, F2) from ``start`` (2, 3) along
     ``directions`` (2, 3), at ``step_m`` per ``period_s``, with effort limits ``effort_n``: a
     tip has touched when over the last ``window`` steps it advanced less than a third of its
-    commands and it trails its command by more than ``window`` steps (it stalled; a delay in
-    the robot's reports or commands does neither for long). Returns each tip's
-    travel where it touched (None: inactive or nothing within ``max_m``; stalls before
+    commands, it trails its command by more than ``window`` steps, and its motors push along
+    the move with at least :data:`GUARD_PUSH_FRACTION` of the limit (it stalled against
+    something; commands or reports that arrive late and in bunches make a free tip trail
+    and stand still, but it then holds its last command with almost no force). Returns each
+    tip's travel where it touched (None: inactive or nothing within ``max_m``; stalls before
     ``min_m`` do not count); the tips stay there."""
     travel = np.zeros(2)
     found: list[float | None] = [None, None]
@@ -176,16 +182,20 @@ def _guarded(robot: Robot, hand: FingerUnitsModel, phase: Phase, start: np.ndarr
         command = start + travel[:, None] * directions
         _command(robot, hand, phase, command, effort_n)
         robot.wait(period_s)
-        positions, _ = robot.joints()
+        positions, efforts = robot.joints()
         tips = standing.joints_to_tips(hand, phase, np.array([positions[n] for n in names]))
         history.append(((tips - start) * directions).sum(axis=1))
         if len(history) <= 2 * window:
             continue
         progress = history[-1] - history[-1 - window]
+        push = (standing.joints_to_forces(hand, phase, np.array(
+            [efforts.get(n, 0.0) for n in names])) * directions).sum(axis=1)
         for k in range(2):
             if moving[k] and progress[k] < window * step_m / 3 and travel[k] >= min_m:
                 if travel[k] - history[-1][k] < window * step_m:
                     continue  # the tip keeps up with its commands: only a delay
+                if push[k] < GUARD_PUSH_FRACTION * min(effort_n[k], hand.max_effort):
+                    continue  # nothing resists: its commands are late
                 found[k] = float(history[-1][k])
                 travel[k], moving[k] = found[k], False  # hold where it touched
     return found

@@ -21,8 +21,10 @@ its silhouette's top angle and ``friction_coefficient``. Joint states from sever
 publishers (an arm's and a hand's driver) are merged by joint name. Time is the robot's:
 phases wait on ``joint_states`` stamps (simulated time in the sim; the newest stamp, so
 publishers a little out of step do not turn it back) and commands are stamped with it. A
-phase fails when it takes longer than its plan plus ``phase_timeout_s`` of wall time, when
-the robot's ``joint_states`` stop for ``joint_states_timeout_s``, and when the robot's clock
+phase fails when it takes longer than its plan plus ``phase_timeout_s`` of the robot's time
+(so a loaded machine, which slows the sim and the planner alike, never fails a phase), when
+the robot's ``joint_states`` stop for ``joint_states_timeout_s`` of wall time, and when the
+robot's clock
 goes back by more than :data:`CLOCK_JITTER_S` (it was reset). On failure the hand opens and
 lifts clear, and the goal is aborted with the phase and the reason.
 """
@@ -90,11 +92,12 @@ class RosRobot:
                  cancelled=lambda: False) -> None:
         self.node, self.timeout_s, self.stall_s = node, timeout_s, stall_s
         self.cancelled = cancelled  # () -> bool: the goal's cancel was requested
-        self.phase_started = time.monotonic()
+        self.phase_started = node.robot_time()
         self.phase_budget = timeout_s
 
     def start_phase(self, duration_s: float) -> None:
-        self.phase_started = time.monotonic()
+        """A phase of ``duration_s`` planned robot seconds starts now (robot time)."""
+        self.phase_started = self.node.robot_time()
         self.phase_budget = duration_s + self.timeout_s
 
     def move(self, palm, joints) -> None:
@@ -142,8 +145,9 @@ class RosRobot:
                 last_seen, last_change = now, time.monotonic()
             if time.monotonic() - last_change > self.stall_s:
                 raise CaptureError(f'joint_states stopped for {self.stall_s:.1f} s')
-            if time.monotonic() - self.phase_started > self.phase_budget:
-                raise CaptureError(f'phase exceeded its {self.phase_budget:.1f} s budget')
+            if now - self.phase_started > self.phase_budget:
+                raise CaptureError(f'phase exceeded its budget of {self.phase_budget:.1f} s '
+                                   "of the robot's time")
             if self.node.context_shutdown():
                 raise CaptureError('the node is shutting down')
             if self.cancelled():
@@ -220,8 +224,9 @@ class PlannerNode(GuardedNode):
                      'the fingertips work in its middle plane and retract behind it.',
                      0.005, 0.1)
         table.number('phase_timeout_s', 10.0,
-                     'Wall time a phase may take beyond its planned duration before it fails '
-                     '(s).', 0.5, 600.0)
+                     'Robot time a phase may take beyond its planned duration before it fails '
+                     '(s; the robot clock of joint_states, so a loaded machine does not count).',
+                     0.5, 600.0)
         table.number('joint_states_timeout_s', 3.0,
                      'Wall time without a new joint_states after which the robot counts as '
                      'stopped and the phase fails (s).', 0.2, 600.0)

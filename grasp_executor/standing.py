@@ -353,6 +353,12 @@ def joints_to_tips(model: FingerUnitsModel, phase: Phase, joints: np.ndarray) ->
     return tips[finger_of_unit(model, phase)]
 
 
+def joints_to_forces(model: FingerUnitsModel, phase: Phase, efforts: np.ndarray) -> np.ndarray:
+    """The six joint efforts (N, each the force its motor applies along its axis) to the
+    forces (2, 3) the units' motors apply at F1, F2 (world axes)."""
+    return np.asarray(efforts, float).reshape(2, 3)[:, [0, 2, 1]][finger_of_unit(model, phase)]
+
+
 def shifted(phase: Phase, offsets: np.ndarray) -> Phase:
     """The phase with each finger's waypoints moved by its offset (2, 3) (m, world)."""
     waypoints = [(t, f1 + offsets[0], f2 + offsets[1])

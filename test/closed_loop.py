@@ -34,12 +34,11 @@ class ClosedLoop:
             Parameter('scene', value=scene), *sim_params])
         self.depth = 0.58 if scene == 'overhead' else 0.6
         self.detector = self.new_detector()
-        # Phase budgets and the joint_states watchdog are wall time (a real robot's); in one
-        # process the simulator shares the interpreter with the detector and the planner (a
-        # capture's 25 s run at a real-time factor of ~0.3, and joint_states once paused for
-        # over 3 s in a lift), so they are wide here.
+        # Phase budgets are robot time (the default); the joint_states watchdog is wall time
+        # (a real robot's), and in one process the simulator shares the interpreter with the
+        # detector and the planner (joint_states once paused for over 3 s in a lift), so it
+        # is wide here.
         self.planner = PlannerNode(context=self.context, cli_args=CAMERA, parameter_overrides=[
-            Parameter('phase_timeout_s', value=120.0),
             Parameter('joint_states_timeout_s', value=30.0), *planner_params])
         self.helper = rclpy.create_node('planner_test_helper', context=self.context)
         self.statuses: list[DiagnosticStatus] = []

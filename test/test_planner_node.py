@@ -243,6 +243,28 @@ def test_a_robot_whose_joint_states_stop_fails_the_phase_after_the_watchdog():
     assert 0.2 <= time.monotonic() - started < 5.0
 
 
+class _SlowRobotNode(_SilentRobotNode):
+    """A robot whose clock advances 0.05 s each time it is read, in wall time however slow."""
+
+    def __init__(self):
+        self.now = 5.0
+
+    def robot_time(self) -> float:
+        self.now += 0.05
+        return self.now
+
+
+def test_a_phase_budget_is_robot_time_not_wall_time():
+    node = _SlowRobotNode()
+    robot = RosRobot(node, timeout_s=0.1, stall_s=30.0)
+    robot.start_phase(0.4)
+    time.sleep(0.6)  # a loaded machine: more than the phase's whole budget passes on the wall
+    robot.wait(0.3)  # within its 0.5 s of robot time
+    with pytest.raises(CaptureError, match="budget of 0.5 s of the robot's time"):
+        robot.wait(0.5)
+    assert 5.5 < node.now < 5.5 + 0.25  # it failed within a few readings of its budget
+
+
 def test_grasp_tool_sends_goals_and_echoes_candidates(capsys):
     from grasp_executor import grasp_tool
 
