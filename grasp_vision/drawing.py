@@ -12,6 +12,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from grasp_vision.candidates import Candidates
 from grasp_vision.detector import Detection
 
 _OUTER, _HOLE, _REGION = (40, 220, 40), (40, 200, 230), (250, 220, 0)
@@ -90,27 +91,23 @@ def _legend(canvas: np.ndarray) -> None:
         _text(canvas, text, (30, y))
 
 
-def annotate_document(image: np.ndarray, document: dict, chosen: int | None,
-                      caption: str = '') -> np.ndarray:
-    """An RGB uint8 copy of ``image`` with a candidates document (SPEC 5) drawn on it: the
-    objects' contours, every published grasp's regions (yellow) and the grasp of rank
-    ``chosen`` (as :func:`annotate` draws a grasp), the legend, and ``caption`` along the
-    bottom."""
+def annotate_candidates(image: np.ndarray, candidates: Candidates, chosen: int | None,
+                        caption: str = '') -> np.ndarray:
+    """An RGB uint8 copy of ``image`` with published candidates drawn on it: the objects'
+    contours, every grasp's regions (yellow) and the grasp of rank ``chosen`` (as
+    :func:`annotate` draws a grasp), the legend, and ``caption`` along the bottom."""
     canvas = _to_rgb8(image)
-    for obj in document.get('objects', []):
-        for contour in obj.get('contours', []):
-            colour = _OUTER if contour.get('kind') == 'outer' else _HOLE
-            cv2.polylines(canvas, [_fixed(np.asarray(contour['points_px'], float))], True,
-                          colour, 1, cv2.LINE_AA, _SHIFT)
-    grasps = document.get('grasps', [])
-    numbers = _numbers([grasp.get('object_id') for grasp in grasps])
-    for grasp, number in zip(grasps, numbers, strict=True):
-        contacts = [(np.asarray(c['point_px'], float), np.asarray(c['direction'], float),
-                     np.asarray(c['region_px'], float)) for c in grasp['contacts']]
-        if grasp.get('rank') == chosen:
-            _draw_grasp(canvas, contacts, np.asarray(grasp['focus_px'], float),
-                        _label(grasp.get('object_id'), number, grasp['kind'],
-                               grasp.get('guarantee', 'region'), grasp['mu_min']))
+    for obj in candidates.objects:
+        for contour in obj.contours:
+            colour = _OUTER if contour.kind == 'outer' else _HOLE
+            cv2.polylines(canvas, [_fixed(contour.points_px)], True, colour, 1, cv2.LINE_AA,
+                          _SHIFT)
+    numbers = _numbers([grasp.object_id for grasp in candidates.grasps])
+    for grasp, number in zip(candidates.grasps, numbers, strict=True):
+        contacts = [(c.point_px, c.direction, c.region_px) for c in grasp.contacts]
+        if grasp.rank == chosen:
+            _draw_grasp(canvas, contacts, grasp.focus_px, _label(
+                grasp.object_id, number, grasp.kind, grasp.guarantee, grasp.mu_min))
         else:
             for _, _, region in contacts:
                 cv2.line(canvas, *(tuple(int(v) for v in _fixed(p).ravel()) for p in region),

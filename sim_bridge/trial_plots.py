@@ -6,19 +6,25 @@ import cv2
 import numpy as np
 
 from grasp_vision import conversions, drawing
+from grasp_vision.candidates import Candidates, CandidatesError
 
 
 def save_frame(path: str, image, document: dict, plan: dict, outcome: str = '') -> bool:
     """The camera ``image`` (a ``sensor_msgs/Image``) with the executed candidates
     ``document``'s regions and the chosen triplet (``plan['rank']``) drawn, with a legend
-    and the plan and its ``outcome`` written along the bottom."""
+    and the plan and its ``outcome`` written along the bottom. False when the document is
+    not a candidates document or the file cannot be written."""
+    try:
+        candidates = Candidates.from_document(document)
+    except CandidatesError:
+        return False
     rank = int(plan['rank']) if 'rank' in plan else None
     source = plan.get('source', plan.get('strategy', ''))
     place = (f"object {plan.get('object_id', '-')}" if rank is None else
              f'published rank {rank + 1}' if rank >= 0 else "the hand's own search")
     caption = f'plan: {source}, {place}; {outcome}'  # ranks counted from 1, as in the labels
-    canvas = drawing.annotate_document(conversions.image_to_array(image), document, rank,
-                                       caption)
+    canvas = drawing.annotate_candidates(conversions.image_to_array(image), candidates, rank,
+                                         caption)
     return bool(cv2.imwrite(path, cv2.cvtColor(canvas, cv2.COLOR_RGB2BGR)))
 
 
