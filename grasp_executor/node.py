@@ -24,9 +24,8 @@ publishers a little out of step do not turn it back) and commands are stamped wi
 phase fails when it takes longer than its plan plus ``phase_timeout_s`` of the robot's time
 (so a loaded machine, which slows the sim and the planner alike, never fails a phase), when
 the robot's ``joint_states`` stop for ``joint_states_timeout_s`` of wall time, and when the
-robot's clock
-goes back by more than :data:`CLOCK_JITTER_S` (it was reset). On failure the hand opens and
-lifts clear, and the goal is aborted with the phase and the reason.
+robot's clock goes back by more than :data:`CLOCK_JITTER_S` (it was reset). On failure the
+hand opens and lifts clear, and the goal is aborted with the phase and the reason.
 """
 from __future__ import annotations
 
