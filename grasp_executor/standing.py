@@ -349,13 +349,14 @@ def tips_to_joints(model: FingerUnitsModel, phase: Phase, tips: np.ndarray) -> n
 
 def joints_to_tips(model: FingerUnitsModel, phase: Phase, joints: np.ndarray) -> np.ndarray:
     """The six joint positions (m) to the fingertip centres (2, 3) of F1, F2 (world)."""
-    tips = np.asarray(joints, float).reshape(2, 3)[:, [0, 2, 1]] + np.array(model.homes)
-    return tips[finger_of_unit(model, phase)]
+    order = finger_of_unit(model, phase)
+    return joints_to_forces(model, phase, joints) + np.array(model.homes)[order]
 
 
 def joints_to_forces(model: FingerUnitsModel, phase: Phase, efforts: np.ndarray) -> np.ndarray:
     """The six joint efforts (N, each the force its motor applies along its axis) to the
-    forces (2, 3) the units' motors apply at F1, F2 (world axes)."""
+    forces (2, 3) the units' motors apply at F1, F2 (world axes): per finger, its unit's
+    joints (x, z, y) as world x, y, z."""
     return np.asarray(efforts, float).reshape(2, 3)[:, [0, 2, 1]][finger_of_unit(model, phase)]
 
 

@@ -77,11 +77,11 @@ def _choice(value, choices: tuple[str, ...], what: str) -> str:
     return value
 
 
-
 def stamp_text(sec: int, nanosec: int) -> str:
     """An image stamp as the candidates carry it in text: ``'sec.nanosec'``, nine digits of
     nanoseconds."""
     return f'{sec}.{nanosec:09d}'
+
 
 @dataclass(frozen=True)
 class CandidateContour:

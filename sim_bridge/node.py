@@ -533,7 +533,5 @@ def _seconds(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
-
-
 if __name__ == '__main__':
     main()
