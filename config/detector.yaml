@@ -28,3 +28,5 @@
     contrast_threshold: 0.2
     # Largest uniform darkening of the table (fraction of its brightness) that is treated as shadow, not object. Range [0.0, 0.95].
     shadow_max_darkening: 0.3
+    # Locally adaptive table brightness for photographs under uneven light: cells of the correction's mesh along the image's longer side (0: the quadratic table model alone; 8-16 suit photographs where objects cover less than half of any neighbourhood a third of the frame across). Range [0, 64].
+    background_mesh_cells: 0

@@ -69,6 +69,11 @@ PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec('shadow_max_darkening', 0.3,
                   'Largest uniform darkening of the table (fraction of its brightness) that is '
                   'treated as shadow, not object.', 0.0, 0.95),
+    ParameterSpec('background_mesh_cells', 0,
+                  'Locally adaptive table brightness for photographs under uneven light: cells '
+                  "of the correction's mesh along the image's longer side (0: the quadratic "
+                  'table model alone; 8-16 suit photographs where objects cover less than half '
+                  'of any neighbourhood a third of the frame across).', 0, 64),
 )
 
 SPECS: dict[str, ParameterSpec] = {spec.name: spec for spec in PARAMETERS}
@@ -90,6 +95,7 @@ class DetectorConfig:
     smoothing_fraction: float = 0.25
     contrast_threshold: float = 0.2
     shadow_max_darkening: float = 0.3
+    background_mesh_cells: int = 0
 
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):

@@ -126,9 +126,10 @@ def refine_subpixel(points: np.ndarray, normals: np.ndarray, segmentation: Segme
     Along each normal the coverage ``alpha`` of a pixel is the projection of its colour
     between the table colour just outside (measured locally, so a shadow at the edge does not
     bias it) and the object's colour (its median from the segmentation, under the table's
-    illumination). The boundary is the ``alpha = 0.5`` crossing nearest to the initial point
-    within +-_REFINE_REACH_PX (more on a coarse working grid); points without a crossing stay
-    put.
+    illumination). The boundary is the outermost ``alpha = 0.5`` crossing (from table to
+    object, going inwards) within +-_REFINE_REACH_PX of the initial point (more on a coarse
+    working grid): dark relief or print inside an object's face makes crossings further in,
+    and the mask may have followed them. Points without a crossing stay put.
     """
     reach = max(_REFINE_REACH_PX, 0.75 * segmentation.scale + 2.0)  # coarse grid's error
     offsets = np.arange(-reach, reach + 1e-9, _REFINE_STEP_PX)
@@ -142,8 +143,8 @@ def refine_subpixel(points: np.ndarray, normals: np.ndarray, segmentation: Segme
         np.einsum('nc,nc->n', contrast, contrast), 1e-6)[:, None]
     above = alpha >= 0.5
     crossing = above[:, 1:] & ~above[:, :-1]
-    distance = np.where(crossing, np.abs(offsets[:-1] + _REFINE_STEP_PX / 2), np.inf)
-    best = np.argmin(distance, axis=1)
+    distance = np.where(crossing, offsets[:-1] + _REFINE_STEP_PX / 2, np.inf)
+    best = np.argmin(distance, axis=1)  # the outermost: relief inside an object is no edge
     rows = np.arange(len(points))
     found = np.isfinite(distance[rows, best])
     a0, a1 = alpha[rows, best], alpha[rows, best + 1]

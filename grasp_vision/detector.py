@@ -262,7 +262,8 @@ def detect(image: np.ndarray, camera: PinholeCamera, config: DetectorConfig) -> 
     sigma_px = max(1.5, config.smoothing_fraction * finger_px)
     curvature_limit_px = config.curvature_threshold * metres_per_px
     seg = segmentation_ops.segment(image, config.contrast_threshold,
-                                   config.shadow_max_darkening, config.min_object_area_px)
+                                   config.shadow_max_darkening, config.min_object_area_px,
+                                   config.background_mesh_cells)
     detection = Detection(width, height)
     segmented = time.perf_counter()
     for index in range(seg.count):

@@ -10,6 +10,20 @@ differences. Texture and noise are averaged out by a Gaussian pre-blur, a log of
 dark-channel noise from dominating, and the threshold rises above the contrast parameter on
 tables whose own texture reaches further (see :func:`table_spread`).
 
+Light that falls off unevenly (a lamp's pool, vignetting, a cloth's folds) is more than a
+quadratic can follow: on request (``mesh_cells``, the detector's ``background_mesh_cells``) a
+locally adaptive brightness correction (:func:`local_brightness`, a mesh of robust per-cell
+table levels, objects masked out) is subtracted from the log-ratio before the objects are
+thresholded. It assumes that objects cover less than half of the frame around any cell (a
+5 x 5 block of cells); an object that fills such a block would be taken for light.
+
+Thresholding is by hysteresis (:func:`hysteresis`): an object is a connected region above
+``HYSTERESIS_FRACTION`` of the threshold (never below the contrast parameter) that holds a
+seed above the full threshold, so that an object's dimmer parts (relief, wear, a highlight's
+rim) stay with it while the table's texture alone never makes an object. Objects that touch
+are cut apart where the region has a waist that is also a dim seam
+(:func:`split_touching`).
+
 Segmentation runs on a working image at most :data:`WORK_SIZE_PX` pixels wide (area
 averaging); contours are brought back to full resolution and refined there to sub-pixel
 accuracy by :mod:`grasp_vision.contours`. Images are (H, W, C) colour in any channel order or
@@ -18,6 +32,7 @@ accuracy by :mod:`grasp_vision.contours`. Images are (H, W, C) colour in any cha
 from __future__ import annotations
 
 import functools
+import itertools
 from dataclasses import dataclass
 
 import cv2
@@ -30,6 +45,14 @@ LOG_OFFSET = 8.0
 _COLOUR_SUBSAMPLE = 4
 _BIMODAL_EFFECTIVENESS = 0.6
 CHROMA_WEIGHT = 4.0
+_MESH_CELL_PX = 8  # statistics per cell on at most this many area-averaged pixels a side
+_MESH_MIN_TABLE = 0.25  # a cell whose table share is smaller takes its neighbours' level
+_MESH_CLIP_SIGMAS = 2.5
+HYSTERESIS_FRACTION = 0.5
+NECK_RATIO = 0.5  # a waist narrower than this share of both sides' inscribed radius splits
+SEAM_DIMMING = 0.8  # ... when the waist is also this much dimmer than both sides
+_MIN_SPLIT_RADIUS_PX = 3.0
+_MAX_SPLIT_ROUNDS = 4
 
 
 @dataclass(frozen=True)
@@ -205,9 +228,201 @@ def table_spread(distance: np.ndarray) -> float:
     return median + 8.0 * 1.4826 * float(np.median(np.abs(sample - median)))
 
 
+def _cell_levels(brightness: np.ndarray, valid: np.ndarray, size: int, min_share: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Per cell of ``size`` px: sigma-clipped median of the valid brightness, and whether
+    the cell had at least ``min_share`` of valid pixels (and at least 4)."""
+    height, width = brightness.shape
+    rows, cols = -(-height // size), -(-width // size)
+    padded = np.full((rows * size, cols * size), np.nan, np.float32)
+    padded[:height, :width] = np.where(valid, brightness, np.nan)
+    values = padded.reshape(rows, size, cols, size).transpose(0, 2, 1, 3).reshape(
+        rows, cols, size * size)
+    inside = np.zeros((rows * size, cols * size), bool)
+    inside[:height, :width] = True
+    cell_area = inside.reshape(rows, size, cols, size).sum(axis=(1, 3))
+    count = np.count_nonzero(~np.isnan(values), axis=2)
+    known = (count >= np.maximum(4.0, min_share * cell_area))
+    values = values[known]  # (K, size * size)
+    level = _row_medians(values)
+    for _ in range(3):
+        deviation = np.abs(values - level[:, None])
+        sigma = 1.4826 * _row_medians(deviation) + 1e-3
+        with np.errstate(invalid='ignore'):
+            clipped = np.where(deviation < _MESH_CLIP_SIGMAS * sigma[:, None], values, np.nan)
+        level = np.where(np.count_nonzero(~np.isnan(clipped), axis=1) >= 4,
+                         _row_medians(clipped), level)
+    levels = np.zeros((rows, cols), np.float32)
+    levels[known] = level
+    return levels, known
+
+
+def _row_medians(values: np.ndarray) -> np.ndarray:
+    """Median of each row of a 2-D array, ignoring NaNs (rows with no number give NaN)."""
+    ordered = np.sort(values, axis=1)  # NaNs last
+    count = np.count_nonzero(~np.isnan(values), axis=1)
+    rows = np.arange(len(values))
+    low = ordered[rows, np.maximum(count - 1, 0) // 2]
+    high = ordered[rows, np.maximum(count, 1) // 2]
+    return np.where(count > 0, 0.5 * (low + high), np.nan)
+
+
+def _fill_unknown(levels: np.ndarray, known: np.ndarray) -> np.ndarray:
+    """Unknown cells take the mean of their known neighbours, growing ring by ring."""
+    if not known.any():
+        return np.zeros_like(levels)
+    levels, weight = np.where(known, levels, 0.0).astype(np.float32), known.astype(np.float32)
+    while not weight.all():
+        total = cv2.blur(levels * weight, (3, 3), borderType=cv2.BORDER_REPLICATE)
+        count = cv2.blur(weight, (3, 3), borderType=cv2.BORDER_REPLICATE)
+        new = (count > 0) & (weight == 0)
+        levels[new], weight[new] = total[new] / count[new], 1.0
+    return levels
+
+
+def _mesh_median(levels: np.ndarray, size: int) -> np.ndarray:
+    size = min(size, 2 * ((min(levels.shape) - 1) // 2) + 1)
+    return cv2.medianBlur(levels, size) if size >= 3 else levels
+
+
+def local_brightness(log_ratio: np.ndarray, contrast_threshold: float,
+                     shadow_max_darkening: float, cells: int) -> np.ndarray:
+    """Brightness correction (h, w) of the table beyond the quadratic model, float32.
+
+    A mesh of ``cells`` cells along the longer side (at least 3), each cell's statistics taken on
+    :data:`_MESH_CELL_PX` x :data:`_MESH_CELL_PX` area-averaged pixels. First pass: each
+    cell's sigma-clipped median brightness (mean log-ratio over channels), then a 5 x 5
+    median over the mesh, so that a cell an object fills takes its surroundings' level.
+    Second pass: the objects that this first correction reveals (grown by 2 px) are masked
+    out, each cell's level is taken again from the table pixels alone (cells with less than
+    :data:`_MESH_MIN_TABLE` of table take their neighbours' level), then a 3 x 3 median. The
+    mesh is interpolated bilinearly. Only brightness is corrected: the table's colour stays
+    the quadratic's, so an object of another hue is never taken for light.
+    """
+    height, width = log_ratio.shape[:2]
+    channels = log_ratio.shape[2]
+    brightness = cv2.transform(log_ratio, np.full((1, channels), 1.0 / channels, np.float32))
+    brightness = brightness.reshape(height, width)
+    cells = max(3, int(cells))
+    factor = min(1.0, cells * _MESH_CELL_PX / max(width, height))
+    small_size = (max(1, round(width * factor)), max(1, round(height * factor)))
+    small = cv2.resize(brightness, small_size, interpolation=cv2.INTER_AREA)
+    size = max(2, round(max(small_size) / cells))
+    first, _ = _cell_levels(small, np.ones(small.shape, bool), size, 0.0)
+    correction = cv2.resize(_mesh_median(first, 5), (width, height),
+                            interpolation=cv2.INTER_LINEAR)
+    revealed = object_distance(log_ratio - correction[..., None], shadow_max_darkening)
+    threshold = max(contrast_threshold, table_spread(revealed))
+    objects = cv2.dilate((revealed > np.float32(threshold ** 2)).astype(np.uint8),
+                         np.ones((5, 5), np.uint8))
+    table_share = cv2.resize((objects == 0).astype(np.float32), small_size,
+                             interpolation=cv2.INTER_AREA)
+    second, known = _cell_levels(small, table_share > 0.999, size, _MESH_MIN_TABLE)
+    mesh = _mesh_median(_fill_unknown(second, known), 3)
+    return cv2.resize(mesh, (width, height), interpolation=cv2.INTER_LINEAR)
+
+
+def hysteresis(distance: np.ndarray, threshold: float, low: float) -> np.ndarray:
+    """uint8 object mask: the pixels above ``threshold`` (distance holds squared distances),
+    opened 3 x 3, joined by the regions above ``low`` that hold such a pixel, those opened
+    5 x 5 first (a speck of the table's texture beside an object does not join it, however
+    far it reaches); the union is closed 3 x 3."""
+    small = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+    mask = cv2.morphologyEx((distance > np.float32(threshold ** 2)).astype(np.uint8),
+                            cv2.MORPH_OPEN, small)
+    if low < threshold:
+        weak = cv2.morphologyEx((distance > np.float32(low ** 2)).astype(np.uint8),
+                                cv2.MORPH_OPEN,
+                                cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5)))
+        found, labels = cv2.connectedComponents(weak, connectivity=8)
+        seeded = np.zeros(found, bool)
+        seeded[np.unique(labels[mask > 0])] = True
+        seeded[0] = False
+        mask |= seeded[labels].astype(np.uint8)
+    return cv2.morphologyEx(mask, cv2.MORPH_CLOSE, small)
+
+
+def _geodesic_labels(markers: np.ndarray, mask: np.ndarray, steps: int) -> np.ndarray:
+    """Grow int32 ``markers`` (0 = none) inside uint8 ``mask`` one 3 x 3 step at a time."""
+    labels = markers.copy()
+    kernel = np.ones((3, 3), np.uint8)
+    for _ in range(steps):
+        free = (labels == 0) & (mask > 0)
+        if not free.any():
+            break
+        grown = cv2.dilate(labels.astype(np.float32), kernel).astype(np.int32)
+        labels = np.where(free, grown, labels)
+    return labels
+
+
+def split_touching(mask: np.ndarray, distance: np.ndarray, min_area_px: float) -> np.ndarray:
+    """The mask with a cut between objects that touch (the working grid's px throughout).
+
+    A region is split where it has a waist: the set of pixels deeper inside it than ``r``
+    (distance transform) falls into parts whose deepest points reach at least
+    ``r / NECK_RATIO``, for some ``r``; each pixel joins its geodesically nearest part. The
+    cut is kept only where it is also a seam, its median distance from the table model (the
+    squared ``distance``) under ``SEAM_DIMMING`` squared times both sides' medians: two
+    objects that touch show the dark line where their edges round off, while the waist of one
+    object of one material (a slab's bar, a letter's stroke) is as bright as the rest.
+    """
+    result = mask.copy()
+    for _ in range(_MAX_SPLIT_ROUNDS):  # a cluster of several objects: one cut per round
+        found, labels, stats, _ = cv2.connectedComponentsWithStats(result, connectivity=8)
+        cuts = 0
+        for index in range(1, found):
+            if stats[index, cv2.CC_STAT_AREA] < 2 * min_area_px:
+                continue
+            x, y, w, h = stats[index, :4]
+            crop = np.pad((labels[y:y + h, x:x + w] == index).astype(np.uint8), 1)
+            depth = cv2.distanceTransform(crop, cv2.DIST_L2, 5)
+            cut = _waist_cut(crop, depth, np.pad(distance[y:y + h, x:x + w], 1))
+            if cut is not None:
+                result[y:y + h, x:x + w][cut[1:-1, 1:-1]] = 0
+                cuts += 1
+        if not cuts:
+            break
+    return result
+
+
+def _waist_cut(crop: np.ndarray, depth: np.ndarray, distance: np.ndarray
+               ) -> np.ndarray | None:
+    """Boolean cut through the waists of one region that are seams, or None (see
+    :func:`split_touching`); the first depth ``r`` at which the region falls into strong
+    parts with at least one seam between two of them decides."""
+    deepest = float(depth.max())
+    square = np.ones((3, 3), np.uint8)
+    for radius in np.arange(1.0, NECK_RATIO * deepest + 1e-9, 1.0):
+        count, parts = cv2.connectedComponents((depth > radius).astype(np.uint8),
+                                               connectivity=8)
+        if count < 3:
+            continue
+        peaks = np.array([depth[parts == k].max() for k in range(1, count)])
+        strong = np.flatnonzero(peaks >= max(radius / NECK_RATIO, _MIN_SPLIT_RADIUS_PX)) + 1
+        if len(strong) < 2:
+            continue
+        markers = np.where(np.isin(parts, strong), parts, 0).astype(np.int32)
+        grown = _geodesic_labels(markers, crop, int(np.ceil(deepest)) * 2 + 2)
+        near = {k: cv2.dilate((grown == k).astype(np.uint8), square) > 0 for k in strong}
+        cut = np.zeros(crop.shape, bool)
+        for first, second in itertools.combinations(strong, 2):
+            line = (near[first] & (grown == second)) | (near[second] & (grown == first))
+            if not line.any():
+                continue
+            seam = float(np.median(distance[line]))
+            sides = min(float(np.median(distance[(grown == k) & ~line])) for k in
+                        (first, second))
+            if seam < SEAM_DIMMING ** 2 * sides:
+                cut |= line
+        if cut.any():
+            return cut
+    return None
+
+
 def segment(image: np.ndarray, contrast_threshold: float, shadow_max_darkening: float,
-            min_area_px: float) -> Segmentation:
-    """Label the objects of an image (see the module docstring for the model)."""
+            min_area_px: float, mesh_cells: int = 0) -> Segmentation:
+    """Label the objects of an image (see the module docstring for the model); with
+    ``mesh_cells`` > 0 the table model is corrected locally by :func:`local_brightness`."""
     native = _native_channels(image)
     height, width, count = native.shape
     blurred = _as_channels(cv2.GaussianBlur(native, (5, 5), PRE_BLUR_SIGMA_PX), count)
@@ -219,14 +434,17 @@ def segment(image: np.ndarray, contrast_threshold: float, shadow_max_darkening: 
                 else np.take(table_of_logs, work))
     table = fit_table(log_work, (width, height))
     log_ratio = log_work - _table_image(table, ww, wh)
+    if mesh_cells:
+        log_ratio -= local_brightness(log_ratio, contrast_threshold, shadow_max_darkening,
+                                      mesh_cells)[..., None]
     distance = object_distance(log_ratio, shadow_max_darkening)
     threshold = max(contrast_threshold, table_spread(distance))
-    mask = (distance > np.float32(threshold ** 2)).astype(np.uint8)
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
-    mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
-    mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)
-    found, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    mask = hysteresis(distance, threshold,
+                      max(contrast_threshold, HYSTERESIS_FRACTION * threshold))
     area_scale = (width / ww) * (height / wh)
+    mask = split_touching(mask, distance, min_area_px / area_scale)
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+    found, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     keep = np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] * area_scale >= min_area_px) + 1
     relabel = np.zeros(found, np.int32)
     relabel[keep] = np.arange(1, len(keep) + 1)

@@ -176,7 +176,11 @@ def random_shape(rng: np.random.Generator) -> Shape:
         return Shape('frame', rectangle(w, h), [rectangle(w - 2 * wall, h - 2 * wall)])
     stroke = rng.uniform(45, 70)
     size = rng.uniform(150, 190)
-    letter = rng.choice(['C', 'L', 'T', 'H'])
+    return letter_shape(str(rng.choice(['C', 'L', 'T', 'H'])), size, stroke)
+
+
+def letter_shape(letter: str, size: float, stroke: float) -> Shape:
+    """A letter C, L, T or H ``size`` px across with strokes ``stroke`` px wide, centred."""
     half, s = size / 2, stroke
     outlines = {
         'L': [[-half, -half], [-half + s, -half], [-half + s, half - s], [half, half - s],
@@ -265,3 +269,110 @@ def demo_scene() -> tuple[np.ndarray, list[Shape]]:
               library['ring'].moved(np.array([470.0, 300.0])),
               library['letter_t'].moved(np.array([190.0, 360.0]), -0.3)]
     return render(shapes, look=Appearance(), seed=7), shapes
+
+
+def small_object(rng: np.random.Generator, size: float) -> Shape:
+    """A random small object about ``size`` px across: a disk (a worn coin: its radius
+    wobbles by up to 3 %), an ellipse, a rounded convex polygon or a letter."""
+    kind = rng.choice(['coin', 'coin', 'ellipse', 'convex', 'letter'])
+    if kind == 'coin':
+        angles = np.linspace(0.0, 2.0 * np.pi, 256, endpoint=False)
+        wobble = 1.0 + sum(rng.uniform(-0.01, 0.01) * np.cos(k * angles + rng.uniform(0, 6))
+                           for k in (2, 3, 5))
+        return Shape('coin', np.column_stack([np.cos(angles), np.sin(angles)])
+                     * (size / 2 * wobble)[:, None])
+    if kind == 'ellipse':
+        return Shape('ellipse', circle(1.0) * np.array([size / 2, rng.uniform(0.6, 0.9)
+                                                        * size / 2]))
+    if kind == 'convex':
+        count = int(rng.integers(4, 8))
+        angles = np.linspace(0, 2 * np.pi, count, endpoint=False) + rng.normal(0, 0.12, count)
+        return Shape('convex', np.column_stack([np.cos(angles), np.sin(angles)]) * size / 2)
+    letter = letter_shape(str(rng.choice(['L', 'T', 'H', 'C'])), size, size * rng.uniform(0.3,
+                                                                                     0.4))
+    return Shape(letter.name, letter.outer)
+
+
+def tabletop_photo(rng: np.random.Generator, count: int = 24, width: int = 640,
+                   height: int = 480, size_range: tuple[float, float] = (40.0, 80.0),
+                   touching: float = 0.25) -> tuple[np.ndarray, list[Shape]]:
+    """A photograph-like frame of ``count`` small objects on cloth, and the true outlines.
+
+    What a real photograph does and :func:`render` does not: light that falls off in a pool
+    and darkens the cloth in patches beyond a quadratic's reach, vignetting, a woven cloth
+    texture, objects with embossed relief (shading as dark as the cloth in places) inside a
+    flat rim 2-5 px wide, specular highlights that clip, rims darkened where the edge rounds
+    off, and neighbours that touch
+    (a share ``touching`` of the objects is placed 0.5-2 px from one already placed, the
+    others 6-40 px apart). Grey or colour at random; blur, noise and JPEG at quality 85.
+    """
+    placed: list[Shape] = []
+    occupied = np.zeros((height, width), np.uint8)
+    for _ in range(count * 60):
+        if len(placed) == count:
+            break
+        base = small_object(rng, rng.uniform(*size_range)).moved(np.zeros(2),
+                                                                 rng.uniform(0, 2 * np.pi))
+        if placed and rng.random() < touching:
+            other = placed[int(rng.integers(len(placed)))]
+            direction = rng.uniform(0, 2 * np.pi)
+            unit = np.array([np.cos(direction), np.sin(direction)])
+            reach_other = float(np.max((other.outer - other.outer.mean(axis=0)) @ unit))
+            reach_self = float(np.max(-(base.outer @ unit)))
+            centre = other.outer.mean(axis=0) + unit * (reach_other + reach_self
+                                                        + rng.uniform(0.5, 2.0))
+            gap = 0
+        else:
+            centre = np.array([rng.uniform(50, width - 50), rng.uniform(50, height - 50)])
+            gap = int(rng.integers(6, 40))
+        shape = base.moved(centre)
+        if not _inside(shape, width, height, 6.0):
+            continue
+        footprint = (coverage([shape], width, height) > 0).astype(np.uint8)
+        grown = cv2.dilate(footprint, np.ones((2 * gap + 1, 2 * gap + 1), np.uint8)) \
+            if gap else footprint
+        if (grown & occupied).any():
+            continue
+        occupied |= cv2.dilate(footprint, np.ones((3, 3), np.uint8))
+        placed.append(shape)
+    grey = rng.random() < 0.5
+    vv, uu = np.mgrid[0:height, 0:width].astype(np.float32)
+    pool = np.exp(-(((uu - rng.uniform(0.2, 0.8) * width) ** 2
+                     + (vv - rng.uniform(0.2, 0.8) * height) ** 2)
+                    / (2 * (rng.uniform(0.3, 0.6) * width) ** 2)))
+    patches = cv2.GaussianBlur(rng.normal(0, 1, (height, width)).astype(np.float32), (0, 0),
+                               width / 10)
+    patches /= max(float(np.abs(patches).max()), 1e-6)
+    light = (0.45 + 0.55 * pool) * (1.0 + rng.uniform(0.2, 0.4) * patches)
+    light *= 1.0 - rng.uniform(0.2, 0.4) * (((uu - width / 2) ** 2 + (vv - height / 2) ** 2)
+                                            / (width / 2) ** 2)
+    weave = (np.sin(uu * rng.uniform(1.2, 1.8)) * np.sin(vv * rng.uniform(1.2, 1.8))
+             + cv2.GaussianBlur(rng.normal(0, 1, (height, width)).astype(np.float32), (0, 0),
+                                1.2))
+    cloth_rgb = np.asarray(rng.uniform(40, 90, 3) if not grey else [rng.uniform(40, 90)] * 3,
+                           np.float32)
+    cloth = cloth_rgb * (1.0 + 0.06 * weave[..., None])
+    metal_rgb = np.asarray(rng.uniform(140, 220, 3) if not grey else [rng.uniform(140, 220)] * 3,
+                           np.float32)
+    relief = cv2.GaussianBlur(rng.normal(0, 1, (height, width)).astype(np.float32), (0, 0), 2.5)
+    relief /= max(float(relief.std()), 1e-6)
+    gy, gx = np.gradient(relief)
+    angle = rng.uniform(0, 2 * np.pi)
+    shading = np.clip(1.0 + 1.2 * (gx * np.cos(angle) + gy * np.sin(angle)), 0.25, 1.6)
+    alpha = coverage(placed, width, height)
+    inside = cv2.GaussianBlur(alpha, (0, 0), 2.0)  # < 1 near the edge: the rounded rim
+    rim = 0.7 + 0.3 * np.clip((inside - 0.5) * 2.0, 0.0, 1.0)
+    depth = cv2.distanceTransform((alpha > 0.5).astype(np.uint8), cv2.DIST_L2, 3)
+    shading = 1.0 + (shading - 1.0) * np.clip((depth - 2.0) / 3.0, 0.0, 1.0)  # flat rim
+    highlight = (cv2.GaussianBlur((rng.random((height, width)) > 0.9993).astype(np.float32),
+                                  (0, 0), 1.5) * 400.0)
+    metal = metal_rgb * (shading * rim)[..., None] + highlight[..., None]
+    shadow = cv2.GaussianBlur(np.roll(alpha, (3, 4), axis=(0, 1)), (0, 0), 3.0)
+    colour = ((1 - alpha)[..., None] * cloth * (1 - 0.35 * shadow)[..., None]
+              + alpha[..., None] * metal) * light[..., None]
+    colour = cv2.GaussianBlur(colour, (0, 0), 0.8)
+    colour += rng.normal(0, 2.5, colour.shape).astype(np.float32)
+    image = np.clip(colour, 0, 255).astype(np.uint8)
+    _, encoded = cv2.imencode('.jpg', image, [cv2.IMWRITE_JPEG_QUALITY, 85])
+    image = cv2.imdecode(encoded, cv2.IMREAD_COLOR)
+    return (image[..., 0].copy() if grey else image), placed
