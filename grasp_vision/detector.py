@@ -221,26 +221,25 @@ def _search_objects(objects: list[DetectedObject], config: DetectorConfig,
         stretch = 2.0 * tolerance_px + 1.0
         regions = [[r for k, c in enumerate(o.contours)
                     for r in region_ops.free_runs(c, k, stretch)] for o in todo]
-        for obj, runs in zip(todo, regions, strict=True):
-            pitch = max(stretch, sum(r.length for r in runs) / POINT_WINDOWS)
-            add([obj], [runs], stretch, stretch, 'point', (stretch - 1.0) / 2 * metres_per_px,
-                pitch, finger_px)
+        pitches = [max(stretch, sum(r.length for r in runs) / POINT_WINDOWS) for runs in regions]
+        add(todo, regions, stretch, stretch, 'point', (stretch - 1.0) / 2 * metres_per_px,
+            pitches, finger_px)
     return [grasp for obj in objects for grasp in found[obj.object_id]]
 
 
 def _window_search(objects: list[DetectedObject], regions: list[list[region_ops.Region]],
                    window_px: float, contact_px: float, config: DetectorConfig,
                    min_length_px: float, span_px: float, guarantee: str, tolerance_m: float,
-                   pitch_px: float | None = None, finger_px: float = 0.0,
+                   pitch_px: list[float] | None = None, finger_px: float = 0.0,
                    tip_gap_px: float = 0.0) -> list[list[Grasp]]:
     """Grasps of each object from windows of ``window_px`` with contacts over their middle
     ``contact_px`` (see :func:`grasp_vision.regions.build_windows`), every ``pitch_px``
-    (default: :data:`WINDOW_PITCH` windows); with ``tip_gap_px``, fingertips of
-    ``finger_px`` at the windows' middles keep that gap (:class:`grasp_vision.triplets.
-    Problem`)."""
-    pitch_px = WINDOW_PITCH * window_px if pitch_px is None else pitch_px
-    windows = [region_ops.build_windows(o.contours, r, window_px, contact_px, pitch_px)
-               for o, r in zip(objects, regions, strict=True)]
+    (one per object; default: :data:`WINDOW_PITCH` windows); with ``tip_gap_px``,
+    fingertips of ``finger_px`` at the windows' middles keep that gap
+    (:class:`grasp_vision.triplets.Problem`). All objects are searched together."""
+    pitches = [WINDOW_PITCH * window_px] * len(objects) if pitch_px is None else pitch_px
+    windows = [region_ops.build_windows(o.contours, r, window_px, contact_px, pitch)
+               for o, r, pitch in zip(objects, regions, pitches, strict=True)]
     problems = [triplet_ops.Problem(w, o.centroid, max(np.sqrt(o.area_px / np.pi), 1.0),
                                     span_px, finger_px, tip_gap_px)
                 for o, w in zip(objects, windows, strict=True)]

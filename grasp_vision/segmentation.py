@@ -367,21 +367,29 @@ def split_touching(mask: np.ndarray, distance: np.ndarray, min_area_px: float) -
     object of one material (a slab's bar, a letter's stroke) is as bright as the rest.
     """
     result = mask.copy()
+    changed = None  # boxes (x0, y0, x1, y1) cut in the last round; None: look at everything
     for _ in range(_MAX_SPLIT_ROUNDS):  # a cluster of several objects: one cut per round
         found, labels, stats, _ = cv2.connectedComponentsWithStats(result, connectivity=8)
-        cuts = 0
+        cut_boxes = []
         for index in range(1, found):
-            if stats[index, cv2.CC_STAT_AREA] < 2 * min_area_px:
+            x, y, w, h = (int(v) for v in stats[index, :4])
+            if stats[index, cv2.CC_STAT_AREA] < 2 * min_area_px or (
+                    changed is not None and not any(x < x1 and x0 < x + w and y < y1
+                                                    and y0 < y + h
+                                                    for x0, y0, x1, y1 in changed)):
                 continue
-            x, y, w, h = stats[index, :4]
-            crop = np.pad((labels[y:y + h, x:x + w] == index).astype(np.uint8), 1)
+            crop = cv2.copyMakeBorder((labels[y:y + h, x:x + w] == index).astype(np.uint8),
+                                      1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
             depth = cv2.distanceTransform(crop, cv2.DIST_L2, 5)
-            cut = _waist_cut(crop, depth, np.pad(distance[y:y + h, x:x + w], 1))
+            cut = _waist_cut(crop, depth, cv2.copyMakeBorder(
+                np.ascontiguousarray(distance[y:y + h, x:x + w]), 1, 1, 1, 1,
+                cv2.BORDER_CONSTANT, value=0))
             if cut is not None:
                 result[y:y + h, x:x + w][cut[1:-1, 1:-1]] = 0
-                cuts += 1
-        if not cuts:
+                cut_boxes.append((x, y, x + w, y + h))
+        if not cut_boxes:
             break
+        changed = cut_boxes
     return result
 
 
@@ -397,7 +405,9 @@ def _waist_cut(crop: np.ndarray, depth: np.ndarray, distance: np.ndarray
                                                connectivity=8)
         if count < 3:
             continue
-        peaks = np.array([depth[parts == k].max() for k in range(1, count)])
+        peaks = np.zeros(count, np.float32)
+        np.maximum.at(peaks, parts.ravel(), depth.ravel())
+        peaks = peaks[1:]
         strong = np.flatnonzero(peaks >= max(radius / NECK_RATIO, _MIN_SPLIT_RADIUS_PX)) + 1
         if len(strong) < 2:
             continue

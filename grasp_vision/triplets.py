@@ -99,11 +99,15 @@ def _all_combinations() -> np.ndarray:
     return np.array(list(itertools.combinations(range(MAX_POOL_WINDOWS), 3)), dtype=np.intp)
 
 
+@functools.lru_cache(maxsize=MAX_POOL_WINDOWS + 1)
 def _combinations(count: int) -> np.ndarray:
     """The (C, 3) index triplets of ``count`` <= :data:`MAX_POOL_WINDOWS` windows, in
-    lexicographic order (those of all the windows whose last index is below ``count``)."""
+    lexicographic order (those of all the windows whose last index is below ``count``);
+    read-only, cached per count."""
     combinations = _all_combinations()
-    return combinations[combinations[:, 2] < count]
+    chosen = combinations[combinations[:, 2] < count]
+    chosen.flags.writeable = False
+    return chosen
 
 
 def _sample_choices(picks: tuple[int, ...]) -> np.ndarray:
@@ -406,14 +410,14 @@ def _distinct_per_group(need: np.ndarray, groups: np.ndarray, limit: float, per_
     order = _ranked(need, groups, limit, tie)
     order = order[_rank_in_group(groups[order]) < DISTINCT_DEPTH * per_group]
     labels = groups[order]
-    duplicates_of = _near_duplicates(contacts[order], labels, separation)
+    bounds, duplicates = _near_duplicates(contacts[order], labels, separation)
     kept_by_group: dict[int, list[int]] = {}
-    kept: set[int] = set()
+    kept = np.zeros(len(order), bool)
     for row, label in enumerate(labels.tolist()):
         chosen = kept_by_group.setdefault(label, [])
-        if len(chosen) < per_group and not kept.intersection(duplicates_of.get(row, ())):
+        if len(chosen) < per_group and not kept[duplicates[bounds[row]:bounds[row + 1]]].any():
             chosen.append(row)
-            kept.add(row)
+            kept[row] = True
     by_label = [chosen for _, chosen in sorted(kept_by_group.items())]
     picked = [chosen[rank] for rank in range(per_group) for chosen in by_label
               if rank < len(chosen)]
@@ -421,26 +425,50 @@ def _distinct_per_group(need: np.ndarray, groups: np.ndarray, limit: float, per_
 
 
 def _near_duplicates(contacts: np.ndarray, labels: np.ndarray, separation: float
-                     ) -> dict[int, list[int]]:
+                     ) -> tuple[np.ndarray, np.ndarray]:
     """For each triplet (contacts (M, 3, 2)), the earlier ones with the same label whose
-    contacts all lie within ``separation`` of its own, matched in their best order.
+    contacts all lie within ``separation`` of its own, matched in their best order: those of
+    triplet m are ``earlier[bounds[m]:bounds[m + 1]]`` of the returned ``(bounds, earlier)``.
 
     Only pairs whose contact centroids lie within ``separation`` (a necessary condition,
     taken with a margin) get the full test.
     """
     centres = contacts.mean(axis=1)
-    du = centres[:, None, 0] - centres[None, :, 0]
-    dv = centres[:, None, 1] - centres[None, :, 1]
-    close = (du * du + dv * dv <= 1.001 * separation ** 2 + 1e-9) & (labels[:, None] == labels)
-    earlier, later = np.nonzero(np.triu(close, 1))
-    offsets = contacts[later][:, _PERMUTATIONS] - contacts[earlier][:, None]  # (P, 6, 3, 2)
-    gaps = offsets[..., 0] ** 2 + offsets[..., 1] ** 2
-    worst_finger = np.maximum(np.maximum(gaps[..., 0], gaps[..., 1]), gaps[..., 2])
-    near = worst_finger.min(axis=-1) < separation ** 2
-    duplicates_of: dict[int, list[int]] = {}
-    for first, second in zip(earlier[near].tolist(), later[near].tolist(), strict=True):
-        duplicates_of.setdefault(second, []).append(first)
-    return duplicates_of
+    earlier, later = _pairs_within_runs(labels)
+    du = centres[earlier, 0] - centres[later, 0]
+    dv = centres[earlier, 1] - centres[later, 1]
+    close = du * du + dv * dv <= 1.001 * separation ** 2 + 1e-9
+    earlier, later = earlier[close], later[close]
+    mine, theirs = contacts[later], contacts[earlier]  # (P, 3, 2)
+    best = np.full(len(later), np.inf)
+    for permutation in _PERMUTATIONS:  # written out per finger (tiny axes are slow)
+        worst_finger = None
+        for finger, other in enumerate(permutation):
+            du = mine[:, other, 0] - theirs[:, finger, 0]
+            dv = mine[:, other, 1] - theirs[:, finger, 1]
+            gap = du * du + dv * dv
+            worst_finger = gap if worst_finger is None else np.maximum(worst_finger, gap)
+        best = np.minimum(best, worst_finger)
+    near = best < separation ** 2
+    firsts, seconds = earlier[near], later[near]
+    order = np.argsort(seconds, kind='stable')
+    bounds = np.searchsorted(seconds[order], np.arange(len(contacts) + 1))
+    return bounds, firsts[order]
+
+
+def _pairs_within_runs(labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """All index pairs (i, j), i < j, of equal labels, in row-major order of (i, j); the
+    labels come in runs (equal labels next to each other, as :func:`_ranked` leaves them)."""
+    if len(labels) < 2:
+        return np.zeros(0, int), np.zeros(0, int)
+    starts = np.r_[0, np.flatnonzero(np.diff(labels)) + 1]
+    ends = np.repeat(np.r_[starts[1:], len(labels)], np.diff(np.r_[starts, len(labels)]))
+    index = np.arange(len(labels))
+    counts = ends - index - 1  # later members of the same run
+    earlier = np.repeat(index, counts)
+    first_later = np.repeat(np.cumsum(counts) - counts, counts)
+    later = earlier + 1 + (np.arange(len(earlier)) - first_later)
+    return earlier, later
 
 
 def _ranked(need: np.ndarray, groups: np.ndarray, limit: float, tie: np.ndarray
