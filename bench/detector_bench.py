@@ -1,24 +1,24 @@
 """Detector core speed, side by side with earlier code and a naive exhaustive baseline.
 
     .venv/bin/python bench/detector_bench.py [--scenes 40] [--repeats 3] [--baseline 3]
-                                             [--crowded 3] [--before DIR]
+                                             [--crowded 3] [--before DIR ...]
 
 Two sets of frames: ``--scenes`` synthetic 640x480 scenes of one or two objects
 (:func:`grasp_vision.synthetic.random_scene`, seed ``--seed``), and crowded frames of many
 small objects: the real photograph ``test/data/coins.png`` (24 coins, 384x303) and
 ``--crowded`` renders of 24 (:func:`grasp_vision.synthetic.tabletop_photo`).
 
-Each code version (this checkout and, with ``--before DIR``, an earlier one) runs in its own
-worker process on the same frames. The runs are interleaved: every frame is timed
+Each code version (this checkout and, with ``--before DIR ...``, earlier ones) runs in its
+own worker process on the same frames. The runs are interleaved: every frame is timed
 ``--repeats`` times per version, the versions alternating, and the least of its repeats is
 kept (the machine's load only ever adds time). Printed per version: ``timing_ms.total``
 median and 95th percentile over the scenes, and on the crowded frames the time per detected
-object (median over frames; default parameters for both versions, and this checkout's with
+object (median over frames; default parameters for every version, and this checkout's with
 ``background_mesh_cells: 12`` beside). The baseline takes the contour points inside the
 grasp regions every ``BASELINE_SPACING_PX`` and tests every triplet of them one by one with
 the exact wrench test (no regions, culling or vectorisation); it runs on the first
-``--baseline`` scenes, and the ratio is taken on them. The workers also check that both
-versions give the same documents where their parameters agree. Results go to
+``--baseline`` scenes, and the ratio is taken on them. Each earlier version's documents are
+compared with this checkout's (default parameters). Results go to
 ``out/detector_bench.json``.
 """
 from __future__ import annotations
@@ -133,7 +133,8 @@ def main() -> None:
     parser.add_argument('--repeats', type=int, default=3)
     parser.add_argument('--baseline', type=int, default=3)
     parser.add_argument('--seed', type=int, default=2024)
-    parser.add_argument('--before', help='a checkout of earlier code to time beside')
+    parser.add_argument('--before', nargs='+', default=[],
+                        help='checkouts of earlier code to time beside')
     parser.add_argument('--worker', help=argparse.SUPPRESS)
     arguments = parser.parse_args()
     if arguments.worker:
@@ -146,9 +147,8 @@ def main() -> None:
     frames_path = os.path.abspath(os.path.join('out', 'detector_bench_frames.npz'))
     np.savez(frames_path, **{f'frame{k}': image for k, image in enumerate(images)})
     versions = {'this checkout': HERE}
-    if arguments.before:
-        versions[f'before ({os.path.basename(arguments.before.rstrip("/"))})'] = \
-            os.path.abspath(arguments.before)
+    for before in arguments.before:
+        versions[f'before ({os.path.basename(before.rstrip("/"))})'] = os.path.abspath(before)
     workers = {label: Worker(root, frames_path) for label, root in versions.items()}
     jobs = [(label, index, {}) for index in range(len(images)) for label in versions]
     jobs += [('this checkout', index, PHOTO_PARAMETERS) for index in range(count, len(images))]

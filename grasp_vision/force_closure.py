@@ -129,9 +129,8 @@ def _spans(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
     nx, ny, nz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
     size = np.sqrt(nx * nx + ny * ny + nz * nz)
     determinants = x[third] * nx[pair_of] + y[third] * ny[pair_of] + z[third] * nz[pair_of]
-    both = np.concatenate([determinants, -determinants])
-    dots = [both[row] for row in signed]  # (P, ...) each
-    low, high = functools.reduce(np.minimum, dots), functools.reduce(np.maximum, dots)
+    dots = np.concatenate([determinants, -determinants])[signed]  # (count - 2, P, ...)
+    low, high = dots.min(axis=0), dots.max(axis=0)
     valid = size > 1e-12
     tolerance = _TOLERANCE * size
     one_side = (low >= -tolerance) | (high <= tolerance)
