@@ -213,14 +213,19 @@ def _search_objects(objects: list[DetectedObject], config: DetectorConfig,
     if again:
         add(again, [retry[o.object_id] for o in again], reduced_px, contact_px, 'reduced',
             max(reduced_px - contact_px, 0.0) / 2 * metres_per_px)
+    free: dict[int, list[np.ndarray]] = {}
     for fraction in POINT_TOLERANCES:
         todo = [o for o in objects if len(found[o.object_id]) < FALLBACK_BELOW]
         if not todo:
             break
+        for obj in todo:
+            if obj.object_id not in free:
+                free[obj.object_id] = [region_ops.free_samples(c) for c in obj.contours]
         tolerance_px = fraction * config.position_tolerance_m / metres_per_px
         stretch = 2.0 * tolerance_px + 1.0
         regions = [[r for k, c in enumerate(o.contours)
-                    for r in region_ops.free_runs(c, k, stretch)] for o in todo]
+                    for r in region_ops.free_runs(c, k, stretch, free[o.object_id][k])]
+                   for o in todo]
         pitches = [max(stretch, sum(r.length for r in runs) / POINT_WINDOWS) for runs in regions]
         add(todo, regions, stretch, stretch, 'point', (stretch - 1.0) / 2 * metres_per_px,
             pitches, finger_px)

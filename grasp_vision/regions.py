@@ -79,11 +79,17 @@ def find_regions(contour: Contour, contour_index: int, curvature_limit_px: float
             if length >= min_length_px]
 
 
-def free_runs(contour: Contour, contour_index: int, min_length_px: float) -> list[Region]:
+def free_samples(contour: Contour) -> np.ndarray:
+    """Samples (N,) off the image border whose normals are unbiased (:func:`biased_normals`)."""
+    return ~(contour.on_border | biased_normals(contour))
+
+
+def free_runs(contour: Contour, contour_index: int, min_length_px: float,
+              free: np.ndarray | None = None) -> list[Region]:
     """The contour as regions with the criterion set aside: the maximal runs of at least
-    ``min_length_px`` off the image border whose normals are unbiased
-    (:func:`biased_normals`), or the whole closed contour when every sample is such."""
-    free = ~(contour.on_border | biased_normals(contour))
+    ``min_length_px`` of :func:`free_samples` (``free``, when already known), or the whole
+    closed contour when every sample is such."""
+    free = free_samples(contour) if free is None else free
     if free.all():
         return [Region(contour_index, 0, len(free))]
     if not free.any():
