@@ -25,9 +25,11 @@ are cut apart where the region has a waist that is also a dim seam
 (:func:`split_touching`).
 
 Segmentation runs on a working image at most :data:`WORK_SIZE_PX` pixels wide (area
-averaging); contours are brought back to full resolution and refined there to sub-pixel
-accuracy by :mod:`grasp_vision.contours`. Images are (H, W, C) colour in any channel order or
-(H, W) grey, uint8 or uint16.
+averaging by a whole factor: a 640 x 480 frame at half resolution, a photograph up to 400 px
+wide at full resolution, where its small objects' rims are a few pixels wide); contours are
+brought back to full resolution and refined there to sub-pixel accuracy by
+:mod:`grasp_vision.contours`. Images are (H, W, C) colour in any channel order or (H, W)
+grey, uint8 or uint16.
 """
 from __future__ import annotations
 
@@ -39,7 +41,7 @@ import cv2
 import numpy as np
 
 PRE_BLUR_SIGMA_PX = 1.0
-WORK_SIZE_PX = 320
+WORK_SIZE_PX = 400
 _FIT_SIZE_PX = 40
 LOG_OFFSET = 8.0
 _COLOUR_SUBSAMPLE = 4
@@ -309,8 +311,7 @@ def local_brightness(log_ratio: np.ndarray, contrast_threshold: float,
     small = cv2.resize(brightness, small_size, interpolation=cv2.INTER_AREA)
     size = max(2, round(max(small_size) / cells))
     first, _ = _cell_levels(small, np.ones(small.shape, bool), size, 0.0)
-    correction = cv2.resize(_mesh_median(first, 5), (width, height),
-                            interpolation=cv2.INTER_LINEAR)
+    correction = _mesh_image(_mesh_median(first, 5), size, small_size, (width, height))
     revealed = object_distance(log_ratio - correction[..., None], shadow_max_darkening)
     threshold = max(contrast_threshold, table_spread(revealed))
     objects = cv2.dilate((revealed > np.float32(threshold ** 2)).astype(np.uint8),
@@ -318,8 +319,19 @@ def local_brightness(log_ratio: np.ndarray, contrast_threshold: float,
     table_share = cv2.resize((objects == 0).astype(np.float32), small_size,
                              interpolation=cv2.INTER_AREA)
     second, known = _cell_levels(small, table_share > 0.999, size, _MESH_MIN_TABLE)
-    mesh = _mesh_median(_fill_unknown(second, known), 3)
-    return cv2.resize(mesh, (width, height), interpolation=cv2.INTER_LINEAR)
+    return _mesh_image(_mesh_median(_fill_unknown(second, known), 3), size, small_size,
+                       (width, height))
+
+
+def _mesh_image(mesh: np.ndarray, size: int, small_size: tuple[int, int],
+                full_size: tuple[int, int]) -> np.ndarray:
+    """A mesh of cells ``size`` px wide laid from the corner of a ``small_size`` (w, h) grid
+    (the last cells may reach past it), interpolated bilinearly between cell centres and
+    brought to ``full_size`` (w, h)."""
+    rows, cols = mesh.shape
+    grid = cv2.resize(mesh, (cols * size, rows * size), interpolation=cv2.INTER_LINEAR)
+    return cv2.resize(np.ascontiguousarray(grid[:small_size[1], :small_size[0]]), full_size,
+                      interpolation=cv2.INTER_LINEAR)
 
 
 def hysteresis(distance: np.ndarray, threshold: float, low: float) -> np.ndarray:

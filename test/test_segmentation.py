@@ -134,7 +134,7 @@ def test_real_photograph_of_coins_with_the_local_table_model():
     on_outline, valid, held = judge(document, shapes, finger_px)
     grasps = len(document['grasps'])
     assert grasps >= 60 and on_outline / grasps >= 0.95 and valid / grasps >= 0.95
-    assert held >= 20
+    assert held >= 21
     # the quadratic table model alone merges neighbours through the darker cloth
     plain = detector.detect(image, camera, DetectorConfig()).to_document()
     assert judge(plain, shapes, finger_px)[2] < held
