@@ -1,0 +1,32 @@
+"""The detector's benchmarks run end to end on a few frames and say what they measured."""
+import json
+import pathlib
+import subprocess
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def run(script, *arguments, cwd):
+    done = subprocess.run([sys.executable, str(ROOT / 'bench' / script), *arguments],
+                          capture_output=True, text=True, cwd=cwd, timeout=300, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return done.stdout
+
+
+def test_detector_bench_times_this_checkout_beside_another(tmp_path):
+    """The same tree as the 'earlier' checkout: its documents must all agree."""
+    output = run('detector_bench.py', '--scenes', '2', '--crowded', '1', '--repeats', '1',
+                 '--baseline', '1', '--before', str(ROOT), cwd=tmp_path)
+    summary = json.loads((tmp_path / 'out' / 'detector_bench.json').read_text())
+    (earlier,) = [v for k, v in summary['versions'].items() if k != 'this checkout']
+    assert earlier['same_documents'] == 2 + 2  # two scenes, the coins and one render
+    assert summary['versions']['this checkout']['median_ms'] > 0
+    assert 'same documents on 4/4 frames' in output and summary['baseline']['speedup_median'] > 1
+
+
+def test_photo_quality_judges_the_photograph_and_renders(tmp_path):
+    output = run('photo_quality.py', '--renders', '1', '--mesh-cells', '12', cwd=tmp_path)
+    lines = [line for line in output.splitlines() if 'grasps' in line]
+    assert len(lines) == 2 and 'real photograph (coins)' in lines[0]
+    assert 'objects with a valid grasp' in lines[1] and '/ 24' in lines[0]
