@@ -19,8 +19,9 @@ thresholded. It assumes that objects cover less than half of the frame around an
 
 Thresholding is by hysteresis (:func:`hysteresis`): an object is a connected region above
 ``HYSTERESIS_FRACTION`` of the threshold (never below the contrast parameter) that holds a
-seed above the full threshold, so that an object's dimmer parts (relief, wear, a highlight's
-rim) stay with it while the table's texture alone never makes an object. Objects that touch
+seed above the full threshold or is as large as the smallest object, so that an object's
+dimmer parts (relief, wear, a highlight's rim) stay with it, and a dim object whole, while
+the table's texture, broken into specks, never makes an object. Objects that touch
 are cut apart where the region has a waist that is also a dim seam
 (:func:`split_touching`).
 
@@ -334,11 +335,16 @@ def _mesh_image(mesh: np.ndarray, size: int, small_size: tuple[int, int],
                       interpolation=cv2.INTER_LINEAR)
 
 
-def hysteresis(distance: np.ndarray, threshold: float, low: float) -> np.ndarray:
+def hysteresis(distance: np.ndarray, threshold: float, low: float,
+               min_area_px: float = np.inf) -> np.ndarray:
     """uint8 object mask: the pixels above ``threshold`` (distance holds squared distances),
-    opened 3 x 3, joined by the regions above ``low`` that hold such a pixel, those opened
-    5 x 5 first (a speck of the table's texture beside an object does not join it, however
-    far it reaches); the union is closed 3 x 3."""
+    opened 3 x 3, joined by the regions above ``low`` that hold such a pixel or are at least
+    ``min_area_px`` large, those opened 5 x 5 first; the union is closed 3 x 3.
+
+    The opening breaks the table's texture above ``low`` into specks: a speck beside an
+    object does not join it, however far it reaches, and no speck is as large as an object.
+    A dim object's whole face can lie between the two thresholds (a coin in a dark corner of
+    the frame): it is kept for its size."""
     small = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
     mask = cv2.morphologyEx((distance > np.float32(threshold ** 2)).astype(np.uint8),
                             cv2.MORPH_OPEN, small)
@@ -346,8 +352,8 @@ def hysteresis(distance: np.ndarray, threshold: float, low: float) -> np.ndarray
         weak = cv2.morphologyEx((distance > np.float32(low ** 2)).astype(np.uint8),
                                 cv2.MORPH_OPEN,
                                 cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5)))
-        found, labels = cv2.connectedComponents(weak, connectivity=8)
-        seeded = np.zeros(found, bool)
+        found, labels, stats, _ = cv2.connectedComponentsWithStats(weak, connectivity=8)
+        seeded = stats[:, cv2.CC_STAT_AREA] >= min_area_px
         seeded[np.unique(labels[mask > 0])] = True
         seeded[0] = False
         mask |= seeded[labels].astype(np.uint8)
@@ -461,9 +467,10 @@ def segment(image: np.ndarray, contrast_threshold: float, shadow_max_darkening: 
                                       mesh_cells)[..., None]
     distance = object_distance(log_ratio, shadow_max_darkening)
     threshold = max(contrast_threshold, table_spread(distance))
-    mask = hysteresis(distance, threshold,
-                      max(contrast_threshold, HYSTERESIS_FRACTION * threshold))
     area_scale = (width / ww) * (height / wh)
+    mask = hysteresis(distance, threshold,
+                      max(contrast_threshold, HYSTERESIS_FRACTION * threshold),
+                      min_area_px / area_scale)
     mask = split_touching(mask, distance, min_area_px / area_scale)
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
     found, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)

@@ -31,6 +31,9 @@ def test_hysteresis_keeps_an_objects_dim_part_and_drops_unseeded_and_specks():
     assert not mask[28:30, 8].any()
     # without a lower threshold, the dim part is lost
     assert not segmentation.hysteresis(distance, 0.6, 0.6)[20:40, 45:52].any()
+    # a dim region as large as an object is one (a dim coin), a smaller one is not
+    assert segmentation.hysteresis(distance, 0.6, 0.3, min_area_px=1000)[15:45, 85:105].all()
+    assert not segmentation.hysteresis(distance, 0.6, 0.3, min_area_px=1300)[:, 70:].any()
 
 
 def test_local_brightness_follows_uneven_light_and_not_the_objects():
@@ -134,7 +137,7 @@ def test_real_photograph_of_coins_with_the_local_table_model():
     on_outline, valid, held = judge(document, shapes, finger_px)
     grasps = len(document['grasps'])
     assert grasps >= 60 and on_outline / grasps >= 0.95 and valid / grasps >= 0.95
-    assert held >= 21
+    assert held >= 22
     # the quadratic table model alone merges neighbours through the darker cloth
     plain = detector.detect(image, camera, DetectorConfig()).to_document()
     assert judge(plain, shapes, finger_px)[2] < held
