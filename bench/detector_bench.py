@@ -72,7 +72,7 @@ def worker(frames_path: str) -> None:
         image = images[int(index)]
         camera = PinholeCamera.default_for(image.shape[1], image.shape[0])
         config = DetectorConfig(**json.loads(parameters))
-        best, document = np.inf, None
+        best = np.inf
         for _ in range(int(repeats)):
             result = detector.detect(image, camera, config)
             best = min(best, result.timing_ms['total'])

@@ -36,17 +36,13 @@ MAX_DISTANCE_PX = 2.0
 FOCAL_PX = 600.0
 
 
-def coins_truth() -> list[synthetic.Shape]:
-    with open(os.path.join(DATA, 'coins_truth.json'), encoding='utf-8') as stream:
-        outlines = json.load(stream)['outlines_px']
-    return [synthetic.Shape(f'coin_{k}', np.array(points)) for k, points in enumerate(outlines)]
 
 
 def write_images(folder: str, renders: int, seed: int) -> dict[str, list[synthetic.Shape]]:
     os.makedirs(folder, exist_ok=True)
     coins = os.path.join(folder, 'coins.png')
     cli.write_rgb(coins, cli.read_image(os.path.join(DATA, 'coins.png'))[..., None].repeat(3, 2))
-    truth = {coins: coins_truth()}
+    truth = {coins: groundtruth.load_outlines(os.path.join(DATA, 'coins_truth.json'))}
     rng = np.random.default_rng(seed)
     for index in range(renders):
         image, shapes = synthetic.tabletop_photo(rng)
@@ -65,7 +61,7 @@ def write_setup(folder: str, mesh_cells: int, width: int, height: int) -> tuple[
     if mesh_cells:
         lines.append(f'    background_mesh_cells: {mesh_cells}')
     with open(params, 'w', encoding='utf-8') as stream:
-        stream.write('\n'.join(lines + ['    {}'.format('max_grasps: 20')]) + '\n')
+        stream.write('\n'.join(lines) + '\n')
     return camera, params
 
 
@@ -86,26 +82,10 @@ def run_cli(root: str, images: list[str], camera: str, params: str) -> list[dict
 def judge(document: dict, shapes: list[synthetic.Shape], mu: float, finger_px: float
           ) -> dict:
     """Counts for one image: grasps, on the outline, valid; objects with a valid grasp."""
-    boundaries = [groundtruth.Boundary.of([shape]) for shape in shapes]
-    everything = groundtruth.Boundary.of(shapes)
-    on_outline = valid = 0
-    held = set()
-    for grasp in document['grasps']:
-        points = np.array([c['point_px'] for c in grasp['contacts']], dtype=float)
-        distance, _ = everything.nearest(points)
-        if (distance > MAX_DISTANCE_PX).any():
-            continue
-        on_outline += 1
-        for index, boundary in enumerate(boundaries):
-            if (boundary.nearest(points)[0] <= MAX_DISTANCE_PX).all():
-                if not groundtruth.grasp_problems(grasp, boundary, mu, finger_px,
-                                                  max_distance_px=MAX_DISTANCE_PX):
-                    valid += 1
-                    held.add(index)
-                break
+    tally = groundtruth.tally_objects(document, shapes, mu, finger_px, MAX_DISTANCE_PX)
     objects = max(len(document['objects']), 1)
-    return {'grasps': len(document['grasps']), 'on_outline': on_outline, 'valid': valid,
-            'objects_held': len(held), 'objects': len(shapes),
+    return {'grasps': len(document['grasps']), 'on_outline': tally.on_any_outline,
+            'valid': tally.valid, 'objects_held': tally.objects_held, 'objects': len(shapes),
             'ms_per_object': document['timing_ms']['total'] / objects}
 
 

@@ -13,6 +13,7 @@ region is the stretch of its stated tolerance either side), and the grasp is for
 from __future__ import annotations
 
 import itertools
+import json
 from dataclasses import dataclass
 
 import numpy as np
@@ -123,3 +124,45 @@ def grasp_problems(grasp: dict, boundary: Boundary, mu: float, finger_px: float,
     if not is_force_closure(points, normal, grasp['mu_min'] * 1.0001):
         problems.append(f"not force-closure at the reported mu_min={grasp['mu_min']}")
     return problems
+
+
+@dataclass(frozen=True)
+class ObjectTally:
+    """How the grasps of one document fare against several true outlines (counts)."""
+
+    on_any_outline: int  # every contact within the distance of some outline
+    on_one_outline: int  # every contact within the distance of one and the same outline
+    valid: int  # of those, valid against that outline (:func:`grasp_problems`)
+    objects_held: int  # outlines with at least one valid grasp
+
+
+def tally_objects(document: dict, shapes: list[Shape], mu: float, finger_px: float,
+                  max_distance_px: float = 2.0) -> ObjectTally:
+    """Judge each grasp of a candidates document against the outline of the one shape all
+    its contacts lie on (a grasp across two objects is on neither)."""
+    boundaries = [Boundary.of([shape]) for shape in shapes]
+    everything = Boundary.of(shapes)
+    on_any = on_one = valid = 0
+    held = set()
+    for grasp in document['grasps']:
+        points = np.array([c['point_px'] for c in grasp['contacts']], dtype=float)
+        if (everything.nearest(points)[0] > max_distance_px).any():
+            continue
+        on_any += 1
+        for index, boundary in enumerate(boundaries):
+            if (boundary.nearest(points)[0] <= max_distance_px).all():
+                on_one += 1
+                if not grasp_problems(grasp, boundary, mu, finger_px,
+                                      max_distance_px=max_distance_px):
+                    valid += 1
+                    held.add(index)
+                break
+    return ObjectTally(on_any, on_one, valid, len(held))
+
+
+def load_outlines(path: str) -> list[Shape]:
+    """True outlines from a JSON file with ``outlines_px``: one (N, 2) polygon per object."""
+    with open(path, encoding='utf-8') as stream:
+        outlines = json.load(stream)['outlines_px']
+    return [Shape(f'outline_{k}', np.array(points, dtype=float))
+            for k, points in enumerate(outlines)]

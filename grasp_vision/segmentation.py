@@ -261,7 +261,8 @@ def _cell_levels(brightness: np.ndarray, valid: np.ndarray, size: int, min_share
 
 
 def _row_medians(values: np.ndarray) -> np.ndarray:
-    """Median of each row of a 2-D array, ignoring NaNs (rows with no number give NaN)."""
+    """Median of each row of a 2-D array, ignoring NaNs (rows with no number give NaN); one
+    sort for all rows, where ``np.nanmedian`` on rows holding NaNs goes row by row."""
     ordered = np.sort(values, axis=1)  # NaNs last
     count = np.count_nonzero(~np.isnan(values), axis=1)
     rows = np.arange(len(values))
@@ -468,10 +469,10 @@ def segment(image: np.ndarray, contrast_threshold: float, shadow_max_darkening: 
     distance = object_distance(log_ratio, shadow_max_darkening)
     threshold = max(contrast_threshold, table_spread(distance))
     area_scale = (width / ww) * (height / wh)
+    min_area_work = min_area_px / area_scale  # the smallest object on the working grid
     mask = hysteresis(distance, threshold,
-                      max(contrast_threshold, HYSTERESIS_FRACTION * threshold),
-                      min_area_px / area_scale)
-    mask = split_touching(mask, distance, min_area_px / area_scale)
+                      max(contrast_threshold, HYSTERESIS_FRACTION * threshold), min_area_work)
+    mask = split_touching(mask, distance, min_area_work)
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
     found, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     keep = np.flatnonzero(stats[1:, cv2.CC_STAT_AREA] * area_scale >= min_area_px) + 1

@@ -1,5 +1,4 @@
 """Segmentation: hysteresis, the local table brightness, touching neighbours, photographs."""
-import json
 import pathlib
 
 import cv2
@@ -103,28 +102,14 @@ def test_contour_refinement_takes_the_outermost_edge():
 
 
 def coins():
-    image = cli.read_image(str(DATA / 'coins.png'))
-    with open(DATA / 'coins_truth.json', encoding='utf-8') as stream:
-        outlines = json.load(stream)['outlines_px']
-    return image, [synthetic.Shape(f'coin_{k}', np.array(p)) for k, p in enumerate(outlines)]
+    return (cli.read_image(str(DATA / 'coins.png')),
+            groundtruth.load_outlines(str(DATA / 'coins_truth.json')))
 
 
 def judge(document, shapes, finger_px, mu=0.4, max_distance_px=2.0):
     """(grasps on a true outline, valid grasps, objects with a valid grasp)."""
-    boundaries = [groundtruth.Boundary.of([s]) for s in shapes]
-    on_outline = valid = 0
-    held = set()
-    for grasp in document['grasps']:
-        points = np.array([c['point_px'] for c in grasp['contacts']])
-        for index, boundary in enumerate(boundaries):
-            if (boundary.nearest(points)[0] <= max_distance_px).all():
-                on_outline += 1
-                if not groundtruth.grasp_problems(grasp, boundary, mu, finger_px,
-                                                  max_distance_px=max_distance_px):
-                    valid += 1
-                    held.add(index)
-                break
-    return on_outline, valid, len(held)
+    tally = groundtruth.tally_objects(document, shapes, mu, finger_px, max_distance_px)
+    return tally.on_one_outline, tally.valid, tally.objects_held
 
 
 def test_real_photograph_of_coins_with_the_local_table_model():
