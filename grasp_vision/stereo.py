@@ -1,0 +1,250 @@
+"""Geometry from a rectified stereo pair (#10, SPEC 8), ROS-free: disparity, the table plane
+and each object's height above it.
+
+Conventions, stereo_image_proc's: both images are rectified (rows aligned, the same
+intrinsics); the left camera's optical frame (REP 103: x right, y down, z forward, metres)
+is the reference; the right camera's projection matrix carries ``P[0, 3] = -fx * B`` with
+the baseline B > 0 (m). Pixel centres are at integer (u, v) from the top-left pixel.
+Disparity ``d = u_left - u_right`` (px) is positive, and a pixel (u, v) of disparity d lies
+at depth ``z = fx * B / d``, at ``x = (u - cx) z / fx``, ``y = (v - cy) z / fy``.
+
+A plane is ``n . p + c = 0`` with n of unit length pointing towards the camera, so that
+``n . p + c`` is a point's height above the plane (m, positive on the camera's side) and c
+is the camera's own height above it.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from grasp_vision.camera import PinholeCamera
+
+SUBPIXEL = 16  # OpenCV's matchers give disparities in 1/16 px
+RIG_TOLERANCE = 1e-3  # relative: the two cameras' intrinsics must agree this well
+MIN_BASELINE_M = 1e-4
+MAX_BASELINE_M = 10.0
+REFITS = 4  # least-squares refits of the plane after the RANSAC
+SCORED_POINTS = 2000  # points on which the RANSAC hypotheses are scored
+
+
+@dataclass(frozen=True)
+class StereoRig:
+    """A rectified pair: the (left) camera's intrinsics and the baseline (m)."""
+
+    camera: PinholeCamera
+    baseline_m: float
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.baseline_m)
+                and MIN_BASELINE_M <= self.baseline_m <= MAX_BASELINE_M):
+            raise ValueError(f'the stereo baseline must be within {MIN_BASELINE_M:g}..'
+                             f'{MAX_BASELINE_M:g} m, got {self.baseline_m:g} m')
+
+    @classmethod
+    def from_projections(cls, left: np.ndarray | list[float], right: np.ndarray | list[float]
+                         ) -> StereoRig:
+        """From the two cameras' row-major 3x4 projection matrices (``CameraInfo.p``):
+        the same fx, fy, cx, cy (within :data:`RIG_TOLERANCE`), and the baseline
+        ``-(P_right[0, 3] - P_left[0, 3]) / fx``, which must be positive (ValueError
+        otherwise, saying what is wrong)."""
+        matrices = []
+        for name, p in (('left', left), ('right', right)):
+            p = np.asarray(p, dtype=float).reshape(-1)
+            if p.size != 12:
+                raise ValueError(f'the {name} projection matrix must have 12 elements, got '
+                                 f'{p.size}')
+            if not np.isfinite(p).all():
+                raise ValueError(f'the {name} projection matrix is not finite')
+            matrices.append(p.reshape(3, 4))
+        left_p, right_p = matrices
+        camera = PinholeCamera(fx=left_p[0, 0], fy=left_p[1, 1], cx=left_p[0, 2],
+                               cy=left_p[1, 2])
+        scale = max(camera.fx, camera.fy)
+        differences = np.abs(left_p[:, :3] - right_p[:, :3]).max()
+        if differences > RIG_TOLERANCE * scale:
+            raise ValueError('the two cameras are not a rectified pair: their intrinsics '
+                             f'differ by up to {differences:.3g} px')
+        if abs(left_p[1, 3] - right_p[1, 3]) > RIG_TOLERANCE * scale:
+            raise ValueError('the right camera is offset vertically (P[1, 3]): not a '
+                             'horizontal rectified pair')
+        baseline = -(right_p[0, 3] - left_p[0, 3]) / camera.fx
+        if not baseline > 0.0:
+            raise ValueError(f'the baseline from P[0, 3] is {baseline:g} m: the right '
+                             "camera's P[0, 3] must be -fx * B with B > 0")
+        return cls(camera, float(baseline))
+
+    def depth(self, disparity: np.ndarray) -> np.ndarray:
+        """Depth (m) of disparities (px); NaN where the disparity is not positive."""
+        disparity = np.asarray(disparity, dtype=float)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            return np.where(disparity > 0.0, self.camera.fx * self.baseline_m / disparity,
+                            np.nan)
+
+    def disparity(self, depth_m: np.ndarray | float) -> np.ndarray:
+        """Disparity (px) of points at ``depth_m`` (m)."""
+        return self.camera.fx * self.baseline_m / np.asarray(depth_m, dtype=float)
+
+    def points(self, u: np.ndarray, v: np.ndarray, disparity: np.ndarray) -> np.ndarray:
+        """Points (N, 3) in the optical frame of pixels (u, v) with their disparities."""
+        z = self.depth(disparity).reshape(-1)
+        u = np.asarray(u, dtype=float).reshape(-1)
+        v = np.asarray(v, dtype=float).reshape(-1)
+        cam = self.camera
+        return np.column_stack([(u - cam.cx) * z / cam.fx, (v - cam.cy) * z / cam.fy, z])
+
+
+@dataclass(frozen=True)
+class Plane:
+    """``normal . p + offset = 0`` (see the module docstring), with its fit's quality."""
+
+    normal: np.ndarray  # (3,) unit, towards the camera
+    offset: float  # m: the camera's height above the plane
+    rms_m: float  # RMS height of the inliers about it
+    inliers: int  # points within the fit's threshold
+
+    def height(self, points: np.ndarray) -> np.ndarray:
+        """Heights (m) of points (N, 3) above the plane."""
+        return np.asarray(points, dtype=float) @ self.normal + self.offset
+
+    @property
+    def tilt_rad(self) -> float:
+        """Angle between the optical axis and the plane's normal (0: looking straight at
+        it)."""
+        return float(math.acos(min(1.0, max(-1.0, -self.normal[2]))))
+
+
+def _plane_through(points: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """Least-squares plane of points (N >= 3, 3) as (normal towards the origin, offset), or
+    None when they are collinear."""
+    centre = points.mean(axis=0)
+    _, values, vectors = np.linalg.svd(points - centre, full_matrices=False)
+    if values[1] <= 1e-12 * max(values[0], 1e-300):
+        return None
+    normal = vectors[2]
+    offset = -float(normal @ centre)
+    if offset < 0.0:  # the origin (the camera) on the positive side
+        normal, offset = -normal, -offset
+    return normal, offset
+
+
+def fit_plane(points: np.ndarray, threshold_m: float, rng: np.random.Generator,
+              iterations: int = 200, max_tilt_rad: float = math.radians(60.0)
+              ) -> Plane | None:
+    """The plane supported by the most points (N, 3): RANSAC on triples (``iterations``,
+    each scored on the same :data:`SCORED_POINTS` of them),
+    only planes within ``max_tilt_rad`` of facing the camera counting, then least-squares
+    refits (:data:`REFITS`) on the points within ``threshold_m`` of it, the band narrowing
+    to three times the RMS distance of the points last in it. None when fewer than three
+    points are finite or no triple spans a plane."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    points = points[np.isfinite(points).all(axis=1)]
+    if len(points) < 3:
+        return None
+    triples = rng.integers(0, len(points), size=(iterations, 3))
+    a, b, c = points[triples[:, 0]], points[triples[:, 1]], points[triples[:, 2]]
+    normals = np.cross(b - a, c - a)
+    sizes = np.linalg.norm(normals, axis=1)
+    good = sizes > 1e-12
+    if not good.any():
+        return None
+    normals = normals[good] / sizes[good, None]
+    offsets = -np.einsum('ij,ij->i', normals, a[good])
+    flip = offsets < 0.0
+    normals[flip], offsets[flip] = -normals[flip], -offsets[flip]
+    facing = -normals[:, 2] >= math.cos(max_tilt_rad)
+    if not facing.any():
+        return None
+    normals, offsets = normals[facing], offsets[facing]
+    # support of every hypothesis, counted on at most SCORED_POINTS of the points
+    scored = points if len(points) <= SCORED_POINTS else points[
+        rng.choice(len(points), SCORED_POINTS, replace=False)]
+    support = (np.abs(scored @ normals.T + offsets) < threshold_m).sum(axis=0)
+    normal, offset = normals[support.argmax()], float(offsets[support.argmax()])
+    inside = np.abs(points @ normal + offset) < threshold_m
+    limit = threshold_m
+    for _ in range(REFITS):
+        refit = _plane_through(points[inside]) if inside.sum() >= 3 else None
+        if refit is None:
+            break
+        normal, offset = refit
+        distances = np.abs(points @ normal + offset)
+        # the band narrows to three RMS of the points it held (the foot of a side face, in
+        # the first band, does not tilt the plane)
+        limit = min(limit, max(3.0 * float(np.sqrt(np.mean(distances[inside] ** 2))), 1e-9))
+        inside = distances < limit
+    heights = points[inside] @ normal + offset
+    return Plane(normal, offset, float(np.sqrt(np.mean(heights ** 2))) if len(heights) else 0.0,
+                 int(inside.sum()))
+
+
+def match(left: np.ndarray, right: np.ndarray, max_disparity_px: int,
+          min_disparity_px: int = 0, block_px: int = 5,
+          box: tuple[int, int, int, int] | None = None) -> np.ndarray:
+    """Disparity (px, float32, NaN where unmatched) of the left image by OpenCV's
+    semi-global matcher, over the whole image or only the rows and columns of ``box``
+    (u0, v0, u1, v1; end exclusive) -- the matcher also reads the ``max_disparity_px``
+    columns left of it in the right image. Images grey or BGR, 8-bit, the same size."""
+    if left.shape != right.shape:
+        raise ValueError(f'the stereo images differ in size: {left.shape} and {right.shape}')
+    grey = [image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+            for image in (left, right)]
+    height, width = grey[0].shape
+    u0, v0, u1, v1 = box if box is not None else (0, 0, width, height)
+    u0, v0, u1, v1 = max(0, u0), max(0, v0), min(width, u1), min(height, v1)
+    result = np.full((height, width), np.nan, np.float32)
+    if u1 <= u0 or v1 <= v0:
+        return result
+    count = max(SUBPIXEL, int(math.ceil((max_disparity_px - min_disparity_px) / SUBPIXEL))
+                * SUBPIXEL)
+    margin = block_px // 2
+    # the crop starts far enough left that every column of the box can find its match
+    start = max(0, u0 - min_disparity_px - count - margin)
+    top, bottom = max(0, v0 - margin), min(height, v1 + margin)
+    crops = [np.ascontiguousarray(image[top:bottom, start:u1 + margin]) for image in grey]
+    matcher = cv2.StereoSGBM_create(
+        minDisparity=min_disparity_px, numDisparities=count, blockSize=block_px,
+        P1=8 * block_px * block_px, P2=32 * block_px * block_px, uniquenessRatio=10,
+        speckleWindowSize=50, speckleRange=2, disp12MaxDiff=1,
+        mode=cv2.STEREO_SGBM_MODE_SGBM)
+    raw = matcher.compute(crops[0], crops[1]).astype(np.float32) / SUBPIXEL
+    raw[raw < min_disparity_px] = np.nan  # OpenCV marks unmatched pixels below the range
+    # columns the matcher could not search fully (closer to the crop's left edge than the
+    # largest disparity) stay NaN
+    raw[:, :max(0, min_disparity_px + count - 1)] = np.nan
+    window = raw[v0 - top:v1 - top, u0 - start:u1 - start]
+    result[v0:v1, u0:u1] = window
+    return result
+
+
+@dataclass(frozen=True)
+class Height:
+    """An object's top above the table plane."""
+
+    height_m: float
+    uncertainty_m: float  # one standard deviation of the estimate
+    pixels: int  # pixels of the top face that were measured
+
+
+def top_height(heights_m: np.ndarray, min_pixels: int = 20) -> Height | None:
+    """The height of a flat top from the heights (m) of an object's pixels (NaN for
+    unmeasured ones), seen from above so that its top face is most of them: the median,
+    then (three times) the median of those within three robust standard deviations
+    (1.4826 median absolute deviations, at least 1 um) of it, which leaves out the sides,
+    the table at the edges and mismatches; its uncertainty is the standard error of that
+    median. None below ``min_pixels`` measured pixels."""
+    values = np.asarray(heights_m, dtype=float).reshape(-1)
+    values = values[np.isfinite(values)]
+    if len(values) < min_pixels:
+        return None
+    kept = values
+    median = float(np.median(kept))
+    sigma = max(1.4826 * float(np.median(np.abs(kept - median))), 1e-6)
+    for _ in range(3):
+        kept = values[np.abs(values - median) < 3.0 * sigma]
+        median = float(np.median(kept))
+        sigma = max(1.4826 * float(np.median(np.abs(kept - median))), 1e-6)
+    spread = 1.4826 * float(np.median(np.abs(kept - median)))
+    return Height(median, 1.2533 * spread / math.sqrt(len(kept)), int(len(kept)))
