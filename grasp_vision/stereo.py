@@ -248,3 +248,215 @@ def top_height(heights_m: np.ndarray, min_pixels: int = 20) -> Height | None:
         sigma = max(1.4826 * float(np.median(np.abs(kept - median))), 1e-6)
     spread = 1.4826 * float(np.median(np.abs(kept - median)))
     return Height(median, 1.2533 * spread / math.sqrt(len(kept)), int(len(kept)))
+
+
+def refine_disparity_plane(left: np.ndarray, right: np.ndarray, u: np.ndarray,
+                           v: np.ndarray, initial: np.ndarray, iterations: int = 8
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Sub-pixel disparities of a plane seen in a rectified pair. A plane's disparity is
+    affine in the pixel, ``d = c0 + c1 (u - mean u) + c2 (v - mean v)``; Gauss-Newton on
+    (c0, c1, c2) from ``initial`` minimises the squared grey differences between the left
+    pixels (u, v) and the right image at (u - d, v) (linear interpolation, both images
+    smoothed by a 5x5 Gaussian), each step leaving out the pixels whose difference is
+    beyond three robust standard deviations (occlusions, other surfaces). The semi-global
+    matcher's disparities lock towards whole and half pixels (0.2-0.25 px off on a
+    fronto-parallel textured plane, 2.5 mm of depth at 0.6 m); this does not.
+
+    Returns the coefficients, their covariance (px^2, from the residuals) and the mask of
+    the pixels kept in the last step."""
+    return _refine(_smoothed(left, right), u, v, initial, iterations)
+
+
+def _smoothed(left: np.ndarray, right: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The smoothed grey pair of :func:`refine_disparity_plane` and the right one's slope
+    along u."""
+    grey = [np.asarray(image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY),
+                       np.float32) for image in (left, right)]
+    smooth = [cv2.GaussianBlur(image, (5, 5), 0) for image in grey]
+    slope = np.zeros_like(smooth[1])
+    slope[:, 1:-1] = 0.5 * (smooth[1][:, 2:] - smooth[1][:, :-2])
+    return smooth[0], smooth[1], slope
+
+
+def _refine(pair, u, v, initial, iterations):
+    smooth_left, source, slope = pair
+    target = smooth_left[v, u].astype(float)
+    width = source.shape[1]
+    du, dv = u - u.mean(), v - v.mean()
+    design = np.column_stack([np.ones(len(u)), du, dv])
+    coefficients = np.asarray(initial, dtype=float).copy()
+    kept = np.ones(len(u), bool)
+    covariance = np.full((3, 3), np.inf)
+    for _ in range(iterations):
+        x = u - design @ coefficients
+        x0 = np.floor(x).astype(int)
+        inside = (x0 >= 1) & (x0 < width - 2)
+        x0c = np.clip(x0, 0, width - 2)
+        f = x - x0c
+        value = source[v, x0c] * (1 - f) + source[v, x0c + 1] * f
+        gradient = slope[v, x0c] * (1 - f) + slope[v, x0c + 1] * f
+        residual = target - value
+        spread = 1.4826 * float(np.median(np.abs(residual[inside]))) if inside.any() else 0.0
+        kept = inside & (np.abs(residual) <= 3.0 * max(spread, 1e-3))
+        if kept.sum() < 10:
+            break
+        jacobian = gradient[kept, None] * design[kept]  # d(residual)/d(coefficients)
+        normal = jacobian.T @ jacobian
+        try:
+            step = -np.linalg.solve(normal, jacobian.T @ residual[kept])
+            covariance = np.linalg.inv(normal) * float(np.mean(residual[kept] ** 2))
+        except np.linalg.LinAlgError:
+            break
+        coefficients = coefficients + step
+        if abs(step[0]) < 1e-4:
+            break
+    return coefficients, covariance, kept
+
+
+def affine_fit(u: np.ndarray, v: np.ndarray, disparity: np.ndarray) -> np.ndarray:
+    """Least-squares ``d = c0 + c1 (u - mean u) + c2 (v - mean v)`` (see
+    :func:`refine_disparity_plane`)."""
+    design = np.column_stack([np.ones(len(u)), u - u.mean(), v - v.mean()])
+    return np.linalg.lstsq(design, disparity, rcond=None)[0]
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """What one pair says about the table and the objects (:func:`measure`)."""
+
+    plane: Plane | None  # the table, None when too little of it was matched
+    heights: tuple[Height | None, ...]  # per object mask, None when it was not measured
+    disparity: np.ndarray  # (H, W) px, NaN outside the matched box and where unmatched
+    box: tuple[int, int, int, int] | None  # the matched box (u0, v0, u1, v1), end exclusive
+
+
+def coarse_match(left: np.ndarray, right: np.ndarray, rig: StereoRig,
+                 depth_range_m: tuple[float, float], box: tuple[int, int, int, int],
+                 coarse: int = 1) -> np.ndarray:
+    """:func:`match` over ``box`` for the depths ``depth_range_m`` (m) on the images reduced
+    ``coarse`` times (area averaging), the disparities scaled back and each full-size pixel
+    given its reduced pixel's: a start for :func:`refine_disparity_plane`, at an eighth
+    of the matcher's time for ``coarse`` 2."""
+    near, far = depth_range_m
+    if not 0.0 < near < far:
+        raise ValueError(f'the depth range must be 0 < near < far, got {depth_range_m}')
+    focal_baseline = rig.camera.fx * rig.baseline_m / coarse
+    low = max(0, int(math.floor(focal_baseline / far)))
+    high = int(math.ceil(focal_baseline / near))
+    height, width = left.shape[:2]
+    if coarse == 1:
+        return match(left, right, high, low, box=box)
+    size = (width // coarse, height // coarse)
+    small = [cv2.resize(image, size, interpolation=cv2.INTER_AREA) for image in (left, right)]
+    u0, v0, u1, v1 = box
+    reduced = match(*small, high, low, box=(u0 // coarse, v0 // coarse, -(-u1 // coarse),
+                                            -(-v1 // coarse)))
+    full = np.full((height, width), np.nan, np.float32)
+    rows = np.minimum(np.arange(height) // coarse, size[1] - 1)
+    cols = np.minimum(np.arange(width) // coarse, size[0] - 1)
+    full[v0:v1, u0:u1] = coarse * reduced[np.ix_(rows[v0:v1], cols[u0:u1])]
+    return full
+
+
+REFINED_PIXELS = 2000  # at most this many pixels of a plane go into its refinement
+
+
+def measure(left: np.ndarray, right: np.ndarray, rig: StereoRig, masks: list[np.ndarray],
+            depth_range_m: tuple[float, float] = (0.3, 1.5), margin_px: int = 40,
+            band_m: float = 0.004, edge_px: int = 4, coarse: int = 2, seed: int = 0
+            ) -> Geometry:
+    """The table plane and each object's top height from a rectified pair, given the
+    objects' masks in the left image.
+
+    Disparities are matched (:func:`coarse_match`, images reduced ``coarse`` times) only
+    over the masks' joint bounding box grown by ``margin_px`` (the table around them is in
+    it), within the disparities of ``depth_range_m``. The table is the plane
+    :func:`fit_plane` finds (band ``band_m``) among the matched pixels farther than
+    ``edge_px`` from every mask. An object's top is found among its mask's pixels (the
+    mask shrunk by ``edge_px``) as in :func:`top_height`. Each plane's disparities are
+    then refined to sub-pixel (:func:`refine_disparity_plane`, on at most
+    :data:`REFINED_PIXELS` of its pixels) and the heights taken from the refined planes; an
+    object's uncertainty combines its refinement's and the table's."""
+    height, width = left.shape[:2]
+    empty = Geometry(None, tuple(None for _ in masks), np.full((height, width), np.nan,
+                                                               np.float32), None)
+    if not masks or not any(np.asarray(mask).any() for mask in masks):
+        return empty
+    union = np.logical_or.reduce([np.asarray(mask, bool) for mask in masks])
+    rows, cols = np.nonzero(union)
+    box = (max(0, int(cols.min()) - margin_px), max(0, int(rows.min()) - margin_px),
+           min(width, int(cols.max()) + 1 + margin_px),
+           min(height, int(rows.max()) + 1 + margin_px))
+    disparity = coarse_match(left, right, rig, depth_range_m, box, coarse)
+    rng = np.random.default_rng(seed)
+    kernel = np.ones((2 * edge_px + 1, 2 * edge_px + 1), np.uint8)
+    u0, v0, u1, v1 = box
+    window = (slice(v0, v1), slice(u0, u1))  # every pixel matched lies in the box
+    grown = cv2.dilate(union[window].astype(np.uint8), kernel) > 0
+    v, u = np.nonzero(np.isfinite(disparity[window]) & ~grown)
+    u, v = u + u0, v + v0
+    if len(u) > REFINED_PIXELS:
+        pick = rng.choice(len(u), REFINED_PIXELS, replace=False)
+        u, v = u[pick], v[pick]
+    rough = fit_plane(rig.points(u, v, disparity[v, u]), band_m, rng)
+    pair = _smoothed(left, right)
+    if rough is None:
+        return Geometry(None, empty.heights, disparity, box)
+    on = np.abs(rough.height(rig.points(u, v, disparity[v, u]))) < band_m
+    table = _refined_plane(pair, rig, u[on], v[on], disparity[v[on], u[on]], rng)
+    if table is None:
+        return Geometry(None, empty.heights, disparity, box)
+    plane, table_sigma = table
+    found = []
+    for mask in masks:
+        inner = (cv2.erode(np.asarray(mask, np.uint8)[window], kernel) > 0) & np.isfinite(
+            disparity[window])
+        mv, mu = np.nonzero(inner)
+        if len(mu) > REFINED_PIXELS:
+            pick = rng.choice(len(mu), REFINED_PIXELS, replace=False)
+            mv, mu = mv[pick], mu[pick]
+        mu, mv = mu + u0, mv + v0
+        rough_top = top_height(plane.height(rig.points(mu, mv, disparity[mv, mu])))
+        if rough_top is None:
+            found.append(None)
+            continue
+        heights = plane.height(rig.points(mu, mv, disparity[mv, mu]))
+        band = max(3.0 * rough_top.uncertainty_m * math.sqrt(rough_top.pixels), 0.002)
+        top = np.abs(heights - rough_top.height_m) < band
+        refined = _refined_plane(pair, rig, mu[top], mv[top], disparity[mv[top], mu[top]], rng)
+        if refined is None:
+            found.append(None)
+            continue
+        top_plane, sigma = refined
+        centre = rig.points(np.array([mu[top].mean()]), np.array([mv[top].mean()]),
+                            np.array([1.0]))  # a ray's direction, scaled below
+        ray = centre[0] / centre[0][2]
+        depth = -top_plane.offset / float(top_plane.normal @ ray)
+        point = ray * depth
+        found.append(Height(float(plane.height(point[None])[0]),
+                            math.hypot(sigma, table_sigma), int(top.sum())))
+    return Geometry(plane, tuple(found), disparity, box)
+
+
+def _refined_plane(pair, rig: StereoRig, u, v, disparity, rng) -> tuple[Plane, float] | None:
+    """The plane through pixels (u, v) with matcher disparities, refined to sub-pixel, and
+    the standard deviation of its depth at their centroid (m)."""
+    if len(u) < 10:
+        return None
+    if len(u) > REFINED_PIXELS:
+        pick = rng.choice(len(u), REFINED_PIXELS, replace=False)
+        u, v, disparity = u[pick], v[pick], disparity[pick]
+    u, v = u.astype(float), v.astype(float)
+    coefficients, covariance, kept = _refine(pair, u.astype(int), v.astype(int),
+                                             affine_fit(u, v, disparity), 8)
+    refined = coefficients[0] + coefficients[1] * (u - u.mean()) + coefficients[2] * (
+        v - v.mean())
+    through = _plane_through(rig.points(u[kept], v[kept], refined[kept])) if kept.sum() >= 3 \
+        else None
+    if through is None or not np.isfinite(covariance[0, 0]) or coefficients[0] <= 0:
+        return None
+    normal, offset = through
+    depth = rig.camera.fx * rig.baseline_m / coefficients[0]
+    return (Plane(normal, offset, 0.0, int(kept.sum())),
+            depth * math.sqrt(covariance[0, 0]) / coefficients[0])

@@ -30,3 +30,13 @@ def test_photo_quality_judges_the_photograph_and_renders(tmp_path):
     lines = [line for line in output.splitlines() if 'grasps' in line]
     assert len(lines) == 2 and 'real photograph (coins)' in lines[0]
     assert 'objects with a valid grasp' in lines[1] and '/ 24' in lines[0]
+
+
+def test_stereo_bench_measures_tables_and_thicknesses(tmp_path):
+    output = run('stereo_bench.py', '--pairs', '2', '--thin', '1', '--repeats', '1',
+                 cwd=tmp_path)
+    report = json.loads((tmp_path / 'out' / 'stereo_bench.json').read_text())['report']
+    assert set(report) == {'8-60 mm', '5-8 mm'} and report['8-60 mm']['pairs'] == 2
+    assert report['8-60 mm']['time_ms_median'] > 0
+    assert all(row['thickness_within_2mm'] == 1.0 for row in report.values())
+    assert 'thickness within 2 mm 100%' in output

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from grasp_vision import stereo
+from grasp_vision import stereo, synthetic_stereo
 from grasp_vision.camera import PinholeCamera
 
 CAMERA = PinholeCamera(600.0, 600.0, 319.5, 239.5)
@@ -13,42 +13,31 @@ BASELINE = 0.06
 RIG = stereo.StereoRig(CAMERA, BASELINE)
 
 
-def pose(tilt: float, height: float = 0.6):
-    """Rotation (optical axes as world columns) and centre of a camera ``height`` above the
-    table z = 0, looking down, tilted by ``tilt`` about the world x axis (aimed at the
-    origin)."""
-    forward = np.array([0.0, math.sin(tilt), -math.cos(tilt)])
-    right = np.array([1.0, 0.0, 0.0])
-    down = np.cross(forward, right)
-    rotation = np.column_stack([right, down, forward])
-    return rotation, -forward * height / math.cos(tilt)
+def pose(tilt: float):
+    """A camera 0.6 m above the table z = 0, tilted by ``tilt`` about the world x axis."""
+    return synthetic_stereo.camera_pose(tilt, math.pi / 2, 0.6)
 
 
-def ray_cast(rotation, centre, boxes, width=640, height=480):
-    """Depth (m, along the optical axis) and the hit's world point for every pixel: the
-    table z = 0 and boxes (x0, y0, x1, y1, top) standing on it."""
-    v, u = np.mgrid[0:height, 0:width].astype(float)
-    rays = np.stack([(u - CAMERA.cx) / CAMERA.fx, (v - CAMERA.cy) / CAMERA.fy,
-                     np.ones_like(u)], axis=-1) @ rotation.T  # world directions, z = 1 in optics
-    best = -centre[2] / rays[..., 2]  # the table
-    for x0, y0, x1, y1, top in boxes:
-        low = np.array([x0, y0, 0.0]) - centre
-        high = np.array([x1, y1, top]) - centre
-        with np.errstate(divide='ignore', invalid='ignore'):
-            t0, t1 = low / rays, high / rays
-        near = np.nanmax(np.minimum(t0, t1), axis=-1)
-        far = np.nanmin(np.maximum(t0, t1), axis=-1)
-        hit = (near <= far) & (near > 0)
-        best = np.where(hit & (near < best), near, best)
-    return best, centre + rays * best[..., None]
+def ray_cast(rotation, centre, boxes):
+    """Depth along the optical axis (H, W) and the world point hit (H, W, 3)."""
+    world, _ = synthetic_stereo.ray_cast(CAMERA, rotation, centre, 0.0, boxes, 640, 480)
+    return (world - centre) @ rotation[:, 2], world
 
 
 def to_optical(rotation, centre, points):
     return (points - centre) @ rotation
 
 
-BOXES = [(-0.10, -0.06, -0.04, 0.00, 0.008), (0.00, -0.08, 0.06, -0.02, 0.02),
-         (0.02, 0.04, 0.09, 0.10, 0.06)]
+def footprint(box):
+    """The test's boxes are axis-aligned: (x0, y0, x1, y1) of a box."""
+    return (box.centre[0] - box.size[0] / 2, box.centre[1] - box.size[1] / 2,
+            box.centre[0] + box.size[0] / 2, box.centre[1] + box.size[1] / 2)
+
+
+BOXES = tuple(synthetic_stereo.Box(((x0 + x1) / 2, (y0 + y1) / 2), (x1 - x0, y1 - y0), 0.0, top)
+              for x0, y0, x1, y1, top in [(-0.10, -0.06, -0.04, 0.00, 0.008),
+                                          (0.00, -0.08, 0.06, -0.02, 0.02),
+                                          (0.02, 0.04, 0.09, 0.10, 0.06)])
 
 
 def test_a_rig_from_projection_matrices_and_its_refusals():
@@ -95,7 +84,8 @@ def test_plane_and_heights_from_exact_disparities(tilt):
     assert plane.tilt_rad == pytest.approx(tilt, abs=1e-6)
     heights = plane.height(points).reshape(480, 640)
     np.testing.assert_allclose(heights, world[..., 2], atol=1e-6)
-    for x0, y0, x1, y1, top in BOXES:
+    for box in BOXES:
+        (x0, y0, x1, y1), top = footprint(box), box.top
         # the box's image: every pixel whose hit lies on its footprint or its sides
         inside = ((world[..., 0] >= x0 - 1e-9) & (world[..., 0] <= x1 + 1e-9)
                   & (world[..., 1] >= y0 - 1e-9) & (world[..., 1] <= y1 + 1e-9)
@@ -120,7 +110,8 @@ def test_plane_and_heights_with_noisy_disparities_and_outliers():
     assert math.degrees(math.acos(plane.normal @ up)) < 0.2
     assert plane.offset == pytest.approx(0.6, abs=0.001)
     heights = plane.height(points).reshape(480, 640)
-    for x0, y0, x1, y1, top in BOXES:
+    for box in BOXES:
+        (x0, y0, x1, y1), top = footprint(box), box.top
         inside = ((world[..., 0] >= x0) & (world[..., 0] <= x1) & (world[..., 1] >= y0)
                   & (world[..., 1] <= y1) & (world[..., 2] > 1e-6))
         found = stereo.top_height(heights[inside])
@@ -129,52 +120,63 @@ def test_plane_and_heights_with_noisy_disparities_and_outliers():
         assert abs(found.height_m - top) < 4 * found.uncertainty_m + 2e-4
 
 
-def texture(points: np.ndarray, seed: int = 9) -> np.ndarray:
-    """A random grey texture fixed to the surfaces (2 mm cells, bilinear), 8-bit."""
-    rng = np.random.default_rng(seed)
-    grid = rng.uniform(0, 255, (2, 400, 400))
-    cell = 0.002
-
-    def sample(a, b, layer):
-        a, b = a / cell + 200.0, b / cell + 200.0
-        i, j = np.floor(a).astype(int) % 399, np.floor(b).astype(int) % 399
-        fa, fb = a - np.floor(a), b - np.floor(b)
-        g = grid[layer]
-        return ((1 - fa) * (1 - fb) * g[i, j] + fa * (1 - fb) * g[i + 1, j]
-                + (1 - fa) * fb * g[i, j + 1] + fa * fb * g[i + 1, j + 1])
-
-    x, y, z = points[..., 0], points[..., 1], points[..., 2]
-    # varies along the table and the tops (x, y) and along every side (x + y, z)
-    return np.clip(0.5 * sample(x, y, 0) + 0.5 * sample(x + y, z, 1), 0, 255).astype(np.uint8)
-
-
 def test_heights_from_a_matched_textured_pair():
     """A ray-cast pair of textured surfaces through the semi-global matcher, only over the
-    boxes' part of the image: the table within 2 mm and 1 degree, each top within 2 mm."""
+    boxes' part of the image: the table within 2 mm and 1 degree, each top within 2 mm (the
+    matcher's disparities alone, before any refinement)."""
     rotation, centre = pose(0.25)
-    right_centre = centre + rotation[:, 0] * BASELINE
-    _, world_left = ray_cast(rotation, centre, BOXES)
-    _, world_right = ray_cast(rotation, right_centre, BOXES)
-    left, right = texture(world_left), texture(world_right)
-    box = (120, 60, 540, 420)
-    disparity = stereo.match(left, right, max_disparity_px=96, min_disparity_px=32, box=box)
-    assert np.isnan(disparity[:, :box[0]]).all() and np.isnan(disparity[:box[1]]).all()
+    scene = synthetic_stereo.render_pair(CAMERA, BASELINE, rotation, centre, 0.0, BOXES,
+                                         seed=9)
+    window = (120, 60, 540, 420)
+    disparity = stereo.match(scene.left, scene.right, max_disparity_px=96,
+                             min_disparity_px=32, box=window)
+    assert np.isnan(disparity[:, :window[0]]).all() and np.isnan(disparity[:window[1]]).all()
     measured = np.isfinite(disparity)
-    assert measured[box[1]:box[3], box[0]:box[2]].mean() > 0.8
+    assert measured[window[1]:window[3], window[0]:window[2]].mean() > 0.8
     v, u = np.mgrid[0:480, 0:640]
     points = RIG.points(u[measured], v[measured], disparity[measured])
     plane = stereo.fit_plane(points, 0.003, np.random.default_rng(2))
-    up = rotation.T @ np.array([0.0, 0.0, 1.0])
-    assert math.degrees(math.acos(plane.normal @ up)) < 1.0
+    assert math.degrees(math.acos(plane.normal @ scene.plane_normal)) < 1.0
     assert plane.offset == pytest.approx(0.6, abs=0.002)
     heights = np.full((480, 640), np.nan)
     heights[measured] = plane.height(points)
-    for x0, y0, x1, y1, top in BOXES:
-        inside = ((world_left[..., 0] >= x0) & (world_left[..., 0] <= x1)
-                  & (world_left[..., 1] >= y0) & (world_left[..., 1] <= y1)
-                  & (world_left[..., 2] > 1e-6))
-        found = stereo.top_height(heights[inside])
-        assert found.height_m == pytest.approx(top, abs=0.002), (top, found)
+    for box, mask in zip(BOXES, scene.masks, strict=True):
+        found = stereo.top_height(heights[mask])
+        assert found.height_m == pytest.approx(box.top, abs=0.002), (box.top, found)
+
+
+@pytest.mark.parametrize('seed', [0, 1, 2])
+def test_measure_gives_the_table_and_each_thickness_to_half_a_millimetre(seed):
+    """Random pairs (table 0-8 cm high, tilt up to 0.35 rad, boxes 5-60 mm thick, sensor
+    noise): the camera's height above the table and every box's thickness within 0.5 mm,
+    each thickness within four of its standard deviations plus 0.1 mm."""
+    rng = np.random.default_rng(100 + seed)
+    scene = synthetic_stereo.random_pair(rng, thickness_range=(0.005, 0.06))
+    found = stereo.measure(scene.left, scene.right, scene.rig, list(scene.masks))
+    assert found.plane.offset == pytest.approx(scene.camera_height, abs=0.0005)
+    assert math.degrees(math.acos(found.plane.normal @ scene.plane_normal)) < 0.2
+    for box, height in zip(scene.boxes, found.heights, strict=True):
+        thickness = box.top - scene.table_height
+        assert height.height_m == pytest.approx(thickness, abs=0.0005), (thickness, height)
+        assert 0.0 < height.uncertainty_m and abs(height.height_m - thickness) < (
+            4 * height.uncertainty_m + 1e-4)
+    u0, v0, u1, v1 = found.box  # matched only there
+    outside = np.ones((480, 640), bool)
+    outside[v0:v1, u0:u1] = False
+    assert np.isnan(found.disparity[outside]).all()
+
+
+def test_measure_without_objects_or_texture_measures_nothing():
+    rng = np.random.default_rng(3)
+    scene = synthetic_stereo.random_pair(rng)
+    nothing = stereo.measure(scene.left, scene.right, scene.rig, [np.zeros((480, 640), bool)])
+    assert nothing.plane is None and nothing.heights == (None,) and nothing.box is None
+    flat = np.full((480, 640), 128, np.uint8)  # a textureless view: nothing matches
+    blank = stereo.measure(flat, flat, scene.rig, list(scene.masks))
+    assert blank.plane is None and all(h is None for h in blank.heights)
+    with pytest.raises(ValueError, match='depth range'):
+        stereo.measure(scene.left, scene.right, scene.rig, list(scene.masks),
+                       depth_range_m=(1.0, 0.5))
 
 
 def test_a_mismatched_pair_is_refused_and_an_empty_box_matches_nothing():
