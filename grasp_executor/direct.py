@@ -79,6 +79,38 @@ class DirectPlan:
     mu_min: float | None = None  # its friction need
 
 
+def measured_geometry(candidates: Candidates, position: np.ndarray, rotation: np.ndarray
+                      ) -> tuple[float, float | None]:
+    """The world height of the measured table (m; 0 without one) and the measured height of
+    the largest object's top above it (None when not measured), for a camera at
+    ``position`` with optical axes ``rotation`` (columns) in the world."""
+    table = candidates.table
+    if table is None:
+        return 0.0, None
+    foot = table.offset_m * table.normal  # the table point nearest the camera (camera frame)
+    table_z = float((rotation @ foot + position)[2])
+    largest = candidates.largest()
+    return table_z, None if largest is None else largest.height_m
+
+
+def raised(phases: list[Phase], dz: float) -> list[Phase]:
+    """The phases with every palm target and the close phase's ``tip_height_m`` ``dz`` (m)
+    higher: a plan made for a table at z = 0 carried to a table top at z = ``dz``."""
+    if dz == 0.0:
+        return phases
+    moved = []
+    for phase in phases:
+        targets, conditions = dict(phase.targets), dict(phase.conditions)
+        if 'palm' in targets:
+            palm = list(targets['palm'])
+            palm[2] += dz
+            targets['palm'] = tuple(palm)
+        if 'tip_height_m' in conditions:
+            conditions['tip_height_m'] += dz
+        moved.append(Phase(phase.name, targets, conditions))
+    return moved
+
+
 def tip_floor(model: BarrettModel) -> float:
     """Lowest fingertip-centre height (m): a tip radius plus :data:`TABLE_CLEARANCE_M`."""
     return model.link_width / 2 + TABLE_CLEARANCE_M

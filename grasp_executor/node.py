@@ -232,6 +232,10 @@ class PlannerNode(GuardedNode):
         table.number('candidates_max_age_s', 1.0,
                      'Newest grasp candidates older than this (robot time, s) are stale.',
                      0.0, 60.0)
+        table.number('candidates_wait_s', 3.0,
+                     'Robot time a goal waits for fresh candidates when the newest are stale '
+                     '(a detector that lags on a loaded machine) before it fails (s).',
+                     0.0, 60.0)
         table.declare('barrett_config', '', ParameterDescriptor(
             description='Barrett hand YAML (joint names, dimensions); empty: the package '
             'config/barrett_bh8_282.yaml.', read_only=True))
@@ -274,7 +278,8 @@ class PlannerNode(GuardedNode):
         except CandidatesError as error:
             self.problems.report('structure', f'grasp_candidates ignored: {error}')
             return
-        self._check_depth(message.object_plane_depth_m)
+        if not message.table.measured:  # a measured plane has its own depth
+            self._check_depth(message.object_plane_depth_m)
         self.candidates = candidates
 
     @property
@@ -414,6 +419,7 @@ class PlannerNode(GuardedNode):
             goal_handle.publish_feedback(ExecuteGrasp.Feedback(phase=phase, message=message))
 
         feedback('plan', 'planning on the newest candidates')
+        self._await_fresh_candidates(lambda: goal_handle.is_cancel_requested)
         try:
             hand, strategy, run, chosen = self._plan(
                 goal_handle.request.rank, lambda: goal_handle.is_cancel_requested)
@@ -456,6 +462,27 @@ class PlannerNode(GuardedNode):
         if message == 'cancelled':
             return False, strategy, phase, f'{strategy} cancelled in {phase}: hand opened'
         return False, strategy, phase, f'{strategy} failed in {phase}: {message}'
+
+    def _await_fresh_candidates(self, cancelled) -> None:
+        """Wait while the newest candidates are stale, until ``candidates_wait_s`` of the
+        robot's time has passed, joint_states stop (``joint_states_timeout_s`` of wall time),
+        the robot's clock goes back, or ``cancelled()``; :meth:`_plan` then judges them. A
+        detector on a loaded machine lags the robot's clock, and a goal sent just after
+        fresh candidates were seen elsewhere may find this node's newest a little old."""
+        max_age = self.get_parameter('candidates_max_age_s').value
+        start = self.robot_time()
+        until = start + self.get_parameter('candidates_wait_s').value
+        stall_s = self.get_parameter('joint_states_timeout_s').value
+        seen, changed = start, time.monotonic()
+        while self.robot_time() - self.candidates_stamp > max_age:
+            now = self.robot_time()
+            if now >= until or now < seen or cancelled() or self.context_shutdown():
+                return
+            if now != seen:
+                seen, changed = now, time.monotonic()
+            elif time.monotonic() - changed > stall_s:
+                return
+            time.sleep(0.005)
 
     def _plan(self, rank: int = -1, stop=None):
         """(hand, strategy, run(robot, on_phase), what was chosen) for the newest candidates:
@@ -502,16 +529,19 @@ class PlannerNode(GuardedNode):
                 raise CaptureError(f'no grasp of rank {rank} among the '
                                    f'{len(self.candidates.grasps)} candidates')
         source = self.get_parameter('grasp_source').value
-        heights = (self.get_parameter('object_top_height_m').value,
-                   self.get_parameter('approach_height_m').value,
+        table_z, top = direct.measured_geometry(candidates, position, rotation)
+        if top is None:
+            top = self.get_parameter('object_top_height_m').value
+        heights = (top, self.get_parameter('approach_height_m').value,
                    self.get_parameter('lift_height_m').value)
+        below = position - np.array([0.0, 0.0, table_z])  # planned as if the table were at 0
         rejected = Counter()
         if source == 'detector':
-            plan = direct.plan_direct(candidates, self.camera_k, position, rotation, model,
+            plan = direct.plan_direct(candidates, self.camera_k, below, rotation, model,
                                       mu, *heights, rejected=rejected, hand_search=rank < 0,
                                       stop=stop)
         else:
-            plan = baselines.plan_baseline(source, candidates, self.camera_k, position,
+            plan = baselines.plan_baseline(source, candidates, self.camera_k, below,
                                            rotation, model, mu, *heights)
         if plan is None:
             count = len(candidates.grasps)
@@ -521,14 +551,19 @@ class PlannerNode(GuardedNode):
                                f'the {source} baseline found no grasp the hand reaches')
         settings = executor.ExecutionSettings(squeeze_rad=self.get_parameter('squeeze_rad').value)
 
+        phases = direct.raised(plan.phases, table_z)
+
         def run(robot, on_phase):
             return executor.execute(
-                robot, plan.phases, model.proximal_joints, settings,
-                lambda angles, tip: direct.palm_height(model, angles, tip, plan.configuration),
+                robot, phases, model.proximal_joints, settings,
+                lambda angles, tip: table_z + direct.palm_height(
+                    model, angles, tip - table_z, plan.configuration),
                 on_phase, model.distal_joints)
 
         chosen = {'rank': plan.rank, 'source': plan.source,
-                  'palm_tilt_rad': math.hypot(*plan.configuration.tilt)}
+                  'palm_tilt_rad': math.hypot(*plan.configuration.tilt),
+                  'table_z_m': round(table_z, 4), 'object_top_height_m': round(top, 4),
+                  'geometry': 'measured' if candidates.table is not None else 'configured'}
         if plan.tolerance_m is not None:  # the hand's own search: what its contacts tolerate
             chosen.update(tolerance_m=plan.tolerance_m, mu_min=plan.mu_min)
         if rejected:

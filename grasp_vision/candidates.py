@@ -11,6 +11,9 @@ of three :class:`CandidateContact`). Conventions, stated once:
   ``tolerance_m`` the position error along the contour (m) it was verified for;
 - an object's contours list the outer one first, then its holes; ``height_m`` is its top's
   height above the table when measured (stereo), else None;
+- ``table``, when measured (stereo), is the plane ``normal . p = offset_m`` in the camera
+  optical frame (m), ``normal`` a unit vector from the table towards the camera (so
+  ``offset_m`` is minus the camera's height above it); None in mono mode;
 - grasps are in rank order (rank 0 first); ``stamp`` is the image's (sec, nanosec).
 
 Every class checks its own fields when built (kinds, shapes, finite numbers, a tolerance not
@@ -81,6 +84,47 @@ def stamp_text(sec: int, nanosec: int) -> str:
     """An image stamp as the candidates carry it in text: ``'sec.nanosec'``, nine digits of
     nanoseconds."""
     return f'{sec}.{nanosec:09d}'
+
+
+@dataclass(frozen=True)
+class TablePlane:
+    """The measured table plane (module docstring), with the RMS of its fit (m)."""
+
+    normal: np.ndarray
+    offset_m: float
+    rms_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        normal = _array(self.normal, (3,), 'table normal')
+        if abs(float(np.linalg.norm(normal)) - 1.0) > 1e-6:
+            raise CandidatesError('the table normal is not a unit vector')
+        object.__setattr__(self, 'normal', normal)
+        object.__setattr__(self, 'offset_m', _number(self.offset_m, 'table offset_m'))
+        object.__setattr__(self, 'rms_m', _number(self.rms_m, 'table rms_m'))
+
+    def top_points(self, rays: np.ndarray, height_m: float) -> np.ndarray:
+        """Where rays (N, 3) from the camera meet the plane ``height_m`` above the table."""
+        rays = np.asarray(rays, dtype=float).reshape(-1, 3)
+        return rays * ((self.offset_m + height_m) / (rays @ self.normal))[:, None]
+
+    def outline_points(self, rays: np.ndarray, inward_rays: np.ndarray, height_m: float
+                       ) -> np.ndarray:
+        """The top-face outline points (N, 3) of an upright prism ``height_m`` tall standing
+        on the table, from the rays (N, 3) through its silhouette's contour points and the
+        rays through points just inside the silhouette (``inward_rays``).
+
+        Seen off its axis, a prism's silhouette follows its top edge where the wall faces
+        away from the camera and its bottom edge where the wall faces it. Of the two
+        points where a contour ray meets the top plane and the table, the one on the wall is
+        the inner one (the other lies beyond the wall, outside the footprint); it is taken
+        and moved along the normal onto the top plane. Straight above, both coincide."""
+        top = self.top_points(rays, height_m)
+        bottom = self.top_points(rays, 0.0)
+        inward = self.top_points(inward_rays, height_m) - top
+        shift = bottom - top
+        on_bottom = np.einsum('ij,ij->i', shift, inward) > 0.0
+        lifted = bottom + height_m * self.normal
+        return np.where(on_bottom[:, None], lifted, top)
 
 
 @dataclass(frozen=True)
@@ -200,6 +244,7 @@ class Candidates:
     processing_ms: float = 0.0
     timing_ms: dict[str, float] = field(default_factory=dict)  # per stage ('total' too)
     schema: str = SCHEMA
+    table: TablePlane | None = None  # measured (stereo), else None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, 'objects', tuple(self.objects))
@@ -258,10 +303,13 @@ class Candidates:
                                                 _integer(stamp['nanosec'], 'stamp nanosec'))
             timing = {str(k): _number(v, f'timing_ms {k}')
                       for k, v in dict(document.get('timing_ms') or {}).items()}
+            table = document.get('table')
+            table = None if table is None else TablePlane(table['normal'], table['offset_m'],
+                                                          table.get('rms_m', 0.0))
             return cls(objects, grasps, _integer(document.get('width', 0), 'width'),
                        _integer(document.get('height', 0), 'height'), stamp,
                        str(document.get('frame_id', '')), timing.get('total', 0.0), timing,
-                       str(document.get('schema', SCHEMA))).check_references()
+                       str(document.get('schema', SCHEMA)), table).check_references()
         except CandidatesError:
             raise
         except (KeyError, TypeError, AttributeError, ValueError) as error:
@@ -290,6 +338,9 @@ class Candidates:
                        for g in self.grasps],
             'timing_ms': dict(self.timing_ms),
         }
+        if self.table is not None:
+            document['table'] = {'normal': self.table.normal.tolist(),
+                                 'offset_m': self.table.offset_m, 'rms_m': self.table.rms_m}
         if self.stamp is not None:
             document['stamp'] = {'sec': self.stamp[0], 'nanosec': self.stamp[1]}
             document['frame_id'] = self.frame_id

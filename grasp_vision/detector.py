@@ -1,20 +1,24 @@
 """The detector core: image -> objects, contours, grasp regions and ranked robust triplets.
 
 ROS-free. :func:`detect` runs the whole pipeline on one image and returns a
-:class:`Detection`; :meth:`Detection.to_document` gives the versioned JSON document of
-SPEC 5 (``grasp_vision/candidates/1``), the same for the CLI and the node. Pixel conventions
-are those of :mod:`grasp_vision`; metric sizes use ``depth / focal length`` metres per pixel.
+:class:`Detection`; :func:`detect_stereo` does the same on a rectified pair, with the table
+plane and each object's height measured (:mod:`grasp_vision.stereo`) and the depth taken
+from them. :meth:`Detection.to_document` gives the versioned JSON document of SPEC 5
+(``grasp_vision/candidates/1``), the same for the CLI and the node. Pixel conventions are
+those of :mod:`grasp_vision`; metric sizes use ``depth / focal length`` metres per pixel.
 """
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
 from grasp_vision import contours as contour_ops
 from grasp_vision import regions as region_ops
 from grasp_vision import segmentation as segmentation_ops
+from grasp_vision import stereo as stereo_ops
 from grasp_vision import triplets as triplet_ops
 from grasp_vision.camera import PinholeCamera
 from grasp_vision.candidates import (
@@ -24,6 +28,7 @@ from grasp_vision.candidates import (
     CandidateGrasp,
     CandidateObject,
     Candidates,
+    TablePlane,
     stamp_text,
 )
 from grasp_vision.config import DetectorConfig
@@ -42,6 +47,7 @@ WINDOW_PITCH = 0.5  # spacing of the windows along a region, as a fraction of th
 FALLBACK_BELOW = 3  # an object with fewer grasps than this is searched at the next tier
 POINT_TOLERANCES = (1.0, 0.5, 0.25)  # point tiers' tolerances, fractions of the configured one
 POINT_WINDOWS = 48  # point-tier windows per object (at most; their spacing along the contours)
+MIN_STANDING_M = 0.003  # stereo: a segment whose top is lower than this is not an object
 
 
 
@@ -84,6 +90,8 @@ class DetectedObject:
     contours: list[contour_ops.Contour]
     regions: list[region_ops.Region]
     touches_border: bool
+    height: stereo_ops.Height | None = None  # its top above the table, when measured
+
 
 
 @dataclass
@@ -95,6 +103,9 @@ class Detection:
     objects: list[DetectedObject] = field(default_factory=list)
     grasps: list[Grasp] = field(default_factory=list)
     timing_ms: dict[str, float] = field(default_factory=dict)
+    table: stereo_ops.Plane | None = None  # the measured table plane (stereo), else None
+    depth_m: float | None = None  # the object-plane depth the metric sizes used
+    disparity: np.ndarray | None = None  # stereo: (H, W) px, NaN where not matched
 
     def to_candidates(self, stamp: tuple[int, int] | None = None, frame_id: str = ''
                       ) -> Candidates:
@@ -105,8 +116,13 @@ class Detection:
         objects = tuple(CandidateObject(
             obj.object_id, tuple(CandidateContour(c.kind, np.round(c.points, 2))
                                  for c in obj.contours),
-            round(float(obj.area_px), 1), np.round(obj.centroid, 2), bool(obj.touches_border))
+            round(float(obj.area_px), 1), np.round(obj.centroid, 2), bool(obj.touches_border),
+            *((None, None) if obj.height is None or self.table is None else
+              (round(obj.height.height_m, 6), round(obj.height.uncertainty_m, 6))))
             for obj in self.objects)
+        table = None if self.table is None else TablePlane(
+            np.round(self.table.normal, 9), round(-self.table.offset, 6),
+            round(self.table.rms_m, 6))
         grasps = tuple(CandidateGrasp(
             rank, grasp.object_id, grasp.kind, round(float(grasp.mu_min), 4),
             round(float(grasp.score), 4),
@@ -116,7 +132,7 @@ class Detection:
             for rank, grasp in enumerate(self.grasps))
         timing = {key: round(value, 3) for key, value in self.timing_ms.items()}
         return Candidates(objects, grasps, self.width, self.height, stamp, frame_id,
-                          timing.get('total', 0.0), timing).check_references()
+                          timing.get('total', 0.0), timing, table=table).check_references()
 
     def to_document(self, image: str | None = None) -> dict:
         """The JSON-ready candidates document of SPEC 5 (lists and floats only): that of
@@ -256,21 +272,95 @@ def _window_search(objects: list[DetectedObject], regions: list[list[region_ops.
             for o, w, triplets in zip(objects, windows, found, strict=True)]
 
 
+def _segment(image: np.ndarray, config: DetectorConfig) -> segmentation_ops.Segmentation:
+    return segmentation_ops.segment(image, config.contrast_threshold,
+                                    config.shadow_max_darkening, config.min_object_area_px,
+                                    config.background_mesh_cells)
+
+
 def detect(image: np.ndarray, camera: PinholeCamera, config: DetectorConfig) -> Detection:
     """Run the whole detector on one image (see the module docstring)."""
     started = time.perf_counter()
-    height, width = image.shape[:2]
-    metres_per_px = camera.metres_per_pixel(config.object_plane_depth_m)
+    seg = _segment(image, config)
+    stages = {'segmentation': (time.perf_counter() - started) * 1e3}
+    return _detect_segmented(image.shape[:2], seg, range(seg.count), camera, config,
+                             config.object_plane_depth_m, started, stages)
+
+
+def detect_stereo(left: np.ndarray, right: np.ndarray, rig: stereo_ops.StereoRig,
+                  config: DetectorConfig, depth_range_m: tuple[float, float] = (0.3, 1.5)
+                  ) -> Detection:
+    """The detector on a rectified pair (the left image is the reference; both the same
+    size and encoding): the left image is segmented as :func:`detect` does, the segments'
+    masks go to :func:`grasp_vision.stereo.measure`, and a segment whose top is measured
+    lower than :data:`MIN_STANDING_M` above the table is no object (a stain, a shadow).
+    The metric sizes (finger, tolerance, span) use the median over the measured objects of
+    the depth along the optical axis at which the ray through each one's centroid meets its
+    top plane; with no object measured, the configured ``object_plane_depth_m`` (and no
+    heights). ``table`` and the objects' ``height`` hold what was measured; an object not
+    measured keeps ``height`` None, never a configured value."""
+    started = time.perf_counter()
+    seg = _segment(left, config)
+    segmented = time.perf_counter()
+    height, width = left.shape[:2]
+    masks = [cv2.resize((seg.labels == k + 1).astype(np.uint8), (width, height),
+                        interpolation=cv2.INTER_NEAREST) > 0 for k in range(seg.count)]
+    geometry = stereo_ops.measure(_grey(left), _grey(right), rig, masks, depth_range_m)
+    stages = {'segmentation': (segmented - started) * 1e3,
+              'stereo': (time.perf_counter() - segmented) * 1e3}
+    keep, heights, depths = [], {}, []
+    for index, found in enumerate(geometry.heights):
+        if geometry.plane is not None and found is not None:
+            if found.height_m < MIN_STANDING_M:
+                continue
+            heights[index] = found
+            centre = np.argwhere(masks[index]).mean(axis=0)[::-1]  # (u, v)
+            depths.append(_top_depth(rig.camera, geometry.plane, found.height_m, centre))
+        keep.append(index)
+    depth = float(np.median(depths)) if depths else config.object_plane_depth_m
+    detection = _detect_segmented((height, width), seg, keep, rig.camera, config, depth,
+                                  started, stages, heights)
+    if depths:
+        detection.table = geometry.plane
+    detection.disparity = geometry.disparity
+    return detection
+
+
+def _grey(image: np.ndarray) -> np.ndarray:
+    """8-bit grey of an image as the stereo matcher takes it (mono kept; colour averaged)."""
+    array = np.asarray(image)
+    if array.dtype != np.uint8:
+        scale = 255.0 / max(float(array.max()), 1.0)
+        array = np.clip(array.astype(np.float64) * scale, 0, 255).astype(np.uint8)
+    if array.ndim == 3:
+        array = cv2.cvtColor(array[..., :3], cv2.COLOR_RGB2GRAY)
+    return array
+
+
+def _top_depth(camera: PinholeCamera, table: stereo_ops.Plane, height_m: float,
+               pixel: np.ndarray) -> float:
+    """Depth along the optical axis (m) where the ray through ``pixel`` meets the plane
+    ``height_m`` above the table."""
+    ray = camera.back_project(np.asarray(pixel, float)[None], 1.0)[0]
+    return float((height_m - table.offset) / (table.normal @ ray))
+
+
+def _detect_segmented(shape: tuple[int, int], seg: segmentation_ops.Segmentation,
+                      indices, camera: PinholeCamera, config: DetectorConfig,
+                      depth_m: float, started: float, stages: dict[str, float],
+                      heights: dict | None = None) -> Detection:
+    """Contours, regions and ranked grasps of the segments ``indices`` of ``seg``, with
+    metric sizes at ``depth_m``; ``heights`` (segment index: Height) goes onto the objects.
+    ``stages``: the times (ms) of the stages before, from ``started``."""
+    height, width = shape
+    split = time.perf_counter()
+    metres_per_px = camera.metres_per_pixel(depth_m)
     finger_px = config.finger_width_m / metres_per_px
     min_length_px = config.min_region_length_m / metres_per_px
     sigma_px = max(1.5, config.smoothing_fraction * finger_px)
     curvature_limit_px = config.curvature_threshold * metres_per_px
-    seg = segmentation_ops.segment(image, config.contrast_threshold,
-                                   config.shadow_max_darkening, config.min_object_area_px,
-                                   config.background_mesh_cells)
-    detection = Detection(width, height)
-    segmented = time.perf_counter()
-    for index in range(seg.count):
+    detection = Detection(width, height, depth_m=depth_m)
+    for index in indices:
         contours = contour_ops.object_contours(seg, index, sigma_px,
                                                min_hole_area_px=finger_px * finger_px)
         if not contours or contours[0].kind != 'outer':
@@ -282,7 +372,8 @@ def detect(image: np.ndarray, camera: PinholeCamera, config: DetectorConfig) -> 
                                                          int(np.ceil(2 * sigma_px)))]
         detection.objects.append(DetectedObject(len(detection.objects), area, centroid,
                                                 contours, regions,
-                                                bool(contours[0].on_border.any())))
+                                                bool(contours[0].on_border.any()),
+                                                (heights or {}).get(index)))
     searching = time.perf_counter()
     span_px = config.max_span_m / metres_per_px if config.max_span_m > 0 else np.inf
     detection.grasps = _search_objects(detection.objects, config, min_length_px, finger_px,
@@ -291,9 +382,8 @@ def detect(image: np.ndarray, camera: PinholeCamera, config: DetectorConfig) -> 
                                          -g.score))
     finished = time.perf_counter()
     detection.timing_ms = {
-        'total': (finished - started) * 1e3,
-        'segmentation': (segmented - started) * 1e3,
-        'contours_regions': (searching - segmented) * 1e3,
+        'total': (finished - started) * 1e3, **stages,
+        'contours_regions': (searching - split) * 1e3,
         'triplets': (finished - searching) * 1e3,
     }
     return detection

@@ -1,9 +1,15 @@
 """The ``detector`` node: camera images in, ranked robust three-finger grasps out (SPEC 4).
 
 Subscribes ``image`` (sensor-data QoS, keep last 1: a slow frame never queues a backlog, the
-next callback sees the newest frame) and ``camera_info``. Publishes, stamped with the image's
-header: ``grasps`` (PoseArray, three poses per triplet, best first, in the camera optical
-frame on the object plane), ``grasp_candidates`` (``grasp_vision_interfaces/
+next callback sees the newest frame) and ``camera_info``; with ``input_mode`` ``stereo``
+instead a rectified pair by stereo_image_proc's names, ``left/image_rect``,
+``right/image_rect``, ``left/camera_info`` and ``right/camera_info`` (the right camera's
+P[0, 3] = -fx * B), images paired by stamp (equal, or within ``stereo_max_skew_s``), the table
+and the objects' heights measured (:func:`grasp_vision.detector.detect_stereo`), and then also
+``disparity`` (``stereo_msgs/DisparityImage``) and ``points2`` (``sensor_msgs/PointCloud2``)
+while someone subscribes. Publishes, stamped with the (left) image's header: ``grasps``
+(PoseArray, three poses per triplet, best first, in the camera optical frame on the object
+plane), ``grasp_candidates`` (``grasp_vision_interfaces/
 GraspCandidates``: the candidates document typed, by :mod:`grasp_vision.candidates_msg`;
 reliable + transient local so late joiners get the last result), ``grasp_markers``
 (MarkerArray) and ``debug_image`` (both built only while someone subscribes), and
@@ -15,9 +21,11 @@ from __future__ import annotations
 import dataclasses
 import sys
 import time
+from collections import deque
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseArray
@@ -39,10 +47,12 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_service import ParameterService
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from sensor_msgs.msg import CameraInfo, Image
+from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField, RegionOfInterest
+from stereo_msgs.msg import DisparityImage
 from visualization_msgs.msg import MarkerArray
 
 from grasp_vision import candidates_msg, conversions, detector, drawing
+from grasp_vision import stereo as stereo_ops
 from grasp_vision.allocator import keep_heap_pages
 from grasp_vision.candidates import CandidatesError
 from grasp_vision.config import (
@@ -50,6 +60,7 @@ from grasp_vision.config import (
     SPECS,
     DetectorConfig,
     check_value,
+    choice_check,
     config_from_mapping,
     number_check,
 )
@@ -64,6 +75,10 @@ IMAGE_QOS = QoSProfile(depth=1, reliability=qos_profile_sensor_data.reliability,
 BAD_ROS_ARGUMENTS = (rclpy_implementation.RCLInvalidROSArgsError,
                      rclpy_implementation.UnknownROSArgsError)
 PARAMETER_TYPES = frozenset(kind.value for kind in Parameter.Type)  # codes rclpy can read
+INPUT_MODES = ('mono', 'stereo')
+SIDES = ('left', 'right')
+PAIR_QUEUE = 4  # images kept per side while the other side's image of their stamp is awaited
+POINTS_STRIDE = 2  # points2 takes every this many pixels in each direction
 
 
 class GuardedParameterService(ParameterService):
@@ -208,11 +223,40 @@ class DetectorNode(GuardedNode):
         self.markers_pub = self.create_publisher(MarkerArray, 'grasp_markers', 10)
         self.debug_pub = self.create_publisher(Image, 'debug_image', qos_profile_sensor_data)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(CameraInfo, 'camera_info', self._on_camera_info,
-                                 qos_profile_sensor_data)
-        self.create_subscription(Image, 'image', self._on_image, IMAGE_QOS)
+        table = CheckedParameters(self)
+        table.declare('input_mode', 'mono', ParameterDescriptor(
+            description='mono: image and camera_info, at the configured object_plane_depth_m; '
+            'stereo: a rectified pair on left|right/image_rect and left|right/camera_info, '
+            'the table and the heights measured (read at start).', read_only=True),
+            choice_check('input_mode', INPUT_MODES))
+        table.number('stereo_max_skew_s', 0.0,
+                     'Largest stamp difference of a left and a right image taken as a pair '
+                     '(s; 0: equal stamps only).', 0.0, 1.0)
+        self.mode = self.get_parameter('input_mode').value
+        self.pairs = 0
+        self.unmeasured = 0
+        if self.mode == 'mono':
+            self.create_subscription(CameraInfo, 'camera_info', self._on_camera_info,
+                                     qos_profile_sensor_data)
+            self.create_subscription(Image, 'image', self._on_image, IMAGE_QOS)
+        else:
+            self.pending = {side: deque(maxlen=PAIR_QUEUE) for side in SIDES}
+            self.infos = dict.fromkeys(SIDES)
+            queue = QoSProfile(depth=PAIR_QUEUE, reliability=IMAGE_QOS.reliability,
+                               durability=IMAGE_QOS.durability, history=IMAGE_QOS.history)
+            for side in SIDES:
+                self.create_subscription(Image, f'{side}/image_rect',
+                                         lambda message, s=side: self._on_stereo_image(
+                                             s, message), queue)
+                self.create_subscription(CameraInfo, f'{side}/camera_info',
+                                         lambda message, s=side: self.infos.__setitem__(
+                                             s, message), qos_profile_sensor_data)
+            self.disparity_pub = self.create_publisher(DisparityImage, 'disparity',
+                                                       qos_profile_sensor_data)
+            self.points_pub = self.create_publisher(PointCloud2, 'points2',
+                                                    qos_profile_sensor_data)
         self.create_timer(1.0, self._publish_diagnostics)
-        self.log_ready()
+        self.log_ready(f'input_mode {self.mode}')
 
     def _on_set_parameters(self, parameters) -> SetParametersResult:
         """Validate a change of detector parameters and apply it from the next frame."""
@@ -271,11 +315,132 @@ class DetectorNode(GuardedNode):
             self.problems.report(f'detector:{type(error).__name__}',
                                  f'detector failed on a frame: {type(error).__name__}: {error}')
             return
-        self._publish(message, pixels, result)
+        self._publish(message, pixels, result, self.config.object_plane_depth_m)
         self._count_frame(message, started)
 
-    def _publish(self, message: Image, pixels, result: detector.Detection) -> None:
-        depth = self.config.object_plane_depth_m
+    # --- stereo ----------------------------------------------------------------------------
+
+    def _on_stereo_image(self, side: str, message: Image) -> None:
+        self.pending[side].append(message)
+        pair = self._take_pair()
+        if pair is not None:
+            self._on_pair(*pair)
+
+    def _take_pair(self) -> tuple[Image, Image] | None:
+        """The newest left and right images whose stamps are within ``stereo_max_skew_s``,
+        taken off the queues with everything older; None while there is none (reported
+        when a side's queue is full of images nothing on the other side pairs with)."""
+        skew_ns = int(round(self.get_parameter('stereo_max_skew_s').value * 1e9))
+        best = None
+        for left in self.pending['left']:
+            for right in self.pending['right']:
+                if abs(_ns(left.header.stamp) - _ns(right.header.stamp)) <= skew_ns and (
+                        best is None or _ns(left.header.stamp) > _ns(best[0].header.stamp)):
+                    best = (left, right)
+        if best is None:
+            if any(len(queue) == PAIR_QUEUE for queue in self.pending.values()) and all(
+                    self.pending.values()):
+                newest = {side: _ns(q[-1].header.stamp) / 1e9 for side, q in self.pending.items()}
+                self.problems.report('unsynchronised', 'left and right images do not pair: no '
+                                     'two stamps within stereo_max_skew_s = '
+                                     f"{self.get_parameter('stereo_max_skew_s').value:g} s "
+                                     f"(newest left {newest['left']:.3f} s, right "
+                                     f"{newest['right']:.3f} s); frames skipped")
+            return None
+        for side, image in zip(SIDES, best, strict=True):
+            stamp = _ns(image.header.stamp)
+            queue = self.pending[side]
+            while queue and _ns(queue[0].header.stamp) <= stamp:
+                queue.popleft()
+        return best
+
+    def _on_pair(self, left: Image, right: Image) -> None:
+        started = time.perf_counter()
+        if self.infos['left'] is None or self.infos['right'] is None:
+            self.problems.report('no_camera_info', 'a stereo pair received but not both '
+                                 'camera_infos yet; skipping pairs until they arrive')
+            return
+        try:
+            rig = stereo_ops.StereoRig.from_projections(self.infos['left'].p,
+                                                        self.infos['right'].p)
+        except ValueError as error:
+            self.problems.report('stereo_rig', 'stereo camera_info refused, pairs skipped '
+                                 f'until a consistent one arrives: {error}')
+            return
+        if (left.width, left.height, left.encoding) != (right.width, right.height,
+                                                        right.encoding):
+            self.problems.report('stereo_mismatch', f'left image {left.width}x{left.height} '
+                                 f'{left.encoding} and right {right.width}x{right.height} '
+                                 f'{right.encoding} differ: pair skipped')
+            return
+        size = (self.infos['left'].width, self.infos['left'].height)
+        if all(size) and (left.width, left.height) != size:
+            self.problems.report('image_size', f'stereo images {left.width}x{left.height} '
+                                 f'differ from camera_info {size[0]}x{size[1]}: its P does '
+                                 'not apply, pair skipped')
+            return
+        try:
+            pixels = [conversions.image_to_array(image) for image in (left, right)]
+        except conversions.ImageError as error:
+            self.problems.report(error.key, f'stereo image rejected: {error}')
+            return
+        try:
+            result = detector.detect_stereo(pixels[0], pixels[1], rig, self.config)
+        except Exception as error:  # a bad pair must never take the node down
+            self.problems.report(f'detector:{type(error).__name__}',
+                                 f'detector failed on a pair: {type(error).__name__}: {error}')
+            return
+        self.pairs += 1
+        if result.table is None:
+            self.unmeasured += 1
+            self.problems.report('stereo_unmeasured', 'no table plane measured in a pair (a '
+                                 'textureless, occluded or out-of-range view): its candidates '
+                                 'use the configured object_plane_depth_m and carry no '
+                                 'measured heights')
+        elif any(obj.height is None for obj in result.objects):
+            self.problems.report('stereo_object_unmeasured', "an object's height could not "
+                                 'be measured (too little of its top matched): it is '
+                                 'published without a measured height')
+        self.camera, self.camera_frame = rig.camera, left.header.frame_id
+        self._publish(left, pixels[0], result, result.depth_m)
+        self._publish_stereo(left.header, rig, result)
+        self._count_frame(left, started)
+
+    def _publish_stereo(self, header, rig: stereo_ops.StereoRig,
+                        result: detector.Detection) -> None:
+        """``disparity`` and ``points2`` of the pair, each only while someone subscribes."""
+        disparity = result.disparity
+        if disparity is None:
+            return
+        valid = np.isfinite(disparity)
+        if self.disparity_pub.get_subscription_count() > 0:
+            image = Image(header=header, height=disparity.shape[0], width=disparity.shape[1],
+                          encoding='32FC1', is_bigendian=0, step=disparity.shape[1] * 4)
+            image.data = np.where(valid, disparity, -1.0).astype('<f4').tobytes()
+            rows, cols = np.nonzero(valid)
+            window = (RegionOfInterest() if not len(rows) else RegionOfInterest(
+                x_offset=int(cols.min()), y_offset=int(rows.min()),
+                width=int(cols.max() - cols.min() + 1), height=int(rows.max() - rows.min() + 1)))
+            found = disparity[valid]
+            self.disparity_pub.publish(DisparityImage(
+                header=header, image=image, f=float(rig.camera.fx), t=float(rig.baseline_m),
+                valid_window=window, min_disparity=float(found.min()) if found.size else 0.0,
+                max_disparity=float(found.max()) if found.size else 0.0,
+                delta_d=1.0 / stereo_ops.SUBPIXEL))
+        if self.points_pub.get_subscription_count() > 0:
+            step = POINTS_STRIDE
+            rows, cols = np.nonzero(valid[::step, ::step])
+            rows, cols = rows * step, cols * step
+            points = rig.points(cols, rows, disparity[rows, cols]).astype('<f4')
+            fields = [PointField(name=name, offset=4 * k, datatype=PointField.FLOAT32, count=1)
+                      for k, name in enumerate('xyz')]
+            self.points_pub.publish(PointCloud2(
+                header=header, height=1, width=len(points), fields=fields, is_bigendian=False,
+                point_step=12, row_step=12 * len(points), data=points.tobytes(),
+                is_dense=True))
+
+    def _publish(self, message: Image, pixels, result: detector.Detection,
+                 depth: float) -> None:
         header = message.header
         self.grasps_pub.publish(conversions.grasps_to_pose_array(result, self.camera, depth,
                                                                  header))
@@ -311,7 +476,9 @@ class DetectorNode(GuardedNode):
             {'frames_processed': self.frames, 'rate_hz': round(self.rate_hz, 2),
              'last_processing_ms': round(self.last_processing_ms, 2),
              'last_latency_ms': round(self.last_latency_ms, 2),
-             'camera_info': 'valid' if self.camera else 'missing'})
+             'camera_info': 'valid' if self.camera else 'missing', 'input_mode': self.mode,
+             **({'pairs': self.pairs, 'pairs_unmeasured': self.unmeasured}
+                if self.mode == 'stereo' else {})})
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self.diagnostics_pub.publish(array)
@@ -319,11 +486,19 @@ class DetectorNode(GuardedNode):
 
 USAGE = """usage: detector [--help] [--ros-args --params-file PARAMS.yaml -p NAME:=VALUE ...]
 
-ROS 2 node of grasp_vision: subscribes image and camera_info, publishes grasps (PoseArray),
-grasp_candidates (GraspCandidates), grasp_markers, debug_image and /diagnostics.
+ROS 2 node of grasp_vision: subscribes image and camera_info (input_mode mono) or
+left|right/image_rect and left|right/camera_info (input_mode stereo), publishes grasps
+(PoseArray), grasp_candidates (GraspCandidates), grasp_markers, debug_image, /diagnostics and,
+in stereo, disparity and points2.
 
 parameters:
+  input_mode (default mono, read-only): mono or stereo
+  stereo_max_skew_s (default 0.0, range [0, 1]): largest stamp difference of a pair (s)
 """
+
+
+def _ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 def print_usage() -> None:

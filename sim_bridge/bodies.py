@@ -56,11 +56,17 @@ def write_prism_obj(path: str, polygon: np.ndarray, thickness: float) -> None:
 
 
 def write_mesh_obj(path: str, vertices: np.ndarray, normals: np.ndarray,
-                   faces: np.ndarray) -> None:
-    """A triangle mesh (OBJ) with one normal per vertex: vertices, normals (V, 3), faces (F, 3)."""
+                   faces: np.ndarray, uvs: np.ndarray | None = None) -> None:
+    """A triangle mesh (OBJ) with one normal per vertex: vertices, normals (V, 3), faces
+    (F, 3), and optionally texture coordinates (V, 2)."""
     lines = [f'v {x:.9f} {y:.9f} {z:.9f}' for x, y, z in vertices]
     lines += [f'vn {x:.6f} {y:.6f} {z:.6f}' for x, y, z in normals]
-    lines += ['f ' + ' '.join(f'{k}//{k}' for k in face) for face in np.asarray(faces) + 1]
+    if uvs is None:
+        lines += ['f ' + ' '.join(f'{k}//{k}' for k in face) for face in np.asarray(faces) + 1]
+    else:
+        lines += [f'vt {a:.9f} {b:.9f}' for a, b in uvs]
+        lines += ['f ' + ' '.join(f'{k}/{k}/{k}' for k in face)
+                  for face in np.asarray(faces) + 1]
     with open(path, 'w', encoding='utf-8') as stream:
         stream.write('\n'.join(lines) + '\n')
 
@@ -125,12 +131,14 @@ def body_pose(bullet, client: int, body: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def create_object(bullet, client: int, spec: ObjectSpec, position: np.ndarray,
-                  orientation: np.ndarray, folder: str) -> int:
+                  orientation: np.ndarray, folder: str, uvs=None) -> int:
     """A dynamic body for an extruded spec; returns its body id.
 
     ``position``/``orientation`` place the body frame (the polygon's centroid, z along the
     extrusion) in the world. The OBJ files go to ``folder`` with fixed names: PyBullet's file
     cache keys meshes by path, so a folder may be used again only with caching off.
+    ``uvs``, if given, maps the visual mesh's vertices and normals in the world's
+    orientation of the body to texture coordinates (V, 2).
     """
     props = spec.mass_properties()
     files = []
@@ -146,7 +154,11 @@ def create_object(bullet, client: int, spec: ObjectSpec, position: np.ndarray,
                                                tuple(h - props.centroid for h in spec.holes),
                                                spec.thickness_m)
     visual_file = os.path.join(folder, 'visual.obj')
-    write_mesh_obj(visual_file, vertices, normals, indices)
+    textured = None
+    if uvs is not None:  # coordinates of the mesh as it lies in the world, about its centre
+        rotation = np.array(bullet.getMatrixFromQuaternion(list(orientation))).reshape(3, 3)
+        textured = uvs(vertices @ rotation.T + position, normals @ rotation.T)
+    write_mesh_obj(visual_file, vertices, normals, indices, textured)
     visual = bullet.createVisualShape(bullet.GEOM_MESH, fileName=visual_file,
                                       physicsClientId=client)
     moments, frame = principal_axes(props.inertia)

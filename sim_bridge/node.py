@@ -7,13 +7,16 @@ scene's default, ``finger_units``, the side scene's default, or ``none``) and ``
 Publishes ``camera/image_raw`` (rgb8) and ``camera/camera_info`` at ``camera_rate_hz`` of
 simulated time, ``camera_pose`` (transient local, the optical frame in ``world``),
 ground-truth ``object_pose``, ``joint_states``, ``palm/pose`` (Barrett hand only) and
-``/clock`` (simulated time; all stamps use it). Subscribes ``hand/joint_trajectory``
-(interpolated by ``time_from_start``; point efforts, when given, cap the joints' efforts; a
-trajectory naming unknown joints, with non-increasing times, NaN or targets beyond the limits
-is refused whole) and ``palm/target`` (in ``world``, within :data:`PALM_WORKSPACE_M`);
-commands stamped in the simulated future (sent before a reset) are refused. Bad input is
-refused whole, logged once per kind and counted in ``/diagnostics`` (every
-simulated second).
+``/clock`` (simulated time; all stamps use it), and with ``stereo`` a rectified pair on
+``left|right/image_rect`` and ``left|right/camera_info`` (stereo_image_proc's names; one
+stamp for both). ``textures``, ``table_height_m`` and the overhead camera's
+``camera_tilt_rad``/``camera_azimuth_rad`` set up the scene for the stereo head. Subscribes
+``hand/joint_trajectory`` (interpolated by ``time_from_start``; point efforts, when given,
+cap the joints' efforts; a trajectory naming unknown joints, with non-increasing times, NaN
+or targets beyond the limits is refused whole) and ``palm/target`` (in ``world``, within
+:data:`PALM_WORKSPACE_M`); commands stamped in the simulated future (sent before a reset) are
+refused. Bad input is refused whole, logged once per kind and counted in ``/diagnostics``
+(every simulated second).
 """
 from __future__ import annotations
 
@@ -149,10 +152,21 @@ class SimBridgeNode(GuardedNode):
             description='Encoding of the published images: rgb8 or bgr8.'),
             choice_check('image_encoding', ('rgb8', 'bgr8')))
         table.declare('stereo', False, ParameterDescriptor(
-            description='Also publish a stereo pair on stereo/left|right/image_raw and '
-            'camera_info.'))
+            description='Also publish a rectified stereo pair on left|right/image_rect and '
+            'left|right/camera_info (the right P[0, 3] = -fx * baseline).'))
         table.number('stereo_baseline_m', 0.06, 'Distance between the stereo cameras (m).',
                      0.01, 0.5)
+        table.declare('textures', False, ParameterDescriptor(
+            description='Give the table and the object a value-noise texture a stereo '
+            'matcher can work on (seeded by seed); applied by ~/reset.'))
+        table.number('table_height_m', 0.0,
+                     'Height of the table top in world (m); applied by ~/reset.', 0.0, 0.3)
+        table.number('camera_tilt_rad', 0.0,
+                     'Overhead camera: its axis this far off the vertical, 0.6 m from the '
+                     'table point below the origin (rad); applied by ~/reset.', 0.0, 0.5)
+        table.number('camera_azimuth_rad', 0.0,
+                     'Overhead camera: the direction it leans towards, from world x '
+                     '(rad); applied by ~/reset.', -3.2, 3.2)
 
     def _tick_period_s(self) -> float:
         return world.TICK_S / self.get_parameter('real_time_factor').value
@@ -179,7 +193,9 @@ class SimBridgeNode(GuardedNode):
         reach = self.get_parameter('pose_jitter_m').value
         turn = self.get_parameter('pose_jitter_rad').value
         jitter = (rng.uniform(-reach, reach), rng.uniform(-reach, reach), rng.uniform(-turn, turn))
-        self.world.reset()
+        table = self.get_parameter('table_height_m').value
+        self.world.reset(self.get_parameter('seed').value
+                         if self.get_parameter('textures').value else None, table)
         self.body = self.world.add_object(spec, jitter=jitter)
         if scene == 'side':
             self.world.add_backdrop()
@@ -190,7 +206,12 @@ class SimBridgeNode(GuardedNode):
             self.hand = finger_units.SimFingerUnits(self.world, model)
         else:
             self.hand = None
-        self.camera = world.overhead_camera() if scene == 'overhead' else world.side_camera()
+        if scene == 'overhead':
+            self.camera = world.tilted_camera(self.get_parameter('camera_tilt_rad').value,
+                                              self.get_parameter('camera_azimuth_rad').value,
+                                              target=(0.0, 0.0, table))
+        else:
+            self.camera = world.side_camera(height_m=0.05 + table)
         self.next_frame_s = 0.0
         self.next_diagnostics_s = 0.0
         self._publish_camera_pose()
@@ -312,26 +333,30 @@ class SimBridgeNode(GuardedNode):
             self._publish_frame()
 
     def _publish_frame(self) -> None:
-        self._publish_view(self.camera, self.image_pub, self.info_pub, CAMERA_FRAME, 0.0)
-        if self.get_parameter('stereo').value:
-            baseline = self.get_parameter('stereo_baseline_m').value
-            for side, camera in zip(('left', 'right'),
-                                    world.stereo_pair(self.camera, baseline), strict=True):
-                if side not in self.stereo_pubs:
-                    self.stereo_pubs[side] = (
-                        self.create_publisher(Image, f'stereo/{side}/image_raw',
-                                              qos_profile_sensor_data),
-                        self.create_publisher(CameraInfo, f'stereo/{side}/camera_info',
-                                              qos_profile_sensor_data))
-                tx = 0.0 if side == 'left' else -camera.focal_px * baseline
-                self._publish_view(camera, *self.stereo_pubs[side], f'stereo_{side}_optical_frame',
-                                   tx)
+        """The camera's frame, and with ``stereo`` the pair: its left camera is the camera
+        itself (one render for both; ``camera_pose`` is then the pair's reference)."""
+        header = self._header(CAMERA_FRAME)
+        rgb = self._publish_view(self.camera, self.image_pub, self.info_pub, header, 0.0)
+        if not self.get_parameter('stereo').value:
+            return
+        baseline = self.get_parameter('stereo_baseline_m').value
+        if not self.stereo_pubs:
+            self.stereo_pubs = {side: (
+                self.create_publisher(Image, f'{side}/image_rect', qos_profile_sensor_data),
+                self.create_publisher(CameraInfo, f'{side}/camera_info',
+                                      qos_profile_sensor_data)) for side in ('left', 'right')}
+        _, right = world.stereo_pair(self.camera, baseline)
+        self._publish_view(self.camera, *self.stereo_pubs['left'], header, 0.0, rgb)
+        self._publish_view(right, *self.stereo_pubs['right'],
+                           self._header('stereo_right_optical_frame'),
+                           -right.focal_px * baseline)
 
-    def _publish_view(self, camera: world.Camera, image_pub, info_pub, frame: str,
-                      tx: float) -> None:
-        """Render one camera and publish its image and camera info (``tx`` = -f * baseline)."""
-        rgb, _ = self.world.render(camera)
-        header = self._header(frame)
+    def _publish_view(self, camera: world.Camera, image_pub, info_pub, header, tx: float,
+                      rgb=None) -> np.ndarray:
+        """Render one camera (unless ``rgb`` is its render) and publish its image and camera
+        info (``tx`` = -f * baseline) under ``header``; returns the render."""
+        if rgb is None:
+            rgb, _ = self.world.render(camera)
         message = rgb_to_image(rgb, header)
         if self.get_parameter('image_encoding').value == 'bgr8':
             message = rgb_to_image(np.ascontiguousarray(rgb[..., ::-1]), header)

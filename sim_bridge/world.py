@@ -1,20 +1,23 @@
 """The PyBullet world of the bridge: table, gravity, objects from specs, CPU-rendered cameras.
 
 ROS-free. PyBullet is imported when a :class:`SimWorld` is created (``DIRECT`` by default),
-never at module import. World frame: z up, the table is the plane z = 0 (a ``GEOM_PLANE``,
-which gives proper multi-point contact). Cameras follow REP 103 for their optical frame
-(x right, y down, z forward); their intrinsics match the rendering exactly: square pixels,
+never at module import. World frame: z up, the table is the plane z = ``table_height_m``
+(0 by default; a ``GEOM_PLANE``, which gives proper multi-point contact). Cameras follow
+REP 103 for their optical frame (x right, y down, z forward); their intrinsics match the
+rendering exactly: square pixels,
 ``f = (height / 2) / tan(fov_y / 2)`` and the principal point at the image centre, with the
 centre of the top-left pixel at (0, 0).
 """
 from __future__ import annotations
 
 import importlib
+import math
 import os
 import shutil
 import tempfile
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from sim_bridge import bodies
@@ -28,6 +31,13 @@ TABLE_RGBA = (0.35, 0.3, 0.25, 1.0)
 # The renderer's light falls on a vertical wall less than on the table: this colour renders
 # the backdrop like the table seen from the side camera (measured in a side render).
 BACKDROP_RGBA = (0.56, 0.48, 0.4, 1.0)
+# Textures (opt-in, for the stereo matcher): smooth value noise, periodic over a tile of
+# TEXTURE_PERIOD_M, in cells of about 8 mm, brightness 0.6-1.0 times the surface's colour.
+TEXTURE_PERIOD_M = 0.5
+TEXTURE_PIXELS = 2048
+TEXTURE_CELL_PX = 32
+TEXTURE_BRIGHTNESS = (0.6, 1.0)
+TABLE_HALF_SIZE_M = 2.0
 
 
 @dataclass(frozen=True)
@@ -71,12 +81,56 @@ class Camera:
 
 
 def stereo_pair(camera: Camera, baseline_m: float) -> tuple[Camera, Camera]:
-    """Left and right cameras, ``baseline_m`` apart along the camera's optical x axis."""
-    shift = camera.optical_rotation()[:, 0] * (baseline_m / 2.0)
-    return tuple(Camera(tuple(np.add(camera.position, sign * shift)),
-                        tuple(np.add(camera.target, sign * shift)), camera.up, camera.width,
-                        camera.height, camera.fov_y_deg, camera.near_m, camera.far_m)
-                 for sign in (-1.0, 1.0))
+    """Left and right cameras of a rectified pair: the left one is ``camera`` itself (the
+    pair's reference, as a stereo head's left camera is), the right one ``baseline_m``
+    along its optical x axis."""
+    shift = camera.optical_rotation()[:, 0] * baseline_m
+    right = Camera(tuple(np.add(camera.position, shift)), tuple(np.add(camera.target, shift)),
+                   camera.up, camera.width, camera.height, camera.fov_y_deg, camera.near_m,
+                   camera.far_m)
+    return camera, right
+
+
+def tilted_camera(tilt_rad: float, azimuth_rad: float, distance_m: float = 0.6,
+                  target: tuple[float, float, float] = (0.0, 0.0, 0.0), **kwargs) -> Camera:
+    """Looking at ``target`` from ``distance_m`` away, its axis ``tilt_rad`` off the vertical:
+    the camera stands off from above the target towards the azimuth ``azimuth_rad`` (from
+    world x, counter-clockwise), image v pointing as near world -y as the tilt allows; at
+    tilt 0 it is :func:`overhead_camera` (image u along world x, v along -y)."""
+    direction = np.array([np.sin(tilt_rad) * np.cos(azimuth_rad),
+                          np.sin(tilt_rad) * np.sin(azimuth_rad), np.cos(tilt_rad)])
+    position = np.add(target, distance_m * direction)
+    forward = -direction
+    up = np.array([0.0, 1.0, 0.0])
+    up = up - forward * float(forward @ up)  # world y made perpendicular to the axis
+    if np.linalg.norm(up) < 1e-9:  # looking along y: not a pose this function is for
+        raise ValueError('the camera may not look along the world y axis')
+    return Camera(tuple(position), tuple(float(t) for t in target),
+                  tuple(up / np.linalg.norm(up)), **kwargs)
+
+
+def write_texture(path: str, seed: int) -> None:
+    """A grey PNG tile of periodic value noise (module constants) for surfaces' textures;
+    a body's colour tints it."""
+    cells = TEXTURE_PIXELS // TEXTURE_CELL_PX
+    noise = np.random.default_rng(seed).uniform(0.0, 1.0, (cells, cells))
+    size = TEXTURE_PIXELS
+    smooth = cv2.resize(np.tile(noise, (3, 3)), (3 * size, 3 * size),
+                        interpolation=cv2.INTER_CUBIC)[size:2 * size, size:2 * size]
+    low, high = TEXTURE_BRIGHTNESS
+    grey = np.clip(255.0 * (low + (high - low) * np.clip(smooth, 0.0, 1.0)), 0, 255)
+    cv2.imwrite(path, np.repeat(grey.astype(np.uint8)[..., None], 3, axis=2))
+
+
+def surface_uvs(vertices: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """Texture coordinates (V, 2) of a mesh's vertices, in tiles of TEXTURE_PERIOD_M:
+    (x, y) on faces that face up or down, (the coordinate along the face, z) on walls."""
+    x, y, z = np.asarray(vertices, float).T
+    nx, ny, nz = np.asarray(normals, float).T
+    flat = np.abs(nz) > 0.5
+    u = np.where(flat, x, ny * x - nx * y)
+    v = np.where(flat, y, z)
+    return np.column_stack([u, v]) / TEXTURE_PERIOD_M
 
 
 def overhead_camera(height_m: float = 0.6, **kwargs) -> Camera:
@@ -107,9 +161,14 @@ class SimWorld:
         os.makedirs(path)
         return path
 
-    def reset(self) -> None:
+    def reset(self, texture_seed: int | None = None, table_height_m: float = 0.0) -> None:
         """Remove everything, with the model files of the last scene, and rebuild the empty
-        table. File caching is off: PyBullet's cache would keep every generated mesh."""
+        table, its top at z = ``table_height_m`` (m, 0-0.3). With ``texture_seed`` the table
+        and the objects added next carry a value-noise texture (:func:`write_texture`) that
+        a stereo matcher can work on; without, they are plain. File caching is off:
+        PyBullet's cache would keep every generated mesh."""
+        if not (math.isfinite(table_height_m) and 0.0 <= table_height_m <= 0.3):
+            raise ValueError(f'the table height must be within 0-0.3 m, got {table_height_m}')
         bullet, client = self.bullet, self.client
         bullet.resetSimulation(physicsClientId=client)
         shutil.rmtree(self.folder, ignore_errors=True)
@@ -119,12 +178,34 @@ class SimWorld:
                                          numSolverIterations=SOLVER_ITERATIONS,
                                          deterministicOverlappingPairs=1, enableFileCaching=0,
                                          physicsClientId=client)
+        self.table_height_m = float(table_height_m)
+        self.texture = None
+        if texture_seed is not None:
+            path = os.path.join(self.new_folder(), 'texture.png')
+            write_texture(path, texture_seed)
+            self.texture = bullet.loadTexture(path, physicsClientId=client)
         plane = bullet.createCollisionShape(bullet.GEOM_PLANE, physicsClientId=client)
-        visual = bullet.createVisualShape(bullet.GEOM_BOX, halfExtents=[2.0, 2.0, 0.005],
-                                          visualFramePosition=[0.0, 0.0, -0.005],
-                                          rgbaColor=list(TABLE_RGBA),
-                                          physicsClientId=client)
-        self.table = bullet.createMultiBody(0.0, plane, visual, physicsClientId=client)
+        half = TABLE_HALF_SIZE_M
+        if self.texture is None:
+            visual = bullet.createVisualShape(bullet.GEOM_BOX, halfExtents=[half, half, 0.005],
+                                              visualFramePosition=[0.0, 0.0, -0.005],
+                                              rgbaColor=list(TABLE_RGBA),
+                                              physicsClientId=client)
+        else:  # one square with the texture repeated across it
+            corners = np.array([[-half, -half, 0], [half, -half, 0], [half, half, 0],
+                                [-half, half, 0]], float)
+            up = np.tile([0.0, 0.0, 1.0], (4, 1))
+            path = os.path.join(self.new_folder(), 'table.obj')
+            bodies.write_mesh_obj(path, corners, up, np.array([[0, 1, 2], [0, 2, 3]]),
+                                  surface_uvs(corners, up))
+            visual = bullet.createVisualShape(bullet.GEOM_MESH, fileName=path,
+                                              physicsClientId=client)
+        self.table = bullet.createMultiBody(0.0, plane, visual,
+                                            basePosition=[0.0, 0.0, self.table_height_m],
+                                            physicsClientId=client)
+        if self.texture is not None:
+            bullet.changeVisualShape(self.table, -1, textureUniqueId=self.texture,
+                                     rgbaColor=list(TABLE_RGBA), physicsClientId=client)
         bullet.changeDynamics(self.table, -1, lateralFriction=1.0,
                               spinningFriction=SPINNING_FRICTION, physicsClientId=client)
         self.time_s = 0.0
@@ -162,13 +243,15 @@ class SimWorld:
         if spec.standing:
             lowest = float(spec.outer[:, 1].min() - props.centroid[1])
             upright = self.bullet.getQuaternionFromEuler([np.pi / 2, 0.0, yaw])
-            position = [x, y, -lowest + margin]
+            position = [x, y, self.table_height_m - lowest + margin]
         else:
             upright = self.bullet.getQuaternionFromEuler([0.0, 0.0, yaw])
-            position = [x, y, spec.thickness_m / 2 + margin]
+            position = [x, y, self.table_height_m + spec.thickness_m / 2 + margin]
         body = bodies.create_object(self.bullet, self.client, spec, np.array(position),
-                                    np.array(upright), self.new_folder())
-        self.bullet.changeVisualShape(body, -1, rgbaColor=list(colour),
+                                    np.array(upright), self.new_folder(),
+                                    uvs=surface_uvs if self.texture is not None else None)
+        texture = {} if self.texture is None else {'textureUniqueId': self.texture}
+        self.bullet.changeVisualShape(body, -1, rgbaColor=list(colour), **texture,
                                       physicsClientId=self.client)
         return body
 
@@ -191,7 +274,8 @@ class SimWorld:
         body = self.bullet.loadURDF(spec.urdf, [x, y, 0.0], orientation,
                                     globalScaling=spec.scale, physicsClientId=self.client)
         low, _ = self.bullet.getAABB(body, physicsClientId=self.client)
-        self.bullet.resetBasePositionAndOrientation(body, [x, y, -low[2] + 0.001], orientation,
+        self.bullet.resetBasePositionAndOrientation(body, [x, y, self.table_height_m - low[2]
+                                                           + 0.001], orientation,
                                                     physicsClientId=self.client)
         self.bullet.changeDynamics(body, -1, spinningFriction=SPINNING_FRICTION,
                                    physicsClientId=self.client)

@@ -24,7 +24,8 @@ class ClosedLoop:
     on its subscriptions; rclpy's multi-threaded executor would slow the simulator's fast
     timer several-fold)."""
 
-    def __init__(self, scene: str, sim_params=(), planner_params=()) -> None:
+    def __init__(self, scene: str, sim_params=(), planner_params=(), detector_params=()
+                 ) -> None:
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         # A real-time factor this machine keeps: an always-overdue simulator timer delays the
@@ -33,7 +34,7 @@ class ClosedLoop:
             Parameter('real_time_factor', value=2.5), Parameter('camera_rate_hz', value=2.0),
             Parameter('scene', value=scene), *sim_params])
         self.depth = 0.58 if scene == 'overhead' else 0.6
-        self.detector = self.new_detector()
+        self.detector = self.new_detector(detector_params)
         # Phase budgets are robot time (the default); the joint_states watchdog is wall time
         # (a real robot's), and in one process the simulator shares the interpreter with the
         # detector and the planner (joint_states once paused for over 3 s in a lift), so it
@@ -58,9 +59,9 @@ class ClosedLoop:
         for spinner in self.spinners:
             spinner.start()
 
-    def new_detector(self) -> DetectorNode:
+    def new_detector(self, extra=()) -> DetectorNode:
         return DetectorNode(context=self.context, cli_args=CAMERA, parameter_overrides=[
-            Parameter('object_plane_depth_m', value=self.depth)])
+            Parameter('object_plane_depth_m', value=self.depth), *extra])
 
     @staticmethod
     def wait_for(condition, timeout: float) -> bool:

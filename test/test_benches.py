@@ -32,6 +32,17 @@ def test_photo_quality_judges_the_photograph_and_renders(tmp_path):
     assert 'objects with a valid grasp' in lines[1] and '/ 24' in lines[0]
 
 
+def test_sim_stereo_bench_measures_tables_and_tops_on_pybullet_renders(tmp_path):
+    output = run('sim_stereo_bench.py', '--split', 'dev', '--per-family', '1',
+                 '--thin-per-family', '0', cwd=tmp_path)
+    report = json.loads((tmp_path / 'out' / 'sim_stereo_bench.json').read_text())['report']
+    assert set(report) == {'8-60 mm'}
+    every = report['8-60 mm']['all']
+    assert every['objects'] == len(report['8-60 mm']['families']) == 11
+    assert every['table_within_2mm'] >= 10 and every['top_within_2mm'] >= 10
+    assert 'objects 8-60 mm thick (dev):' in output and 'superellipse: table within' in output
+
+
 def test_stereo_bench_measures_tables_and_thicknesses(tmp_path):
     output = run('stereo_bench.py', '--pairs', '2', '--thin', '1', '--repeats', '1',
                  cwd=tmp_path)

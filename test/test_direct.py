@@ -6,7 +6,15 @@ import numpy as np
 import pytest
 
 from grasp_executor import configuration, direct, executor, hands
-from grasp_vision.candidates import Candidates, grasp_from_document, object_from_document
+from grasp_executor.capture import Phase
+from grasp_vision.candidates import (
+    CandidateContour,
+    CandidateObject,
+    Candidates,
+    TablePlane,
+    grasp_from_document,
+    object_from_document,
+)
 from sim_bridge import world
 
 MODEL = hands.load_barrett(str(pathlib.Path(__file__).resolve().parents[1] / 'config'
@@ -344,3 +352,33 @@ def test_batches_keep_one_guarantee_and_at_most_plan_batch_grasps():
     for batch in batches:
         assert len({g.guarantee for g in batch}) == 1
     assert sum(batches, []) == grasps  # nothing lost, order kept
+
+
+def test_the_measured_table_and_top_are_read_in_the_world():
+    """A camera 0.6 m above the origin looking straight down sees the table plane
+    n . p = -0.55 (n = -z of the optical frame, towards the camera): the table top is at
+    world z = 0.05, and the largest object's measured height is the top's."""
+    rotation = np.diag([1.0, -1.0, -1.0])  # optical x, y, z in the world: x, -y, -z
+    table = TablePlane((0.0, 0.0, -1.0), -0.55, 0.0003)
+    outline = ((0, 0), (100, 0), (100, 80), (0, 80))
+    small = CandidateObject(0, (CandidateContour('outer', outline),), 4000.0, None, False,
+                            0.03, 0.0001)
+    large = CandidateObject(1, (CandidateContour('outer', outline),), 9000.0, None, False,
+                            0.021, 0.0001)
+    candidates = Candidates((small, large), table=table)
+    table_z, top = direct.measured_geometry(candidates, np.array([0.0, 0.0, 0.6]), rotation)
+    assert table_z == pytest.approx(0.05) and top == 0.021
+    assert direct.measured_geometry(Candidates((small,)), np.zeros(3), rotation) == (0.0, None)
+
+
+def test_a_plan_is_raised_onto_a_higher_table_whole():
+    phases = [Phase('approach', {'palm': (0.1, 0.2, 0.3, 0.4, 0.0, 0.0), 'joints': {'a': 1.0}}),
+              Phase('close', {'palm': (0.1, 0.2, 0.12, 0.4, 0.0, 0.0)},
+                    {'tip_height_m': 0.01, 'senses': {'a': 1}})]
+    moved = direct.raised(phases, 0.05)
+    assert moved[0].targets['palm'] == pytest.approx((0.1, 0.2, 0.35, 0.4, 0.0, 0.0))
+    assert moved[1].targets['palm'][2] == pytest.approx(0.17)
+    assert moved[1].conditions == {'tip_height_m': pytest.approx(0.06), 'senses': {'a': 1}}
+    assert moved[0].targets['joints'] == {'a': 1.0}
+    assert phases[1].conditions['tip_height_m'] == 0.01  # the original is left as it was
+    assert direct.raised(phases, 0.0) is phases

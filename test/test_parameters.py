@@ -216,6 +216,46 @@ def test_bridge_rate_parameters_act_without_a_reset():
         graph.close()
 
 
+def test_a_goal_waits_for_fresh_candidates_on_the_robots_clock():
+    """Candidates stale when the goal arrives, fresh ones a moment later (a detector lagging
+    on a loaded machine): the goal plans on them instead of failing as stale."""
+    graph = Graph(NODES['planner'])
+    try:
+        publisher = graph.helper.create_publisher(GraspCandidates, 'grasp_candidates', 10)
+        joints = graph.helper.create_publisher(JointState, 'joint_states', 10)
+        execute = ActionClient(graph.helper, ExecuteGrasp, 'planner/execute_grasp')
+        planner = graph.node
+        deadline = time.monotonic() + 30.0
+        while (publisher.get_subscription_count() == 0 or joints.get_subscription_count() == 0
+               ) and time.monotonic() < deadline:
+            time.sleep(0.01)
+
+        def send(candidates_s: int, robot_s: float) -> None:
+            candidates = GraspCandidates(schema='grasp_vision/candidates/1', width=640,
+                                         height=480)
+            candidates.header.stamp.sec = candidates_s
+            publisher.publish(candidates)
+            state = JointState()
+            state.header.stamp.sec, fraction = int(robot_s), robot_s % 1.0
+            state.header.stamp.nanosec = int(round(fraction * 1e9))
+            joints.publish(state)
+            while (planner.candidates_stamp != candidates_s or planner.robot_time() < robot_s
+                   ) and time.monotonic() < deadline:
+                time.sleep(0.01)
+
+        send(1, 6.0)
+        assert execute.wait_for_server(timeout_sec=30.0)
+        handle = graph.call(execute.send_goal_async(ExecuteGrasp.Goal()))
+        result = handle.get_result_async()
+        for step in range(1, 5):  # the robot's clock runs on, still without fresh candidates
+            send(1, 6.0 + 0.1 * step)
+        assert not result.done()
+        send(6, 6.5)
+        assert 'camera_info' in graph.call(result).result.message  # past the staleness
+    finally:
+        graph.close()
+
+
 def test_planner_parameter_set_acts_on_the_next_execute():
     graph = Graph(NODES['planner'])
     try:

@@ -52,12 +52,35 @@ def test_execute_lifts_a_box_with_the_barrett_hand(graph):
     assert statuses[-1].message == 'done'
 
 
+@pytest.mark.parametrize('graph', [('overhead', [
+    Parameter('object', value='box'), Parameter('stereo', value=True),
+    Parameter('textures', value=True), Parameter('table_height_m', value=0.05),
+    Parameter('camera_tilt_rad', value=0.25), Parameter('camera_azimuth_rad', value=0.7)],
+    [], [Parameter('input_mode', value='stereo')])], indirect=True)
+def test_a_stereo_head_over_a_raised_table_lifts_the_box(graph):
+    """The sim's textured pair over a table 5 cm high, seen 0.25 rad off the vertical, through
+    the detector in stereo mode to the planner, which grasps at the measured table and
+    height (configured for a table at 0 and a 2 cm top, it would miss both)."""
+    statuses = graph.statuses
+    response = graph.execute()
+    assert response.success, response.message
+    planned = {v.key: v.value for v in statuses[0].values}
+    assert planned['geometry'] == 'measured'
+    assert float(planned['table_z_m']) == pytest.approx(0.05, abs=0.002)
+    # The box is 2 cm thick and rests on the collision margin, 0.5 mm up.
+    assert float(planned['object_top_height_m']) == pytest.approx(0.0205, abs=0.002)
+    assert graph.lowest_point() > 0.05 + 0.08
+
+
 @pytest.mark.parametrize('graph', [('side', [Parameter('object', value='equilateral')],
                                     [Parameter('friction_coefficient', value=0.3)])],
                          indirect=True)
 def test_execute_captures_an_upright_equilateral_prism_by_paper_b(graph):
     statuses = graph.statuses
-    response = graph.execute()
+    # About 50 s of simulated time; in one interpreter with the detector the simulator keeps
+    # a real-time factor of 0.2-0.6 of its 2.5, so the capture took 95-245 s of wall time
+    # from one minute to the next on this machine: a generous deadline, not a timing check.
+    response = graph.execute(timeout=600.0)
     assert response.success, response.message
     assert response.message.startswith('capture')
     assert graph.lowest_point() > 0.08

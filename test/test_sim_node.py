@@ -1,6 +1,7 @@
 """The sim_bridge node (partial) on a private rclpy Context: camera, poses, clock, reset."""
 import time
 
+import cv2
 import numpy as np
 import pytest
 
@@ -17,8 +18,9 @@ from sensor_msgs.msg import CameraInfo, Image, JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E402
 
-from grasp_vision import conversions, detector  # noqa: E402
+from grasp_vision import conversions, detector, stereo  # noqa: E402
 from grasp_vision.config import DetectorConfig  # noqa: E402
+from sim_bridge import library, world  # noqa: E402
 from sim_bridge.node import LATCHED, SimBridgeNode  # noqa: E402
 
 
@@ -34,7 +36,8 @@ def graph(request):
     executor.add_node(node)
     executor.add_node(helper)
     received = {'image': [], 'info': [], 'camera_pose': [], 'object_pose': [], 'clock': [],
-                'joints': [], 'palm': [], 'left': [], 'right_info': [], 'diagnostics': []}
+                'joints': [], 'palm': [], 'left': [], 'right': [], 'left_info': [],
+                'right_info': [], 'diagnostics': []}
     for topic, kind, key, qos in [('camera/image_raw', Image, 'image', qos_profile_sensor_data),
                                   ('camera/camera_info', CameraInfo, 'info',
                                    qos_profile_sensor_data),
@@ -43,9 +46,12 @@ def graph(request):
                                   ('/clock', Clock, 'clock', 10),
                                   ('joint_states', JointState, 'joints', 10),
                                   ('palm/pose', PoseStamped, 'palm', 10),
-                                  ('stereo/left/image_raw', Image, 'left',
+                                  ('left/image_rect', Image, 'left', qos_profile_sensor_data),
+                                  ('right/image_rect', Image, 'right',
                                    qos_profile_sensor_data),
-                                  ('stereo/right/camera_info', CameraInfo, 'right_info',
+                                  ('left/camera_info', CameraInfo, 'left_info',
+                                   qos_profile_sensor_data),
+                                  ('right/camera_info', CameraInfo, 'right_info',
                                    qos_profile_sensor_data),
                                   ('/diagnostics', DiagnosticArray, 'diagnostics', 10)]:
         helper.create_subscription(kind, topic, received[key].append, qos)
@@ -173,6 +179,42 @@ def test_stereo_bgr8_and_seeded_jitter(graph):
     assert spin_until(lambda: received['object_pose'])
     again = received['object_pose'][-1].pose.position
     assert (again.x, again.y) == pytest.approx((first.x, first.y), abs=1e-6)  # same seed
+
+
+@pytest.mark.parametrize('graph', [[Parameter('stereo', value=True),
+                                    Parameter('textures', value=True),
+                                    Parameter('table_height_m', value=0.05),
+                                    Parameter('camera_tilt_rad', value=0.3),
+                                    Parameter('camera_azimuth_rad', value=1.0)]], indirect=True)
+def test_the_textured_pair_on_its_topics_measures_a_raised_table_and_the_object(graph):
+    """The pair as a stereo head publishes it (stereo_image_proc's names, one stamp, the
+    right P[0, 3] = -fx * B), of a ring on a table 5 cm high seen 0.3 rad off the vertical,
+    through the stereo core: the table's distance and the ring's thickness within 2 mm (the
+    ring's mask from the renderer, as the truth)."""
+    node, _, received, spin_until = graph
+
+    def pair():
+        stamps = {}
+        for key in ('left', 'right', 'left_info', 'right_info'):
+            for message in received[key]:
+                time_s = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+                if time_s >= 0.5:  # the ring has settled
+                    stamps.setdefault(time_s, {})[key] = message
+        whole = [found for _, found in sorted(stamps.items()) if len(found) == 4]
+        return whole[0] if whole else None
+
+    assert spin_until(lambda: pair() is not None)
+    found = pair()
+    rig = stereo.StereoRig.from_projections(found['left_info'].p, found['right_info'].p)
+    assert rig.baseline_m == pytest.approx(0.06)
+    grey = [cv2.cvtColor(conversions.image_to_array(found[side]), cv2.COLOR_RGB2GRAY)
+            for side in ('left', 'right')]
+    left_camera = world.stereo_pair(node.camera, 0.06)[0]
+    mask = node.world.render(left_camera)[1] == node.body
+    measured = stereo.measure(grey[0], grey[1], rig, [mask])
+    assert measured.plane.offset == pytest.approx(left_camera.position[2] - 0.05, abs=0.002)
+    thickness = library.resolve('ring').thickness_m
+    assert measured.heights[0].height_m == pytest.approx(thickness, abs=0.002)
 
 
 def _trajectory(names, points):

@@ -1,6 +1,7 @@
 """The PyBullet world: cameras match their renderings, objects spawn and rest as specified."""
 import pathlib
 
+import cv2
 import numpy as np
 import pytest
 
@@ -136,6 +137,61 @@ def test_stereo_cameras_are_a_baseline_apart_along_the_image_x_axis():
     point = np.array([[0.02, 0.01, 0.0]])
     (ul, vl), (ur, vr) = left.project(point)[0], right.project(point)[0]
     assert vl == pytest.approx(vr) and ul - ur == pytest.approx(left.focal_px * 0.06 / 0.6)
+
+
+@pytest.mark.parametrize('tilt, azimuth', [(0.0, 0.0), (0.0, 2.0), (0.3, 1.0), (0.35, -2.5)])
+def test_a_tilted_camera_looks_at_its_target_from_its_distance(tilt, azimuth):
+    camera = world.tilted_camera(tilt, azimuth, 0.6, (0.01, -0.02, 0.05))
+    assert np.linalg.norm(np.subtract(camera.position, (0.01, -0.02, 0.05))) == pytest.approx(0.6)
+    axis = camera.optical_rotation()[:, 2]
+    assert np.degrees(np.arccos(-axis[2])) == pytest.approx(np.degrees(tilt), abs=1e-6)
+    np.testing.assert_allclose(camera.project(np.array([[0.01, -0.02, 0.05]]))[0],
+                               [319.5, 239.5], atol=1e-6)  # the target at the image centre
+    if tilt == 0.0:  # straight down it is the overhead camera
+        overhead = world.overhead_camera()
+        np.testing.assert_allclose(camera.optical_rotation(), overhead.optical_rotation(),
+                                   atol=1e-12)
+    else:  # the camera stands off from above the target towards the azimuth
+        offset = np.subtract(camera.position, (0.01, -0.02, 0.05))[:2]
+        assert np.arctan2(offset[1], offset[0]) == pytest.approx(azimuth)
+
+
+def test_surface_texture_coordinates_follow_faces():
+    vertices = np.array([[0.1, 0.2, 0.0], [0.1, 0.2, 0.03], [0.1, 0.2, 0.03]])
+    normals = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+    period = world.TEXTURE_PERIOD_M
+    np.testing.assert_allclose(world.surface_uvs(vertices, normals),
+                               [[0.1 / period, 0.2 / period],  # a cap: (x, y)
+                                [-0.2 / period, 0.03 / period],  # a wall facing +x: (-y, z)
+                                [-0.1 / period, 0.03 / period]])  # facing -y: (-x, z)
+
+
+def test_textures_tile_seamlessly_within_their_brightness(tmp_path):
+    path = str(tmp_path / 'texture.png')
+    world.write_texture(path, 4)
+    grey = cv2.imread(path, cv2.IMREAD_GRAYSCALE).astype(float)
+    assert grey.shape == (world.TEXTURE_PIXELS, world.TEXTURE_PIXELS)
+    low, high = world.TEXTURE_BRIGHTNESS
+    assert grey.min() >= np.floor(255 * low) and grey.max() <= np.ceil(255 * high)
+    assert grey.std() > 10  # texture, not a flat grey
+    steps = np.abs(np.diff(grey, axis=1)).max()
+    assert np.abs(grey[:, 0] - grey[:, -1]).max() <= steps + 1  # no seam where tiles meet
+
+
+def test_a_raised_textured_table_carries_the_object(sim):
+    sim.reset(texture_seed=3, table_height_m=0.05)
+    spec = objects.spec_from_document({'name': 'slab', 'outer': [[-0.03, -0.02], [0.03, -0.02],
+                                                                 [0.03, 0.02], [-0.03, 0.02]],
+                                       'thickness_m': 0.02})
+    body = sim.add_object(spec)
+    sim.step(0.5)
+    position, _ = bodies.body_pose(sim.bullet, sim.client, body)
+    assert position[2] == pytest.approx(0.05 + 0.01, abs=0.002)
+    rgb, ids = sim.render(world.overhead_camera())
+    table = rgb[ids == sim.table].mean(axis=1)
+    assert table.std() > 5  # textured
+    with pytest.raises(ValueError, match='table height'):
+        sim.reset(table_height_m=-0.01)
 
 
 @pytest.mark.parametrize('apex_deg', [30.0, 60.0, 85.0])
