@@ -475,14 +475,17 @@ class TrialsClient(Node):
                           if stamp_text(m.header.stamp.sec, m.header.stamp.nanosec)
                           == stamp), None))
 
-    def ready(self) -> bool:
+    def ready(self, stereo: bool = False) -> bool:
         """Whether every service the trials use has a server and the nodes' subscriptions
-        to each other's topics are in the graph (besides this node's own)."""
+        to each other's topics are in the graph (besides this node's own; with ``stereo``
+        the detector's is to ``left/image_rect``, which this node does not take)."""
         services = all(c.service_is_ready() for c in (*self.triggers.values(),
                                                        *self.parameter_clients.values()))
         services = services and self.execute_client.server_is_ready()
-        return services and all(self.count_subscribers(topic) >= 2 for topic in (
-            'grasp_candidates', 'camera/image_raw', 'joint_states', 'hand/joint_trajectory'))
+        images = ('left/image_rect', 1) if stereo else ('camera/image_raw', 2)
+        return services and all(self.count_subscribers(topic) >= least for topic, least in (
+            ('grasp_candidates', 2), images, ('joint_states', 2),
+            ('hand/joint_trajectory', 2)))
 
     def trigger(self, name: str):
         """Start a ``std_srvs/Trigger`` call; returns its future."""

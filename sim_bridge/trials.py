@@ -2,6 +2,7 @@
 
     run_trials [--objects SPEC.json ...] [--scene overhead|side] [--json] [--seed N]
                [--rtf X] [--out FOLDER] [--log-dir DIR]
+               [--table-height-range LO HI] [--camera-tilt-max RAD] [--mono]
 
 Starts ``sim_bridge``, ``detector`` and ``planner`` as separate processes -- the executables
 ``ros2 run grasp_vision ...`` starts, with the parameter files in ``config/`` -- on a
@@ -19,6 +20,15 @@ still so after a :data:`HOLD_S` hold, and through a shake of the palm (the finge
 tips) of :data:`SHAKE_AMPLITUDE_M` up and down at :data:`SHAKE_HZ` for :data:`SHAKE_S`,
 with the object's slip relative to the palm (the tips' midpoint) below :data:`MAX_SLIP_M`.
 Times are simulated (the sim's stamps).
+
+With ``--table-height-range`` or ``--camera-tilt-max`` every trial draws (from ``--seed``) a
+table height in [LO, HI] and an overhead camera tilt in [0, RAD] towards a random azimuth,
+and tells only the sim (side-scene trials keep the table at 0 and the camera level). The
+table and the objects are textured, the sim publishes its stereo pair and the detector runs
+in stereo mode (``input_mode: stereo``), unless ``--mono``: the one-camera path with the
+configured depths, on the same draws. Trial lines then also carry ``table_height_true_m``
+and ``thickness_true_m`` (a lying spec's) and the planner's ``table_height_measured_m`` and
+``thickness_measured_m`` (world frame, metres; null where it had none).
 
 Prints one JSON line per trial (``object``, ``success``, ``strategy``, ``phase_reached``,
 ``lift_height_m``, ``slip_m``, ``time_s``, ``error``) and a summary line (success rate, per
@@ -201,7 +211,8 @@ class Recording:
 class Trials:
     """The node processes and the trial logic on a :class:`sim_bridge.node.TrialsClient`."""
 
-    def __init__(self, setup: dict, domain_id: int, log_dir: str, seed: int) -> None:
+    def __init__(self, setup: dict, domain_id: int, log_dir: str, seed: int,
+                 stereo: bool = False, textures: bool = False) -> None:
         self.setup = setup
         self.log_dir = log_dir
         self.env = environment(domain_id)
@@ -209,8 +220,11 @@ class Trials:
         self.processes: dict[str, subprocess.Popen] = {}
         self.logs = []
         sim = {**setup.get('sim_bridge', {}), 'seed': seed}
+        if textures or stereo:
+            sim.update(textures=True, stereo=stereo)
+        overrides = {'sim_bridge': sim, 'detector': {'input_mode': 'stereo'} if stereo else {}}
         for name in NODES:
-            command = node_command(name, sim if name == 'sim_bridge' else {})
+            command = node_command(name, overrides.get(name, {}))
             log = open(os.path.join(log_dir, f'{name}.log'), 'w', encoding='utf-8')  # noqa: SIM115
             log.write(' '.join(command) + '\n')
             log.flush()
@@ -223,7 +237,8 @@ class Trials:
             self.units = hands.load_finger_units(
                 hands.default_hand_config('finger_units'))
             self.barrett = hands.load_barrett(hands.default_hand_config('barrett'))
-            self.wait(self.client.ready, STARTUP_S, 'the nodes did not offer their services')
+            self.wait(lambda: self.client.ready(stereo), STARTUP_S,
+                      'the nodes did not offer their services')
         except BaseException:
             self.close()
             raise
@@ -313,7 +328,10 @@ class Trials:
 
     # --- one trial -----------------------------------------------------------------------
 
-    def run(self, path: str, scene: str | None, out: str | None) -> dict:
+    def run(self, path: str, scene: str | None, out: str | None,
+            geometry: dict | None = None) -> dict:
+        """One trial; ``geometry`` (the sim's ``table_height_m``, ``camera_tilt_rad`` and
+        ``camera_azimuth_rad``) is set on the sim before its reset, and reported."""
         started = time.monotonic()
         spec = load_spec(path)
         scene = scene or ('side' if getattr(spec, 'standing', False) else 'overhead')
@@ -322,7 +340,16 @@ class Trials:
                   'time_s': 0.0, 'error': ''}
         recording = Recording()
         self.client.executed = ({}, None, None)
+        if geometry is not None and scene == 'side':  # the finger units' table stays at 0
+            geometry = dict.fromkeys(geometry, 0.0)
+        if geometry is not None:
+            result.update(table_height_true_m=round(geometry['table_height_m'], 4),
+                          table_height_measured_m=None, thickness_measured_m=None,
+                          thickness_true_m=None if getattr(spec, 'standing', True)
+                          else spec.thickness_m)
         try:
+            if geometry is not None:
+                self.set_parameters('sim_bridge', geometry)
             self._trial(path, scene, result, recording)
         except (TimeoutError, ValueError) as error:
             result['error'] = str(error)
@@ -356,6 +383,11 @@ class Trials:
             last = statuses[-1]
             result['strategy'] = last.get('strategy', 'none')
             result['phase_reached'] = last.get('phase', 'none')
+        planned = next((s for s in statuses if s.get('phase') == 'plan'
+                        and s.get('geometry') == 'measured'), None)
+        if planned is not None and 'table_height_true_m' in result:  # else none measured
+            result['table_height_measured_m'] = float(planned['table_z_m'])
+            result['thickness_measured_m'] = float(planned['object_top_height_m'])
         if not answer.success:
             result['error'] = answer.message
             return
@@ -516,6 +548,14 @@ def build_parser() -> argparse.ArgumentParser:
                         '--out, else a temp folder)')
     parser.add_argument('--domain-id', type=int, default=1 + os.getpid() % 200,
                         help='ROS_DOMAIN_ID of the private graph (default: from the pid)')
+    parser.add_argument('--table-height-range', type=float, nargs=2, metavar=('LO', 'HI'),
+                        help="draw each trial's table height (m, 0-0.3) in [LO, HI]; "
+                        'textured scenes, the detector in stereo mode (see --mono)')
+    parser.add_argument('--camera-tilt-max', type=float, metavar='RAD',
+                        help="draw each trial's overhead camera tilt in [0, RAD] (at most "
+                        '0.5), towards a random azimuth; as --table-height-range')
+    parser.add_argument('--mono', action='store_true',
+                        help='with the draws above: the one-camera path, configured depths')
     return parser
 
 
@@ -531,6 +571,18 @@ def main(argv: list[str] | None = None) -> int:
         except (OSError, ValueError) as error:
             print(f'run_trials: {path}: {error}', file=sys.stderr)
             return 2
+    low, high = arguments.table_height_range or (0.0, 0.0)
+    tilt_max = arguments.camera_tilt_max or 0.0
+    if not (0.0 <= low <= high <= 0.3 and 0.0 <= tilt_max <= 0.5):
+        print('run_trials: --table-height-range needs 0 <= LO <= HI <= 0.3 (m) and '
+              '--camera-tilt-max 0-0.5 (rad)', file=sys.stderr)
+        return 2
+    drawn = arguments.table_height_range is not None or arguments.camera_tilt_max is not None
+    if arguments.mono and not drawn:
+        print('run_trials: --mono goes with --table-height-range or --camera-tilt-max',
+              file=sys.stderr)
+        return 2
+    draws = np.random.default_rng(arguments.seed)
     with open(config_path('trials.yaml'), encoding='utf-8') as stream:
         setup = yaml.safe_load(stream)
     if arguments.rtf:
@@ -546,10 +598,16 @@ def main(argv: list[str] | None = None) -> int:
     results: list[dict] = []
     trials = None
     try:
-        trials = Trials(setup, arguments.domain_id, log_dir, arguments.seed)
+        trials = Trials(setup, arguments.domain_id, log_dir, arguments.seed,
+                        stereo=drawn and not arguments.mono, textures=drawn)
         for k, path in enumerate(paths):
             progress(k, len(paths), f'running {os.path.basename(path)}')
-            result = trials.run(path, arguments.scene, arguments.out)
+            geometry = None
+            if drawn:  # drawn for every trial alike, so --mono sees the same scenes
+                geometry = {'table_height_m': float(draws.uniform(low, high)),
+                            'camera_tilt_rad': float(draws.uniform(0.0, tilt_max)),
+                            'camera_azimuth_rad': float(draws.uniform(-math.pi, math.pi))}
+            result = trials.run(path, arguments.scene, arguments.out, geometry)
             results.append(result)
             print(json.dumps(result) if arguments.json else _text(result), flush=True)
         progress(len(paths), len(paths), 'done')

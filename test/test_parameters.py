@@ -216,19 +216,26 @@ def test_bridge_rate_parameters_act_without_a_reset():
         graph.close()
 
 
+def planner_inputs(graph):
+    """Publishers of the planner's candidates and joint states and a client of its action,
+    once the planner subscribes; with the deadline (monotonic s) the test keeps to."""
+    publisher = graph.helper.create_publisher(GraspCandidates, 'grasp_candidates', 10)
+    joints = graph.helper.create_publisher(JointState, 'joint_states', 10)
+    execute = ActionClient(graph.helper, ExecuteGrasp, 'planner/execute_grasp')
+    deadline = time.monotonic() + 30.0
+    while (publisher.get_subscription_count() == 0 or joints.get_subscription_count() == 0
+           ) and time.monotonic() < deadline:
+        time.sleep(0.01)
+    return publisher, joints, execute, deadline
+
+
 def test_a_goal_waits_for_fresh_candidates_on_the_robots_clock():
     """Candidates stale when the goal arrives, fresh ones a moment later (a detector lagging
     on a loaded machine): the goal plans on them instead of failing as stale."""
     graph = Graph(NODES['planner'])
     try:
-        publisher = graph.helper.create_publisher(GraspCandidates, 'grasp_candidates', 10)
-        joints = graph.helper.create_publisher(JointState, 'joint_states', 10)
-        execute = ActionClient(graph.helper, ExecuteGrasp, 'planner/execute_grasp')
+        publisher, joints, execute, deadline = planner_inputs(graph)
         planner = graph.node
-        deadline = time.monotonic() + 30.0
-        while (publisher.get_subscription_count() == 0 or joints.get_subscription_count() == 0
-               ) and time.monotonic() < deadline:
-            time.sleep(0.01)
 
         def send(candidates_s: int, robot_s: float) -> None:
             candidates = GraspCandidates(schema='grasp_vision/candidates/1', width=640,
@@ -259,14 +266,8 @@ def test_a_goal_waits_for_fresh_candidates_on_the_robots_clock():
 def test_planner_parameter_set_acts_on_the_next_execute():
     graph = Graph(NODES['planner'])
     try:
-        publisher = graph.helper.create_publisher(GraspCandidates, 'grasp_candidates', 10)
-        joints = graph.helper.create_publisher(JointState, 'joint_states', 10)
-        execute = ActionClient(graph.helper, ExecuteGrasp, 'planner/execute_grasp')
+        publisher, joints, execute, deadline = planner_inputs(graph)
         planner = graph.node
-        deadline = time.monotonic() + 30.0
-        while (publisher.get_subscription_count() == 0 or joints.get_subscription_count() == 0
-               ) and time.monotonic() < deadline:
-            time.sleep(0.01)
         candidates = GraspCandidates(schema='grasp_vision/candidates/1', width=640, height=480)
         candidates.header.stamp.sec = 1
         publisher.publish(candidates)

@@ -1,0 +1,39 @@
+"""run_trials with the table height and the camera tilt drawn per trial: the stereo path
+measures them (one trial through the three node processes), and arguments that do not fit
+are refused."""
+import json
+import subprocess
+
+import pytest
+
+from grasp_vision.config import config_path
+from sim_bridge import trials
+
+
+def test_run_trials_draws_the_table_and_tilt_and_measures_them_by_stereo(tmp_path):
+    """One lying trial on a table drawn 3-6 cm high under a camera tilted up to 0.3 rad:
+    the detector runs in stereo mode, and the trial line reports the drawn and the measured
+    table height and thickness."""
+    done = subprocess.run([trials.executable('run_trials'), '--json', '--seed', '4',
+                           '--objects', config_path('objects', 'box_11x7.json'),
+                           '--table-height-range', '0.03', '0.06', '--camera-tilt-max', '0.3',
+                           '--log-dir', str(tmp_path)],
+                          capture_output=True, text=True, timeout=400)
+    lines = [json.loads(line) for line in done.stdout.splitlines() if line.startswith('{')]
+    assert done.returncode == 0, done.stdout + done.stderr
+    trial = lines[0]
+    assert trial['success'], trial
+    assert 0.03 <= trial['table_height_true_m'] <= 0.06
+    assert trial['table_height_measured_m'] == pytest.approx(trial['table_height_true_m'],
+                                                             abs=0.002)
+    assert trial['thickness_measured_m'] == pytest.approx(trial['thickness_true_m'], abs=0.002)
+    detector = (tmp_path / 'detector.log').read_text().splitlines()[0]
+    assert '-p input_mode:=stereo' in detector
+
+
+@pytest.mark.parametrize('arguments', [['--mono'], ['--table-height-range', '0.1', '0.05'],
+                                       ['--camera-tilt-max', '0.8']])
+def test_run_trials_refuses_stereo_arguments_that_do_not_fit(arguments):
+    done = subprocess.run([trials.executable('run_trials'), *arguments], capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 2 and 'run_trials:' in done.stderr
