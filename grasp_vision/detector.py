@@ -327,11 +327,11 @@ def detect_stereo(left: np.ndarray, right: np.ndarray, rig: stereo_ops.StereoRig
 
 
 def _grey(image: np.ndarray) -> np.ndarray:
-    """8-bit grey of an image as the stereo matcher takes it (mono kept; colour averaged)."""
+    """8-bit grey of an image as the stereo matcher takes it: 16-bit values by their high
+    byte (the same scale for both images of a pair), colour by luminance."""
     array = np.asarray(image)
-    if array.dtype != np.uint8:
-        scale = 255.0 / max(float(array.max()), 1.0)
-        array = np.clip(array.astype(np.float64) * scale, 0, 255).astype(np.uint8)
+    if array.dtype == np.uint16:
+        array = (array >> 8).astype(np.uint8)
     if array.ndim == 3:
         array = cv2.cvtColor(array[..., :3], cv2.COLOR_RGB2GRAY)
     return array

@@ -105,3 +105,16 @@ def test_without_texture_nothing_is_measured_or_claimed(config):
     assert candidates.table is None and len(candidates.objects) == 1
     assert candidates.objects[0].height_m is None and candidates.grasps  # grasps, unmeasured
     assert found.depth_m == config.object_plane_depth_m  # at the configured depth
+
+
+def test_a_sixteen_bit_pair_measures_as_its_eight_bit_one(config):
+    left, right, rig, _, _ = render([PLATE], 0.02, 0.15, 2.0)
+    grey = [np.dot(image.astype(float), [0.299, 0.587, 0.114]).round().astype(np.uint16)
+            for image in (left, right)]
+    grey[1][0, 0] = 255  # a hot pixel in the right image only
+    wide = [image * 257 for image in grey]  # mono16 of the same scene
+    narrow = detector.detect_stereo(grey[0].astype(np.uint8), grey[1].astype(np.uint8), rig,
+                                    config).to_candidates()
+    deep = detector.detect_stereo(wide[0], wide[1], rig, config).to_candidates()
+    assert deep.objects[0].height_m == pytest.approx(narrow.objects[0].height_m, abs=3e-4)
+    assert deep.table.offset_m == pytest.approx(narrow.table.offset_m, abs=3e-4)
