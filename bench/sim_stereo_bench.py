@@ -45,23 +45,11 @@ DISTANCE_M = 0.6
 SETS = {'8-60 mm': (0.008, 0.060), '5-8 mm': (0.005, 0.008)}
 
 
-def rig_of(camera: world.Camera) -> stereo.StereoRig:
-    """The rectified rig of :func:`sim_bridge.world.stereo_pair` as its camera infos give it."""
-    k = camera.k
-    left = np.hstack([k, np.zeros((3, 1))])
-    right = left.copy()
-    right[0, 3] = -k[0, 0] * BASELINE_M
-    return stereo.StereoRig.from_projections(left, right)
-
-
 def true_top(sim: world.SimWorld, body: int, spec) -> float:
-    """The highest point (world z, m) of a lying extruded body's exact outline as it lies."""
-    position, orientation = bodies.body_pose(sim.bullet, sim.client, body)
-    rotation = np.array(sim.bullet.getMatrixFromQuaternion(list(orientation))).reshape(3, 3)
-    outline = spec.outer - spec.mass_properties().centroid
-    corners = np.vstack([np.column_stack([outline, np.full(len(outline), z)])
-                         for z in (-spec.thickness_m / 2, spec.thickness_m / 2)])
-    return float((corners @ rotation.T + position)[:, 2].max())
+    """The highest point (world z, m) of an extruded body's outline as it lies (either cap:
+    a toppled body may lie on its top)."""
+    return max(float(bodies.cap_outline(sim.bullet, sim.client, body, spec, cap)[0][:, 2].max())
+               for cap in (1.0, -1.0))
 
 
 def trial(sim: world.SimWorld, document: dict, thickness: float, rng: np.random.Generator,
@@ -82,7 +70,9 @@ def trial(sim: world.SimWorld, document: dict, thickness: float, rng: np.random.
                     np.hstack([left, right])[..., ::-1])
     grey = [cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) for image in (left, right)]
     started = time.perf_counter()
-    found = stereo.measure(grey[0], grey[1], rig_of(left_camera), [ids == body])
+    rig = stereo.StereoRig.from_projections(*world.stereo_projections(left_camera,
+                                                                       BASELINE_M))
+    found = stereo.measure(grey[0], grey[1], rig, [ids == body])
     elapsed = time.perf_counter() - started
     top = true_top(sim, body, spec) - table
     row = {'name': document['name'], 'table_m': table, 'tilt_rad': tilt, 'top_true_m': top,

@@ -399,11 +399,12 @@ def measure(left: np.ndarray, right: np.ndarray, rig: StereoRig, masks: list[np.
     if len(u) > REFINED_PIXELS:
         pick = rng.choice(len(u), REFINED_PIXELS, replace=False)
         u, v = u[pick], v[pick]
-    rough = fit_plane(rig.points(u, v, disparity[v, u]), band_m, rng)
-    pair = _smoothed(left, right)
+    points = rig.points(u, v, disparity[v, u])
+    rough = fit_plane(points, band_m, rng)
     if rough is None:
         return Geometry(None, empty.heights, disparity, box)
-    on = np.abs(rough.height(rig.points(u, v, disparity[v, u]))) < band_m
+    pair = _smoothed(left, right)
+    on = np.abs(rough.height(points)) < band_m
     table = _refined_plane(pair, rig, u[on], v[on], disparity[v[on], u[on]], rng)
     if table is None:
         return Geometry(None, empty.heights, disparity, box)
@@ -417,11 +418,11 @@ def measure(left: np.ndarray, right: np.ndarray, rig: StereoRig, masks: list[np.
             pick = rng.choice(len(mu), REFINED_PIXELS, replace=False)
             mv, mu = mv[pick], mu[pick]
         mu, mv = mu + u0, mv + v0
-        rough_top = top_height(plane.height(rig.points(mu, mv, disparity[mv, mu])))
+        heights = plane.height(rig.points(mu, mv, disparity[mv, mu]))
+        rough_top = top_height(heights)
         if rough_top is None:
             found.append(None)
             continue
-        heights = plane.height(rig.points(mu, mv, disparity[mv, mu]))
         band = max(3.0 * rough_top.uncertainty_m * math.sqrt(rough_top.pixels), 0.002)
         top = np.abs(heights - rough_top.height_m) < band
         refined = _refined_plane(pair, rig, mu[top], mv[top], disparity[mv[top], mu[top]], rng)

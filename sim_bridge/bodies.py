@@ -130,6 +130,18 @@ def body_pose(bullet, client: int, body: int) -> tuple[np.ndarray, np.ndarray]:
     return np.array(base[0]), np.array(base[1])
 
 
+def cap_outline(bullet, client: int, body: int, spec: ObjectSpec, cap: float = 1.0
+                ) -> list[np.ndarray]:
+    """The rings (outer first, then the holes; each (N, 3), world frame, m) of one cap of
+    an extruded body as it lies now: ``cap`` +1 the top face (the extrusion's +z side),
+    -1 the bottom one."""
+    position, orientation = body_pose(bullet, client, body)
+    rotation = np.array(bullet.getMatrixFromQuaternion(list(orientation))).reshape(3, 3)
+    centroid = spec.mass_properties().centroid
+    return [np.column_stack([ring - centroid, np.full(len(ring), cap * spec.thickness_m / 2)])
+            @ rotation.T + position for ring in (spec.outer, *spec.holes)]
+
+
 def create_object(bullet, client: int, spec: ObjectSpec, position: np.ndarray,
                   orientation: np.ndarray, folder: str, uvs=None) -> int:
     """A dynamic body for an extruded spec; returns its body id.

@@ -367,7 +367,7 @@ class SimBridgeNode(GuardedNode):
         k = camera.k
         info.k = [float(v) for v in k.ravel()]
         info.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
-        info.p = [float(v) for v in np.hstack([k, [[tx], [0.0], [0.0]]]).ravel()]
+        info.p = [float(v) for v in camera.projection(tx).ravel()]
         info_pub.publish(info)
 
     def destroy_node(self) -> None:

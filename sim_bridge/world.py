@@ -73,6 +73,11 @@ class Camera:
         down = np.cross(forward, right)
         return np.column_stack([right, down, forward])
 
+    def projection(self, tx: float = 0.0) -> np.ndarray:
+        """The 3x4 projection matrix camera_info gives (``tx`` = P[0, 3], -fx * baseline for
+        the right camera of a rectified pair)."""
+        return np.hstack([self.k, [[tx], [0.0], [0.0]]])
+
     def project(self, points: np.ndarray) -> np.ndarray:
         """World points (N, 3) to pixels (N, 2) (u, v)."""
         local = (np.asarray(points, float) - self.position) @ self.optical_rotation()
@@ -89,6 +94,12 @@ def stereo_pair(camera: Camera, baseline_m: float) -> tuple[Camera, Camera]:
                    camera.up, camera.width, camera.height, camera.fov_y_deg, camera.near_m,
                    camera.far_m)
     return camera, right
+
+
+def stereo_projections(camera: Camera, baseline_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The left and right projection matrices of :func:`stereo_pair`'s cameras as their
+    camera_info gives them (the right P[0, 3] = -fx * baseline)."""
+    return camera.projection(), camera.projection(-camera.focal_px * baseline_m)
 
 
 def tilted_camera(tilt_rad: float, azimuth_rad: float, distance_m: float = 0.6,

@@ -10,12 +10,8 @@ PLATE = {'name': 'plate', 'thickness_m': 0.022, 'pose': [0.01, -0.01, 0.4],
 
 
 def projections(camera: world.Camera) -> tuple[np.ndarray, np.ndarray]:
-    """The left and right 3x4 projection matrices of :func:`sim_bridge.world.stereo_pair`'s
-    cameras as camera_info gives them (the right P[0, 3] = -fx * B)."""
-    left = np.hstack([camera.k, np.zeros((3, 1))])
-    right = left.copy()
-    right[0, 3] = -camera.k[0, 0] * BASELINE_M
-    return left, right
+    """The pair's projection matrices as camera_info gives them."""
+    return world.stereo_projections(camera, BASELINE_M)
 
 
 def render(documents, table_m, tilt, azimuth, seed=1, textures=True):
@@ -33,15 +29,6 @@ def render(documents, table_m, tilt, azimuth, seed=1, textures=True):
     left, _ = sim.render(left_camera)
     right, _ = sim.render(right_camera)
     rig = stereo.StereoRig.from_projections(*projections(left_camera))
-    tops = []
-    for body, spec in placed:
-        position, orientation = bodies.body_pose(sim.bullet, sim.client, body)
-        rotation = np.array(sim.bullet.getMatrixFromQuaternion(orientation)).reshape(3, 3)
-        rings = []
-        for ring in (spec.outer, *spec.holes):
-            ring = ring - spec.mass_properties().centroid
-            corners = np.column_stack([ring, np.full(len(ring), spec.thickness_m / 2)])
-            rings.append(corners @ rotation.T + position)
-        tops.append(rings)
+    tops = [bodies.cap_outline(sim.bullet, sim.client, body, spec) for body, spec in placed]
     sim.close()
     return left, right, rig, left_camera, tops
