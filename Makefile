@@ -18,7 +18,8 @@ install: $(STAMP)
 # is the ROS prefix of the Jazzy wheels: its Python module and libraries land where rclpy's
 # own are found. The rosidl typesupport lookup reads AMENT_PREFIX_PATH only.
 INTERFACES := grasp_vision_interfaces
-INTERFACE_FILES := $(wildcard $(INTERFACES)/msg/*.msg $(INTERFACES)/action/*.action) \
+INTERFACE_FILES := $(wildcard $(INTERFACES)/msg/*.msg $(INTERFACES)/srv/*.srv \
+	$(INTERFACES)/action/*.action) \
 	$(INTERFACES)/CMakeLists.txt $(INTERFACES)/package.xml
 INTERFACE_BUILD := $(VENV)/build/$(INTERFACES)
 

@@ -64,7 +64,9 @@ FAILURES = ('no candidate', 'none reachable', 'collision', 'closing', 'drop', 's
 
 
 def trial(document: dict, config, mu: float, save: str | None, shake: bool = False,
-          source: str = 'detector') -> tuple[bool, str, float, str | None]:
+          source: str = 'detector', nudge: tuple[float, float, float] = (0.0, 0.0, 0.0),
+          tactile: bool = False, corrections: list | None = None
+          ) -> tuple[bool, str, float, str | None]:
     """One object through render, detector, plan (``source``: the detector's triplets or a
     baseline of :mod:`grasp_executor.baselines`) and execution; returns success, what
     happened, the object's rise (m) and the failure's class (:data:`FAILURES`, None on
@@ -72,7 +74,10 @@ def trial(document: dict, config, mu: float, save: str | None, shake: bool = Fal
     gave none), none reachable (the planner found no configuration), collision (approach or
     descent failed: a finger blocked or touching nothing where the object should be),
     closing, drop (lift or hold failed, or the object was not lifted 8 cm), slip (it left
-    the hand or moved more than 1 cm in it in the shake)."""
+    the hand or moved more than 1 cm in it in the shake). ``nudge`` (dx, dy m, dyaw rad)
+    moves the object after the frame the plan came from, before the hand moves; ``tactile``
+    executes with the tactile pads' corrections, each (kind, text) appended to
+    ``corrections``."""
     spec = spec_from_document(document)
     sim = world.SimWorld()
     try:
@@ -102,12 +107,19 @@ def trial(document: dict, config, mu: float, save: str | None, shake: bool = Fal
                            f'{direct.describe_rejections(rejected)})'), 0.0, 'none reachable'
         hand = hand_sim.SimHand(sim, MODEL, HOME,
                                 sim.bullet.getQuaternionFromEuler([np.pi, 0, 0]))
+        if any(nudge):
+            bodies.nudge(sim.bullet, sim.client, body, *nudge)
         start = bodies.body_pose(sim.bullet, sim.client, body)[0][2]
+        robot = hand_sim.InProcessRobot(hand, tactile_pads=tactile)
+        touch = None if not tactile else direct.barrett_touch(
+            MODEL, robot.tactile, mu,
+            lambda kind, text: corrections.append((kind, text))
+            if corrections is not None else None)
         ok, phase, message = executor.execute(
-            hand_sim.InProcessRobot(hand), plan.phases, MODEL.proximal_joints,
+            robot, plan.phases, MODEL.proximal_joints,
             palm_height=lambda angles, tip: direct.palm_height(MODEL, angles, tip,
                                                                 plan.configuration),
-            distal_joints=MODEL.distal_joints)
+            distal_joints=MODEL.distal_joints, touch=touch)
         rise = float(bodies.body_pose(sim.bullet, sim.client, body)[0][2] - start)
         label = (f'{found.grasps[plan.rank].kind} {found.grasps[plan.rank].guarantee}'
                  if plan.source == 'detector' else plan.source)

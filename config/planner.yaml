@@ -24,3 +24,7 @@
     candidates_max_age_s: 1.0
     # Lying objects: detector (the published triplets), or a benchmark baseline without them: centroid (three fingers at 120 degrees round the silhouette's centroid) or antipodal (the outline's best antipodal pinch).
     grasp_source: detector
+    # Barrett: correct position errors by the tactile pads on the topic tactile (guarded descent, a re-grasp from the touches when a finger misses, squeeze on slip); false, or no fresh readings: by the joint efforts alone.
+    tactile_correction: true
+    # Tactile readings older than this (robot time, s) count as none. Range [0.005, 5.0].
+    tactile_max_age_s: 0.1

@@ -8,6 +8,8 @@
     scene: overhead
     # Camera frames per second of simulated time. Range [0.5, 60.0].
     camera_rate_hz: 5.0
+    # Tactile messages per second of simulated time (pads sampled every physics step; a message is the mean since the last); applied by ~/reset. Range [1.0, 240.0].
+    tactile_rate_hz: 120.0
     # Simulated seconds per wall-clock second. Range [0.1, 100.0].
     real_time_factor: 1.0
     # Seed of the pose jitter applied at each reset.

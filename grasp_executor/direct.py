@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from grasp_executor import hand_search
+from grasp_executor import executor, hand_search
 from grasp_executor.capture import Phase
 from grasp_executor.configuration import (
     Configuration,
@@ -43,6 +43,7 @@ from grasp_executor.configuration import (
 from grasp_executor.geometry import directions_to_plane, pixels_to_plane, weight_shares
 from grasp_executor.hands import BarrettModel
 from grasp_executor.outline import point_in_polygon, segments_cross
+from grasp_executor.tactile import barrett_pad_names
 from grasp_vision.candidates import CandidateGrasp, Candidates
 
 SQUEEZE_RAD = 0.5  # planned closing limit past the expected contact angle
@@ -109,6 +110,15 @@ def raised(phases: list[Phase], dz: float) -> list[Phase]:
             conditions['tip_height_m'] += dz
         moved.append(Phase(phase.name, targets, conditions))
     return moved
+
+
+def barrett_touch(model: BarrettModel, read, mu: float,
+                  report=lambda kind, text: None) -> executor.Touch:
+    """The Barrett hand's tactile pads for :func:`grasp_executor.executor.execute`, read by
+    ``read()`` (newest readings by pad name, or None)."""
+    return executor.Touch(read, barrett_pad_names(model.proximal_joints),
+                          lambda angle: tip_centre(model, angle)[0], model.proximal_limits,
+                          mu, report)
 
 
 def tip_floor(model: BarrettModel) -> float:
@@ -348,6 +358,20 @@ def _grasp_on_plane(grasp: CandidateGrasp, k, position, rotation, height):
     return points, normals, segments
 
 
+def grasp_regions(candidates: Candidates, rank: int, found: Configuration, k, position,
+                  rotation, height) -> np.ndarray:
+    """The robust regions (3, 2, 2: per finger F1, F2, F3, the two ends, world x, y) of the
+    grasp of ``rank`` on the plane ``height`` as the configuration ``found`` assigns its
+    contacts to the fingers."""
+    grasp = next(g for g in candidates.grasps if g.rank == rank)
+    ends = np.array([c.region_px for c in grasp.contacts], float).reshape(6, 2)
+    ends = pixels_to_plane(ends, k, position, rotation, height)[:, :2].reshape(3, 2, 2)
+    regions = np.zeros((3, 2, 2))
+    for contact, finger in enumerate(found.fingers):
+        regions[finger] = ends[contact]
+    return regions
+
+
 def force_weights(model: BarrettModel, found: Configuration) -> dict[str, float]:
     """Relative squeeze of each proximal joint (max 1) that balances the three closing forces:
     the least-norm weights w with sum(w_i d_i) = 0 and sum(w) = 1 (two parallel fingers
@@ -387,11 +411,21 @@ def capture_phases(model: BarrettModel, found: Configuration, height: float, app
     def palm(z):
         return (x, y, z, yaw, tilt_x, tilt_y)
 
+    starts, lines = closing_lines(model, found.palm, found.spread)
+    flexing = [(contact, finger) for contact, finger in enumerate(found.fingers)
+               if found.senses[contact] > 0]
+    touch = {'centre': [x, y],  # what a touch tells (grasp_executor.tactile.PoseEstimate)
+             'directions': {model.proximal_joints[f]: lines[f].tolist() for _, f in flexing},
+             'contacts': {model.proximal_joints[f]: (starts[f] + found.reach[c] * lines[f]
+                                                     ).tolist() for c, f in flexing},
+             'angles': {model.proximal_joints[f]: angles[f] for _, f in flexing},
+             'preshape': dict(opened)}
+
     return [
         Phase('approach', {'palm': palm(approach), 'joints': {**spread, **opened}}),
         Phase('descend', {'palm': palm(low_z), 'joints': {**spread, **opened}},
               {'contact_angles': angles}),
-        Phase('close', {'palm': palm(palm_z), 'joints': {**spread, **limits}},
+        Phase('close', {'palm': palm(palm_z), 'joints': {**spread, **limits}, 'touch': touch},
               {'force_weights': force_weights(model, found), 'senses': senses,
                'tip_height_m': tip_z}),
         Phase('lift', {'palm': palm(palm_z + lift), 'joints': {**spread, **limits}}),

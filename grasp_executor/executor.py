@@ -25,7 +25,7 @@ move, with the tips still in free space) must be at least
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol
 
 import numpy as np
@@ -33,6 +33,7 @@ import numpy as np
 from grasp_executor import standing
 from grasp_executor.capture import Phase
 from grasp_executor.hands import FingerUnitsModel
+from grasp_executor.tactile import PadReading, PoseEstimate, slipping, travel
 
 PROBE_MIN_TRAVEL_M = 0.01  # a back face within this of the units' far reach leaves no room
 HOLD_EFFORT = 0.25  # N m (a tenth of the Barrett's): a finger pressing on the object
@@ -50,6 +51,24 @@ HELD_LOAD_N = 0.1
 # a free tip reads under 0.06 N while it moves and about 0 while it holds a late command.
 GUARD_PUSH_FRACTION = 0.5
 CARRIED_PHASES = ('lift', 'hold')  # finger-unit phases after which the object must be held
+# Touch (Barrett, with a :class:`Touch`; see :func:`execute`).
+MAX_CORRECTION_M = 0.04  # the largest correction from the plan (m, :func:`tactile.travel`)
+MAX_CORRECTIONS = 8  # palm corrections in one execution
+REGRASPS = 2  # a close that fails (a finger touched nothing) corrects and closes again
+MISS_DEPTH_M = 0.02  # a finger that missed measures its surface at least this far beyond
+OPENING_MARGIN_M = 0.003  # fingers open this much beyond what a correction moves them
+# A fingertip that lands on the object in the descent (it is under the tip) measures the
+# surface at least this far towards the finger along its line: the preshape's clearance
+# and the tip's width.
+LANDING_DEPTH_M = 0.02
+LANDING_RISE_M = 0.015  # the palm rises this much before it moves over to the correction
+MAX_LANDINGS = 3
+GUARDED_DESCENT_M = 0.03  # the last part of the descent, guarded, in steps of
+GUARDED_STEP_M = 0.002  # (m per move period; palm corrections move at this pace too)
+SLIP_SQUEEZE_RAD = 0.1  # a slipping finger is squeezed this much more, up to its limit
+MAX_SLIP_SQUEEZES = 1  # per finger
+SLIP_CHECKS = 3  # checks in a row (move steps of the lift and hold) that make a slip
+BACK_OFF_RAD = 0.05  # the least a finger opens while the palm is corrected
 
 
 class Robot(Protocol):
@@ -83,6 +102,46 @@ class ExecutionSettings:
     squeeze_rad: float = 0.35
     settle_s: float = 0.3
     preshape_tolerance_rad: float = 0.1  # a finger farther from its preshape is blocked
+
+
+@dataclass
+class Touch:
+    """Tactile fingertips for :func:`execute` (:mod:`grasp_executor.tactile`).
+
+    ``read()`` gives the newest readings by pad name, or None when there are none fresh (the
+    executor then senses by the joint efforts alone); ``pads`` names each proximal joint's
+    pad; ``reach(angle)`` is a fingertip centre's reach along its closing line at a proximal
+    angle (m); ``limits`` the proximal joints' range (rad); ``report(kind, text)`` is told
+    every correction (kind: ``landing``, ``regrasp``, ``slip``).
+    """
+
+    read: Callable[[], dict[str, PadReading] | None]
+    pads: dict[str, str]
+    reach: Callable[[float], float]
+    limits: tuple[float, float]
+    mu: float = 0.5
+    report: Callable[[str, str], None] = lambda kind, text: None
+
+    def pad(self, readings: dict[str, PadReading] | None, joint: str) -> PadReading | None:
+        return None if readings is None else readings.get(self.pads.get(joint, ''))
+
+    def touching(self, joints) -> list[str]:
+        """The joints among ``joints`` whose pads touch now."""
+        readings = self.read()
+        return [name for name in joints
+                if (pad := self.pad(readings, name)) is not None and pad.touching]
+
+
+def corrected(palm: tuple, correction: np.ndarray) -> tuple:
+    """A palm target (x, y, z, yaw[, tilt x, tilt y]) moved by a correction (tx, ty,
+    theta): turned by theta about its own vertical axis and shifted by (tx, ty)."""
+    return (palm[0] + correction[0], palm[1] + correction[1], palm[2],
+            palm[3] + correction[2], *palm[4:])
+
+
+def _describe(correction: np.ndarray) -> str:
+    return (f'({correction[0] * 1e3:+.1f}, {correction[1] * 1e3:+.1f}) mm, '
+            f'{correction[2]:+.3f} rad')
 
 
 def execute_waypoints(robot: Robot, hand: FingerUnitsModel, phases: list[Phase],
@@ -246,7 +305,8 @@ def execute(robot: Robot, phases: list[Phase], proximal_joints: tuple[str, ...],
             settings: ExecutionSettings = ExecutionSettings(),
             palm_height: Callable[[dict[str, float], float], float] | None = None,
             on_phase: Callable[[Phase], None] | None = None,
-            distal_joints: tuple[str, ...] = ()) -> tuple[bool, str, str]:
+            distal_joints: tuple[str, ...] = (), touch: Touch | None = None
+            ) -> tuple[bool, str, str]:
     """Run the phases; returns (success, phase reached, message).
 
     ``distal_joints`` (one per proximal joint, in order) lets the hold checks count a finger
@@ -256,36 +316,59 @@ def execute(robot: Robot, phases: list[Phase], proximal_joints: tuple[str, ...],
     ``tip_height`` for proximal angles; with it, the palm follows the closing fingers so the
     tips stay at the close phase's ``tip_height_m``, and the later phases keep the palm height
     reached.
+
+    With ``touch`` and the close phase's ``touch`` geometry (its planned contacts, lines,
+    contact and preshape angles, :func:`grasp_executor.direct.capture_phases`) execution
+    corrects the object's position error as it goes, from an estimate of the object's shift
+    and turn (:class:`grasp_executor.tactile.PoseEstimate`): the last
+    :data:`GUARDED_DESCENT_M` of the descent is guarded, and a fingertip that lands on the
+    object stops it, the palm rising and moving away from where it landed before it
+    descends again; a close in which a finger touches nothing re-grasps (at most
+    :data:`REGRASPS` times) from where the pads of the others first touched and from the
+    miss; in the lift and hold a slipping contact (:func:`grasp_executor.tactile.slipping`,
+    :data:`SLIP_CHECKS` checks in a row) is squeezed :data:`SLIP_SQUEEZE_RAD` harder. Every
+    later palm target carries the correction, and each correction is reported.
     """
     palm = None
     shift = 0.0  # how far the close phase moved the palm from its planned height
     joints: dict[str, float] = {}
     squeezes: dict[str, float] = {}  # signed squeeze of each finger once closed (rad)
+    geometry = next((p.targets.get('touch') for p in phases if p.name == 'close'), None)
+    sensing = None if touch is None or not geometry else _Sensing(touch, geometry)
     for phase in phases:
         if on_phase is not None:
             on_phase(phase)
-        target = tuple(phase.targets['palm'])
+        correction = np.zeros(3) if sensing is None else sensing.correction
+        target = corrected(tuple(phase.targets['palm']), correction)
         if phase.name == 'close':
             weights = phase.conditions.get('force_weights', {})
             senses = phase.conditions.get('senses', {})
             height = phase.conditions.get('tip_height_m')
             follow = None if palm_height is None or height is None else (
                 lambda command, height=height: palm_height(command, height))
-            ok, message, joints, target = _close(robot, target, joints, phase.targets['joints'],
-                                                 proximal_joints, weights, senses, settings,
-                                                 follow)
+            closing = _close if sensing is None else _close_by_touch
+            ok, message, joints, target = closing(robot, target, joints,
+                                                  phase.targets['joints'], proximal_joints,
+                                                  weights, senses, settings, follow, sensing)
             if not ok:
                 return False, phase.name, message
             shift = target[2] - phase.targets['palm'][2]
             squeezes = {name: senses.get(name, 1) * settings.squeeze_rad * weights.get(name, 1.0)
                         for name in proximal_joints}
+            if sensing is not None:
+                robot.wait(settings.settle_s)
+                sensing.hold(senses)
         else:
             joints = {**joints, **{k: v for k, v in phase.targets['joints'].items()
                                    if phase.name in ('approach', 'descend')
                                    or k not in proximal_joints}}
             if palm is not None and phase.name not in ('approach', 'descend'):
                 target = (*target[:2], target[2] + shift, *target[3:])
-            _move(robot, palm, target, joints, settings)
+            if phase.name == 'descend' and sensing is not None:
+                target = sensing.descend(robot, palm, target, joints, settings)
+            else:
+                watch = None if sensing is None or not squeezes else sensing.watch_slip
+                joints = _move(robot, palm, target, joints, settings, watch)
         palm = target
         robot.wait(settings.settle_s)
         if phase.name == 'descend':
@@ -302,6 +385,122 @@ def execute(robot: Robot, phases: list[Phase], proximal_joints: tuple[str, ...],
                                            'targets without effort: the object is no longer '
                                            'held')
     return True, phases[-1].name, 'done'
+
+
+class _Sensing:
+    """The state of one execution's tactile corrections (see :func:`execute`)."""
+
+    def __init__(self, touch: Touch, geometry: dict) -> None:
+        self.touch = touch
+        self.angles = dict(geometry['angles'])
+        self.preshape = dict(geometry.get('preshape', {}))
+        self.estimate = PoseEstimate(
+            np.array(geometry['centre'], float),
+            {k: np.array(v, float) for k, v in geometry['directions'].items()},
+            {k: np.array(v, float) for k, v in geometry['contacts'].items()})
+        self.correction = np.zeros(3)
+        self.corrections = 0
+        self.held: dict[str, PadReading] = {}  # contacts at the end of the close
+        self.squeezed: dict[str, int] = {}
+        self.slips: dict[str, int] = {}  # checks in a row each held finger slipped
+
+    def update(self, kind: str, fingers: list[str]) -> bool:
+        """Solve the estimate after new measurements of ``fingers``; adopt it (clipped to
+        :data:`MAX_CORRECTION_M`) when it moves the hand by a millimetre or more. Returns
+        whether it did."""
+        new = self.estimate.solve()
+        size = travel(new)
+        if size > MAX_CORRECTION_M:
+            new = new * (MAX_CORRECTION_M / size)
+        if travel(new - self.correction) < 0.001 or self.corrections >= MAX_CORRECTIONS:
+            return False
+        self.correction = new
+        self.corrections += 1
+        what = {'landing': 'landed on the object', 'regrasp': 'missed or touched early'
+                }.get(kind, 'touched away from the plan')
+        self.touch.report(kind, f"{', '.join(fingers)} {what}: palm corrected by "
+                          f'{_describe(new)}')
+        return True
+
+    def descend(self, robot: Robot, start, target, joints, settings) -> tuple:
+        """The descent, stopped where a fingertip lands on something; a landing of some of
+        the fingers (the object under their tips) corrects the palm away from them, which
+        rises :data:`LANDING_RISE_M`, moves over and descends again (at most
+        :data:`MAX_LANDINGS` times). Returns the palm target reached."""
+        fingers = list(self.angles)
+        fine = replace(settings, move_step_m=GUARDED_STEP_M)
+        for _ in range(MAX_LANDINGS + 1):
+            goal = corrected(target, self.correction)
+            if start is not None and start[2] > goal[2] + GUARDED_DESCENT_M:
+                above = (*goal[:2], goal[2] + GUARDED_DESCENT_M, *goal[3:])
+                _move(robot, start, above, joints, settings)
+                start = above
+            landed, reached = _guarded_move(robot, start, goal, joints, fine,
+                                            lambda: self.touch.touching(fingers))
+            if not landed or len(landed) == len(fingers):
+                return reached  # down, or on something under every tip: close from here
+            for name in landed:
+                self.estimate.measure(name, -LANDING_DEPTH_M, self.correction)
+            if not self.update('landing', landed):
+                return reached
+            up = (*reached[:2], reached[2] + LANDING_RISE_M, *reached[3:])
+            _move(robot, reached, up, joints, fine)
+            over = corrected(target, self.correction)
+            start = (*over[:2], up[2], *over[3:])
+            _move(robot, up, start, joints, fine)
+        return start
+
+    def openings(self, positions: dict[str, float], before: np.ndarray) -> dict[str, float]:
+        """How far (rad) each finger opens so that the correction from ``before`` to the
+        current one does not drive it into the object: by as much as its fingertip moves
+        (the translation, and the turn times its contact's distance from the centre; the
+        largest of those for a finger the estimate does not know) plus
+        :data:`OPENING_MARGIN_M`, at least :data:`BACK_OFF_RAD`."""
+        change = self.correction - before
+        shift = float(np.hypot(change[0], change[1]))
+        sweeps = {name: float(np.linalg.norm(point - self.estimate.centre)) * abs(change[2])
+                  for name, point in self.estimate.contacts.items()}
+        widest = max(sweeps.values(), default=0.0)
+        openings = {}
+        for name, angle in positions.items():
+            moved = shift + sweeps.get(name, widest)
+            rate = (self.touch.reach(angle + 0.01) - self.touch.reach(angle - 0.01)) / 0.02
+            openings[name] = max(BACK_OFF_RAD, (moved + OPENING_MARGIN_M) / max(rate, 0.02))
+        return openings
+
+    def deltas(self, touched: dict[str, float]) -> dict[str, float]:
+        """Each touched finger's reach beyond its planned one (m; negative: early) from the
+        proximal angles where it touched."""
+        return {name: self.touch.reach(angle) - self.touch.reach(self.angles[name])
+                for name, angle in touched.items() if name in self.angles}
+
+    def hold(self, senses: dict[str, int]) -> None:
+        """Keep the contacts of the flexing fingers as closed: slip is judged against them."""
+        readings = self.touch.read()
+        self.held = {name: pad for name in self.angles if senses.get(name, 1) > 0
+                     and (pad := self.touch.pad(readings, name)) is not None and pad.touching}
+
+    def watch_slip(self, joints: dict[str, float]) -> dict[str, float]:
+        """The joint commands with every slipping held finger squeezed more (reported)."""
+        readings = self.touch.read()
+        for name, held in list(self.held.items()):
+            now = self.touch.pad(readings, name)
+            if now is None or not slipping(held, now, self.touch.mu):
+                self.slips[name] = 0
+                continue
+            self.slips[name] = self.slips.get(name, 0) + 1
+            if self.slips[name] < SLIP_CHECKS:
+                continue  # a slip must last SLIP_CHECKS checks in a row
+            count = self.squeezed.get(name, 0)
+            if count >= MAX_SLIP_SQUEEZES or name not in joints:
+                continue
+            raised = min(joints[name] + SLIP_SQUEEZE_RAD, self.touch.limits[1])
+            self.squeezed[name] = count + 1
+            self.held[name] = now
+            if raised > joints[name]:
+                joints = {**joints, name: raised}
+                self.touch.report('slip', f'{name} slipped: squeezed to {raised:.2f} rad')
+        return joints
 
 
 def _off_target(robot: Robot, commands: dict[str, float], tolerance: float) -> list[str]:
@@ -324,18 +523,49 @@ def _not_pressing(robot: Robot, commands: dict[str, float], squeezes: dict[str, 
             < HOLD_LAG_FRACTION * abs(squeeze)]
 
 
-def _move(robot, start, target, joints, settings) -> None:
+def _path(start, target, settings):
+    """Palm targets in a straight line from ``start`` to ``target`` (the last one), a step
+    of at most the settings' ``move_step_m`` apart."""
+    begin, end = np.array(start, float), np.array(target, float)
+    steps = max(1, int(np.ceil(np.linalg.norm(end[:3] - begin[:3]) / settings.move_step_m)))
+    return [tuple(begin + (end - begin) * k / steps) for k in range(1, steps + 1)]
+
+
+def _move(robot, start, target, joints, settings, watch=None) -> dict[str, float]:
+    """The palm in a straight line from ``start`` to ``target`` at the settings' pace with
+    the joints at ``joints``; ``watch(joints)``, asked after every step, may change the joint
+    commands. Returns the joint commands at the end."""
     if start is None:
         robot.move(target, joints)
-        return
-    start, end = np.array(start), np.array(target)
-    steps = max(1, int(np.ceil(np.linalg.norm(end[:3] - start[:3]) / settings.move_step_m)))
-    for k in range(1, steps + 1):
-        robot.move(tuple(start + (end - start) * k / steps), joints)
+        return joints
+    for here in _path(start, target, settings):
+        robot.move(here, joints)
         robot.wait(settings.move_period_s)
+        if watch is not None:
+            joints = watch(joints)
+    return joints
 
 
-def _close(robot, palm, joints, planned, proximal, weights, senses, settings, follow):
+def _guarded_move(robot, start, target, joints, settings, stop
+                  ) -> tuple[list[str], tuple]:
+    """:func:`_move` that ends at the first step after which ``stop()`` names something;
+    returns what it named (empty: the move ended) and the palm target reached."""
+    if start is None:
+        robot.move(target, joints)
+        return [], tuple(target)
+    for here in _path(start, target, settings):
+        robot.move(here, joints)
+        robot.wait(settings.move_period_s)
+        named = stop()
+        if named:
+            return named, here
+    return [], tuple(target)
+
+
+def _close(robot, palm, joints, planned, proximal, weights, senses, settings, follow,
+           sensing=None, touches=None):
+    """The close phase by the joint efforts (module docstring); with ``sensing``, the
+    proximal angle at which each finger's pad first touched goes into ``touches``."""
     command = {name: joints.get(name, 0.0) for name in proximal}
     contact = {name: False for name in proximal}
 
@@ -356,10 +586,14 @@ def _close(robot, palm, joints, planned, proximal, weights, senses, settings, fo
         robot.move(palm_at(lagging), {**joints, **command})
         robot.wait(settings.close_period_s)
         positions, efforts = robot.joints()
+        readings = None if sensing is None else sensing.touch.read()
         for name in proximal:
             if contact[name]:
                 continue
             sense = senses.get(name, 1)
+            pad = None if readings is None else sensing.touch.pad(readings, name)
+            if pad is not None and pad.touching and touches is not None:
+                touches.setdefault(name, positions[name])
             if abs(efforts[name]) > settings.contact_effort or \
                     sense * (command[name] - positions[name]) > settings.stall_rad:
                 contact[name] = True
@@ -371,6 +605,73 @@ def _close(robot, palm, joints, planned, proximal, weights, senses, settings, fo
     reached = palm_at({name: positions[name] for name in proximal})
     robot.move(reached, {**joints, **command})
     return True, 'contact', {**joints, **command}, reached
+
+
+def _close_by_touch(robot, palm, joints, planned, proximal, weights, senses, settings,
+                    follow, sensing: _Sensing):
+    """The close phase with tactile pads: :func:`_close`, which notes where each pad first
+    touched; when a finger reaches its limit without contact, the estimate takes those
+    touches and the miss (its surface at least :data:`MISS_DEPTH_M` beyond its planned
+    reach), the fingers open (:meth:`_Sensing.openings`, from at least their preshape), the
+    palm moves to the new correction and the fingers close again, at most :data:`REGRASPS`
+    times. (Correcting from the first touches before the fingers squeeze, instead, lifted
+    fewer of the development objects: the squeeze of the effort rule centres an object a
+    centimetre off by itself; docs/design.md.)"""
+    start = corrected(palm, -sensing.correction)  # the planned palm
+
+    def palm_at(angles):
+        base = corrected(start, sensing.correction)
+        return base if follow is None else (*base[:2], follow(angles), *base[3:])
+
+    command = {name: joints.get(name, 0.0) for name in proximal}
+    for attempt in range(REGRASPS + 1):
+        touches: dict[str, float] = {}
+        ok, message, closed, reached = _close(
+            robot, corrected(start, sensing.correction), {**joints, **command}, planned,
+            proximal, weights, senses, settings, follow, sensing, touches)
+        if ok or attempt == REGRASPS:
+            return ok, message, closed, reached
+        # A finger closed on nothing: re-grasp from where the others first touched.
+        deltas = sensing.deltas(touches)
+        missed = [name for name in sensing.angles if name not in touches]
+        before = sensing.correction
+        for name, delta in deltas.items():
+            sensing.estimate.measure(name, delta, before)
+        for name in missed:  # its surface lies beyond its closing limit
+            beyond = sensing.touch.reach(planned[name]) - sensing.touch.reach(
+                sensing.angles[name])
+            sensing.estimate.measure(name, min(beyond, MISS_DEPTH_M), before)
+        if not sensing.update('regrasp', missed or list(deltas)):
+            return ok, message, closed, reached
+        positions, _ = robot.joints()
+        command = {name: closed[name] for name in proximal}
+        _recentre(robot, reached, palm_at, positions, command, joints, senses,
+                  sensing.openings(positions, before), settings, sensing.preshape)
+    return ok, message, closed, reached
+
+
+def _recentre(robot, commanded, palm_at, positions, command, joints, senses, opening,
+              settings, preshape=None) -> None:
+    """Carry out a new correction in the close phase: every finger opens (``command``,
+    updated) by its ``opening`` (rad) from where it is or from its ``preshape`` angle,
+    whichever is more open (a finger that closed past the object's planned place must not
+    sweep into it), the palm first rising from ``commanded`` to the height that keeps the
+    opened fingertips where they were (an opened Barrett finger reaches lower), then moving
+    to the corrected target (``palm_at``)."""
+    for name in command:
+        sense = senses.get(name, 1)
+        start = positions[name] if preshape is None or name not in preshape else (
+            min(positions[name], preshape[name]) if sense > 0 else
+            max(positions[name], preshape[name]))
+        command[name] = start - sense * opening[name]
+    corrected_target = palm_at(command)
+    up = (*commanded[:2], max(commanded[2], corrected_target[2]), *commanded[3:])
+    fine = replace(settings, move_step_m=GUARDED_STEP_M)
+    _move(robot, commanded, up, {**joints, **{n: positions[n] for n in command}}, fine)
+    robot.move(up, {**joints, **command})
+    robot.wait(settings.settle_s)
+    _move(robot, up, corrected_target, {**joints, **command}, fine)
+    robot.wait(settings.settle_s)
 
 
 def _toward(value: float, limit: float, sense: int) -> float:

@@ -5,7 +5,10 @@ once into typed :class:`grasp_vision.candidates.Candidates` by
 :mod:`grasp_vision.candidates_msg`; an inconsistent
 message is refused whole), ``camera_info`` (K), ``camera_pose`` (the optical frame in
 ``world``; parameter ``camera_pose`` is the fallback for a static calibration),
-``joint_states`` and ``palm/pose``. Serves the action ``~/execute_grasp``
+``joint_states``, ``palm/pose`` and ``tactile`` (``grasp_vision_interfaces/TactileState``,
+typed once by :mod:`grasp_executor.tactile_msg`; the Barrett's pads correct position errors
+as it executes, :func:`grasp_executor.executor.execute`, unless ``tactile_correction`` is
+false or no reading is fresh). Serves the action ``~/execute_grasp``
 (``grasp_vision_interfaces/ExecuteGrasp``): a goal plans on the newest candidates (``rank``
 -1: the planner's choice; a rank >= 0: that triplet only) and runs the capture phase by
 phase, with feedback at each phase; publishes ``hand/joint_trajectory``, ``palm/target``
@@ -48,7 +51,17 @@ from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import CameraInfo, JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from grasp_executor import baselines, capture, direct, executor, geometry, hands, standing
+from grasp_executor import (
+    baselines,
+    capture,
+    direct,
+    executor,
+    geometry,
+    hands,
+    standing,
+    tactile,
+    tactile_msg,
+)
 from grasp_executor.capture import Phase
 from grasp_executor.configuration import SearchStoppedError
 from grasp_vision.allocator import map_large_blocks, release_free_pages
@@ -59,7 +72,7 @@ from grasp_vision.config import choice_check
 from grasp_vision.node import CheckedParameters, GuardedNode, problem_status, run_node
 from grasp_vision.problems import ProblemLog
 from grasp_vision_interfaces.action import ExecuteGrasp
-from grasp_vision_interfaces.msg import GraspCandidates
+from grasp_vision_interfaces.msg import GraspCandidates, TactileState
 
 WORLD_FRAME = 'world'
 CLOCK_JITTER_S = 0.1  # joint_states this much older than the robot's time keep its clock
@@ -93,6 +106,11 @@ class RosRobot:
         self.cancelled = cancelled  # () -> bool: the goal's cancel was requested
         self.phase_started = node.robot_time()
         self.phase_budget = timeout_s
+        self.on_correction = lambda kind, text: None  # told every tactile correction
+
+    def tactile(self):
+        """The newest tactile readings by pad name, or None when none is fresh."""
+        return self.node.fresh_tactile()
 
     def start_phase(self, duration_s: float) -> None:
         """A phase of ``duration_s`` planned robot seconds starts now (robot time)."""
@@ -190,6 +208,13 @@ class PlannerNode(GuardedNode):
         self.status_pub = self.create_publisher(DiagnosticStatus, 'capture/status', 10)
         self.create_subscription(PoseStamped, 'palm/pose', self._on_palm_pose, 10,
                                  callback_group=sensing)
+        self.pads = {*tactile.barrett_pad_names(self.barrett.proximal_joints).values(),
+                     *tactile.finger_unit_pad_names(len(self.units.homes))}
+        self.tactile: dict[str, tactile.PadReading] = {}  # the newest reading of each pad
+        self.stuck_pads: set[str] = set()  # pads pressed in free space at a goal's start
+        # Its own group: 120 Hz of pads must not queue the joint_states that make the clock.
+        self.create_subscription(TactileState, 'tactile', self._on_tactile, 20,
+                                 callback_group=MutuallyExclusiveCallbackGroup())
         self.action_server = ActionServer(
             self, ExecuteGrasp, '~/execute_grasp', execute_callback=self._on_goal,
             goal_callback=self._accept_goal, cancel_callback=self._accept_cancel,
@@ -236,6 +261,13 @@ class PlannerNode(GuardedNode):
                      'Robot time a goal waits for fresh candidates when the newest are stale '
                      '(a detector that lags on a loaded machine) before it fails (s).',
                      0.0, 60.0)
+        table.declare('tactile_correction', True, ParameterDescriptor(
+            description='Barrett: correct position errors by the tactile pads on the topic '
+            'tactile (guarded descent, a re-grasp from the touches when a finger misses, '
+            'squeeze on slip); false, or no fresh readings: by the joint efforts alone.'))
+        table.number('tactile_max_age_s', 0.1,
+                     'Tactile readings older than this (robot time, s) count as none.',
+                     0.005, 5.0)
         table.declare('barrett_config', '', ParameterDescriptor(
             description='Barrett hand YAML (joint names, dimensions); empty: the package '
             'config/barrett_bh8_282.yaml.', read_only=True))
@@ -343,6 +375,41 @@ class PlannerNode(GuardedNode):
         if restarted or now > self.robot_time():
             self.joint_stamp = message.header.stamp
 
+    def _on_tactile(self, message: TactileState) -> None:
+        readings, problems = tactile_msg.message_to_readings(message)
+        for key, text in problems:
+            self.problems.report(f'tactile_{key}', f'tactile pad ignored: {text}')
+        unknown = sorted(set(readings) - self.pads)
+        if unknown:
+            self.problems.report('tactile_unknown_pad', f'tactile pads {unknown} ignored: the '
+                                 f'hand has {sorted(self.pads)}')
+        self.tactile = {**self.tactile, **{name: reading for name, reading in readings.items()
+                                           if name in self.pads}}
+
+    def fresh_tactile(self) -> dict[str, tactile.PadReading] | None:
+        """The pads' newest readings within ``tactile_max_age_s`` of the robot's time (a
+        stuck pad left out), or None when there are none."""
+        oldest = self.robot_time() - self.get_parameter('tactile_max_age_s').value
+        fresh = {name: reading for name, reading in self.tactile.items()
+                 if reading.stamp_s >= oldest and name not in self.stuck_pads}
+        return fresh or None
+
+    def _check_pads(self) -> bool:
+        """At a goal's start (the hand open in free space): whether fresh tactile readings
+        of a pad that is not stuck are there; a pad that reads a touch now is stuck
+        (flooding) and left out of this capture. Each finding is logged once."""
+        self.stuck_pads = set()
+        readings = self.fresh_tactile()
+        if readings is None:
+            self.problems.report('tactile_silent', 'no fresh tactile readings: closing by '
+                                 'the joint efforts alone')
+            return False
+        self.stuck_pads = {name for name, reading in readings.items() if reading.touching}
+        if self.stuck_pads:
+            self.problems.report('tactile_stuck', f'tactile pads {sorted(self.stuck_pads)} '
+                                 'read a touch with the hand in free space: not used')
+        return len(self.stuck_pads) < len(readings)
+
     def _on_palm_pose(self, message: PoseStamped) -> None:
         pose = _world_pose(message)
         if pose is None:
@@ -435,6 +502,13 @@ class PlannerNode(GuardedNode):
                          self.get_parameter('joint_states_timeout_s').value,
                          lambda: goal_handle.is_cancel_requested)
         current = {'phase': 'plan', 'count': 0}
+
+        def on_correction(kind: str, text: str) -> None:
+            self._status(DiagnosticStatus.OK, strategy, current['phase'], 'corrected',
+                         {'correction': kind, 'detail': text})
+            feedback(current['phase'], f'{strategy}: {text}')
+
+        robot.on_correction = on_correction
 
         def on_phase(phase):
             if goal_handle.is_cancel_requested:
@@ -554,16 +628,23 @@ class PlannerNode(GuardedNode):
         phases = direct.raised(plan.phases, table_z)
 
         def run(robot, on_phase):
+            touch = None
+            if self.get_parameter('tactile_correction').value and self._check_pads():
+                touch = direct.barrett_touch(model, robot.tactile, mu, robot.on_correction)
             return executor.execute(
                 robot, phases, model.proximal_joints, settings,
                 lambda angles, tip: table_z + direct.palm_height(
                     model, angles, tip - table_z, plan.configuration),
-                on_phase, model.distal_joints)
+                on_phase, model.distal_joints, touch)
 
         chosen = {'rank': plan.rank, 'source': plan.source,
                   'palm_tilt_rad': math.hypot(*plan.configuration.tilt),
                   'table_z_m': round(table_z, 4), 'object_top_height_m': round(top, 4),
                   'geometry': 'measured' if candidates.table is not None else 'configured'}
+        if plan.source == 'detector':  # where the contacts may lie, for the trials' residuals
+            chosen['regions_m'] = direct.grasp_regions(
+                candidates, plan.rank, plan.configuration, self.camera_k, below, rotation,
+                top).ravel().tolist()
         if plan.tolerance_m is not None:  # the hand's own search: what its contacts tolerate
             chosen.update(tolerance_m=plan.tolerance_m, mu_min=plan.mu_min)
         if rejected:

@@ -17,6 +17,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/TactilePad.msg"
   "msg/TactileState.msg"
   "msg/TablePlane.msg"
+  "srv/NudgeObject.srv"
   "action/ExecuteGrasp.action"
   DEPENDENCIES builtin_interfaces geometry_msgs std_msgs action_msgs
 )

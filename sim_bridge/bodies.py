@@ -16,6 +16,7 @@ import os
 
 import cv2
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from grasp_executor.outline import is_simple, point_in_polygon, signed_area
 from sim_bridge.objects import ObjectSpec, convex_pieces, triangulate
@@ -128,6 +129,17 @@ def body_pose(bullet, client: int, body: int) -> tuple[np.ndarray, np.ndarray]:
     inverse = bullet.invertTransform(info[3], info[4])
     base = bullet.multiplyTransforms(position, orientation, *inverse)
     return np.array(base[0]), np.array(base[1])
+
+
+def nudge(bullet, client: int, body: int, dx: float, dy: float, dyaw: float) -> None:
+    """Shift a body by (``dx``, ``dy``) (world, m) and turn it by ``dyaw`` (rad) about the
+    world vertical through its centre of mass, at rest."""
+    position, orientation = bullet.getBasePositionAndOrientation(body, physicsClientId=client)
+    turned = (Rotation.from_euler('z', dyaw) * Rotation.from_quat(orientation)).as_quat()
+    bullet.resetBasePositionAndOrientation(
+        body, [position[0] + dx, position[1] + dy, position[2]], turned.tolist(),
+        physicsClientId=client)
+    bullet.resetBaseVelocity(body, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], physicsClientId=client)
 
 
 def cap_outline(bullet, client: int, body: int, spec: ObjectSpec, cap: float = 1.0

@@ -14,6 +14,7 @@ import os
 import numpy as np
 
 from grasp_executor.hands import FingerUnitsModel
+from sim_bridge import tactile
 from sim_bridge.hand_sim import ServoedHand
 from sim_bridge.world import SimWorld
 
@@ -96,6 +97,10 @@ class SimFingerUnits(ServoedHand):
                 targetPositions=[self.targets[n] for n in names],
                 forces=[self.efforts[n] for n in names], positionGains=[0.3] * len(names),
                 physicsClientId=client)
+
+    def pads(self) -> list[tactile.PadSpec]:
+        """The tip spheres' tactile pads."""
+        return tactile.finger_unit_pads(self.model, self.bodies)
 
     def tip_positions(self) -> np.ndarray:
         """World positions (2, 3) of the fingertip centres."""

@@ -9,11 +9,14 @@ ignores URDF mimic tags), so a finger stopped by contact stops its distal link t
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 
 import numpy as np
 
 from grasp_executor import hands
 from grasp_executor.hands import BarrettModel
+from grasp_executor.tactile import PadReading
+from sim_bridge import tactile
 from sim_bridge.hand_urdf import barrett_urdf
 from sim_bridge.trajectories import Trajectory
 from sim_bridge.world import TICK_S, SimWorld
@@ -28,13 +31,14 @@ class ServoedHand:
     trajectory being played at every physics step (as a servo controller interpolates), and
     motor commands re-applied before every physics step. Subclasses set ``world``,
     ``targets`` and ``max_efforts`` (every commandable joint) and implement :meth:`apply` with
-    the effort limits ``efforts``."""
+    the effort limits ``efforts``, and :meth:`pads` (:mod:`sim_bridge.tactile`)."""
 
     world: SimWorld
     targets: dict[str, float]
     max_efforts: dict[str, float]
     efforts: dict[str, float]
     trajectory: Trajectory | None = None
+    on_step: Callable[[], None] | None = None  # called after every physics step (tactile)
 
     def set_targets(self, targets: dict[str, float]) -> None:
         """Targets by joint name (rad or m), held from now on (the trajectory played, if any,
@@ -60,6 +64,9 @@ class ServoedHand:
     def joint_states(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
         raise NotImplementedError
 
+    def pads(self) -> list[tactile.PadSpec]:
+        raise NotImplementedError
+
     def start_trajectory(self, names, positions, times, efforts=None) -> None:
         """Play a trajectory (:mod:`sim_bridge.trajectories`) starting now from the measured
         joint positions; its joints get their maximum efforts back until its efforts say
@@ -80,6 +87,8 @@ class ServoedHand:
                 self.set_effort_limits(self.trajectory.efforts_at(self.world.time_s))
             self.apply()
             self.world.step(self.world.time_step)
+            if self.on_step is not None:
+                self.on_step()
 
 
 class SimHand(ServoedHand):
@@ -145,6 +154,10 @@ class SimHand(ServoedHand):
                              for a in angles],
             forces=[model.max_effort['distal']] * 3, physicsClientId=client)
 
+    def pads(self) -> list[tactile.PadSpec]:
+        """The distal links' tactile pads."""
+        return tactile.barrett_pads(self.model, self.body, self.joints)
+
     def joint_states(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
         """Names, positions (rad), velocities (rad/s) and applied efforts (N m)."""
         names = list(self.model.joint_names)
@@ -157,10 +170,20 @@ class SimHand(ServoedHand):
 class InProcessRobot:
     """The planner's robot interface (:class:`grasp_executor.executor.Robot`) on a simulated
     hand in this process: trajectories as the bridge node plays them, time by stepping the
-    world."""
+    world; with ``tactile_pads`` the hand's pads are read (:meth:`tactile`)."""
 
-    def __init__(self, hand: ServoedHand) -> None:
+    def __init__(self, hand: ServoedHand, tactile_pads: bool = False) -> None:
         self.hand = hand
+        self.sampler = None
+        if tactile_pads:
+            self.sampler = tactile.PadSampler(hand.world.bullet, hand.world.client, hand.pads())
+            hand.on_step = self.sampler.sample
+
+    def tactile(self) -> dict[str, PadReading] | None:
+        """The pads' readings averaged since the last call (None without ``tactile_pads``)."""
+        if self.sampler is None:
+            return None
+        return {r.name: r for r in self.sampler.take(self.hand.world.time_s)}
 
     def move(self, palm, joints: dict[str, float]) -> None:
         """Palm (x, y, z, yaw[, tilt x, tilt y]; facing down, see

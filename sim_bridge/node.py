@@ -3,14 +3,19 @@
 The table, one object from a spec (parameter ``object``: a built-in name or a
 spec file), the ``overhead`` or ``side`` camera (the side scene adds a table-coloured
 backdrop), a hand (``hand``: ``barrett``, the overhead
-scene's default, ``finger_units``, the side scene's default, or ``none``) and ``~/reset``.
+scene's default, ``finger_units``, the side scene's default, or ``none``), ``~/reset`` and
+``~/nudge_object`` (``grasp_vision_interfaces/NudgeObject``: the object moved unannounced,
+a test input for the tactile corrections).
 Publishes ``camera/image_raw`` (rgb8) and ``camera/camera_info`` at ``camera_rate_hz`` of
 simulated time, ``camera_pose`` (transient local, the optical frame in ``world``),
-ground-truth ``object_pose``, ``joint_states``, ``palm/pose`` (Barrett hand only) and
-``/clock`` (simulated time; all stamps use it), and with ``stereo`` a rectified pair on
-``left|right/image_rect`` and ``left|right/camera_info`` (stereo_image_proc's names; one
-stamp for both). ``textures``, ``table_height_m`` and the overhead camera's
-``camera_tilt_rad``/``camera_azimuth_rad`` set up the scene for the stereo head. Subscribes
+ground-truth ``object_pose``, ``joint_states``, ``palm/pose`` (Barrett hand only),
+``tactile`` (``grasp_vision_interfaces/TactileState``: every pad of the hand, sampled at
+every physics step, the mean since the last message at ``tactile_rate_hz`` of simulated
+time; :mod:`sim_bridge.tactile`) and ``/clock`` (simulated time; all stamps use it), and with
+``stereo`` a rectified pair on ``left|right/image_rect`` and ``left|right/camera_info``
+(stereo_image_proc's names; one stamp for both). ``textures``, ``table_height_m`` and the
+overhead camera's ``camera_tilt_rad``/``camera_azimuth_rad`` set up the scene for the stereo
+head. Subscribes
 ``hand/joint_trajectory`` (interpolated by ``time_from_start``; point efforts, when given,
 cap the joints' efforts; a trajectory naming unknown joints, with non-increasing times, NaN
 or targets beyond the limits is refused whole) and ``palm/target`` (in ``world``, within
@@ -20,6 +25,7 @@ refused. Bad input is refused whole, logged once per kind and counted in ``/diag
 """
 from __future__ import annotations
 
+import math
 import os
 import sys
 import threading
@@ -41,7 +47,7 @@ from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from grasp_executor import hands
+from grasp_executor import hands, tactile_msg
 from grasp_vision.candidates import stamp_text
 from grasp_vision.candidates_msg import CandidatesError, message_to_document
 from grasp_vision.config import choice_check
@@ -50,8 +56,9 @@ from grasp_vision.detector import document_stamp
 from grasp_vision.node import CheckedParameters, GuardedNode, problem_status, run_node
 from grasp_vision.problems import ProblemLog
 from grasp_vision_interfaces.action import ExecuteGrasp
-from grasp_vision_interfaces.msg import GraspCandidates
-from sim_bridge import bodies, finger_units, hand_sim, library, trajectories, world
+from grasp_vision_interfaces.msg import GraspCandidates, TactileState
+from grasp_vision_interfaces.srv import NudgeObject
+from sim_bridge import bodies, finger_units, hand_sim, library, tactile, trajectories, world
 
 WORLD_FRAME = 'world'
 CAMERA_FRAME = 'camera_optical_frame'
@@ -60,6 +67,7 @@ SCENE_HANDS = {'overhead': 'barrett', 'side': 'finger_units'}
 PALM_WORKSPACE_M = ((-0.75, 0.75), (-0.75, 0.75), (0.0, 1.0))  # the arm's reach, world x y z
 DIAGNOSTICS_PERIOD_S = 1.0  # simulated seconds between /diagnostics messages
 FUTURE_STAMP_S = 0.5  # commands stamped this far after the simulated time are refused
+NUDGE_MAX_M = 0.1  # the largest shift ~/nudge_object makes
 KEPT_IMAGES = 40  # camera frames run_trials keeps, to find the one a plan came from
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -106,10 +114,14 @@ class SimBridgeNode(GuardedNode):
         self.clock_pub = self.create_publisher(Clock, '/clock', 10)
         self.joint_pub = self.create_publisher(JointState, 'joint_states', 10)
         self.palm_pub = self.create_publisher(PoseStamped, 'palm/pose', 10)
+        self.tactile_pub = self.create_publisher(TactileState, 'tactile', 50)
+        self.tactile_steps = 2
+        self.sampler = None
         self.create_subscription(JointTrajectory, 'hand/joint_trajectory', self._on_trajectory,
                                  10)
         self.create_subscription(PoseStamped, 'palm/target', self._on_palm_target, 10)
         self.create_service(Trigger, '~/reset', self._on_reset)
+        self.create_service(NudgeObject, '~/nudge_object', self._on_nudge)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         ok, message = self.rebuild()
         if not ok:
@@ -128,6 +140,10 @@ class SimBridgeNode(GuardedNode):
             'applied by ~/reset.'), choice_check('scene', tuple(SCENE_HANDS)))
         table.number('camera_rate_hz', 5.0, 'Camera frames per second of simulated time.',
                      0.5, 60.0)
+        table.number('tactile_rate_hz', 120.0,
+                     'Tactile messages per second of simulated time (the pads are sampled '
+                     'at every physics step; a message is the mean since the last; at most '
+                     'the physics rate, 240); applied by ~/reset.', 1.0, 240.0)
         table.number('real_time_factor', 1.0, 'Simulated seconds per wall-clock second.',
                      0.1, 100.0)
         table.declare('hand', '', ParameterDescriptor(
@@ -206,6 +222,13 @@ class SimBridgeNode(GuardedNode):
             self.hand = finger_units.SimFingerUnits(self.world, model)
         else:
             self.hand = None
+        self.sampler = None
+        self.tactile_steps = max(1, round(1.0 / (world.TIME_STEP_S * self.get_parameter(
+            'tactile_rate_hz').value)))
+        if self.hand is not None:
+            self.sampler = tactile.PadSampler(self.world.bullet, self.world.client,
+                                              self.hand.pads())
+            self.hand.on_step = self._on_physics_step
         if scene == 'overhead':
             self.camera = world.tilted_camera(self.get_parameter('camera_tilt_rad').value,
                                               self.get_parameter('camera_azimuth_rad').value,
@@ -290,6 +313,23 @@ class SimBridgeNode(GuardedNode):
             self.get_logger().warning(f'reset refused: {response.message}')
         return response
 
+    def _on_nudge(self, request, response):
+        """Move the object by (dx, dy) and turn it by dyaw, unannounced (a test input);
+        refused for NaN, a shift beyond :data:`NUDGE_MAX_M` or a turn beyond pi."""
+        values = (request.dx_m, request.dy_m, request.dyaw_rad)
+        if not np.isfinite(values).all() or math.hypot(*values[:2]) > NUDGE_MAX_M \
+                or abs(values[2]) > math.pi:
+            response.success = False
+            response.message = (f'refused: shift {values[:2]} m and turn {values[2]} rad '
+                                f'must be finite, within {NUDGE_MAX_M} m and pi rad')
+            self._report('nudge', f'nudge_object {response.message}')
+            return response
+        bodies.nudge(self.world.bullet, self.world.client, self.body, *values)
+        response.success = True
+        response.message = (f'object moved by ({values[0]:+.4f}, {values[1]:+.4f}) m and '
+                            f'turned by {values[2]:+.3f} rad')
+        return response
+
     def _header(self, frame: str) -> Header:
         return Header(frame_id=frame, stamp=_stamp(self.world.time_s))
 
@@ -310,6 +350,13 @@ class SimBridgeNode(GuardedNode):
         pose.pose.orientation.x, pose.pose.orientation.y, pose.pose.orientation.z, \
             pose.pose.orientation.w = (float(v) for v in orientation)
         return pose
+
+    def _on_physics_step(self) -> None:
+        """Sample the pads; at ``tactile_rate_hz`` publish their mean since the last."""
+        self.sampler.sample()
+        if self.sampler.steps >= self.tactile_steps:
+            self.tactile_pub.publish(tactile_msg.readings_to_message(
+                self.sampler.take(self.world.time_s), self._header('')))
 
     def _tick(self) -> None:
         if self.hand is None:
@@ -435,6 +482,7 @@ class TrialsClient(Node):
         self.trajectory_pub = self.create_publisher(JointTrajectory, 'hand/joint_trajectory', 10)
         self.triggers = {name: self.create_client(Trigger, name)
                          for name in ('sim_bridge/reset',)}
+        self.nudge_client = self.create_client(NudgeObject, 'sim_bridge/nudge_object')
         self.execute_client = ActionClient(self, ExecuteGrasp, 'planner/execute_grasp')
         self.parameter_clients = {name: self.create_client(SetParameters,
                                                            f'{name}/set_parameters')
@@ -481,11 +529,17 @@ class TrialsClient(Node):
         the detector's is to ``left/image_rect``, which this node does not take)."""
         services = all(c.service_is_ready() for c in (*self.triggers.values(),
                                                        *self.parameter_clients.values()))
-        services = services and self.execute_client.server_is_ready()
+        services = services and self.execute_client.server_is_ready() and \
+            self.nudge_client.service_is_ready()
         images = ('left/image_rect', 1) if stereo else ('camera/image_raw', 2)
         return services and all(self.count_subscribers(topic) >= least for topic, least in (
             ('grasp_candidates', 2), images, ('joint_states', 2),
             ('hand/joint_trajectory', 2)))
+
+    def nudge(self, dx: float, dy: float, dyaw: float):
+        """Start a ``sim_bridge/nudge_object`` call; returns its future."""
+        return self.nudge_client.call_async(NudgeObject.Request(dx_m=dx, dy_m=dy,
+                                                                dyaw_rad=dyaw))
 
     def trigger(self, name: str):
         """Start a ``std_srvs/Trigger`` call; returns its future."""

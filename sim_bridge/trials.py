@@ -3,6 +3,7 @@
     run_trials [--objects SPEC.json ...] [--scene overhead|side] [--json] [--seed N]
                [--rtf X] [--out FOLDER] [--log-dir DIR]
                [--table-height-range LO HI] [--camera-tilt-max RAD] [--mono]
+               [--pose-error-m E] [--yaw-error-rad R] [--no-tactile]
 
 Starts ``sim_bridge``, ``detector`` and ``planner`` as separate processes -- the executables
 ``ros2 run grasp_vision ...`` starts, with the parameter files in ``config/`` -- on a
@@ -29,6 +30,16 @@ in stereo mode (``input_mode: stereo``), unless ``--mono``: the one-camera path 
 configured depths, on the same draws. Trial lines then also carry ``table_height_true_m``
 and ``thickness_true_m`` (a lying spec's) and the planner's ``table_height_measured_m`` and
 ``thickness_measured_m`` (world frame, metres; null where it had none).
+
+With ``--pose-error-m`` or ``--yaw-error-rad`` every lying trial draws (from ``--seed``) a
+shift of E in a random horizontal direction and a turn of +-R; once the planner says its
+plan is made (from an earlier frame), and before the hand moves, the sim moves the object so
+(``sim_bridge/nudge_object``), unannounced. ``--no-tactile`` runs the same draws with the
+planner's ``tactile_correction`` off. Trial lines then also carry ``pose_error_m``,
+``yaw_error_rad`` (the signed turn), ``corrections`` (how many the planner reported in
+``capture/status``) with their kinds (``correction_kinds``), and ``contact_residuals_mm``:
+per finger, how far its contact lies outside its planned region on the object when the lift
+begins (null for a plan without regions, or one that never lifted).
 
 Prints one JSON line per trial (``object``, ``success``, ``strategy``, ``phase_reached``,
 ``lift_height_m``, ``slip_m``, ``time_s``, ``error``) and a summary line (success rate, per
@@ -166,6 +177,36 @@ def barrett_tips(model: hands.BarrettModel, position, quaternion, joints: dict[s
     level_palm = Rotation.from_quat(hands.palm_quaternion((0.0, 0.0, 0.0, 0.0)))
     turn = Rotation.from_quat(quaternion) * level_palm.inv()
     return np.asarray(position, float) + turn.apply(level)
+
+
+def contact_residuals(tips: np.ndarray, regions: np.ndarray, planned_pose, pose,
+                      radius: float) -> list[float]:
+    """How far (mm) each fingertip's contact lies outside its planned region, on the
+    object: ``tips`` (3, 3) are the Barrett's fingertip centres (world, m) with the object at
+    ``pose`` ((position, quaternion x y z w), world), ``regions`` (3, 2, 2) each finger's
+    region ends (world x, y, m) as planned with the object at ``planned_pose``. A tip is
+    carried with the object back to its planned pose; its contact's residual is its distance
+    from the region's segment less the tip radius ``radius`` (m), and 0 inside."""
+    position, quaternion = (np.asarray(v, float) for v in pose)
+    planned_position, planned_quaternion = (np.asarray(v, float) for v in planned_pose)
+    local = Rotation.from_quat(quaternion).inv().apply(np.asarray(tips, float) - position)
+    back = Rotation.from_quat(planned_quaternion).apply(local) + planned_position
+    residuals = []
+    for point, (a, b) in zip(back[:, :2], np.asarray(regions, float), strict=True):
+        along = float(np.clip(np.dot(point - a, b - a) / max(np.dot(b - a, b - a), 1e-12),
+                              0.0, 1.0))
+        gap = float(np.linalg.norm(point - (a + along * (b - a)))) - radius
+        residuals.append(round(max(gap, 0.0) * 1e3, 1))
+    return residuals
+
+
+def draw_nudge(rng: np.random.Generator, shift: float, turn: float
+               ) -> tuple[float, float, float]:
+    """A shift of ``shift`` (m) in a uniformly drawn horizontal direction and a turn of
+    +-``turn`` (rad, the sign drawn)."""
+    angle = rng.uniform(0.0, 2.0 * math.pi)
+    return (shift * math.cos(angle), shift * math.sin(angle),
+            turn * float(rng.choice([-1.0, 1.0])))
 
 
 def summarise(results: list[dict]) -> dict:
@@ -329,9 +370,12 @@ class Trials:
     # --- one trial -----------------------------------------------------------------------
 
     def run(self, path: str, scene: str | None, out: str | None,
-            geometry: dict | None = None) -> dict:
+            geometry: dict | None = None, nudge: tuple[float, float, float] | None = None
+            ) -> dict:
         """One trial; ``geometry`` (the sim's ``table_height_m``, ``camera_tilt_rad`` and
-        ``camera_azimuth_rad``) is set on the sim before its reset, and reported."""
+        ``camera_azimuth_rad``) is set on the sim before its reset, and reported; ``nudge``
+        (dx, dy m, dyaw rad) moves the object once the plan is made, before the hand
+        moves (``sim_bridge/nudge_object``; the nodes are not told)."""
         started = time.monotonic()
         spec = load_spec(path)
         scene = scene or ('side' if getattr(spec, 'standing', False) else 'overhead')
@@ -347,10 +391,14 @@ class Trials:
                           table_height_measured_m=None, thickness_measured_m=None,
                           thickness_true_m=None if getattr(spec, 'standing', True)
                           else spec.thickness_m)
+        if nudge is not None:
+            result.update(pose_error_m=round(math.hypot(*nudge[:2]), 4),
+                          yaw_error_rad=round(nudge[2], 4), corrections=0,
+                          correction_kinds=[], contact_residuals_mm=None)
         try:
             if geometry is not None:
                 self.set_parameters('sim_bridge', geometry)
-            self._trial(path, scene, result, recording)
+            self._trial(path, scene, result, recording, nudge)
         except (TimeoutError, ValueError) as error:
             result['error'] = str(error)
         result['time_s'] = round(time.monotonic() - started, 1)
@@ -358,7 +406,8 @@ class Trials:
             self._save(out, spec.name, scene, recording, result)
         return result
 
-    def _trial(self, path: str, scene: str, result: dict, recording: Recording) -> None:
+    def _trial(self, path: str, scene: str, result: dict, recording: Recording,
+               nudge: tuple[float, float, float] | None = None) -> None:
         client = self.client
         for node in NODES:
             self.set_parameters(node, self.setup.get(scene, {}).get(node, {}))
@@ -371,6 +420,8 @@ class Trials:
                   'no grasp candidates after the reset')
         rest = client.position('object_pose')
         sample = self._sampler(scene, recording)
+        if nudge is not None:
+            sample = self._nudger(nudge, result, sample)
         for _ in range(EXECUTE_RETRIES):
             client.statuses.clear()
             answer = self.call(client.execute_grasp(), EXECUTE_S, 'planner/execute_grasp',
@@ -379,6 +430,12 @@ class Trials:
                 break
             self.wait_sim(1.0)  # the planner has not matched the detector yet (discovery)
         statuses = list(client.statuses)
+        if nudge is not None:
+            kinds = [s.get('correction', '') for s in statuses if s.get('correction')]
+            result.update(corrections=len(kinds), correction_kinds=kinds)
+            if result.pop('nudged_at_s', None) is None and any(
+                    s.get('phase') != 'plan' for s in statuses):
+                raise ValueError('the hand moved before the object was nudged')
         if statuses:
             last = statuses[-1]
             result['strategy'] = last.get('strategy', 'none')
@@ -404,6 +461,38 @@ class Trials:
                                f'{lift:.3f} m above its rest')
             return
         result['success'] = True
+
+    def _nudger(self, nudge, result: dict, sample):
+        """``sample`` that also, once the planner says 'planned', nudges the object (the
+        sim's answer must come within a second) and, when the lift begins, records the
+        contacts' residuals from their planned regions (:func:`contact_residuals`)."""
+        client = self.client
+        state = {'planned_pose': None, 'regions': None, 'nudged': False}
+
+        def tick() -> None:
+            sample()
+            with client.lock:
+                statuses = list(client.statuses)
+                pose = client.latest.get('object_pose')
+            plan = next((s for s in statuses if s.get('phase') == 'plan'
+                         and 'candidates_stamp' in s), None)  # the planner's 'planned'
+            if not state['nudged'] and plan is not None:
+                state['planned_pose'] = _pose_pair(pose)
+                if 'regions_m' in plan:
+                    state['regions'] = np.array(json.loads(plan['regions_m'])).reshape(3, 2, 2)
+                answer = self.call(client.nudge(*nudge), 5.0, 'sim_bridge/nudge_object')
+                if not answer.success:
+                    raise ValueError(f'nudge refused: {answer.message}')
+                state['nudged'] = True
+                result['nudged_at_s'] = client.sim_time()
+            if (result.get('contact_residuals_mm') is None and state['regions'] is not None
+                    and statuses and statuses[-1].get('phase') == 'lift'):
+                tips = self._tips('overhead')
+                if tips is not None:
+                    result['contact_residuals_mm'] = contact_residuals(
+                        tips, state['regions'], state['planned_pose'], _pose_pair(pose),
+                        self.barrett.link_width / 2)
+        return tick
 
     def _grip_sample(self, scene: str) -> tuple[np.ndarray, np.ndarray] | None:
         """The object's position and the palm's (Barrett) or the finger units' tips'
@@ -515,6 +604,12 @@ class Trials:
                                     recording)
 
 
+def _pose_pair(pose) -> tuple[np.ndarray, np.ndarray]:
+    """(position, quaternion x y z w) of a ``geometry_msgs/PoseStamped``."""
+    p, q = pose.pose.position, pose.pose.orientation
+    return np.array([p.x, p.y, p.z]), np.array([q.x, q.y, q.z, q.w])
+
+
 def _text(result: dict) -> str:
     outcome = 'ok  ' if result['success'] else 'FAIL'
     slip_m = '-' if result['slip_m'] is None else f"{result['slip_m']:.4f}"
@@ -556,6 +651,14 @@ def build_parser() -> argparse.ArgumentParser:
                         '0.5), towards a random azimuth; as --table-height-range')
     parser.add_argument('--mono', action='store_true',
                         help='with the draws above: the one-camera path, configured depths')
+    parser.add_argument('--pose-error-m', type=float, metavar='E',
+                        help='lying objects: once planned, the sim shifts the object by E '
+                        '(m, at most 0.05) in a random horizontal direction, unannounced')
+    parser.add_argument('--yaw-error-rad', type=float, metavar='R',
+                        help='... and turns it by +-R (rad, at most 0.6)')
+    parser.add_argument('--no-tactile', action='store_true',
+                        help="the planner's tactile corrections off (tactile_correction "
+                        'false): the same trials sensed by the joint efforts alone')
     return parser
 
 
@@ -582,11 +685,21 @@ def main(argv: list[str] | None = None) -> int:
         print('run_trials: --mono goes with --table-height-range or --camera-tilt-max',
               file=sys.stderr)
         return 2
+    shift, turn = arguments.pose_error_m or 0.0, arguments.yaw_error_rad or 0.0
+    if not (0.0 <= shift <= 0.05 and 0.0 <= turn <= 0.6):
+        print('run_trials: --pose-error-m needs 0-0.05 (m) and --yaw-error-rad 0-0.6 (rad)',
+              file=sys.stderr)
+        return 2
+    nudged = arguments.pose_error_m is not None or arguments.yaw_error_rad is not None
     draws = np.random.default_rng(arguments.seed)
+    nudges = np.random.default_rng([arguments.seed, 11])  # apart: the same with or without
     with open(config_path('trials.yaml'), encoding='utf-8') as stream:
         setup = yaml.safe_load(stream)
     if arguments.rtf:
         setup.setdefault('sim_bridge', {})['real_time_factor'] = arguments.rtf
+    if arguments.no_tactile:
+        setup.setdefault('overhead', {}).setdefault('planner', {})['tactile_correction'] = (
+            False)
     if arguments.baseline:
         setup.setdefault('overhead', {}).setdefault('planner', {})['grasp_source'] = (
             arguments.baseline)
@@ -607,7 +720,10 @@ def main(argv: list[str] | None = None) -> int:
                 geometry = {'table_height_m': float(draws.uniform(low, high)),
                             'camera_tilt_rad': float(draws.uniform(0.0, tilt_max)),
                             'camera_azimuth_rad': float(draws.uniform(-math.pi, math.pi))}
-            result = trials.run(path, arguments.scene, arguments.out, geometry)
+            nudge = draw_nudge(nudges, shift, turn) if nudged else None
+            if nudge is not None and load_spec(path).standing:
+                nudge = None  # the finger units' captures are not corrected by touch
+            result = trials.run(path, arguments.scene, arguments.out, geometry, nudge)
             results.append(result)
             print(json.dumps(result) if arguments.json else _text(result), flush=True)
         progress(len(paths), len(paths), 'done')

@@ -194,3 +194,25 @@ def test_without_the_detector_a_capture_finishes_and_the_next_is_refused_until_i
                          and planner.robot_time() - planner.candidates_stamp < 0.6, 60.0)
     response = loop.execute()
     assert response.success, response.message
+
+
+def test_an_object_shifted_15_mm_after_the_plan_is_found_by_touch_and_lifted(loop):
+    """The object moves 15 mm across its squeeze once the plan is made: a fingertip lands on
+    it or closes on nothing, the pads tell, the palm is corrected (capture/status and the
+    feedback say so) and the box is lifted."""
+    from sim_bridge import bodies
+    feedback = []
+    loop.ready()
+    count = len(loop.statuses)
+    handle = loop.send_goal(feedback=lambda message: feedback.append(message.feedback))
+    assert handle.accepted
+    when_phase(loop, 'approach')
+    sim = loop.sim
+    loop.in_sim_thread(lambda: bodies.nudge(sim.world.bullet, sim.world.client, sim.body,
+                                            0.0, 0.015, 0.0))
+    status, result = loop.result(handle)
+    corrections = [s for s in loop.statuses[count:] if s.message == 'corrected']
+    assert corrections, [s.message for s in loop.statuses[count:]]
+    assert any('palm corrected' in f.message for f in feedback)
+    assert result.success and status == GoalStatus.STATUS_SUCCEEDED, result.message
+    assert loop.lowest_point() > 0.05  # lifted

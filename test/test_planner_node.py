@@ -44,8 +44,9 @@ def test_execute_lifts_a_box_with_the_barrett_hand(graph):
     response = graph.execute()
     assert response.success, response.message
     assert graph.lowest_point() > 0.08
-    phases = [s.values[1].value for s in statuses if s.level == DiagnosticStatus.OK]
-    assert phases[:6] == ['plan', 'approach', 'descend', 'close', 'lift', 'hold']
+    phases = [s.values[1].value for s in statuses if s.message in ('planned', 'running')]
+    assert phases == ['plan', 'approach', 'descend', 'close', 'lift', 'hold']
+    assert all(s.level == DiagnosticStatus.OK for s in statuses)  # corrections too
     planned = {v.key: v.value for v in statuses[0].values}
     assert statuses[0].message == 'planned' and int(planned['rank']) >= 0
     assert 0.0 <= float(planned['palm_tilt_rad']) <= configuration.MAX_TILT_RAD
@@ -72,7 +73,10 @@ def test_a_stereo_head_over_a_raised_table_lifts_the_box(graph):
     assert graph.lowest_point() > 0.05 + 0.08
 
 
-@pytest.mark.parametrize('graph', [('side', [Parameter('object', value='equilateral')],
+# The finger units' pads are not used; at 120 Hz their messages slowed this in-process loop
+# (simulator, detector and planner under one interpreter) from 210 to 355 s.
+@pytest.mark.parametrize('graph', [('side', [Parameter('object', value='equilateral'),
+                                             Parameter('tactile_rate_hz', value=10.0)],
                                     [Parameter('friction_coefficient', value=0.3)])],
                          indirect=True)
 def test_execute_captures_an_upright_equilateral_prism_by_paper_b(graph):
@@ -339,3 +343,47 @@ def test_a_detector_depth_that_contradicts_the_camera_pose_is_reported_once(lone
         publish_and_wait(publisher, message, lambda: planner.candidates_stamp, deadline)
     assert planner.problems.counts.get('object_plane_depth') == 2
     assert '14 % off' in planner.problems.last
+
+
+def test_bad_tactile_pads_are_reported_once_and_the_rest_is_used(lone_planner):
+    import numpy as np
+
+    from grasp_executor.tactile import PadReading
+    from grasp_executor.tactile_msg import readings_to_message
+    from grasp_vision_interfaces.msg import TactileState
+    planner, helper = lone_planner
+    joints = helper.create_publisher(JointState, 'joint_states', 10)
+    pads = helper.create_publisher(TactileState, 'tactile', 10)
+    deadline = time.monotonic() + 20.0
+    wait_for(lambda: joints.get_subscription_count() > 0 and pads.get_subscription_count() > 0,
+             deadline)
+    state = JointState(name=['a'], position=[0.0])
+    state.header.stamp.sec = 3
+    joints.publish(state)
+    wait_for(lambda: planner.robot_time() == 3.0, deadline)
+    assert planner.fresh_tactile() is None
+    assert not planner._check_pads()  # silent: the capture closes by the efforts alone
+    assert planner.problems.counts['tactile_silent'] == 1
+
+    def pad(name, pressure=0.0, normal=0.0):
+        return PadReading(name, name, np.full((4, 3), pressure), np.zeros(3), normal,
+                          np.zeros(3), normal > 0)
+
+    message = readings_to_message([pad('bh_finger_1_pad', 800.0, 2.0),
+                                   pad('bh_finger_2_pad', float('nan')), pad('foo_pad'),
+                                   pad('bh_finger_3_pad')], state.header)
+    message.pads[3].cols = 4  # 12 pressures for 4 x 4 taxels
+    for _ in range(2):  # the same problems again: logged once, counted twice
+        pads.publish(message)
+        wait_for(lambda: planner.problems.counts.get('tactile_size', 0) >= 1, deadline)
+    wait_for(lambda: planner.problems.counts.get('tactile_size', 0) == 2, deadline)
+    for key in ('tactile_nan', 'tactile_unknown_pad', 'tactile_size'):
+        assert planner.problems.counts[key] == 2, key
+    assert list(planner.fresh_tactile()) == ['bh_finger_1_pad']
+    # finger 1 reads a touch with the hand in free space: stuck, left out of the capture
+    assert not planner._check_pads() and planner.stuck_pads == {'bh_finger_1_pad'}
+    assert planner.problems.counts['tactile_stuck'] == 1
+    state.header.stamp.sec = 4  # a second later the readings are stale
+    joints.publish(state)
+    wait_for(lambda: planner.robot_time() == 4.0, deadline)
+    assert planner.fresh_tactile() is None

@@ -283,3 +283,35 @@ def test_hostile_commands_are_refused_whole_and_counted_and_good_ones_still_work
                                            received['joints'][-1].position,
                                            strict=True))['bh_j12_joint'] - 0.6) < 0.01
                       and abs(received['palm'][-1].pose.position.z - 0.25) < 0.002)
+
+
+def test_tactile_pads_at_over_100_hz_of_sim_time_and_a_checked_nudge(graph):
+    from grasp_executor.tactile_msg import message_to_readings
+    from grasp_vision_interfaces.msg import TactileState
+    from grasp_vision_interfaces.srv import NudgeObject
+    node, helper, received, spin_until = graph
+    states = []
+    helper.create_subscription(TactileState, 'tactile', states.append, 50)
+    assert spin_until(lambda: len(states) >= 60)
+    stamps = np.array([s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 for s in states])
+    # One message every 2 physics steps (120 Hz of simulated time); a helper that falls
+    # behind a simulator at 20x real time may miss some, never see one in between.
+    spacing = np.round(np.diff(stamps) / (2 * world.TIME_STEP_S), 3)
+    assert np.all(spacing == np.round(spacing)) and spacing.min() == 1
+    readings, problems = message_to_readings(states[-1])
+    assert problems == []
+    assert sorted(readings) == ['bh_finger_1_pad', 'bh_finger_2_pad', 'bh_finger_3_pad']
+    assert all(r.pressures.shape == (4, 3) and not r.in_contact for r in readings.values())
+    client = helper.create_client(NudgeObject, 'sim_bridge/nudge_object')
+    assert spin_until(client.service_is_ready)
+    before = received['object_pose'][-1].pose.position
+    for request, ok in ((NudgeObject.Request(dx_m=float('nan')), False),
+                        (NudgeObject.Request(dx_m=0.5), False),
+                        (NudgeObject.Request(dx_m=0.01, dy_m=0.02, dyaw_rad=0.1), True)):
+        future = client.call_async(request)
+        assert spin_until(future.done)
+        assert future.result().success is ok, future.result().message
+    count = len(received['object_pose'])
+    assert spin_until(lambda: len(received['object_pose']) > count + 5)
+    after = received['object_pose'][-1].pose.position
+    assert (after.x - before.x, after.y - before.y) == pytest.approx((0.01, 0.02), abs=0.002)
