@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import sys
 import time
@@ -30,7 +29,7 @@ from population_bench import wilson  # noqa: E402
 
 from grasp_executor import executor, tactile  # noqa: E402
 from grasp_vision.config import load_params_file  # noqa: E402
-from sim_bridge import population  # noqa: E402
+from sim_bridge import population, trials  # noqa: E402
 
 
 def parse_errors(text: str) -> list[tuple[float, float]]:
@@ -40,12 +39,6 @@ def parse_errors(text: str) -> list[tuple[float, float]]:
         shift, _, turn = item.partition(':')
         levels.append((float(shift), float(turn or 0.0)))
     return levels
-
-
-def nudge_of(rng: np.random.Generator, shift: float, turn: float) -> tuple[float, float, float]:
-    """A shift of ``shift`` in a uniformly drawn direction and a turn of +-``turn``."""
-    angle = rng.uniform(0.0, 2 * math.pi)
-    return shift * math.cos(angle), shift * math.sin(angle), turn * rng.choice([-1.0, 1.0])
 
 
 def main() -> None:
@@ -81,7 +74,7 @@ def main() -> None:
     started = time.monotonic()
     for document in documents:
         for shift, turn in levels:
-            nudge = nudge_of(rng, shift, turn)
+            nudge = trials.draw_nudge(rng, shift, turn)
             for mode in modes:
                 corrections: list = []
                 ok, message, _, failure = trial(document, config, arguments.mu, None, True,

@@ -84,6 +84,7 @@ class PadSampler:
 
     def __init__(self, bullet, client: int, pads: list[PadSpec]) -> None:
         self.bullet, self.client, self.pads = bullet, client, pads
+        self._bodies = sorted({pad.body for pad in pads})
         self._sums = [self._zero(pad) for pad in pads]
         self.steps = 0  # sampled since the last reading
         self._last: list[PadReading] | None = None
@@ -97,7 +98,7 @@ class PadSampler:
         """Add this step's contacts (call after each physics step): one contact query per
         body, and a pad's pose only when its link touches something."""
         points: dict[tuple[int, int], list] = {}
-        for body in {pad.body for pad in self.pads}:
+        for body in self._bodies:
             for point in self.bullet.getContactPoints(bodyA=body, physicsClientId=self.client):
                 points.setdefault((body, point[3]), []).append(point)
         for pad, total in zip(self.pads, self._sums, strict=True):
