@@ -36,12 +36,12 @@ os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', os.path.join(
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.action import ActionClient  # noqa: E402
-from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from grasp_executor.node import PlannerNode  # noqa: E402
-from grasp_vision.node import DetectorNode  # noqa: E402
+from grasp_vision.node import DetectorNode, HandOverExecutor  # noqa: E402
 from grasp_vision_interfaces.action import ExecuteGrasp  # noqa: E402
 from grasp_vision_interfaces.msg import GraspCandidates  # noqa: E402
 from sim_bridge import bodies, library  # noqa: E402
@@ -78,7 +78,7 @@ class Graph:
         self.helper.create_subscription(GraspCandidates, 'grasp_candidates', self._count, 10)
         self.reset = self.helper.create_client(Trigger, 'sim_bridge/reset')
         self.executors = [SingleThreadedExecutor(context=self.context),
-                          MultiThreadedExecutor(num_threads=3, context=self.context)]
+                          HandOverExecutor(num_threads=3, context=self.context)]
         for node, executor in ((self.sim, 0), (self.detector, 0), (self.planner, 1),
                                (self.helper, 1)):
             self.executors[executor].add_node(node)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+import threading
 import time
 from collections import deque
 from collections.abc import Callable
@@ -37,11 +38,18 @@ from rcl_interfaces.msg import (
 )
 from rcl_interfaces.srv import SetParameters
 from rclpy.exceptions import (
+    InvalidHandle,
     InvalidParameterTypeException,
     InvalidParameterValueException,
     NameValidationException,
 )
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import (
+    ConditionReachedException,
+    ExternalShutdownException,
+    MultiThreadedExecutor,
+    ShutdownException,
+    TimeoutException,
+)
 from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -507,6 +515,53 @@ def print_usage() -> None:
     print(USAGE + '\n'.join(lines))
 
 
+class HandOverExecutor(MultiThreadedExecutor):
+    """rclpy's multi-threaded executor, handing each ready callback to its thread pool once.
+
+    rclpy 7.1's executor yields a callback's task again at every turn of its loop until a
+    pool thread has started it, and submits it again each time; in one Python process the
+    pool threads need the GIL to start it, which the spinning thread holds, so a node
+    receiving joint states at 120 Hz while a goal runs made 41 576 submissions for about 360
+    messages in 15 s, its spin thread took 95 % of a core and the other threads of the
+    process (the simulator of the in-process tests, the capture) crawled. This executor
+    waits, with the GIL released, until the task it handed over has started
+    (:data:`HANDOVER_WAIT_S` at most, so that shutdown is noticed)."""
+
+    def __init__(self, num_threads: int | None = None, *, context=None) -> None:
+        super().__init__(num_threads, context=context)
+        self._queued: dict[Any, threading.Event] = {}  # submitted tasks not started yet
+
+    def _start(self, handler, started: threading.Event) -> None:
+        self._queued.pop(handler, None)
+        started.set()
+        handler()
+
+    def _spin_once_impl(self, timeout_sec=None, wait_condition=lambda: False) -> None:
+        try:
+            handler, _, _ = self.wait_for_ready_callbacks(timeout_sec, None, wait_condition)
+        except (ExternalShutdownException, ShutdownException, TimeoutException,
+                ConditionReachedException):
+            return
+        started = self._queued.get(handler)
+        if started is None:
+            started = self._queued[handler] = threading.Event()
+            self._executor.submit(self._start, handler, started)
+            if handler not in self._futures:
+                self._futures.append(handler)
+        started.wait(HANDOVER_WAIT_S)
+        for future in self._futures[:]:
+            if future.done():
+                self._futures.remove(future)
+                try:
+                    future.result()  # raise any exception of the callback
+                except InvalidHandle:  # shutdown destroyed the guard a late handler triggers
+                    if not self._is_shutdown:
+                        raise
+
+
+HANDOVER_WAIT_S = 0.05
+
+
 def run_node(factory, argv: list[str], name: str, usage, refused=(), threads: int = 1) -> None:
     """The Jazzy ``main()`` shape shared by the package's nodes.
 
@@ -535,7 +590,7 @@ def run_node(factory, argv: list[str], name: str, usage, refused=(), threads: in
             print(f'{name}: {error}', file=sys.stderr)
             sys.exit(2)
         if threads > 1:
-            executor = MultiThreadedExecutor(num_threads=threads)
+            executor = HandOverExecutor(num_threads=threads)
             executor.add_node(node)
             executor.spin()
         else:

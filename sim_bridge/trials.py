@@ -286,14 +286,14 @@ class Trials:
 
     def _start_client(self) -> None:
         import rclpy
-        from rclpy.executors import MultiThreadedExecutor
 
+        from grasp_vision.node import HandOverExecutor
         from sim_bridge.node import TrialsClient
         self.rclpy = rclpy
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.client = TrialsClient(context=self.context)
-        self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
+        self.executor = HandOverExecutor(num_threads=2, context=self.context)
         self.executor.add_node(self.client)
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
         self.thread.start()

@@ -5,12 +5,12 @@ import time
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.action import ActionClient
-from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
 from grasp_executor.node import PlannerNode
-from grasp_vision.node import DetectorNode
+from grasp_vision.node import DetectorNode, HandOverExecutor
 from grasp_vision_interfaces.action import ExecuteGrasp
 from sim_bridge.node import SimBridgeNode
 
@@ -20,9 +20,9 @@ CAMERA = ['--ros-args', '-r', 'image:=camera/image_raw', '-r', 'camera_info:=cam
 class ClosedLoop:
     """sim_bridge, detector and planner with a helper node that watches ``capture/status``
     and sends ``planner/execute_grasp`` goals; the simulator and the detector spin on one
-    thread, the planner and the helper on a multi-threaded executor (the planner's goals wait
-    on its subscriptions; rclpy's multi-threaded executor would slow the simulator's fast
-    timer several-fold)."""
+    thread, the planner and the helper on a :class:`~grasp_vision.node.HandOverExecutor` (the
+    planner's goals wait on its subscriptions; rclpy's own multi-threaded executor starves
+    the other threads of the process, the simulator's among them)."""
 
     def __init__(self, scene: str, sim_params=(), planner_params=(), detector_params=()
                  ) -> None:
@@ -37,8 +37,7 @@ class ClosedLoop:
         self.detector = self.new_detector(detector_params)
         # Phase budgets are robot time (the default); the joint_states watchdog is wall time
         # (a real robot's), and in one process the simulator shares the interpreter with the
-        # detector and the planner (joint_states once paused for over 3 s in a lift), so it
-        # is wide here.
+        # detector and the planner, so it is wide here.
         self.planner = PlannerNode(context=self.context, cli_args=CAMERA, parameter_overrides=[
             Parameter('joint_states_timeout_s', value=30.0), *planner_params])
         self.helper = rclpy.create_node('planner_test_helper', context=self.context)
@@ -48,7 +47,7 @@ class ClosedLoop:
         self.client = ActionClient(self.helper, ExecuteGrasp, 'planner/execute_grasp')
         self.reset_client = self.helper.create_client(Trigger, 'sim_bridge/reset')
         self.world_executor = SingleThreadedExecutor(context=self.context)
-        self.planner_executor = MultiThreadedExecutor(num_threads=3, context=self.context)
+        self.planner_executor = HandOverExecutor(num_threads=3, context=self.context)
         for node, executor in ((self.sim, self.world_executor),
                                (self.detector, self.world_executor),
                                (self.planner, self.planner_executor),

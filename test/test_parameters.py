@@ -13,13 +13,12 @@ from rcl_interfaces.msg import Parameter as ParameterMessage  # noqa: E402
 from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically  # noqa: E402
 from rclpy.action import ActionClient  # noqa: E402
-from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter, parameter_value_to_python  # noqa: E402
 from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from grasp_executor.node import PlannerNode  # noqa: E402
-from grasp_vision.node import DetectorNode  # noqa: E402
+from grasp_vision.node import DetectorNode, HandOverExecutor  # noqa: E402
 from grasp_vision_interfaces.action import ExecuteGrasp  # noqa: E402
 from grasp_vision_interfaces.msg import GraspCandidates  # noqa: E402
 from sim_bridge import world  # noqa: E402
@@ -81,7 +80,7 @@ class Graph:
         self.node = factory(self.context)
         self.helper = rclpy.create_node('parameter_test_helper', context=self.context)
         self.client = AsyncParameterClient(self.helper, self.node.get_name())
-        self.executor = MultiThreadedExecutor(num_threads=3, context=self.context)
+        self.executor = HandOverExecutor(num_threads=3, context=self.context)
         self.executor.add_node(self.node)
         self.executor.add_node(self.helper)
         self.spinner = threading.Thread(target=self.executor.spin, daemon=True)

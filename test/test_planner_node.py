@@ -14,13 +14,13 @@ from closed_loop import ClosedLoop  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 from rclpy.action import ActionClient  # noqa: E402
-from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from grasp_executor import configuration  # noqa: E402
 from grasp_executor.node import LATCHED as SCHEMA_QOS  # noqa: E402
 from grasp_executor.node import SCHEMA, CaptureError, PlannerNode, RosRobot  # noqa: E402
+from grasp_vision.node import HandOverExecutor  # noqa: E402
 from grasp_vision_interfaces.action import ExecuteGrasp  # noqa: E402
 from grasp_vision_interfaces.msg import (  # noqa: E402
     CandidateObject,
@@ -73,17 +73,12 @@ def test_a_stereo_head_over_a_raised_table_lifts_the_box(graph):
     assert graph.lowest_point() > 0.05 + 0.08
 
 
-# The finger units' pads are not used; at 120 Hz their messages slowed this in-process loop
-# (simulator, detector and planner under one interpreter) from 210 to 355 s.
-@pytest.mark.parametrize('graph', [('side', [Parameter('object', value='equilateral'),
-                                             Parameter('tactile_rate_hz', value=10.0)],
+@pytest.mark.parametrize('graph', [('side', [Parameter('object', value='equilateral')],
                                     [Parameter('friction_coefficient', value=0.3)])],
                          indirect=True)
 def test_execute_captures_an_upright_equilateral_prism_by_paper_b(graph):
     statuses = graph.statuses
-    # About 50 s of simulated time; in one interpreter with the detector the simulator keeps
-    # a real-time factor of 0.2-0.6 of its 2.5, so the capture took 95-245 s of wall time
-    # from one minute to the next on this machine: a generous deadline, not a timing check.
+    # About 40 s of simulated time: a generous deadline, not a timing check.
     response = graph.execute(timeout=600.0)
     assert response.success, response.message
     assert response.message.startswith('capture')
@@ -101,7 +96,7 @@ def lone_planner():
     rclpy.init(context=context)
     planner = PlannerNode(context=context)
     helper = rclpy.create_node('planner_input_helper', context=context)
-    executor = MultiThreadedExecutor(num_threads=3, context=context)
+    executor = HandOverExecutor(num_threads=3, context=context)
     executor.add_node(planner)
     executor.add_node(helper)
     spinner = threading.Thread(target=executor.spin, daemon=True)
@@ -300,7 +295,7 @@ def test_grasp_tool_sends_goals_and_echoes_candidates(capsys):
     planner = PlannerNode(context=context, namespace='grasp_tool_test')
     helper = rclpy.create_node('grasp_tool_helper', namespace='grasp_tool_test',
                                context=context)
-    executor = MultiThreadedExecutor(num_threads=3, context=context)
+    executor = HandOverExecutor(num_threads=3, context=context)
     executor.add_node(planner)
     executor.add_node(helper)
     spinner = threading.Thread(target=executor.spin, daemon=True)
