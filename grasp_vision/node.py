@@ -535,6 +535,8 @@ class HandOverExecutor(MultiThreadedExecutor):
         self._queued.pop(handler, None)
         started.set()
         handler()
+        if self._is_shutdown and isinstance(handler.exception(), InvalidHandle):
+            pass  # a handler run late, after shutdown destroyed the guard condition it triggers
 
     def _spin_once_impl(self, timeout_sec=None, wait_condition=lambda: False) -> None:
         try:

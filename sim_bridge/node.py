@@ -63,6 +63,7 @@ from sim_bridge import bodies, finger_units, hand_sim, library, tactile, traject
 WORLD_FRAME = 'world'
 CAMERA_FRAME = 'camera_optical_frame'
 HAND_HOME = (0.0, 0.4, 0.3)  # out of the overhead camera's view, palm facing down
+CAMERA_RATE_HZ = 5.0  # camera_rate_hz's default
 SCENE_HANDS = {'overhead': 'barrett', 'side': 'finger_units'}
 PALM_WORKSPACE_M = ((-0.75, 0.75), (-0.75, 0.75), (0.0, 1.0))  # the arm's reach, world x y z
 DIAGNOSTICS_PERIOD_S = 1.0  # simulated seconds between /diagnostics messages
@@ -138,8 +139,9 @@ class SimBridgeNode(GuardedNode):
         table.declare('scene', 'overhead', ParameterDescriptor(
             description='Camera set-up: overhead (looking down) or side (looking along +y); '
             'applied by ~/reset.'), choice_check('scene', tuple(SCENE_HANDS)))
-        table.number('camera_rate_hz', 5.0, 'Camera frames per second of simulated time.',
-                     0.5, 60.0)
+        table.number('camera_rate_hz', CAMERA_RATE_HZ, 'Camera frames per second of '
+                     'simulated time; 0 pauses the camera (no frames until it is raised).',
+                     0.0, 60.0)
         table.number('tactile_rate_hz', 120.0,
                      'Tactile messages per second of simulated time (the pads are sampled '
                      'at every physics step; a message is the mean since the last; at most '
@@ -375,8 +377,11 @@ class SimBridgeNode(GuardedNode):
                 velocity=velocities.tolist(), effort=efforts.tolist()))
         if isinstance(self.hand, hand_sim.SimHand):
             self.palm_pub.publish(self._pose(self.hand.body))
-        if self.world.time_s + 1e-9 >= self.next_frame_s:
-            self.next_frame_s += 1.0 / self.get_parameter('camera_rate_hz').value
+        rate = self.get_parameter('camera_rate_hz').value
+        if rate > 0.0 and self.world.time_s + 1e-9 >= self.next_frame_s:
+            self.next_frame_s += 1.0 / rate
+            if self.next_frame_s <= self.world.time_s:  # after a pause: no burst catching up
+                self.next_frame_s = self.world.time_s + 1.0 / rate
             self._publish_frame()
 
     def _publish_frame(self) -> None:

@@ -94,7 +94,7 @@ RESET_S = 60.0
 CANDIDATES_S = 60.0
 EXECUTE_S = 240.0
 POLL_S = 0.01
-FRESH_DOCUMENTS = 3  # candidate documents to see after a reset before executing
+FRESH_DOCUMENTS = 1  # candidate documents to see after a reset before executing
 SETTLE_S = 1.0  # only documents of images this long (sim time) after a reset are fresh
 NOT_YET = 'no grasp candidates received yet'  # the planner's answer before its first document
 EXECUTE_RETRIES = 20
@@ -260,6 +260,7 @@ class Trials:
         os.environ.update(self.env)
         self.processes: dict[str, subprocess.Popen] = {}
         self.logs = []
+        self.camera_paused = False
         sim = {**setup.get('sim_bridge', {}), 'seed': seed}
         if textures or stereo:
             sim.update(textures=True, stereo=stereo)
@@ -398,7 +399,10 @@ class Trials:
         try:
             if geometry is not None:
                 self.set_parameters('sim_bridge', geometry)
-            self._trial(path, scene, result, recording, nudge)
+            try:
+                self._trial(path, scene, result, recording, nudge)
+            finally:
+                self._resume_camera()
         except (TimeoutError, ValueError) as error:
             result['error'] = str(error)
         result['time_s'] = round(time.monotonic() - started, 1)
@@ -419,7 +423,7 @@ class Trials:
         self.wait(lambda: self._settled_documents(seen) >= FRESH_DOCUMENTS, CANDIDATES_S,
                   'no grasp candidates after the reset')
         rest = client.position('object_pose')
-        sample = self._sampler(scene, recording)
+        sample = self._pausing_camera(self._sampler(scene, recording))
         if nudge is not None:
             sample = self._nudger(nudge, result, sample)
         for _ in range(EXECUTE_RETRIES):
@@ -461,6 +465,32 @@ class Trials:
                                f'{lift:.3f} m above its rest')
             return
         result['success'] = True
+
+    def _pausing_camera(self, sample):
+        """``sample`` that also pauses the sim's camera once the planner says 'planned':
+        nothing in the trial needs a frame after the plan, and rendering and detecting
+        them took CPU from the simulation (:meth:`_resume_camera` sets its rate back)."""
+        client = self.client
+
+        def tick() -> None:
+            sample()
+            if self.camera_paused:
+                return
+            with client.lock:
+                planned = any(s.get('phase') == 'plan' and 'candidates_stamp' in s
+                              for s in client.statuses)
+            if planned:
+                self.set_parameters('sim_bridge', {'camera_rate_hz': 0.0})
+                self.camera_paused = True
+        return tick
+
+    def _resume_camera(self) -> None:
+        """The camera back at the set-up's rate (the sim's default if it names none)."""
+        from sim_bridge.node import CAMERA_RATE_HZ
+        if self.camera_paused:
+            self.camera_paused = False
+            self.set_parameters('sim_bridge', {'camera_rate_hz': self.setup.get(
+                'sim_bridge', {}).get('camera_rate_hz', CAMERA_RATE_HZ)})
 
     def _nudger(self, nudge, result: dict, sample):
         """``sample`` that also, once the planner says 'planned', nudges the object (the

@@ -86,6 +86,28 @@ def test_camera_frames_with_matching_info_and_poses(graph):
     assert found.objects and any(g.kind == 'expand' for g in found.grasps)
 
 
+def stamp_s(message) -> float:
+    return message.header.stamp.sec + 1e-9 * message.header.stamp.nanosec
+
+
+def test_a_camera_rate_of_zero_pauses_the_frames_and_they_resume_without_a_burst(graph):
+    node, _, received, spin_until = graph
+    assert spin_until(lambda: len(received['image']) >= 2)
+    node.set_parameters([Parameter('camera_rate_hz', value=0.0)])
+    paused = node.world.time_s
+    assert spin_until(lambda: node.world.time_s > paused + 3.0)
+    # frames stamped after the pause began: at most one already in flight
+    assert sum(stamp_s(m) > paused + 1e-6 for m in received['image']) <= 1
+    count = len(received['image'])
+    node.set_parameters([Parameter('camera_rate_hz', value=5.0)])
+    resumed = node.world.time_s
+    assert spin_until(lambda: node.world.time_s > resumed + 1.0)
+    stamps = [stamp_s(m) for m in received['image'][count:]]
+    gaps = np.diff(stamps)
+    # 5 Hz in whole ticks of 20.8 ms; a burst catching up would be one frame per tick
+    assert 4 <= len(stamps) <= 7 and (gaps > 0.15).all(), stamps
+
+
 def test_reset_applies_new_parameters_and_refuses_bad_ones(graph):
     node, helper, received, spin_until = graph
     client = helper.create_client(Trigger, '/sim_bridge/reset')
