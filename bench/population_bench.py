@@ -2,7 +2,7 @@
 
     .venv/bin/python bench/population_bench.py [--split heldout|dev] [--per-family N]
         [--seed S] [--families convex,ring,...] [--sources detector,centroid,antipodal]
-        [--mu MU] [--no-shake] [--save DIR] [--jsonl FILE] [--write-specs DIR]
+        [--mu MU] [--no-shake] [--no-tactile] [--save DIR] [--jsonl FILE] [--write-specs DIR]
 
 The objects are :func:`sim_bridge.population.population` (eleven families, 4-12 cm across,
 1.5-3 cm thick, pybullet_data ``random_urdfs`` silhouettes among them; tune on ``dev``,
@@ -15,7 +15,9 @@ simulated Barrett hand by the planner's executor, in this process (the loop of
 ``run_trials`` without the middleware; ``--write-specs`` writes the objects as spec files
 for ``run_trials --objects``). The judge is ``run_trials``' one: lifted at least 8 cm, then a
 2 s hold and a +-2 cm shake at 2 Hz for 2 s with slip under 1 cm (``--no-shake``: the lift
-only). The sources run object by object, interleaved.
+only). Execution corrects by touch, as the planner node does by default
+(``tactile_correction``; ``--no-tactile``: by effort alone). The sources run object by
+object, interleaved.
 
 Prints one line per trial, then per family and source the success count with its Wilson
 95 % interval and the failures by class (no candidate, none reachable, collision, closing,
@@ -77,6 +79,8 @@ def main() -> None:
     parser.add_argument('--sources', default='detector,centroid,antipodal')
     parser.add_argument('--mu', type=float, default=0.6)
     parser.add_argument('--no-shake', action='store_true')
+    parser.add_argument('--no-tactile', action='store_true',
+                        help='close by effort alone, without the corrections by touch')
     parser.add_argument('--save', default='', help='folder for annotated frames')
     parser.add_argument('--jsonl', default='', help='file for one JSON line per trial')
     parser.add_argument('--write-specs', default='',
@@ -102,7 +106,8 @@ def main() -> None:
             began = time.monotonic()
             ok, message, rise, failure = trial(document, config, arguments.mu,
                                                arguments.save or None,
-                                               not arguments.no_shake, source)
+                                               not arguments.no_shake, source,
+                                               tactile=not arguments.no_tactile)
             row = {'object': document['name'], 'family': document['family'],
                    'source': source, 'success': ok, 'failure': failure,
                    'rise_m': round(rise, 4), 'message': message,

@@ -535,8 +535,12 @@ class HandOverExecutor(MultiThreadedExecutor):
         self._queued.pop(handler, None)
         started.set()
         handler()
-        if self._is_shutdown and isinstance(handler.exception(), InvalidHandle):
-            pass  # a handler run late, after shutdown destroyed the guard condition it triggers
+        if self._is_shutdown:
+            # Shutdown destroys the guard condition a handler triggers, so a late handler
+            # ends in InvalidHandle; reading its exception marks it seen (rclpy prints
+            # unseen ones when the task is collected). The spin loop is over: nothing
+            # else would read it.
+            handler.exception()
 
     def _spin_once_impl(self, timeout_sec=None, wait_condition=lambda: False) -> None:
         try:

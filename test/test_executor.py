@@ -61,5 +61,6 @@ def submissions_and_deliveries(executor_class) -> tuple[int, int]:
 def test_each_message_is_handed_to_the_pool_once_while_another_thread_computes():
     submitted, received = submissions_and_deliveries(HandOverExecutor)
     assert received == MESSAGES
-    # rclpy 7.1's MultiThreadedExecutor: 614 submissions for these 150 messages (measured)
-    assert submitted <= MESSAGES + 10, submitted
+    # A task handed over again only when no pool thread started it within HANDOVER_WAIT_S;
+    # rclpy 7.1's MultiThreadedExecutor: 614 submissions for these 150 messages (measured).
+    assert submitted <= 1.3 * MESSAGES, submitted
