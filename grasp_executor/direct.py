@@ -350,12 +350,18 @@ def _grasp_on_plane(grasp: CandidateGrasp, k, position, rotation, height):
     grasp on the plane ``height`` (world x, y)."""
     pixels = np.array([c.point_px for c in grasp.contacts])
     image_directions = np.array([c.direction for c in grasp.contacts])
-    ends = np.array([c.region_px for c in grasp.contacts])
     points = pixels_to_plane(pixels, k, position, rotation, height)[:, :2]
     normals = directions_to_plane(pixels, image_directions, k, position, rotation, height)
-    ends = pixels_to_plane(ends.reshape(6, 2), k, position, rotation, height)[:, :2]
-    segments = points[:, None] + REGION_FRACTION * (ends.reshape(3, 2, 2) - points[:, None])
+    ends = _region_ends(grasp, k, position, rotation, height)
+    segments = points[:, None] + REGION_FRACTION * (ends - points[:, None])
     return points, normals, segments
+
+
+def _region_ends(grasp: CandidateGrasp, k, position, rotation, height) -> np.ndarray:
+    """The ends (3, 2, 2: per contact, the two ends, world x, y) of a grasp's regions on
+    the plane ``height``."""
+    ends = np.array([c.region_px for c in grasp.contacts], float).reshape(6, 2)
+    return pixels_to_plane(ends, k, position, rotation, height)[:, :2].reshape(3, 2, 2)
 
 
 def grasp_regions(candidates: Candidates, rank: int, found: Configuration, k, position,
@@ -364,11 +370,8 @@ def grasp_regions(candidates: Candidates, rank: int, found: Configuration, k, po
     grasp of ``rank`` on the plane ``height`` as the configuration ``found`` assigns its
     contacts to the fingers."""
     grasp = next(g for g in candidates.grasps if g.rank == rank)
-    ends = np.array([c.region_px for c in grasp.contacts], float).reshape(6, 2)
-    ends = pixels_to_plane(ends, k, position, rotation, height)[:, :2].reshape(3, 2, 2)
     regions = np.zeros((3, 2, 2))
-    for contact, finger in enumerate(found.fingers):
-        regions[finger] = ends[contact]
+    regions[list(found.fingers)] = _region_ends(grasp, k, position, rotation, height)
     return regions
 
 

@@ -69,6 +69,7 @@ from grasp_vision.camera import PinholeCamera
 from grasp_vision.candidates import SCHEMA, Candidates
 from grasp_vision.candidates_msg import CandidatesError, message_to_candidates
 from grasp_vision.config import choice_check
+from grasp_vision.conversions import stamp_seconds
 from grasp_vision.node import CheckedParameters, GuardedNode, problem_status, run_node
 from grasp_vision.problems import ProblemLog
 from grasp_vision_interfaces.action import ExecuteGrasp
@@ -90,10 +91,6 @@ class CaptureError(Exception):
 
 class CancelledError(CaptureError):
     """The ExecuteGrasp goal was cancelled: the running phase stops."""
-
-
-def _seconds(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
 
 
 class RosRobot:
@@ -363,7 +360,7 @@ class PlannerNode(GuardedNode):
         if problem is not None:
             self.problems.report(*problem)
             return
-        now = _seconds(message.header.stamp)
+        now = stamp_seconds(message.header.stamp)
         restarted = now < self.robot_time() - CLOCK_JITTER_S
         if restarted and self.candidates_stamp > now + FUTURE_TOLERANCE_S:
             self.candidates = None  # the robot's clock restarted (a sim reset): stale ones
@@ -418,11 +415,11 @@ class PlannerNode(GuardedNode):
         position, rotation = pose
         yaw = Rotation.from_matrix(rotation).as_euler('xyz')[2]
         self.palm = (*(float(v) for v in position), float(yaw))
-        self.palm_stamp = _seconds(message.header.stamp)
+        self.palm_stamp = stamp_seconds(message.header.stamp)
 
     def robot_time(self) -> float:
         """Seconds on the robot's clock: the newest joint_states stamp."""
-        return _seconds(self.joint_stamp)
+        return stamp_seconds(self.joint_stamp)
 
     def robot_stamp(self):
         """The robot's time as a stamp (commands carry it: a robot whose clock restarted

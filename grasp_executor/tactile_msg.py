@@ -7,6 +7,7 @@ from geometry_msgs.msg import Point, Vector3
 from std_msgs.msg import Header
 
 from grasp_executor.tactile import PadReading, reading_problem
+from grasp_vision.conversions import stamp_seconds
 from grasp_vision_interfaces.msg import TactilePad, TactileState
 
 
@@ -31,7 +32,7 @@ def message_to_readings(message: TactileState
                         ) -> tuple[dict[str, PadReading], list[tuple[str, str]]]:
     """The usable pads of a message by name, and (key, message) for each pad refused (a
     size that does not match rows x cols, a repeated name, or :func:`reading_problem`)."""
-    stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
+    stamp = stamp_seconds(message.header.stamp)
     readings: dict[str, PadReading] = {}
     problems: list[tuple[str, str]] = []
     for pad in message.pads:

@@ -37,6 +37,11 @@ class ImageError(ValueError):
         self.key = key
 
 
+def stamp_seconds(stamp) -> float:
+    """A ``builtin_interfaces/Time`` (or ``Duration``) in seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
 def image_to_array(message: Image) -> np.ndarray:
     """(H, W) or (H, W, C) view of an Image's pixels; raises :class:`ImageError`."""
     encoding = message.encoding.lower()

@@ -51,7 +51,7 @@ from grasp_executor import hands, tactile_msg
 from grasp_vision.candidates import stamp_text
 from grasp_vision.candidates_msg import CandidatesError, message_to_document
 from grasp_vision.config import choice_check
-from grasp_vision.conversions import rgb_to_image
+from grasp_vision.conversions import rgb_to_image, stamp_seconds
 from grasp_vision.detector import document_stamp
 from grasp_vision.node import CheckedParameters, GuardedNode, problem_status, run_node
 from grasp_vision.problems import ProblemLog
@@ -262,8 +262,7 @@ class SimBridgeNode(GuardedNode):
             return
         allowed = self.hand.limits
         positions = [list(point.positions) for point in message.points]
-        times = [point.time_from_start.sec + point.time_from_start.nanosec * 1e-9
-                 for point in message.points]
+        times = [stamp_seconds(point.time_from_start) for point in message.points]
         efforts = [list(point.effort) for point in message.points]
         if self._from_the_future('trajectory', message.header.stamp):
             return
@@ -302,7 +301,7 @@ class SimBridgeNode(GuardedNode):
         """Whether a command is stamped after the simulated time by more than
         :data:`FUTURE_STAMP_S` (reported): it was sent before a reset, for the old scene.
         Unstamped commands (zero) are taken."""
-        seconds = stamp.sec + stamp.nanosec * 1e-9
+        seconds = stamp_seconds(stamp)
         if seconds <= self.world.time_s + FUTURE_STAMP_S:
             return False
         self._report('future_stamp', f'{topic} refused: stamped {seconds:.2f} s, after the '
@@ -577,7 +576,7 @@ class TrialsClient(Node):
     def sim_time(self) -> float | None:
         """Simulated time (s) of the newest object pose."""
         pose = self.latest.get('object_pose')
-        return None if pose is None else _seconds(pose.header.stamp)
+        return None if pose is None else stamp_seconds(pose.header.stamp)
 
     def position(self, topic: str) -> np.ndarray | None:
         pose = self.latest.get(topic)
@@ -614,10 +613,6 @@ class TrialsClient(Node):
                 effort=list(point.effort), time_from_start=Duration(sec=whole,
                                                                     nanosec=nanoseconds)))
         self.trajectory_pub.publish(message)
-
-
-def _seconds(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
 
 
 if __name__ == '__main__':

@@ -85,14 +85,9 @@ class PadSampler:
     def __init__(self, bullet, client: int, pads: list[PadSpec]) -> None:
         self.bullet, self.client, self.pads = bullet, client, pads
         self._bodies = sorted({pad.body for pad in pads})
-        self._sums = [self._zero(pad) for pad in pads]
+        self._sums = [_no_forces(pad) for pad in pads]
         self.steps = 0  # sampled since the last reading
         self._last: list[PadReading] | None = None
-
-    @staticmethod
-    def _zero(pad: PadSpec) -> dict:
-        return {'pressures': np.zeros((pad.rows, pad.cols)), 'weighted': np.zeros(3),
-                'normal': 0.0, 'shear': np.zeros(3)}
 
     def sample(self) -> None:
         """Add this step's contacts (call after each physics step): one contact query per
@@ -121,16 +116,28 @@ class PadSampler:
             readings.append(PadReading(
                 pad.name, pad.name, total['pressures'] / steps, contact, float(normal),
                 total['shear'] / steps, bool(normal > 0.0), stamp_s))
-        self._sums = [self._zero(pad) for pad in self.pads]
+        self._sums = [_no_forces(pad) for pad in self.pads]
         self.steps = 0
         self._last = readings
         return readings
+
+
+def _no_forces(pad: PadSpec) -> dict:
+    """:func:`pad_forces` of a pad touching nothing."""
+    return {'pressures': np.zeros((pad.rows, pad.cols)), 'weighted': np.zeros(3),
+            'normal': 0.0, 'shear': np.zeros(3)}
 
 
 def pad_forces(bullet, client: int, pad: PadSpec, points=None) -> dict:
     """This step's pressures (rows, cols; Pa), normal force (N), shear (3,; N, pad frame) and
     normal-force-weighted contact position (3,; pad frame, on the face) of one pad, from
     ``points`` (its link's contact points, the hand's body as A; queried when None)."""
+    if points is None:
+        points = bullet.getContactPoints(bodyA=pad.body, linkIndexA=pad.link,
+                                         physicsClientId=client)
+    points = [p for p in points if p[2] != pad.body and p[9] > 0.0]
+    if not points:
+        return _no_forces(pad)
     if pad.link < 0:  # the body's base
         position, orientation = bullet.getBasePositionAndOrientation(pad.body,
                                                                      physicsClientId=client)
@@ -141,14 +148,6 @@ def pad_forces(bullet, client: int, pad: PadSpec, points=None) -> dict:
     rotation = np.array(bullet.getMatrixFromQuaternion(orientation)).reshape(3, 3)
     to_pad = (rotation @ pad.axes).T  # world -> pad axes
     centre = np.array(position) + rotation @ pad.origin
-    pressures = np.zeros((pad.rows, pad.cols))
-    if points is None:
-        points = bullet.getContactPoints(bodyA=pad.body, linkIndexA=pad.link,
-                                         physicsClientId=client)
-    points = [p for p in points if p[2] != pad.body and p[9] > 0.0]
-    if not points:
-        return {'pressures': pressures, 'weighted': np.zeros(3), 'normal': 0.0,
-                'shear': np.zeros(3)}
     forces = np.array([p[9] for p in points])
     local = (np.array([p[5] for p in points]) - centre) @ to_pad.T
     signs = np.array([-1.0 if pad.body > p[2] else 1.0 for p in points])
@@ -163,5 +162,6 @@ def pad_forces(bullet, client: int, pad: PadSpec, points=None) -> dict:
     weighted = np.array([forces @ local[:, 0], forces @ local[:, 1], 0.0])
     rows = np.clip(((local[:, 0] / pad.length_m + 0.5) * pad.rows).astype(int), 0, pad.rows - 1)
     cols = np.clip(((local[:, 1] / pad.width_m + 0.5) * pad.cols).astype(int), 0, pad.cols - 1)
+    pressures = np.zeros((pad.rows, pad.cols))
     np.add.at(pressures, (rows, cols), forces / pad.taxel_area_m2)
     return {'pressures': pressures, 'weighted': weighted, 'normal': normal, 'shear': shear}

@@ -477,9 +477,8 @@ class Trials:
             if self.camera_paused:
                 return
             with client.lock:
-                planned = any(s.get('phase') == 'plan' and 'candidates_stamp' in s
-                              for s in client.statuses)
-            if planned:
+                planned = _planned(client.statuses)
+            if planned is not None:
                 self.set_parameters('sim_bridge', {'camera_rate_hz': 0.0})
                 self.camera_paused = True
         return tick
@@ -504,8 +503,7 @@ class Trials:
             with client.lock:
                 statuses = list(client.statuses)
                 pose = client.latest.get('object_pose')
-            plan = next((s for s in statuses if s.get('phase') == 'plan'
-                         and 'candidates_stamp' in s), None)  # the planner's 'planned'
+            plan = _planned(statuses)
             if not state['nudged'] and plan is not None:
                 state['planned_pose'] = _pose_pair(pose)
                 if 'regions_m' in plan:
@@ -632,6 +630,12 @@ class Trials:
         if recording.times:
             trial_plots.save_phases(os.path.join(out, f'{name}_phases.png'), name, scene,
                                     recording)
+
+
+def _planned(statuses: list[dict]) -> dict | None:
+    """The planner's 'planned' status among ``statuses`` (its values), or None."""
+    return next((s for s in statuses if s.get('phase') == 'plan'
+                 and 'candidates_stamp' in s), None)
 
 
 def _pose_pair(pose) -> tuple[np.ndarray, np.ndarray]:

@@ -113,6 +113,14 @@ def wait_for(condition, deadline: float) -> None:
     ClosedLoop.wait_for(condition, max(0.0, deadline - time.monotonic()))
 
 
+def connected_publishers(helper, deadline: float, *topics):
+    """Publishers of ``topics`` ((type, name) each) on ``helper`` once the planner
+    subscribes to every one."""
+    publishers = [helper.create_publisher(kind, name, 10) for kind, name in topics]
+    wait_for(lambda: all(p.get_subscription_count() > 0 for p in publishers), deadline)
+    return publishers
+
+
 def publish_and_wait(publisher, message, measure, deadline: float):
     """Publish and wait until ``measure()`` changes; returns its new value."""
     before = measure()
@@ -195,11 +203,9 @@ def test_goals_without_candidates_and_inconsistent_candidates_get_clear_answers(
 
 def test_unusable_joint_states_and_palm_poses_are_reported_and_change_nothing(lone_planner):
     planner, helper = lone_planner
-    joints = helper.create_publisher(JointState, 'joint_states', 10)
-    palms = helper.create_publisher(PoseStamped, 'palm/pose', 10)
     deadline = time.monotonic() + 20.0
-    wait_for(lambda: joints.get_subscription_count() > 0 and palms.get_subscription_count() > 0,
-             deadline)
+    joints, palms = connected_publishers(helper, deadline, (JointState, 'joint_states'),
+                                         (PoseStamped, 'palm/pose'))
 
     def state(names, positions, **fields):
         message = JointState(name=names, position=positions, **fields)
@@ -329,9 +335,8 @@ def test_a_detector_depth_that_contradicts_the_camera_pose_is_reported_once(lone
     (result,) = planner.set_parameters([Parameter(  # looking straight down from 0.6 m
         'camera_pose', value=[0.0, 0.0, 0.6, 1.0, 0.0, 0.0, 0.0])])
     assert result.successful
-    publisher = helper.create_publisher(GraspCandidates, 'grasp_candidates', 10)
     deadline = time.monotonic() + 20.0
-    wait_for(lambda: publisher.get_subscription_count() > 0, deadline)
+    (publisher,) = connected_publishers(helper, deadline, (GraspCandidates, 'grasp_candidates'))
     for stamp, depth in ((1, 0.58), (2, 0.5), (3, 0.5)):  # the top face is 0.58 m away
         message = candidates(stamp_sec=stamp, objects=[square()])
         message.object_plane_depth_m = depth
@@ -347,11 +352,9 @@ def test_bad_tactile_pads_are_reported_once_and_the_rest_is_used(lone_planner):
     from grasp_executor.tactile_msg import readings_to_message
     from grasp_vision_interfaces.msg import TactileState
     planner, helper = lone_planner
-    joints = helper.create_publisher(JointState, 'joint_states', 10)
-    pads = helper.create_publisher(TactileState, 'tactile', 10)
     deadline = time.monotonic() + 20.0
-    wait_for(lambda: joints.get_subscription_count() > 0 and pads.get_subscription_count() > 0,
-             deadline)
+    joints, pads = connected_publishers(helper, deadline, (JointState, 'joint_states'),
+                                        (TactileState, 'tactile'))
     state = JointState(name=['a'], position=[0.0])
     state.header.stamp.sec = 3
     joints.publish(state)
