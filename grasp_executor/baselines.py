@@ -115,18 +115,20 @@ def _resampled(outline: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def plan_baseline(source: str, candidates: Candidates, k: np.ndarray, camera_position: np.ndarray,
                   camera_rotation: np.ndarray, model: BarrettModel, mu: float,
                   object_height_m: float, approach_height_m: float = 0.3,
-                  lift_m: float = 0.10) -> direct.DirectPlan | None:
-    """A direct-capture plan (rank -1) of the largest object by baseline ``source``
-    (``centroid`` or ``antipodal``), or None when it gives no configuration."""
+                  lift_m: float = 0.10, object_id: int | None = None
+                  ) -> direct.DirectPlan | None:
+    """A direct-capture plan (rank -1) of the largest object (or of ``object_id``) by
+    baseline ``source`` (``centroid`` or ``antipodal``), or None when it gives no
+    configuration. Baselines do not look at the other objects."""
     outlines = direct.objects_on_plane(candidates, k, camera_position, camera_rotation,
                                         object_height_m)
-    largest = candidates.largest()
-    if largest is None or largest.id not in outlines:  # none, or its contour does not project
+    target = candidates.largest() if object_id is None else candidates.object(object_id)
+    if target is None or target.id not in outlines:  # none, or its contour does not project
         return None
-    outline = outlines[largest.id][0]
+    outline = outlines[target.id][0]
     found = (centroid_tripod(model, outline) if source == 'centroid'
              else antipodal_pinch(model, outline, mu))
     if found is None:
         return None
     return direct.DirectPlan(-1, found.points, found, direct.capture_phases(
-        model, found, object_height_m, approach_height_m, lift_m), source)
+        model, found, object_height_m, approach_height_m, lift_m), source, object_id=target.id)

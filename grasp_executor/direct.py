@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
+from collections.abc import Collection
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,9 +50,24 @@ from grasp_vision.candidates import CandidateGrasp, Candidates
 SQUEEZE_RAD = 0.5  # planned closing limit past the expected contact angle
 REGION_FRACTION = 0.6  # part of each robust region the planner may move a contact in
 MARGIN_WEIGHT = 2.0  # reachability margin (rad or reach fraction) against detector score
+# The squeeze caps each finger's effort at its maximum times its force_weights share to this
+# power. Efforts in proportion to the shares (1) balance the closing forces but left the
+# lightest finger (0.2-0.5 of the maximum) too weak for the shake; every finger at its
+# maximum (0) pushed thin objects out of the grip as the lift took them off the table. On
+# 528 dev objects of bench/population_bench.py (seeds 14-17): see docs/design.md.
+SQUEEZE_BALANCE = 0.5
 PRESHAPE_CLEARANCE_M = 0.012  # fingers descend this far from their contacts along the lines
 TABLE_CLEARANCE_M = 0.001  # lowest fingertip point above the table
 TIP_GAP_M = 0.005  # least gap between two fingertips at their contacts
+# A fingertip keeps this clear of every other object on the table (top view), on its way
+# down at its preshape and along its line to its contact; the check also covers the
+# distal link this far behind the preshaped tip (the part of the finger low enough to reach
+# a lying neighbour's top).
+NEIGHBOUR_CLEARANCE_M = 0.005
+NEIGHBOUR_LINK_M = 0.01
+# A failed pick sends its object to the back of the order (:func:`pickable_objects`):
+# objects whose centroid lies this near a failed pick's are picked when no other is left.
+FAILED_NEAR_M = 0.02
 # The fingertip centres at contact lie within this height of each other, the hand tilted
 # where a level palm would spread them more: the object's true thickness is unknown
 # (``object_height_m`` is the integrator's guess), and tips level at the lowest height the
@@ -78,6 +94,7 @@ class DirectPlan:
     source: str = 'detector'
     tolerance_m: float | None = None  # per-contact position error a hand-search grasp takes
     mu_min: float | None = None  # its friction need
+    object_id: int | None = None  # the grasped object's CandidateObject.id
 
 
 def measured_geometry(candidates: Candidates, position: np.ndarray, rotation: np.ndarray
@@ -164,7 +181,8 @@ def plan_direct(candidates: Candidates, k: np.ndarray, camera_position: np.ndarr
                 camera_rotation: np.ndarray, model: BarrettModel, mu: float,
                 object_height_m: float, approach_height_m: float = 0.3,
                 lift_m: float = 0.10, rejected: Counter | None = None,
-                hand_search: bool = True, stop=None) -> DirectPlan | None:
+                hand_search: bool = True, stop=None, pickable: Collection[int] | None = None
+                ) -> DirectPlan | None:
     """The best reachable triplet of ``candidates`` as a direct-capture plan, or None.
 
     Contacts are seen on the object's top face, the plane ``object_height_m`` above the
@@ -183,43 +201,59 @@ def plan_direct(candidates: Candidates, k: np.ndarray, camera_position: np.ndarr
     ``hand_search`` False leaves that out (a goal that names one triplet). ``stop``, a
     callable asked before every configuration solve, ends the planning with
     :class:`grasp_executor.configuration.SearchStoppedError` once it answers True.
+
+    Several objects: the fingers keep clear of every object but the one grasped
+    (:func:`finger_collision`'s neighbours), and the pick goes to the most valuable reachable
+    triplet of any object, in the order above -- the most robust guarantee first, then the
+    best value --, or, with ``pickable``, of the objects of those ids only.
     """
     outlines = objects_on_plane(candidates, k, camera_position, camera_rotation,
                                  object_height_m)
     centroids = centroids_on_plane(candidates, k, camera_position, camera_rotation,
                                    object_height_m)
+    grasps = [g for g in candidates.grasps if pickable is None or g.object_id in pickable]
     best = None
-    for batch in _batches(list(candidates.grasps)):  # in rank order, as published
+    for batch in _batches(grasps):  # in rank order, as published
         best = _best_reachable(model, mu, batch, k, camera_position, camera_rotation,
                                object_height_m, outlines, centroids, rejected, stop)
         if best is not None:
             break
     if best is None:
         return _hand_plan(candidates, model, mu, outlines, centroids, object_height_m,
-                          approach_height_m, lift_m, stop) if hand_search else None
+                          approach_height_m, lift_m, stop, pickable) if hand_search else None
     rank, found = best
+    grasped = next(g.object_id for g in grasps if g.rank == rank)
     return DirectPlan(rank, found.points, found,
-                      capture_phases(model, found, object_height_m, approach_height_m, lift_m))
+                      capture_phases(model, found, object_height_m, approach_height_m, lift_m),
+                      object_id=grasped)
 
 
-def _hand_plan(candidates, model, mu, outlines, centroids, height, approach, lift, stop
-               ) -> DirectPlan | None:
+def _hand_plan(candidates, model, mu, outlines, centroids, height, approach, lift, stop,
+               pickable=None) -> DirectPlan | None:
     """The hand search's plan for the largest of the :data:`HAND_SEARCH_OBJECTS` largest
-    objects (by ``area_px``) it finds a grasp of, or None."""
+    objects (by ``area_px``; of the ``pickable`` ones) it finds a grasp of, or None."""
     areas = {obj.id: obj.area_px for obj in candidates.objects}
-    ids = sorted((i for i in outlines if outlines[i]), key=lambda i: -areas.get(i, 0.0))
+    ids = sorted((i for i in outlines if outlines[i] and (pickable is None or i in pickable)),
+                 key=lambda i: -areas.get(i, 0.0))
     for object_id in ids[:HAND_SEARCH_OBJECTS]:
-        rings = outlines[object_id]
+        rings, others = outlines[object_id], _neighbours(outlines, object_id)
         grasp = hand_search.search_hand_grasp(
             model, rings, mu, centroids.get(object_id),
-            veto=lambda c, rings=rings: finger_collision(model, c, rings),
+            veto=lambda c, rings=rings, others=others: finger_collision(model, c, rings,
+                                                                       others),
             max_tip_spread=LEVEL_TIP_SPREAD_M, stop=stop)
         if grasp is not None:
             found = grasp.configuration
             return DirectPlan(-1, found.points, found,
                               capture_phases(model, found, height, approach, lift),
-                              'hand search', grasp.tolerance_m, grasp.mu_min)
+                              'hand search', grasp.tolerance_m, grasp.mu_min, object_id)
     return None
+
+
+def _neighbours(outlines: dict[int, list[np.ndarray]], object_id: int
+                ) -> tuple[list[np.ndarray], ...]:
+    """The contours of every object but ``object_id``."""
+    return tuple(rings for other, rings in outlines.items() if other != object_id)
 
 
 def _batches(grasps: list[CandidateGrasp]) -> list[list[CandidateGrasp]]:
@@ -254,10 +288,12 @@ def _best_reachable(model, mu, grasps, k, camera_position, camera_rotation, obje
             continue
         rank, score = grasp.rank, grasp.score
         rings = outlines.get(grasp.object_id, [])
+        others = _neighbours(outlines, grasp.object_id)
         centroid = centroids.get(grasp.object_id)
         found, why = search_configuration(
             model, points, normals, mu, segments=segments,
-            veto=lambda c, rings=rings: finger_collision(model, c, rings),
+            veto=lambda c, rings=rings, others=others: finger_collision(model, c, rings,
+                                                                       others),
             max_tip_spread=LEVEL_TIP_SPREAD_M, stop=stop)
         if found is None:
             rejected[why] += 1
@@ -285,6 +321,20 @@ def objects_on_plane(candidates: Candidates, k, position, rotation, height
     return outlines
 
 
+def pickable_objects(candidates: Candidates, k, position, rotation, height,
+                     failed: list[np.ndarray]) -> list[int] | None:
+    """The ids of the objects a pick may go to after picks of the objects at ``failed``
+    (their centroids, world x, y) failed: those whose centroid lies farther than
+    :data:`FAILED_NEAR_M` from every one; None (any object) when nothing failed or no other
+    object is left."""
+    if not failed:
+        return None
+    centroids = centroids_on_plane(candidates, k, position, rotation, height)
+    fresh = [i for i, c in centroids.items()
+             if all(float(np.hypot(*(c - np.asarray(f)))) > FAILED_NEAR_M for f in failed)]
+    return fresh or None
+
+
 def centroids_on_plane(candidates: Candidates, k, position, rotation, height
                        ) -> dict[int, np.ndarray]:
     """Each object's area centroid (2,) on the plane ``height``, by object id (the centre of
@@ -310,13 +360,16 @@ def describe_rejections(rejected: Counter) -> str:
     return ', '.join(f'{n} {words.get(why, why)}' for why, n in rejected.most_common())
 
 
-def finger_collision(model: BarrettModel, found: Configuration, rings: list[np.ndarray]
-                     ) -> str | None:
+def finger_collision(model: BarrettModel, found: Configuration, rings: list[np.ndarray],
+                     neighbours: tuple[list[np.ndarray], ...] = ()) -> str | None:
     """Why the fingers of ``found`` collide, or None when they keep clear: 'fingers
     crossing' when two of them (seen from above: joint-to-tip segments, tips discs of the
     tip radius) cross or their tips come closer than :data:`TIP_GAP_M` at their contacts,
     'collision with the object' when a fingertip would descend into the object's material or
-    cross it on its way along its line to its contact."""
+    cross it on its way along its line to its contact, 'collision with a neighbour' when a
+    fingertip comes within :data:`NEIGHBOUR_CLEARANCE_M` of the material of one of
+    ``neighbours`` (the other objects' contours, each a list like ``rings``) on that way, or
+    the distal link :data:`NEIGHBOUR_LINK_M` behind its preshaped tip does."""
     starts, directions = closing_lines(model, found.palm, found.spread)
     radius = model.link_width / 2
     tips = np.array([found.points[c] - found.senses[c] * radius * directions[f]
@@ -335,7 +388,27 @@ def finger_collision(model: BarrettModel, found: Configuration, rings: list[np.n
         samples = (centres[:, None] + ring[None]).reshape(-1, 2)
         if _in_material(np.vstack([centres, samples]), rings).any():
             return 'collision with the object'
+    if neighbours and _near_neighbour(found, directions, radius, neighbours):
+        return 'collision with a neighbour'
     return None
+
+
+def _near_neighbour(found: Configuration, directions: np.ndarray, radius: float,
+                    neighbours: tuple[list[np.ndarray], ...]) -> bool:
+    """Whether a fingertip's way (:func:`finger_collision`) comes near a neighbour."""
+    wide = radius + NEIGHBOUR_CLEARANCE_M
+    circle = wide * np.array([[math.cos(a), math.sin(a)]
+                              for a in np.linspace(0.0, 2 * math.pi, 12, endpoint=False)])
+    ways = []
+    for contact, finger in enumerate(found.fingers):
+        sense, point = found.senses[contact], found.points[contact]
+        back = np.arange(radius, PRESHAPE_CLEARANCE_M + radius + NEIGHBOUR_LINK_M + 1e-9,
+                         wide / 2)
+        centres = point - sense * back[:, None] * directions[finger]
+        ways.append(centres)
+        ways.append((centres[:, None] + circle[None]).reshape(-1, 2))
+    samples = np.vstack(ways)
+    return any(_in_material(samples, rings).any() for rings in neighbours if rings)
 
 
 def _in_material(points: np.ndarray, rings: list[np.ndarray]) -> np.ndarray:
@@ -386,6 +459,13 @@ def force_weights(model: BarrettModel, found: Configuration) -> dict[str, float]
     return dict(zip(model.proximal_joints, (float(w) for w in weights), strict=True))
 
 
+def squeeze_efforts(model: BarrettModel, weights: dict[str, float]) -> dict[str, float]:
+    """Effort cap (N m) of each proximal joint in the squeeze, from its :func:`force_weights`
+    share w: the joint's maximum effort times w ** :data:`SQUEEZE_BALANCE`."""
+    return {name: model.effort_limit(name) * weights[name] ** SQUEEZE_BALANCE
+            for name in model.proximal_joints}
+
+
 def capture_phases(model: BarrettModel, found: Configuration, height: float, approach: float,
             lift: float) -> list[Phase]:
     """The phases of the module docstring for a configuration; palm targets are (x, y, z, yaw,
@@ -414,6 +494,7 @@ def capture_phases(model: BarrettModel, found: Configuration, height: float, app
     def palm(z):
         return (x, y, z, yaw, tilt_x, tilt_y)
 
+    weights = force_weights(model, found)
     starts, lines = closing_lines(model, found.palm, found.spread)
     flexing = [(contact, finger) for contact, finger in enumerate(found.fingers)
                if found.senses[contact] > 0]
@@ -429,8 +510,8 @@ def capture_phases(model: BarrettModel, found: Configuration, height: float, app
         Phase('descend', {'palm': palm(low_z), 'joints': {**spread, **opened}},
               {'contact_angles': angles}),
         Phase('close', {'palm': palm(palm_z), 'joints': {**spread, **limits}, 'touch': touch},
-              {'force_weights': force_weights(model, found), 'senses': senses,
-               'tip_height_m': tip_z}),
+              {'force_weights': weights, 'squeeze_efforts': squeeze_efforts(model, weights),
+               'senses': senses, 'tip_height_m': tip_z}),
         Phase('lift', {'palm': palm(palm_z + lift), 'joints': {**spread, **limits}}),
         Phase('hold', {'palm': palm(palm_z + lift), 'joints': {**spread, **limits}}),
     ]

@@ -6,7 +6,9 @@ phase each proximal joint advances in small steps (flexing, or opening for a fin
 ``senses`` entry is -1) until its finger has contact -- its effort exceeds
 ``contact_effort`` or it lags its command by ``stall_rad`` (motion stopped) -- and is then
 held ``squeeze_rad`` (times the phase's ``force_weights``, which balance the closing forces)
-past the angle where it stopped, like the Barrett's TorqueSwitch; the palm follows the
+past the angle where it stopped, like the Barrett's TorqueSwitch, its effort capped from
+then on at the phase's ``squeeze_efforts`` (N m; the planner's share of each finger in
+balancing the closing forces); the palm follows the
 fingers as measured (or as commanded, where that is lower), not ahead of them; fingers that
 reach their planned angle without contact fail the phase. After each later phase (lift,
 hold) at least two fingers must still press on something: a proximal effort above
@@ -72,9 +74,11 @@ BACK_OFF_RAD = 0.05  # the least a finger opens while the palm is corrected
 
 
 class Robot(Protocol):
-    def move(self, palm: tuple[float, float, float, float], joints: dict[str, float]) -> None:
+    def move(self, palm: tuple[float, float, float, float], joints: dict[str, float],
+             efforts: dict[str, float] | None = None) -> None:
         """Command the palm (x, y, z, yaw[, tilt x, tilt y]; palm facing down, see
-        :func:`grasp_executor.hands.palm_quaternion`) and joint targets."""
+        :func:`grasp_executor.hands.palm_quaternion`) and joint targets; ``efforts`` caps
+        the named joints' efforts (N m), the others (all, with None) at their maximum."""
 
     def joints(self) -> tuple[dict[str, float], dict[str, float]]:
         """Current joint positions and efforts by name."""
@@ -333,6 +337,7 @@ def execute(robot: Robot, phases: list[Phase], proximal_joints: tuple[str, ...],
     shift = 0.0  # how far the close phase moved the palm from its planned height
     joints: dict[str, float] = {}
     squeezes: dict[str, float] = {}  # signed squeeze of each finger once closed (rad)
+    efforts: dict[str, float] = {}  # the squeezing fingers' effort caps once closed (N m)
     geometry = next((p.targets.get('touch') for p in phases if p.name == 'close'), None)
     sensing = None if touch is None or not geometry else _Sensing(touch, geometry)
     for phase in phases:
@@ -346,12 +351,17 @@ def execute(robot: Robot, phases: list[Phase], proximal_joints: tuple[str, ...],
             height = phase.conditions.get('tip_height_m')
             follow = None if palm_height is None or height is None else (
                 lambda command, height=height: palm_height(command, height))
+            caps = phase.conditions.get('squeeze_efforts', {})
             closing = _close if sensing is None else _close_by_touch
             ok, message, joints, target = closing(robot, target, joints,
                                                   phase.targets['joints'], proximal_joints,
-                                                  weights, senses, settings, follow, sensing)
+                                                  weights, senses, settings, follow, sensing,
+                                                  caps=caps)
             if not ok:
                 return False, phase.name, message
+            efforts = dict(caps)
+            if sensing is not None:
+                sensing.efforts = efforts
             shift = target[2] - phase.targets['palm'][2]
             squeezes = {name: senses.get(name, 1) * settings.squeeze_rad * weights.get(name, 1.0)
                         for name in proximal_joints}
@@ -368,7 +378,7 @@ def execute(robot: Robot, phases: list[Phase], proximal_joints: tuple[str, ...],
                 target = sensing.descend(robot, palm, target, joints, settings)
             else:
                 watch = None if sensing is None or not squeezes else sensing.watch_slip
-                joints = _move(robot, palm, target, joints, settings, watch)
+                joints = _move(robot, palm, target, joints, settings, watch, efforts)
         palm = target
         robot.wait(settings.settle_s)
         if phase.name == 'descend':
@@ -403,6 +413,7 @@ class _Sensing:
         self.held: dict[str, PadReading] = {}  # contacts at the end of the close
         self.squeezed: dict[str, int] = {}
         self.slips: dict[str, int] = {}  # checks in a row each held finger slipped
+        self.efforts: dict[str, float] = {}  # the squeeze's effort caps (execute's, shared)
 
     def update(self, kind: str, fingers: list[str]) -> bool:
         """Solve the estimate after new measurements of ``fingers``; adopt it (clipped to
@@ -481,7 +492,8 @@ class _Sensing:
                      and (pad := self.touch.pad(readings, name)) is not None and pad.touching}
 
     def watch_slip(self, joints: dict[str, float]) -> dict[str, float]:
-        """The joint commands with every slipping held finger squeezed more (reported)."""
+        """The joint commands with every slipping held finger squeezed more, its effort cap
+        lifted (reported)."""
         readings = self.touch.read()
         for name, held in list(self.held.items()):
             now = self.touch.pad(readings, name)
@@ -497,9 +509,11 @@ class _Sensing:
             raised = min(joints[name] + SLIP_SQUEEZE_RAD, self.touch.limits[1])
             self.squeezed[name] = count + 1
             self.held[name] = now
+            self.efforts.pop(name, None)
             if raised > joints[name]:
                 joints = {**joints, name: raised}
-                self.touch.report('slip', f'{name} slipped: squeezed to {raised:.2f} rad')
+                self.touch.report('slip', f'{name} slipped: squeezed to {raised:.2f} rad, '
+                                           'at full effort')
         return joints
 
 
@@ -531,15 +545,17 @@ def _path(start, target, settings):
     return [tuple(begin + (end - begin) * k / steps) for k in range(1, steps + 1)]
 
 
-def _move(robot, start, target, joints, settings, watch=None) -> dict[str, float]:
+def _move(robot, start, target, joints, settings, watch=None, efforts=None
+          ) -> dict[str, float]:
     """The palm in a straight line from ``start`` to ``target`` at the settings' pace with
-    the joints at ``joints``; ``watch(joints)``, asked after every step, may change the joint
-    commands. Returns the joint commands at the end."""
+    the joints at ``joints`` and their effort caps ``efforts`` (:meth:`Robot.move`; read at
+    every step); ``watch(joints)``, asked after every step, may change the joint commands.
+    Returns the joint commands at the end."""
     if start is None:
-        robot.move(target, joints)
+        robot.move(target, joints, efforts or None)
         return joints
     for here in _path(start, target, settings):
-        robot.move(here, joints)
+        robot.move(here, joints, efforts or None)
         robot.wait(settings.move_period_s)
         if watch is not None:
             joints = watch(joints)
@@ -563,11 +579,13 @@ def _guarded_move(robot, start, target, joints, settings, stop
 
 
 def _close(robot, palm, joints, planned, proximal, weights, senses, settings, follow,
-           sensing=None, touches=None):
-    """The close phase by the joint efforts (module docstring); with ``sensing``, the
-    proximal angle at which each finger's pad first touched goes into ``touches``."""
+           sensing=None, touches=None, caps=None):
+    """The close phase by the joint efforts (module docstring), each finger's effort capped
+    at its ``caps`` entry (N m) once it has contact; with ``sensing``, the proximal angle at
+    which each finger's pad first touched goes into ``touches``."""
     command = {name: joints.get(name, 0.0) for name in proximal}
     contact = {name: False for name in proximal}
+    capped: dict[str, float] = {}  # effort caps of the fingers with contact
 
     def palm_at(angles):
         return palm if follow is None else (*palm[:2], follow(angles), *palm[3:])
@@ -583,7 +601,7 @@ def _close(robot, palm, joints, planned, proximal, weights, senses, settings, fo
         # the palm ahead of them and drove the tips of thin objects' grasps into the table.
         lagging = {name: min(command[name], positions.get(name, command[name]))
                    for name in proximal}
-        robot.move(palm_at(lagging), {**joints, **command})
+        robot.move(palm_at(lagging), {**joints, **command}, capped or None)
         robot.wait(settings.close_period_s)
         positions, efforts = robot.joints()
         readings = None if sensing is None else sensing.touch.read()
@@ -599,16 +617,18 @@ def _close(robot, palm, joints, planned, proximal, weights, senses, settings, fo
                 contact[name] = True
                 command[name] = positions[name] + sense * settings.squeeze_rad * weights.get(
                     name, 1.0)
+                if caps and name in caps:
+                    capped[name] = caps[name]
             elif command[name] == planned[name]:
                 return False, f'{name} reached {planned[name]:.2f} rad without contact', \
                     joints, palm
     reached = palm_at({name: positions[name] for name in proximal})
-    robot.move(reached, {**joints, **command})
+    robot.move(reached, {**joints, **command}, capped or None)
     return True, 'contact', {**joints, **command}, reached
 
 
 def _close_by_touch(robot, palm, joints, planned, proximal, weights, senses, settings,
-                    follow, sensing: _Sensing):
+                    follow, sensing: _Sensing, caps=None):
     """The close phase with tactile pads: :func:`_close`, which notes where each pad first
     touched; when a finger reaches its limit without contact, the estimate takes those
     touches and the miss (its surface at least :data:`MISS_DEPTH_M` beyond its planned
@@ -628,7 +648,7 @@ def _close_by_touch(robot, palm, joints, planned, proximal, weights, senses, set
         touches: dict[str, float] = {}
         ok, message, closed, reached = _close(
             robot, corrected(start, sensing.correction), {**joints, **command}, planned,
-            proximal, weights, senses, settings, follow, sensing, touches)
+            proximal, weights, senses, settings, follow, sensing, touches, caps)
         if ok or attempt == REGRASPS:
             return ok, message, closed, reached
         # A finger closed on nothing: re-grasp from where the others first touched.

@@ -66,6 +66,16 @@ class BarrettModel:
     def joint_names(self) -> tuple[str, ...]:
         return self.spread_joints + self.proximal_joints + self.distal_joints
 
+    def effort_limit(self, joint: str) -> float:
+        """The largest effort (N m) of a joint of this hand."""
+        if joint in self.spread_joints:
+            return float(self.max_effort['spread'])
+        if joint in self.distal_joints:
+            return float(self.max_effort['distal'])
+        if joint in self.proximal_joints:
+            return float(self.max_effort['proximal'])
+        raise ValueError(f'{joint!r} is not a joint of this hand')
+
 
 
 def tilt_rotation(tilt) -> Rotation:

@@ -10,8 +10,10 @@ typed once by :mod:`grasp_executor.tactile_msg`; the Barrett's pads correct posi
 as it executes, :func:`grasp_executor.executor.execute`, unless ``tactile_correction`` is
 false or no reading is fresh). Serves the action ``~/execute_grasp``
 (``grasp_vision_interfaces/ExecuteGrasp``): a goal plans on the newest candidates (``rank``
--1: the planner's choice; a rank >= 0: that triplet only) and runs the capture phase by
-phase, with feedback at each phase; publishes ``hand/joint_trajectory``, ``palm/target``
+-1: the planner's choice; a rank >= 0: that triplet only; ``object_id``, or ``pick_nearest``
+with a point ``near`` in the camera's optical frame: that object only; the fingers keep
+clear of the other objects, :func:`grasp_executor.direct.plan_direct`) and runs the capture
+phase by phase, with feedback at each phase; publishes ``hand/joint_trajectory``, ``palm/target``
 (world frame) and ``capture/status`` (``DiagnosticStatus``: phase, strategy and the checked
 conditions as key-values) at each phase transition. One goal runs at a time: a goal sent
 while one runs is rejected. A cancel stops the running phase at its next step, opens the
@@ -78,6 +80,10 @@ from grasp_vision_interfaces.msg import GraspCandidates, TactileState
 WORLD_FRAME = 'world'
 CLOCK_JITTER_S = 0.1  # joint_states this much older than the robot's time keep its clock
 FUTURE_TOLERANCE_S = 1.0  # candidates stamped this far after the robot's time are stale
+# A failed pick of a lying object sends it to the back of the order of later goals that name
+# no object (grasp_executor.direct.pickable_objects) until a pick succeeds, for this long of
+# the robot's time (and not across a clock restart).
+FAILED_PICK_MEMORY_S = 120.0
 DEPTH_TOLERANCE = 0.05  # the detector's object-plane depth may differ this much (fraction)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -114,7 +120,7 @@ class RosRobot:
         self.phase_started = self.node.robot_time()
         self.phase_budget = duration_s + self.timeout_s
 
-    def move(self, palm, joints) -> None:
+    def move(self, palm, joints, efforts=None) -> None:
         target = PoseStamped()
         target.header.frame_id = WORLD_FRAME
         target.header.stamp = self.node.robot_stamp()
@@ -124,7 +130,9 @@ class RosRobot:
          target.pose.orientation.w) = hands.palm_quaternion(palm)
         self.node.palm_pub.publish(target)
         names = list(joints)
-        self.play(names, np.array([[joints[n] for n in names]]), np.array([0.0]), None)
+        caps = None if not efforts else np.array(
+            [[efforts.get(n, self.node.barrett.effort_limit(n)) for n in names]])
+        self.play(names, np.array([[joints[n] for n in names]]), np.array([0.0]), caps)
 
     def play(self, names, positions, times, efforts) -> None:
         message = JointTrajectory(joint_names=list(names))
@@ -191,6 +199,8 @@ class PlannerNode(GuardedNode):
         self.busy = threading.Lock()
         self.problems = ProblemLog(self.get_logger())
         self.captures = {'run': 0, 'succeeded': 0, 'last': 'none'}
+        self.failed_picks: list[tuple[float, np.ndarray]] = []  # (robot time, centroid x, y)
+        self.pick_target: np.ndarray | None = None  # the planned object's centroid
         sensing = MutuallyExclusiveCallbackGroup()  # in order: the robot's clock never jumps
         self.create_subscription(GraspCandidates, 'grasp_candidates', self._on_candidates, 2,
                                  callback_group=sensing)
@@ -441,8 +451,9 @@ class PlannerNode(GuardedNode):
                                                  values=values))
 
     def _accept_goal(self, goal) -> GoalResponse:
-        """One capture at a time: a goal while one runs is rejected, as is a rank below -1."""
-        if self.busy.locked() or goal.rank < -1:
+        """One capture at a time: a goal while one runs is rejected, as is a rank or an
+        object id below -1."""
+        if self.busy.locked() or goal.rank < -1 or goal.object_id < -1:
             return GoalResponse.REJECT
         return GoalResponse.ACCEPT
 
@@ -484,9 +495,11 @@ class PlannerNode(GuardedNode):
 
         feedback('plan', 'planning on the newest candidates')
         self._await_fresh_candidates(lambda: goal_handle.is_cancel_requested)
+        self.pick_target = None
         try:
             hand, strategy, run, chosen = self._plan(
-                goal_handle.request.rank, lambda: goal_handle.is_cancel_requested)
+                goal_handle.request.rank, lambda: goal_handle.is_cancel_requested,
+                goal_handle.request)
         except SearchStoppedError:
             self._status(DiagnosticStatus.WARN, 'none', 'plan', 'cancelled')
             return False, 'none', 'plan', 'cancelled in plan: the hand did not move'
@@ -523,6 +536,10 @@ class PlannerNode(GuardedNode):
             ok, phase, message = False, current['phase'], 'cancelled'
         except (CaptureError, ValueError) as error:
             ok, phase, message = False, current['phase'], str(error)
+        if self.pick_target is not None and ok:
+            self.failed_picks.clear()
+        elif self.pick_target is not None and message != 'cancelled':
+            self.failed_picks.append((self.robot_time(), self.pick_target))
         if ok:
             self._status(DiagnosticStatus.OK, strategy, phase, 'done')
             return True, strategy, phase, f"{strategy}: done ({current['count']} phases)"
@@ -555,11 +572,12 @@ class PlannerNode(GuardedNode):
                 return
             time.sleep(0.005)
 
-    def _plan(self, rank: int = -1, stop=None):
+    def _plan(self, rank: int = -1, stop=None, goal=None):
         """(hand, strategy, run(robot, on_phase), what was chosen) for the newest candidates:
         the executed grasp's rank among the candidates for the Barrett (``rank`` >= 0: that grasp
-        only), the object's for the finger units. ``stop`` () -> bool ends the Barrett's
-        search with :class:`grasp_executor.configuration.SearchStoppedError`."""
+        only; the ``goal``'s named object only), the object's for the finger units. ``stop``
+        () -> bool ends the Barrett's search with
+        :class:`grasp_executor.configuration.SearchStoppedError`."""
         if self.candidates is None:
             raise CaptureError('no grasp candidates received yet')
         age = self.robot_time() - self.candidates_stamp
@@ -577,11 +595,12 @@ class PlannerNode(GuardedNode):
         look_down = -rotation[2, 2]  # optical axis (z) against world up
         mu = self.get_parameter('friction_coefficient').value
         if look_down > math.cos(0.5):
-            return self._plan_lying(position, rotation, mu, rank, stop)
+            return self._plan_lying(position, rotation, mu, rank, stop,
+                                    None if goal is None else self._named_object(goal))
         if abs(look_down) < math.sin(0.3):
-            if rank != -1:
-                raise CaptureError(f'rank {rank}: a standing object is captured as a whole '
-                                   '(its largest silhouette); send rank -1')
+            if rank != -1 or goal is not None and (goal.object_id != -1 or goal.pick_nearest):
+                raise CaptureError('a standing object is captured as a whole (its largest '
+                                   'silhouette): send rank -1 and no object')
             return self._plan_standing(position, rotation, mu)
         raise CaptureError('the camera looks neither down at the table nor side-on')
 
@@ -590,7 +609,38 @@ class PlannerNode(GuardedNode):
         if missing:
             raise CaptureError(f"joint_states lack the hand's joints {missing}")
 
-    def _plan_lying(self, position, rotation, mu, rank: int = -1, stop=None):
+    def _named_object(self, goal) -> int | None:
+        """The object id a goal names (``pick_nearest``: the object nearest the image point
+        of ``near``), None when it names none; :class:`CaptureError` when it names one that
+        the newest candidates do not have."""
+        candidates = self.candidates
+        listed = ', '.join(str(obj.id) for obj in candidates.objects) or 'none'
+        if goal.pick_nearest:
+            near = np.array([goal.near.x, goal.near.y, goal.near.z], float)
+            if not np.isfinite(near).all() or near[2] <= 0.0:
+                raise CaptureError('near must be a finite point in front of the camera (z > 0 '
+                                   f'in its optical frame), got {near.tolist()}')
+            pixel = self.camera_k @ (near / near[2])
+            found = candidates.nearest(pixel[:2])
+            if found is None:
+                raise CaptureError('no object in the newest candidates to pick near '
+                                   f'{near.round(3).tolist()}')
+            return found.id
+        if goal.object_id >= 0 and candidates.object(goal.object_id) is None:
+            raise CaptureError(f'object {goal.object_id} is not in the newest candidates '
+                               f'(objects: {listed}); ids are per document, and a picked '
+                               'object leaves them')
+        return goal.object_id if goal.object_id >= 0 else None
+
+    def _recent_failures(self) -> list[np.ndarray]:
+        """The centroids of the failed picks still remembered (:data:`FAILED_PICK_MEMORY_S`)."""
+        now = self.robot_time()
+        self.failed_picks = [(t, c) for t, c in self.failed_picks
+                             if now - FAILED_PICK_MEMORY_S <= t <= now + CLOCK_JITTER_S]
+        return [c for _, c in self.failed_picks]
+
+    def _plan_lying(self, position, rotation, mu, rank: int = -1, stop=None,
+                    object_id: int | None = None):
         model = self.barrett
         self._require_joints(model.spread_joints + model.proximal_joints)
         candidates = self.candidates
@@ -599,6 +649,9 @@ class PlannerNode(GuardedNode):
             if not candidates.grasps:
                 raise CaptureError(f'no grasp of rank {rank} among the '
                                    f'{len(self.candidates.grasps)} candidates')
+            if object_id is not None and candidates.grasps[0].object_id != object_id:
+                raise CaptureError(f'the grasp of rank {rank} is of object '
+                                   f'{candidates.grasps[0].object_id}, not {object_id}')
         source = self.get_parameter('grasp_source').value
         table_z, top = direct.measured_geometry(candidates, position, rotation)
         if top is None:
@@ -607,20 +660,28 @@ class PlannerNode(GuardedNode):
                    self.get_parameter('lift_height_m').value)
         below = position - np.array([0.0, 0.0, table_z])  # planned as if the table were at 0
         rejected = Counter()
+        pickable = None if object_id is not None or rank >= 0 else direct.pickable_objects(
+            candidates, self.camera_k, below, rotation, top, self._recent_failures())
+        if pickable is not None and source != 'detector':  # a baseline takes the largest
+            object_id = max(pickable, key=lambda i: candidates.object(i).area_px)
         if source == 'detector':
             plan = direct.plan_direct(candidates, self.camera_k, below, rotation, model,
                                       mu, *heights, rejected=rejected, hand_search=rank < 0,
-                                      stop=stop)
+                                      stop=stop,
+                                      pickable=pickable if object_id is None else {object_id})
         else:
             plan = baselines.plan_baseline(source, candidates, self.camera_k, below,
-                                           rotation, model, mu, *heights)
+                                           rotation, model, mu, *heights, object_id=object_id)
         if plan is None:
-            count = len(candidates.grasps)
+            count = len([g for g in candidates.grasps
+                         if object_id is None or g.object_id == object_id])
             why = f' ({direct.describe_rejections(rejected)})' if rejected else ''
             raise CaptureError(f'none of the {count} grasp candidates is reachable by the '
                                f'Barrett hand{why}' if source == 'detector' else
                                f'the {source} baseline found no grasp the hand reaches')
         settings = executor.ExecutionSettings(squeeze_rad=self.get_parameter('squeeze_rad').value)
+        self.pick_target = direct.centroids_on_plane(candidates, self.camera_k, below, rotation,
+                                                     top).get(plan.object_id)
 
         phases = direct.raised(plan.phases, table_z)
 
@@ -634,7 +695,7 @@ class PlannerNode(GuardedNode):
                     model, angles, tip - table_z, plan.configuration),
                 on_phase, model.distal_joints, touch)
 
-        chosen = {'rank': plan.rank, 'source': plan.source,
+        chosen = {'rank': plan.rank, 'source': plan.source, 'object_id': plan.object_id,
                   'palm_tilt_rad': math.hypot(*plan.configuration.tilt),
                   'table_z_m': round(table_z, 4), 'object_top_height_m': round(top, 4),
                   'geometry': 'measured' if candidates.table is not None else 'configured'}

@@ -283,6 +283,13 @@ class Candidates:
         """The object of the largest area, or None when there is none."""
         return max(self.objects, key=lambda obj: obj.area_px, default=None)
 
+    def nearest(self, pixel) -> CandidateObject | None:
+        """The object whose outer contour is nearest ``pixel`` (u, v): 0 inside it,
+        else the distance to its nearest edge; None when there is no object."""
+        point = np.asarray(pixel, float)
+        return min(self.objects, key=lambda obj: _outline_distance(obj.outer, point),
+                   default=None)
+
     def only_rank(self, rank: int) -> Candidates:
         """The same candidates with only the grasp(s) of ``rank``."""
         return replace(self, grasps=tuple(g for g in self.grasps if g.rank == rank))
@@ -345,6 +352,20 @@ class Candidates:
             document['stamp'] = {'sec': self.stamp[0], 'nanosec': self.stamp[1]}
             document['frame_id'] = self.frame_id
         return document
+
+
+def _outline_distance(outline: np.ndarray, point: np.ndarray) -> float:
+    """Distance (px) of ``point`` from a closed polygon, 0 inside it (even-odd rule)."""
+    start, end = outline, np.roll(outline, -1, axis=0)
+    edge = end - start
+    length = np.maximum((edge * edge).sum(axis=1), 1e-12)
+    along = np.clip(((point - start) * edge).sum(axis=1) / length, 0.0, 1.0)
+    nearest = float(np.min(np.linalg.norm(start + along[:, None] * edge - point, axis=1)))
+    crosses = (start[:, 1] > point[1]) != (end[:, 1] > point[1])
+    with np.errstate(divide='ignore', invalid='ignore'):
+        at = start[:, 0] + (point[1] - start[:, 1]) * edge[:, 0] / edge[:, 1]
+    inside = int(np.count_nonzero(crosses & (point[0] < at))) % 2 == 1
+    return 0.0 if inside else nearest
 
 
 def _list(values: np.ndarray | None) -> list | None:

@@ -185,11 +185,16 @@ class InProcessRobot:
             return None
         return {r.name: r for r in self.sampler.take(self.hand.world.time_s)}
 
-    def move(self, palm, joints: dict[str, float]) -> None:
+    def move(self, palm, joints: dict[str, float],
+             efforts: dict[str, float] | None = None) -> None:
         """Palm (x, y, z, yaw[, tilt x, tilt y]; facing down, see
-        :func:`grasp_executor.hands.palm_quaternion`) and joint targets, at once."""
+        :func:`grasp_executor.hands.palm_quaternion`) and joint targets, at once; the joints'
+        efforts capped at ``efforts`` (N m), those not named at their maximum."""
         self.hand.set_palm_target([float(v) for v in palm[:3]], hands.palm_quaternion(palm))
         self.hand.set_targets(dict(joints))
+        caps = efforts or {}
+        self.hand.set_effort_limits({name: caps.get(name, self.hand.max_efforts[name])
+                                     for name in joints})
 
     def play(self, names, positions, times, efforts) -> None:
         self.hand.start_trajectory(names, positions, times, efforts)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim_bridge.objects import ObjectSpec, UrdfSpec, load_spec, spec_from_document
+from sim_bridge.objects import ObjectSpec, UrdfSpec, load_scene, load_spec, spec_from_document
 
 
 def _circle(radius: float, count: int, centre=(0.0, 0.0)) -> list[list[float]]:
@@ -38,6 +38,14 @@ def resolve(name_or_path: str) -> ObjectSpec | UrdfSpec:
     if name_or_path in BUILT_IN:
         return spec_from_document(BUILT_IN[name_or_path])
     return load_spec(name_or_path)
+
+
+def resolve_scene(name_or_path: str) -> tuple[ObjectSpec | UrdfSpec, ...]:
+    """The objects of a built-in name, an object-spec file or a scene file
+    (:func:`sim_bridge.objects.load_scene`)."""
+    if name_or_path in BUILT_IN:
+        return (resolve(name_or_path),)
+    return load_scene(name_or_path)
 
 
 def random_lying(rng: np.random.Generator, index: int) -> dict:

@@ -1,14 +1,19 @@
 """The ``sim_bridge`` node: the PyBullet world behind a ROS graph (SPEC 4).
 
-The table, one object from a spec (parameter ``object``: a built-in name or a
-spec file), the ``overhead`` or ``side`` camera (the side scene adds a table-coloured
+The table, the objects of parameter ``object`` (a built-in name, an object spec file, or a
+scene file of several lying objects, :mod:`sim_bridge.scenes`), the ``overhead`` or
+``side`` camera (the side scene adds a table-coloured
 backdrop), a hand (``hand``: ``barrett``, the overhead
 scene's default, ``finger_units``, the side scene's default, or ``none``), ``~/reset`` and
-``~/nudge_object`` (``grasp_vision_interfaces/NudgeObject``: the object moved unannounced,
-a test input for the tactile corrections).
+``~/nudge_object`` (``grasp_vision_interfaces/NudgeObject``: the (first) object moved
+unannounced, a test input for the tactile corrections) and ``~/take_object``
+(``std_srvs/Trigger``: the object held highest, at least :data:`TAKE_MIN_RISE_M` above where
+it was spawned, is taken away, as an operator takes a picked object from the hand).
 Publishes ``camera/image_raw`` (rgb8) and ``camera/camera_info`` at ``camera_rate_hz`` of
 simulated time, ``camera_pose`` (transient local, the optical frame in ``world``),
-ground-truth ``object_pose``, ``joint_states``, ``palm/pose`` (Barrett hand only),
+ground-truth ``object_pose`` (the first object on the table) and ``object_poses``
+(``geometry_msgs/PoseArray``: every object on the table, in the scene's order),
+``joint_states``, ``palm/pose`` (Barrett hand only),
 ``tactile`` (``grasp_vision_interfaces/TactileState``: every pad of the hand, sampled at
 every physics step, the mean since the last message at ``tactile_rate_hz`` of simulated
 time; :mod:`sim_bridge.tactile`) and ``/clock`` (simulated time; all stamps use it), and with
@@ -33,7 +38,7 @@ import threading
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseArray, PoseStamped
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from rcl_interfaces.srv import SetParameters
 from rclpy.action import ActionClient
@@ -69,6 +74,7 @@ PALM_WORKSPACE_M = ((-0.75, 0.75), (-0.75, 0.75), (0.0, 1.0))  # the arm's reach
 DIAGNOSTICS_PERIOD_S = 1.0  # simulated seconds between /diagnostics messages
 FUTURE_STAMP_S = 0.5  # commands stamped this far after the simulated time are refused
 NUDGE_MAX_M = 0.1  # the largest shift ~/nudge_object makes
+TAKE_MIN_RISE_M = 0.05  # ~/take_object takes an object at least this far up
 KEPT_IMAGES = 40  # camera frames run_trials keeps, to find the one a plan came from
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -76,7 +82,7 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 
 def _object_check(value: str) -> str | None:
     try:
-        library.resolve(value)
+        library.resolve_scene(value)
     except (ValueError, OSError) as error:
         return f'object: {error}'
     return None
@@ -101,7 +107,8 @@ class SimBridgeNode(GuardedNode):
         self._declare_parameters()
         self.world = world.SimWorld(gui=self.get_parameter('gui').value)
         self.stereo_pubs = {}
-        self.body = None
+        self.body = None  # the first object on the table (object_pose, ~/nudge_object)
+        self.objects: dict[int, tuple[str, float]] = {}  # body: name, spawn height (m)
         self.hand = None
         self.problems = ProblemLog(self.get_logger())
         self.camera = world.overhead_camera()
@@ -112,6 +119,7 @@ class SimBridgeNode(GuardedNode):
                                               qos_profile_sensor_data)
         self.camera_pose_pub = self.create_publisher(PoseStamped, 'camera_pose', LATCHED)
         self.object_pose_pub = self.create_publisher(PoseStamped, 'object_pose', 10)
+        self.object_poses_pub = self.create_publisher(PoseArray, 'object_poses', 10)
         self.clock_pub = self.create_publisher(Clock, '/clock', 10)
         self.joint_pub = self.create_publisher(JointState, 'joint_states', 10)
         self.palm_pub = self.create_publisher(PoseStamped, 'palm/pose', 10)
@@ -123,6 +131,7 @@ class SimBridgeNode(GuardedNode):
         self.create_subscription(PoseStamped, 'palm/target', self._on_palm_target, 10)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(NudgeObject, '~/nudge_object', self._on_nudge)
+        self.create_service(Trigger, '~/take_object', self._on_take)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         ok, message = self.rebuild()
         if not ok:
@@ -135,7 +144,8 @@ class SimBridgeNode(GuardedNode):
         table = CheckedParameters(self)
         table.declare('object', 'box', ParameterDescriptor(
             description='Built-in object name (' + ', '.join(library.BUILT_IN)
-            + ') or path of an object spec JSON file; applied by ~/reset.'), _object_check)
+            + '), path of an object spec JSON file, or of a scene file of several lying '
+            'objects; applied by ~/reset.'), _object_check)
         table.declare('scene', 'overhead', ParameterDescriptor(
             description='Camera set-up: overhead (looking down) or side (looking along +y); '
             'applied by ~/reset.'), choice_check('scene', tuple(SCENE_HANDS)))
@@ -198,8 +208,9 @@ class SimBridgeNode(GuardedNode):
         scene = self.get_parameter('scene').value
         hand = self.get_parameter('hand').value or SCENE_HANDS[scene]
         try:
-            spec = library.resolve(self.get_parameter('object').value)
-            self.world.check_loads(spec)
+            specs = library.resolve_scene(self.get_parameter('object').value)
+            for spec in specs:
+                self.world.check_loads(spec)
             model = None
             if hand == 'barrett':
                 model = hands.load_barrett(self._hand_config(hand))
@@ -214,7 +225,12 @@ class SimBridgeNode(GuardedNode):
         table = self.get_parameter('table_height_m').value
         self.world.reset(self.get_parameter('seed').value
                          if self.get_parameter('textures').value else None, table)
-        self.body = self.world.add_object(spec, jitter=jitter)
+        self.objects = {}
+        for spec in specs:  # a scene moves by one jitter, as a whole
+            body = self.world.add_object(spec, jitter=jitter)
+            self.objects[body] = (spec.name, bodies.body_pose(
+                self.world.bullet, self.world.client, body)[0][2])
+        self.body = next(iter(self.objects))
         if scene == 'side':
             self.world.add_backdrop()
         if hand == 'barrett':
@@ -240,7 +256,8 @@ class SimBridgeNode(GuardedNode):
         self.next_frame_s = 0.0
         self.next_diagnostics_s = 0.0
         self._publish_camera_pose()
-        return True, f'scene {scene} with object {spec.name} and hand {hand}'
+        names = ', '.join(name for name, _ in self.objects.values())
+        return True, f"scene {scene} with object{'s' * (len(specs) > 1)} {names} and hand {hand}"
 
     def _hand_config(self, hand: str) -> str:
         return self.get_parameter('hand_config').value or hands.default_hand_config(hand)
@@ -325,10 +342,32 @@ class SimBridgeNode(GuardedNode):
                                 f'must be finite, within {NUDGE_MAX_M} m and pi rad')
             self._report('nudge', f'nudge_object {response.message}')
             return response
+        if self.body is None:
+            response.success, response.message = False, 'refused: no object on the table'
+            return response
         bodies.nudge(self.world.bullet, self.world.client, self.body, *values)
         response.success = True
         response.message = (f'object moved by ({values[0]:+.4f}, {values[1]:+.4f}) m and '
                             f'turned by {values[2]:+.3f} rad')
+        return response
+
+    def _on_take(self, request, response):
+        """Take away the object held highest above where it was spawned, if at least
+        :data:`TAKE_MIN_RISE_M` (a picked one)."""
+        rises = {body: bodies.body_pose(self.world.bullet, self.world.client, body)[0][2] - z
+                 for body, (_, z) in self.objects.items()}
+        body = max(rises, key=rises.get, default=None)
+        if body is None or rises[body] < TAKE_MIN_RISE_M:
+            response.success = False
+            response.message = (f'no object is {TAKE_MIN_RISE_M} m above where it lay: '
+                                'nothing taken')
+            return response
+        name, _ = self.objects.pop(body)
+        self.world.bullet.removeBody(body, physicsClientId=self.world.client)
+        if body == self.body:
+            self.body = next(iter(self.objects), None)
+        response.success = True
+        response.message = f'took {name} ({rises[body]:.3f} m up); {len(self.objects)} left'
         return response
 
     def _header(self, frame: str) -> Header:
@@ -368,7 +407,11 @@ class SimBridgeNode(GuardedNode):
         if self.world.time_s >= self.next_diagnostics_s:
             self.next_diagnostics_s = self.world.time_s + DIAGNOSTICS_PERIOD_S
             self._publish_diagnostics()
-        self.object_pose_pub.publish(self._pose(self.body))
+        if self.body is not None:
+            self.object_pose_pub.publish(self._pose(self.body))
+        poses = PoseArray(header=self._header(WORLD_FRAME),
+                          poses=[self._pose(body).pose for body in self.objects])
+        self.object_poses_pub.publish(poses)
         if self.hand is not None:
             names, positions, velocities, efforts = self.hand.joint_states()
             self.joint_pub.publish(JointState(
@@ -473,7 +516,8 @@ class TrialsClient(Node):
         self.images: list[Image] = []
         self.executed: tuple[dict, dict | None, Image | None] = ({}, None, None)
         self.lock = threading.Lock()
-        for topic, kind in (('object_pose', PoseStamped), ('palm/pose', PoseStamped),
+        for topic, kind in (('object_pose', PoseStamped), ('object_poses', PoseArray),
+                            ('palm/pose', PoseStamped),
                             ('joint_states', JointState),
                             ('hand/joint_trajectory', JointTrajectory),
                             ('palm/target', PoseStamped)):
@@ -485,7 +529,7 @@ class TrialsClient(Node):
         self.palm_pub = self.create_publisher(PoseStamped, 'palm/target', 10)
         self.trajectory_pub = self.create_publisher(JointTrajectory, 'hand/joint_trajectory', 10)
         self.triggers = {name: self.create_client(Trigger, name)
-                         for name in ('sim_bridge/reset',)}
+                         for name in ('sim_bridge/reset', 'sim_bridge/take_object')}
         self.nudge_client = self.create_client(NudgeObject, 'sim_bridge/nudge_object')
         self.execute_client = ActionClient(self, ExecuteGrasp, 'planner/execute_grasp')
         self.parameter_clients = {name: self.create_client(SetParameters,
@@ -550,8 +594,8 @@ class TrialsClient(Node):
         return self.triggers[name].call_async(Trigger.Request())
 
     def execute_grasp(self, rank: int = -1) -> GoalCall:
-        """Send an ``ExecuteGrasp`` goal; the call's result is the action's result (a
-        rejected goal gives success False and says so)."""
+        """Send an ``ExecuteGrasp`` goal (the planner's choice of object); the call's result
+        is the action's result (a rejected goal gives success False and says so)."""
         call = GoalCall()
 
         def on_goal(future) -> None:
@@ -574,9 +618,15 @@ class TrialsClient(Node):
         return self.parameter_clients[node].call_async(request)
 
     def sim_time(self) -> float | None:
-        """Simulated time (s) of the newest object pose."""
-        pose = self.latest.get('object_pose')
-        return None if pose is None else stamp_seconds(pose.header.stamp)
+        """Simulated time (s) of the newest object poses (published with no object too)."""
+        poses = self.latest.get('object_poses')
+        return None if poses is None else stamp_seconds(poses.header.stamp)
+
+    def object_positions(self) -> np.ndarray:
+        """The newest positions (k, 3) of the objects on the table, in the scene's order."""
+        poses = self.latest.get('object_poses')
+        return np.array([[p.position.x, p.position.y, p.position.z]
+                          for p in ([] if poses is None else poses.poses)]).reshape(-1, 3)
 
     def position(self, topic: str) -> np.ndarray | None:
         pose = self.latest.get(topic)
@@ -597,6 +647,17 @@ class TrialsClient(Node):
         pose.pose.position.y = base.pose.position.y + float(offset[1])
         pose.pose.position.z = base.pose.position.z + float(offset[2])
         self.palm_pub.publish(pose)
+
+    def publish_home(self, joints: tuple[str, ...]) -> None:
+        """The palm to :data:`HAND_HOME` (facing down, out of the camera's view) and
+        ``joints`` open (0 rad in 0.5 s), as an arm returns a hand between picks."""
+        pose = PoseStamped(header=Header(frame_id=WORLD_FRAME))
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = HAND_HOME
+        pose.pose.orientation.x, pose.pose.orientation.w = 1.0, 0.0  # about x by pi: down
+        self.palm_pub.publish(pose)
+        self.trajectory_pub.publish(JointTrajectory(joint_names=list(joints), points=[
+            JointTrajectoryPoint(positions=[0.0] * len(joints),
+                                 time_from_start=Duration(sec=0, nanosec=500_000_000))]))
 
     def publish_joints(self, base: JointTrajectory, times: list[float],
                        offsets: list[dict[str, float]]) -> None:

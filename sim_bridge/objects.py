@@ -189,6 +189,22 @@ def load_spec(path: str) -> ObjectSpec | UrdfSpec:
     return spec_from_document(load_json(path), os.path.dirname(os.path.abspath(path)))
 
 
+def load_scene(path: str) -> tuple[ObjectSpec | UrdfSpec, ...]:
+    """The objects of a JSON file: a scene (``{"name", "objects": [spec, ...]}``, lying
+    objects each at its pose: :mod:`sim_bridge.scenes`) or one object spec."""
+    document = load_json(path)
+    base = os.path.dirname(os.path.abspath(path))
+    if not isinstance(document, dict) or 'objects' not in document:
+        return (spec_from_document(document, base),)
+    listed = document['objects']
+    if not isinstance(listed, list) or not listed:
+        raise ValueError(f'{path}: a scene lists its objects (a non-empty list)')
+    specs = tuple(spec_from_document(d, base) for d in listed)
+    if any(getattr(spec, 'standing', False) for spec in specs) and len(specs) > 1:
+        raise ValueError(f'{path}: a scene of several objects holds lying ones only')
+    return specs
+
+
 def triangulate(outer: np.ndarray, holes: tuple[np.ndarray, ...] = ()) -> np.ndarray:
     """Triangles (T, 3) indexing the stacked vertices of outer and holes (earcut)."""
     vertices = np.vstack([outer, *holes])

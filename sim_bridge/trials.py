@@ -4,6 +4,7 @@
                [--rtf X] [--out FOLDER] [--log-dir DIR]
                [--table-height-range LO HI] [--camera-tilt-max RAD] [--mono]
                [--pose-error-m E] [--yaw-error-rad R] [--no-tactile]
+               [--baseline centroid|antipodal] [--clear-table N [--scenes K]]
 
 Starts ``sim_bridge``, ``detector`` and ``planner`` as separate processes -- the executables
 ``ros2 run grasp_vision ...`` starts, with the parameter files in ``config/`` -- on a
@@ -41,6 +42,14 @@ planner's ``tactile_correction`` off. Trial lines then also carry ``pose_error_m
 per finger, how far its contact lies outside its planned region on the object when the lift
 begins (null for a plan without regions, or one that never lifted).
 
+With ``--clear-table N`` the trials are scenes instead: K (``--scenes``, default 8) drawn
+from ``--seed``, each N distinct lying specs of ``--objects`` on the table at once
+(:func:`draw_scenes`; :meth:`Trials.clear`: picks until the table is clear, a goal finds no
+candidate, or 2N attempts; each lifted object judged, then taken away by
+``sim_bridge/take_object``; neighbours moved over :data:`DISTURBED_M` reported). One JSON
+line per scene, then the totals (:func:`summarise_scenes`); ``--out`` writes them to
+``scenes.jsonl``.
+
 Prints one JSON line per trial (``object``, ``success``, ``strategy``, ``phase_reached``,
 ``lift_height_m``, ``slip_m``, ``time_s``, ``error``) and a summary line (success rate, per
 strategy, median wall time per trial); a progress bar goes to stderr. ``--out`` also writes
@@ -76,9 +85,11 @@ from scipy.spatial.transform import Rotation
 from grasp_executor import hands
 from grasp_vision.config import config_path
 from grasp_vision.detector import document_stamp
-from sim_bridge.objects import load_spec
+from sim_bridge.objects import ObjectSpec, load_spec
 
 MIN_LIFT_M = 0.08
+DISTURBED_M = 0.02  # --clear-table: a neighbour moved farther (top view) by a pick
+HOME_S = 1.0  # --clear-table: for the hand to go home between picks (sim time)
 HOLD_S = 2.0
 SHAKE_AMPLITUDE_M = 0.02
 SHAKE_HZ = 2.0
@@ -466,6 +477,99 @@ class Trials:
             return
         result['success'] = True
 
+    def clear(self, name: str, documents: list[dict], folder: str) -> dict:
+        """One scene of ``--clear-table``: ``documents`` (laid out) on the table at once,
+        picked until none is left, a pick finds no candidate, or 2N attempts; each lifted
+        object judged (the hold and the shake) and then taken away
+        (``sim_bridge/take_object``). Returns the scene's line."""
+        started = time.monotonic()
+        client = self.client
+        path = os.path.join(folder, f'{name}.json')
+        with open(path, 'w', encoding='utf-8') as stream:
+            json.dump({'name': name, 'objects': documents}, stream)
+        left = [d['name'] for d in documents]
+        result = {'scene': name, 'objects': list(left), 'cleared': 0, 'attempts': 0,
+                  'picks': [], 'disturbed': 0, 'stop': 'cleared', 'time_s': 0.0, 'error': ''}
+        try:
+            for node in NODES:
+                self.set_parameters(node, self.setup.get('overhead', {}).get(node, {}))
+            self.set_parameters('sim_bridge', {'object': path, 'scene': 'overhead'})
+            reset = self.call(client.trigger('sim_bridge/reset'), RESET_S, 'sim_bridge/reset')
+            if not reset.success:
+                raise ValueError(f'reset refused: {reset.message}')
+            while left and result['attempts'] < 2 * len(documents):
+                seen = client.counts.get('grasp_candidates', 0)
+                self.wait(lambda seen=seen: self._settled_documents(seen) >= FRESH_DOCUMENTS,
+                          CANDIDATES_S, 'no grasp candidates')
+                result['attempts'] += 1
+                try:
+                    pick = self._pick(left)
+                finally:
+                    self._resume_camera()
+                result['picks'].append(pick)
+                result['disturbed'] += len(pick['disturbed'])
+                if pick['stop']:
+                    result['stop'] = pick['stop']
+                    break
+                if pick['success']:
+                    left.remove(pick['object'])
+                    result['cleared'] += 1
+            if left and result['stop'] == 'cleared':
+                result['stop'] = 'attempts'
+        except (TimeoutError, ValueError) as error:
+            result['error'], result['stop'] = str(error), 'error'
+        result['time_s'] = round(time.monotonic() - started, 1)
+        return result
+
+    def _pick(self, left: list[str]) -> dict:
+        """One attempt of :meth:`clear` on the objects ``left`` (the sim's order)."""
+        client = self.client
+        rests = client.object_positions()
+        sample = self._pausing_camera(lambda: None)
+        for _ in range(EXECUTE_RETRIES):
+            client.statuses.clear()
+            answer = self.call(client.execute_grasp(), EXECUTE_S, 'planner/execute_grasp',
+                               sample)
+            if NOT_YET not in answer.message:
+                break
+            self.wait_sim(1.0)
+        pick = {'object': None, 'success': False, 'phase_reached': answer.phase,
+                'lift_height_m': 0.0, 'slip_m': None, 'disturbed': [], 'stop': '',
+                'error': '' if answer.success else answer.message}
+        stale = ' old' in answer.message  # stale candidates are only a failed attempt
+        if not answer.success and answer.phase in ('plan', 'none') and not stale:
+            pick['stop'] = 'no candidate'
+            return pick
+        if answer.success:
+            self.wait_sim(HOLD_S, sample)
+        now = client.object_positions()
+        if len(now) != len(rests):
+            raise ValueError(f'{len(now)} objects on the table where {len(rests)} lay')
+        rises = now[:, 2] - rests[:, 2]
+        index = int(np.argmax(rises)) if len(rises) else None
+        if answer.success and index is not None:
+            pick.update(object=left[index], lift_height_m=round(float(rises[index]), 4))
+            if rises[index] < MIN_LIFT_M:
+                pick['error'] = f'the highest object is {rises[index]:.3f} m above its rest'
+            else:
+                pick['slip_m'] = round(self._shake('overhead', sample, index), 4)
+                lift = float(client.object_positions()[index, 2] - rests[index, 2])
+                pick['success'] = pick['slip_m'] < MAX_SLIP_M and lift >= MIN_LIFT_M
+                if not pick['success']:
+                    pick['error'] = (f"slip {pick['slip_m']:.3f} m in the shake, object "
+                                     f'{lift:.3f} m above its rest')
+        moved = np.hypot(*(client.object_positions()[:, :2] - rests[:, :2]).T)
+        pick['disturbed'] = [left[k] for k in range(len(left)) if moved[k] > DISTURBED_M
+                             and not (pick['success'] and k == index)]
+        if pick['success']:
+            taken = self.call(client.trigger('sim_bridge/take_object'), 10.0,
+                              'sim_bridge/take_object')
+            if not taken.success or not taken.message.startswith(f'took {left[index]} '):
+                raise ValueError(f'take_object: {taken.message}')
+        client.publish_home(self.barrett.proximal_joints)  # out of the next frames
+        self.wait_sim(HOME_S)  # and a dropped object settles
+        return pick
+
     def _pausing_camera(self, sample):
         """``sample`` that also pauses the sim's camera once the planner says 'planned':
         nothing in the trial needs a frame after the plan, and rendering and detecting
@@ -522,24 +626,29 @@ class Trials:
                         self.barrett.link_width / 2)
         return tick
 
-    def _grip_sample(self, scene: str) -> tuple[np.ndarray, np.ndarray] | None:
-        """The object's position and the palm's (Barrett) or the finger units' tips'
-        midpoint (m, world), both from the same simulation step, or None."""
+    def _grip_sample(self, scene: str, index: int | None = None
+                     ) -> tuple[np.ndarray, np.ndarray] | None:
+        """The object's position (the object ``index`` of ``object_poses``, else
+        ``object_pose``'s) and the palm's (Barrett) or the finger units' tips' midpoint (m,
+        world), both from the same simulation step, or None."""
         client = self.client
         grip_topic = 'palm/pose' if scene == 'overhead' else 'joint_states'
         with client.lock:
             pose, grip = client.latest.get('object_pose'), client.latest.get(grip_topic)
+            if index is not None:
+                poses = client.latest.get('object_poses')
+                pose = None if poses is None or index >= len(poses.poses) else poses
         if pose is None or grip is None or pose.header.stamp != grip.header.stamp:
             return None
+        p = pose.pose.position if index is None else pose.poses[index].position
         if scene == 'overhead':
-            p = grip.pose.position
-            middle = np.array([p.x, p.y, p.z])
+            q = grip.pose.position
+            middle = np.array([q.x, q.y, q.z])
         else:
             tips = self._unit_tips(dict(zip(grip.name, grip.position, strict=False)))
             if tips is None:
                 return None
             middle = tips.mean(axis=0)
-        p = pose.pose.position
         return np.array([p.x, p.y, p.z]), middle
 
     def _unit_tips(self, joints: dict[str, float] | None = None) -> np.ndarray | None:
@@ -580,7 +689,7 @@ class Trials:
                     recording.phases.append((now, phase))
         return sample
 
-    def _shake(self, scene: str, sample) -> float:
+    def _shake(self, scene: str, sample, index: int | None = None) -> float:
         """Shake the grip up and down; the object's largest slip relative to it (m). The
         palm follows a target per poll; the finger units get the whole shake as one
         trajectory (each new one would start from the measured positions, easing the
@@ -602,7 +711,7 @@ class Trials:
             self.check_nodes()
             if scene == 'overhead':
                 client.publish_palm(base, (0.0, 0.0, shake_offset(client.sim_time() - start)))
-            pair = self._grip_sample(scene)
+            pair = self._grip_sample(scene, index)
             if pair is not None:
                 objects.append(pair[0])
                 grips.append(pair[1])
@@ -693,7 +802,100 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--no-tactile', action='store_true',
                         help="the planner's tactile corrections off (tactile_correction "
                         'false): the same trials sensed by the joint efforts alone')
+    parser.add_argument('--clear-table', type=int, metavar='N',
+                        help='scenes of N lying objects of --objects at once, picked until '
+                        'the table is clear (one line per scene)')
+    parser.add_argument('--scenes', type=int, default=8, metavar='K',
+                        help='with --clear-table: how many scenes (default 8)')
     return parser
+
+
+def draw_scenes(paths: list[str], count: int, per_scene: int, seed: int) -> list[list[dict]]:
+    """``count`` scenes of ``per_scene`` distinct specs of ``paths`` each, laid out on the
+    table by :func:`sim_bridge.scenes.layout` (a draw that does not fit is drawn again)."""
+    from grasp_vision.textfiles import load_json
+    from sim_bridge import scenes
+    rng = np.random.default_rng([seed, 12])
+    documents = [load_json(path) for path in paths]
+    drawn: list[list[dict]] = []
+    for _ in range(100 * count):
+        if len(drawn) == count:
+            break
+        chosen = [{**documents[i], 'name': f"{documents[i].get('name', 'object')}_{k}"}
+                  for k, i in enumerate(rng.choice(len(documents), per_scene, replace=False))]
+        try:
+            drawn.append(scenes.layout(chosen, rng))
+        except ValueError:
+            continue
+    if len(drawn) < count:
+        raise ValueError(f'{per_scene} of these objects rarely fit on the table together')
+    return drawn
+
+
+def summarise_scenes(lines: list[dict]) -> dict:
+    """Objects cleared of all set out, attempts per object, neighbours disturbed, stops."""
+    objects = sum(len(line['objects']) for line in lines)
+    cleared = sum(line['cleared'] for line in lines)
+    return {'scenes': len(lines), 'objects': objects, 'cleared': cleared,
+            'cleared_rate': round(cleared / objects, 4) if objects else 0.0,
+            'attempts_per_object': round(sum(line['attempts'] for line in lines)
+                                         / objects, 3) if objects else 0.0,
+            'disturbed': sum(line['disturbed'] for line in lines),
+            'stops': {stop: sum(line['stop'] == stop for line in lines)
+                      for stop in sorted({line['stop'] for line in lines})},
+            'median_time_s': statistics.median(line['time_s'] for line in lines)
+            if lines else 0.0}
+
+
+def _scene_text(line: dict) -> str:
+    return (f"{line['scene']}: cleared {line['cleared']}/{len(line['objects'])} in "
+            f"{line['attempts']} attempts, {line['disturbed']} disturbed, stop "
+            f"{line['stop']}, {line['time_s']:.0f} s {line['error']}")
+
+
+def clear_tables(arguments, paths: list[str], setup: dict, log_dir: str) -> int:
+    """``run_trials --clear-table N --scenes K``."""
+    for path in paths:
+        spec = load_spec(path)
+        if not isinstance(spec, ObjectSpec) or spec.standing:
+            print(f'run_trials: {path}: --clear-table takes lying object specs',
+                  file=sys.stderr)
+            return 2
+    if not 1 <= arguments.clear_table <= len(paths) or arguments.scenes < 1:
+        print(f'run_trials: --clear-table needs 1-{len(paths)} objects (as many as --objects '
+              'gives) and --scenes at least 1', file=sys.stderr)
+        return 2
+    try:
+        drawn = draw_scenes(paths, arguments.scenes, arguments.clear_table, arguments.seed)
+    except ValueError as error:
+        print(f'run_trials: {error}', file=sys.stderr)
+        return 2
+    folder = tempfile.mkdtemp(prefix='run_trials_scenes_')
+    lines: list[dict] = []
+    trials = None
+    try:
+        trials = Trials(setup, arguments.domain_id, log_dir, arguments.seed)
+        for k, documents in enumerate(drawn):
+            progress(k, len(drawn), f'clearing scene {k}')
+            line = trials.clear(f'scene_{k}', documents, folder)
+            lines.append(line)
+            print(json.dumps(line) if arguments.json else _scene_text(line), flush=True)
+        progress(len(drawn), len(drawn), 'done')
+    except (NodeDiedError, TimeoutError, FileNotFoundError) as error:
+        print(f'\nrun_trials: {error}', file=sys.stderr)
+    except KeyboardInterrupt:
+        print('\nrun_trials: interrupted', file=sys.stderr)
+    finally:
+        if trials is not None:
+            trials.close()
+        shutil.rmtree(folder, ignore_errors=True)
+    summary = summarise_scenes(lines)
+    print(json.dumps(summary), flush=True)
+    if arguments.out:
+        with open(os.path.join(arguments.out, 'scenes.jsonl'), 'w', encoding='utf-8') as stream:
+            for line in (*lines, summary):
+                stream.write(json.dumps(line) + '\n')
+    return 0 if len(lines) == len(drawn) and summary['cleared'] == summary['objects'] else 1
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -742,6 +944,8 @@ def main(argv: list[str] | None = None) -> int:
     os.makedirs(log_dir, exist_ok=True)
     if arguments.out:
         os.makedirs(arguments.out, exist_ok=True)
+    if arguments.clear_table is not None:
+        return clear_tables(arguments, paths, setup, log_dir)
     results: list[dict] = []
     trials = None
     try:

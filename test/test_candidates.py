@@ -55,6 +55,19 @@ def test_helpers_name_the_largest_object_and_keep_one_rank(document):
     assert Candidates().largest() is None and Candidates().stamp_text is None
 
 
+def test_the_nearest_object_is_the_one_under_the_point_or_the_closest_edge():
+    square = [[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]]
+    far = [[30.0, 0.0], [130.0, 0.0], [130.0, 10.0], [30.0, 10.0]]  # long: centre far out
+    candidates = Candidates.from_document({'objects': [
+        {'id': 3, 'contours': [{'kind': 'outer', 'points_px': square}]},
+        {'id': 5, 'contours': [{'kind': 'outer', 'points_px': far}]}], 'grasps': []})
+    assert candidates.nearest((5.0, 5.0)).id == 3  # inside
+    assert candidates.nearest((19.0, 5.0)).id == 3  # 9 px from its edge, 11 from the other
+    assert candidates.nearest((21.0, 5.0)).id == 5
+    assert candidates.nearest((26.0, 5.0)).id == 5  # nearest edge (4 px), not centre (54 px)
+    assert Candidates().nearest((0.0, 0.0)) is None
+
+
 def test_the_detection_types_as_its_document():
     image = synthetic.render([synthetic.shape_library()['ring'].moved(np.array([320.0, 240.0]))],
                              seed=3)

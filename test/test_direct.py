@@ -1,6 +1,7 @@
 """Direct-capture planning and phase execution logic (ROS-free, no physics)."""
 import math
 import pathlib
+from collections import Counter
 
 import numpy as np
 import pytest
@@ -88,6 +89,82 @@ def test_the_plan_prefers_a_triplet_around_the_centre_of_mass():
     plan = direct.plan_direct(typed(document), camera.k, np.array(camera.position),
                               camera.optical_rotation(), MODEL, 0.4, top)
     assert plan is not None and plan.rank == 1
+
+
+def _square_px(camera, centre, top, half=0.01):
+    """The outer contour (pixels) of a square of half-side ``half`` (m) round ``centre``
+    (world x, y) on the plane ``top``."""
+    corners = np.array(centre) + half * np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]])
+    return [{'kind': 'outer', 'points_px': camera.project(
+        np.column_stack([corners, np.full(4, top)])).tolist()}]
+
+
+def _with_neighbour(camera, top, grasp, points, behind):
+    """Candidates of ``grasp`` (object 0, a small square at the contacts' centre) beside a
+    2 cm square neighbour (object 1) ``behind`` (m) back from contact 0 along the way its
+    finger comes (None: no neighbour)."""
+    centre = points.mean(axis=0)
+    objects = [{'id': 0, 'centroid_px': camera.project(np.array([[*centre, top]]))[0].tolist(),
+                'contours': _square_px(camera, centre, top, 0.002)}]
+    if behind is not None:
+        way = (points[0] - centre) / np.linalg.norm(points[0] - centre)
+        where = points[0] + behind * way
+        objects.append({'id': 1, 'centroid_px': camera.project(
+            np.array([[*where, top]]))[0].tolist(), 'contours': _square_px(camera, where, top)})
+    return typed({'objects': objects, 'grasps': [grasp]})
+
+
+def test_no_fingertip_comes_down_on_or_beside_a_neighbour():
+    camera, top = world.overhead_camera(), 0.02
+    points, directions, grasp = _known_grasp(camera, top)
+    arguments = (camera.k, np.array(camera.position), camera.optical_rotation(), MODEL, 0.4,
+                 top)
+    assert direct.plan_direct(_with_neighbour(camera, top, grasp, points, None), *arguments)
+    # The finger reaches contact 0 along directions[0], from farther out: its tip's way runs
+    # back from the contact by a tip radius (10 mm), the preshape clearance (12 mm) and the
+    # distal link (10 mm), 10 + 5 mm wide on each side. A square 2 cm across whose near
+    # side is 25 mm out lies on it; one whose near side is 60 mm out is clear of it.
+    way = -directions[0]
+    assert (points[0] - points.mean(axis=0)) @ way > 0  # "out" is the finger's way
+    for behind, clear in ((0.035, False), (0.07, True)):
+        rejected = Counter()
+        plan = direct.plan_direct(_with_neighbour(camera, top, grasp, points, behind),
+                                  *arguments, rejected=rejected, hand_search=False)
+        assert (plan is not None) == clear
+        if not clear:
+            assert rejected == {'collision with a neighbour': 1}
+
+
+def test_a_failed_pick_sends_its_object_to_the_back_of_the_order():
+    camera, top = world.overhead_camera(), 0.02
+    points, _, grasp = _known_grasp(camera, top)
+    candidates = _with_neighbour(camera, top, grasp, points, 0.07)
+    arguments = (candidates, camera.k, np.array(camera.position), camera.optical_rotation(),
+                 top)
+    centres = direct.centroids_on_plane(*arguments)
+    assert direct.pickable_objects(*arguments, []) is None  # nothing failed: any object
+    near = centres[0] + [direct.FAILED_NEAR_M * 0.9, 0.0]
+    assert direct.pickable_objects(*arguments, [near]) == [1]
+    far = centres[0] + [direct.FAILED_NEAR_M * 1.1, 0.0]
+    assert direct.pickable_objects(*arguments, [far]) == [0, 1]  # a pick elsewhere failed
+    assert direct.pickable_objects(*arguments, [centres[0], centres[1]]) is None  # all again
+
+
+def test_a_named_object_is_picked_even_when_another_ranks_first():
+    camera, top = world.overhead_camera(), 0.02
+    points, _, grasp = _known_grasp(camera, top)
+    shifted = camera.project(np.column_stack([points + [0.2, 0.0], np.full(3, top)]))
+    other = {**grasp, 'rank': 1, 'score': 0.5, 'object_id': 1,
+             'contacts': [{**c, 'point_px': p.tolist(), 'region_px': [
+                 (np.array(q) + p - c['point_px']).tolist() for q in c['region_px']]}
+                 for c, p in zip(grasp['contacts'], shifted, strict=True)]}
+    candidates = typed({'grasps': [grasp, other]})
+    arguments = (camera.k, np.array(camera.position), camera.optical_rotation(), MODEL, 0.4,
+                 top)
+    assert direct.plan_direct(candidates, *arguments).rank == 0
+    assert direct.plan_direct(candidates, *arguments, pickable={1}).rank == 1
+    assert direct.plan_direct(candidates, *arguments, pickable={0, 1}).rank == 0
+    assert direct.plan_direct(candidates, *arguments, pickable={7}, hand_search=False) is None
 
 
 def _spread_out(grasp: dict, rank: int, factor: float = 4.0) -> dict:
@@ -198,10 +275,11 @@ class FakeRobot:
     """Fingers that stop (effort jumps) at given proximal angles; others move freely."""
 
     def __init__(self, stops):
-        self.stops, self.positions, self.moves = stops, {}, []
+        self.stops, self.positions, self.moves, self.caps = stops, {}, [], []
 
-    def move(self, palm, joints):
+    def move(self, palm, joints, efforts=None):
         self.moves.append((palm, dict(joints)))
+        self.caps.append(dict(efforts or {}))
         for name in MODEL.proximal_joints:
             target = joints.get(name, 0.0)
             self.positions[name] = min(target, self.stops.get(name, math.inf))
@@ -239,6 +317,35 @@ def test_fingers_close_until_contact_then_squeeze_by_their_weights():
         assert held[name] == pytest.approx(stop + settings.squeeze_rad * weight, abs=0.021)
 
 
+def test_each_finger_squeezes_at_its_effort_cap_from_its_contact_on():
+    stops = {'bh_j12_joint': 0.2, 'bh_j22_joint': 0.3, 'bh_j32_joint': 0.25}
+    caps = {'bh_j12_joint': 1.0, 'bh_j22_joint': 1.5, 'bh_j32_joint': 2.5}
+    plan = phases()
+    plan[2].conditions['squeeze_efforts'] = caps
+    robot = FakeRobot(stops)
+    ok, _, _ = executor.execute(robot, plan, MODEL.proximal_joints)
+    assert ok
+    capped = [i for i, c in enumerate(robot.caps) if c]
+    first = {name: next(i for i in capped if name in robot.caps[i]) for name in caps}
+    # F1 stops first (0.2 rad), then F3 (0.25), then F2 (0.3): capped in that order, each
+    # from the move after the one in which it had contact
+    assert first['bh_j12_joint'] < first['bh_j32_joint'] < first['bh_j22_joint']
+    for name, index in first.items():
+        assert robot.moves[index - 1][1][name] >= stops[name] - 1e-9
+        assert robot.caps[index - 1].get(name) is None
+    assert robot.caps[-1] == caps  # and held through the lift
+    assert robot.moves[-1][0][2] == pytest.approx(0.23)
+
+
+def test_squeeze_efforts_soften_the_balance_of_the_closing_forces():
+    weights = {'bh_j12_joint': 0.25, 'bh_j22_joint': 0.5, 'bh_j32_joint': 1.0}
+    caps = direct.squeeze_efforts(MODEL, weights)
+    top = MODEL.max_effort['proximal']
+    assert direct.SQUEEZE_BALANCE == 0.5
+    assert caps == pytest.approx({'bh_j12_joint': top * 0.5, 'bh_j22_joint': top * 0.5 ** 0.5,
+                                  'bh_j32_joint': top})
+
+
 def test_a_finger_without_contact_fails_the_close_phase():
     robot = FakeRobot({'bh_j12_joint': 0.2, 'bh_j22_joint': 0.3})
     ok, phase, message = executor.execute(robot, phases(closing_limit=0.6),
@@ -265,12 +372,12 @@ def test_a_lift_that_leaves_the_object_behind_fails():
     robot = FakeRobot({'bh_j12_joint': 0.2, 'bh_j22_joint': 0.3, 'bh_j32_joint': 0.25})
     moves, lowered = robot.move, []
 
-    def lift_without_the_object(palm, joints):
+    def lift_without_the_object(palm, joints, efforts=None):
         if palm[2] <= 0.13 + 1e-9:
             lowered.append(palm)
         elif lowered:  # rising from the grasp height, the object stays behind
             robot.stops = {}
-        moves(palm, joints)
+        moves(palm, joints, efforts)
 
     robot.move = lift_without_the_object
     ok, phase, message = executor.execute(robot, phases(), MODEL.proximal_joints)
@@ -284,7 +391,7 @@ class LaggingRobot(FakeRobot):
         super().__init__(stops)
         self.lag = lag
 
-    def move(self, palm, joints):
+    def move(self, palm, joints, efforts=None):
         super().move(palm, joints)
         for name in MODEL.proximal_joints:
             if name in joints and self.positions[name] < self.stops.get(name, math.inf):
@@ -318,7 +425,7 @@ class DistalLoadRobot(FakeRobot):
         super().__init__({'bh_j12_joint': 0.2, 'bh_j22_joint': 0.3, 'bh_j32_joint': 0.25})
         self.distal_effort, self.lowered, self.lifted = distal_effort, False, False
 
-    def move(self, palm, joints):
+    def move(self, palm, joints, efforts=None):
         self.lowered = self.lowered or palm[2] <= 0.13 + 1e-9
         if self.lowered and palm[2] > 0.13 + 1e-9:  # rising from the grasp height
             self.lifted = True

@@ -104,6 +104,22 @@ def test_a_scripted_grasp_lifts_and_holds_a_box(sim):
     assert (np.abs(efforts[2:5]) > 1.0).all()  # the fingers press: contact shows as effort
 
 
+def test_a_move_caps_the_efforts_it_names_and_restores_the_others(sim):
+    sim.add_object(objects.spec_from_document(BOX))
+    sim.step(0.3)
+    down = palm_down(sim)
+    hand = hand_sim.SimHand(sim, MODEL, [0.0, 0.0, 0.12], down)
+    robot = hand_sim.InProcessRobot(hand)
+    closed = {name: 1.2 for name in MODEL.proximal_joints}
+    f3 = MODEL.proximal_joints[2]
+    robot.move((0.0, 0.0, 0.12, 0.0), closed, {f3: 0.8})
+    robot.wait(1.0)
+    assert abs(robot.joints()[1][f3]) == pytest.approx(0.8, abs=0.02)  # pressing, capped
+    robot.move((0.0, 0.0, 0.12, 0.0), closed)
+    robot.wait(0.5)
+    assert abs(robot.joints()[1][f3]) > 1.2
+
+
 def test_the_same_script_gives_the_same_result():
     results = []
     for _ in range(2):

@@ -5,6 +5,7 @@ import json
 import threading
 import time
 
+import numpy as np
 import pytest
 
 rclpy = pytest.importorskip('rclpy')
@@ -20,6 +21,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from grasp_executor import configuration  # noqa: E402
 from grasp_executor.node import LATCHED as SCHEMA_QOS  # noqa: E402
 from grasp_executor.node import SCHEMA, CaptureError, PlannerNode, RosRobot  # noqa: E402
+from grasp_vision.candidates import Candidates  # noqa: E402
 from grasp_vision.node import HandOverExecutor  # noqa: E402
 from grasp_vision_interfaces.action import ExecuteGrasp  # noqa: E402
 from grasp_vision_interfaces.msg import (  # noqa: E402
@@ -142,9 +144,9 @@ def square(object_id: int = 0, points=(100.0, 100.0, 200.0, 100.0, 200.0, 200.0,
                            contours=[Contour(kind='outer', points_px=list(points))])
 
 
-def goal(helper_client, rank: int, deadline: float):
+def goal(helper_client, rank: int, deadline: float, **fields):
     """(accepted, status, result) of one ExecuteGrasp goal."""
-    sent = helper_client.send_goal_async(ExecuteGrasp.Goal(rank=rank))
+    sent = helper_client.send_goal_async(ExecuteGrasp.Goal(rank=rank, **fields))
     wait_for(sent.done, deadline)
     handle = sent.result()
     if not handle.accepted:
@@ -167,6 +169,7 @@ def test_goals_without_candidates_and_inconsistent_candidates_get_clear_answers(
     assert accepted and status == GoalStatus.STATUS_ABORTED and not result.success
     assert 'no grasp candidates' in result.message and result.phase == 'plan'
     assert not goal(client, -2, deadline)[0]  # a rank below -1 is rejected at once
+    assert not goal(client, -1, deadline, object_id=-2)[0]  # so is an object id
     lonely = Grasp(object_id=5, kind='squeeze', guarantee='region')
     for message, key in ((candidates(schema='grasp_vision/candidates/0'), 'schema'),
                          (candidates(objects=[square(points=[1.0, 2.0, 3.0])]), 'structure'),
@@ -199,6 +202,33 @@ def test_goals_without_candidates_and_inconsistent_candidates_get_clear_answers(
     status, values = planner_values()
     assert status.level == DiagnosticStatus.WARN
     assert values['problem.schema'] == '1' and values['problem.structure'] == '3'
+
+
+def test_a_goal_naming_an_object_not_there_gets_a_clear_answer(lone_planner):
+    planner, _ = lone_planner
+    planner.candidates = Candidates.from_document({'objects': [
+        {'id': 2, 'contours': [{'kind': 'outer', 'points_px': [[100, 100], [200, 100],
+                                                              [200, 200], [100, 200]]}]},
+        {'id': 4, 'contours': [{'kind': 'outer', 'points_px': [[400, 100], [500, 100],
+                                                              [500, 200], [400, 200]]}]}],
+        'grasps': []})
+    planner.camera_k = np.array([[500.0, 0.0, 320.0], [0.0, 500.0, 240.0], [0.0, 0.0, 1.0]])
+    assert planner._named_object(ExecuteGrasp.Goal()) is None
+    assert planner._named_object(ExecuteGrasp.Goal(object_id=4)) == 4
+    with pytest.raises(CaptureError, match=r'object 3 is not in the newest candidates '
+                                           r'\(objects: 2, 4\)'):
+        planner._named_object(ExecuteGrasp.Goal(object_id=3))
+    # (0.2, -0.1, 0.5) m in the optical frame is pixel (520, 140): 20 px from object 4
+    near = ExecuteGrasp.Goal(object_id=2, pick_nearest=True)
+    near.near.x, near.near.y, near.near.z = 0.2, -0.1, 0.5
+    assert planner._named_object(near) == 4
+    near.near.z = -0.5
+    with pytest.raises(CaptureError, match='in front of the camera'):
+        planner._named_object(near)
+    planner.candidates = Candidates()
+    near.near.z = 0.5
+    with pytest.raises(CaptureError, match='no object in the newest candidates'):
+        planner._named_object(near)
 
 
 def test_unusable_joint_states_and_palm_poses_are_reported_and_change_nothing(lone_planner):

@@ -1,4 +1,5 @@
 """The sim_bridge node (partial) on a private rclpy Context: camera, poses, clock, reset."""
+import json
 import time
 
 import cv2
@@ -9,7 +10,7 @@ rclpy = pytest.importorskip('rclpy')
 pytest.importorskip('pybullet')
 from builtin_interfaces.msg import Duration  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from geometry_msgs.msg import PoseStamped  # noqa: E402
+from geometry_msgs.msg import PoseArray, PoseStamped  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
@@ -37,12 +38,13 @@ def graph(request):
     executor.add_node(helper)
     received = {'image': [], 'info': [], 'camera_pose': [], 'object_pose': [], 'clock': [],
                 'joints': [], 'palm': [], 'left': [], 'right': [], 'left_info': [],
-                'right_info': [], 'diagnostics': []}
+                'right_info': [], 'diagnostics': [], 'object_poses': []}
     for topic, kind, key, qos in [('camera/image_raw', Image, 'image', qos_profile_sensor_data),
                                   ('camera/camera_info', CameraInfo, 'info',
                                    qos_profile_sensor_data),
                                   ('camera_pose', PoseStamped, 'camera_pose', LATCHED),
                                   ('object_pose', PoseStamped, 'object_pose', 10),
+                                  ('object_poses', PoseArray, 'object_poses', 10),
                                   ('/clock', Clock, 'clock', 10),
                                   ('joint_states', JointState, 'joints', 10),
                                   ('palm/pose', PoseStamped, 'palm', 10),
@@ -123,6 +125,44 @@ def test_reset_applies_new_parameters_and_refuses_bad_ones(graph):
     assert spin_until(lambda: received['object_pose'] and received['joints'])
     assert received['object_pose'][-1].pose.position.z > 0.02  # standing on its edge
     assert 'fu1_x_joint' in received['joints'][-1].name  # the side scene's finger units
+
+
+def test_a_scene_file_puts_several_objects_on_the_table_and_a_lifted_one_is_taken(graph,
+                                                                                    tmp_path):
+    node, helper, received, spin_until = graph
+    reset = helper.create_client(Trigger, '/sim_bridge/reset')
+    take = helper.create_client(Trigger, '/sim_bridge/take_object')
+    assert spin_until(lambda: reset.service_is_ready() and take.service_is_ready())
+    box, ring = library.BUILT_IN['box'], library.BUILT_IN['ring']
+    scene = {'name': 'two', 'objects': [{**box, 'pose': [-0.12, 0.0, 0.0]},
+                                        {**ring, 'pose': [0.1, 0.0, 0.0]}]}
+    path = tmp_path / 'two.json'
+    path.write_text(json.dumps(scene))
+    assert node.set_parameters([Parameter('object', value=str(path))])[0].successful
+    future = reset.call_async(Trigger.Request())
+    assert spin_until(future.done) and future.result().success
+    assert 'box, ring' in future.result().message
+    received['object_poses'].clear()
+    assert spin_until(lambda: received['object_poses'])
+    poses = received['object_poses'][-1]
+    assert poses.header.frame_id == 'world'
+    assert [round(p.position.x, 2) for p in poses.poses] == [-0.12, 0.1]
+    future = take.call_async(Trigger.Request())  # nothing is lifted: nothing taken
+    assert spin_until(future.done) and not future.result().success
+    ring_body, bullet, client = list(node.objects)[1], node.world.bullet, node.world.client
+    bullet.changeDynamics(ring_body, -1, mass=0.0, physicsClientId=client)  # held up there,
+    bullet.resetBasePositionAndOrientation(  # as a hand would hold it
+        ring_body, [0.1, 0.0, 0.2], [0, 0, 0, 1], physicsClientId=client)
+    future = take.call_async(Trigger.Request())
+    assert spin_until(future.done) and future.result().success
+    assert future.result().message.startswith('took ring')
+    received['object_poses'].clear()
+    assert spin_until(lambda: received['object_poses'])
+    assert len(received['object_poses'][-1].poses) == 1 and list(node.objects) != [ring_body]
+    bad = tmp_path / 'bad.json'
+    bad.write_text(json.dumps({'name': 'none', 'objects': []}))
+    refused = node.set_parameters([Parameter('object', value=str(bad))])[0]
+    assert not refused.successful and 'non-empty list' in refused.reason
 
 
 def test_a_urdf_pybullet_cannot_load_is_refused_at_reset_and_the_scene_stays(graph, tmp_path):
