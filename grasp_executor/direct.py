@@ -65,6 +65,9 @@ TIP_GAP_M = 0.005  # least gap between two fingertips at their contacts
 # a lying neighbour's top).
 NEIGHBOUR_CLEARANCE_M = 0.005
 NEIGHBOUR_LINK_M = 0.01
+# Beside a neighbour a finger may descend closer to its contact than PRESHAPE_CLEARANCE_M:
+# the largest of these that keeps its way clear (:func:`preshape_clearances`).
+TIGHT_CLEARANCES_M = (0.012, 0.008, 0.004)
 # A failed pick sends its object to the back of the order (:func:`pickable_objects`):
 # objects whose centroid lies this near a failed pick's are picked when no other is left.
 FAILED_NEAR_M = 0.02
@@ -223,9 +226,10 @@ def plan_direct(candidates: Candidates, k: np.ndarray, camera_position: np.ndarr
                           approach_height_m, lift_m, stop, pickable) if hand_search else None
     rank, found = best
     grasped = next(g.object_id for g in grasps if g.rank == rank)
+    clearances = preshape_clearances(model, found, _neighbours(outlines, grasped))
     return DirectPlan(rank, found.points, found,
-                      capture_phases(model, found, object_height_m, approach_height_m, lift_m),
-                      object_id=grasped)
+                      capture_phases(model, found, object_height_m, approach_height_m, lift_m,
+                                     clearances), object_id=grasped)
 
 
 def _hand_plan(candidates, model, mu, outlines, centroids, height, approach, lift, stop,
@@ -244,8 +248,9 @@ def _hand_plan(candidates, model, mu, outlines, centroids, height, approach, lif
             max_tip_spread=LEVEL_TIP_SPREAD_M, stop=stop)
         if grasp is not None:
             found = grasp.configuration
+            clearances = preshape_clearances(model, found, others)
             return DirectPlan(-1, found.points, found,
-                              capture_phases(model, found, height, approach, lift),
+                              capture_phases(model, found, height, approach, lift, clearances),
                               'hand search', grasp.tolerance_m, grasp.mu_min, object_id)
     return None
 
@@ -388,27 +393,36 @@ def finger_collision(model: BarrettModel, found: Configuration, rings: list[np.n
         samples = (centres[:, None] + ring[None]).reshape(-1, 2)
         if _in_material(np.vstack([centres, samples]), rings).any():
             return 'collision with the object'
-    if neighbours and _near_neighbour(found, directions, radius, neighbours):
+    if neighbours and preshape_clearances(model, found, neighbours) is None:
         return 'collision with a neighbour'
     return None
 
 
-def _near_neighbour(found: Configuration, directions: np.ndarray, radius: float,
-                    neighbours: tuple[list[np.ndarray], ...]) -> bool:
-    """Whether a fingertip's way (:func:`finger_collision`) comes near a neighbour."""
+def preshape_clearances(model: BarrettModel, found: Configuration,
+                        neighbours: tuple[list[np.ndarray], ...] = ()
+                        ) -> tuple[float, ...] | None:
+    """Each contact's preshape clearance (m): the largest of :data:`TIGHT_CLEARANCES_M`
+    with which its fingertip's way down and to the contact (:func:`finger_collision`) keeps
+    clear of ``neighbours``; None when one has none."""
+    _, directions = closing_lines(model, found.palm, found.spread)
+    radius = model.link_width / 2
     wide = radius + NEIGHBOUR_CLEARANCE_M
     circle = wide * np.array([[math.cos(a), math.sin(a)]
                               for a in np.linspace(0.0, 2 * math.pi, 12, endpoint=False)])
-    ways = []
+    chosen = []
     for contact, finger in enumerate(found.fingers):
         sense, point = found.senses[contact], found.points[contact]
-        back = np.arange(radius, PRESHAPE_CLEARANCE_M + radius + NEIGHBOUR_LINK_M + 1e-9,
-                         wide / 2)
-        centres = point - sense * back[:, None] * directions[finger]
-        ways.append(centres)
-        ways.append((centres[:, None] + circle[None]).reshape(-1, 2))
-    samples = np.vstack(ways)
-    return any(_in_material(samples, rings).any() for rings in neighbours if rings)
+        for clearance in TIGHT_CLEARANCES_M:
+            back = np.append(np.arange(radius, clearance + radius + NEIGHBOUR_LINK_M, wide / 2),
+                             clearance + radius + NEIGHBOUR_LINK_M)
+            centres = point - sense * back[:, None] * directions[finger]
+            samples = np.vstack([centres, (centres[:, None] + circle[None]).reshape(-1, 2)])
+            if not any(_in_material(samples, rings).any() for rings in neighbours if rings):
+                chosen.append(clearance)
+                break
+        else:
+            return None
+    return tuple(chosen)
 
 
 def _in_material(points: np.ndarray, rings: list[np.ndarray]) -> np.ndarray:
@@ -467,9 +481,10 @@ def squeeze_efforts(model: BarrettModel, weights: dict[str, float]) -> dict[str,
 
 
 def capture_phases(model: BarrettModel, found: Configuration, height: float, approach: float,
-            lift: float) -> list[Phase]:
+                   lift: float, clearances: tuple[float, ...] | None = None) -> list[Phase]:
     """The phases of the module docstring for a configuration; palm targets are (x, y, z, yaw,
-    tilt x, tilt y) in the world frame."""
+    tilt x, tilt y) in the world frame. ``clearances``: each contact's preshape clearance
+    (:func:`preshape_clearances`; default :data:`PRESHAPE_CLEARANCE_M`)."""
     yaw, (tilt_x, tilt_y) = found.palm[2], found.tilt
     angles, preshape, closed = [0.0] * 3, [0.0] * 3, [0.0] * 3
     low, high = model.proximal_limits
@@ -477,7 +492,8 @@ def capture_phases(model: BarrettModel, found: Configuration, height: float, app
         sense, reach = found.senses[contact], found.reach[contact]
         angles[finger] = contact_angle(model, reach, sense)
         # Preshape just short of the contact (flexing) or beyond it inside a hole (extending).
-        preshape[finger] = contact_angle(model, reach - sense * PRESHAPE_CLEARANCE_M, sense)
+        clearance = PRESHAPE_CLEARANCE_M if clearances is None else clearances[contact]
+        preshape[finger] = contact_angle(model, reach - sense * clearance, sense)
         closed[finger] = float(np.clip(angles[finger] + sense * SQUEEZE_RAD, low, high))
     x, y = tilted_palm(model, found, angles)
     tip_z = max(height / 2, tip_floor(model))

@@ -135,6 +135,24 @@ def test_no_fingertip_comes_down_on_or_beside_a_neighbour():
             assert rejected == {'collision with a neighbour': 1}
 
 
+def test_beside_a_neighbour_a_finger_descends_closer_to_its_contact():
+    camera, top = world.overhead_camera(), 0.02
+    points, _, grasp = _known_grasp(camera, top)
+    arguments = (camera.k, np.array(camera.position), camera.optical_rotation(), MODEL, 0.4,
+                 top)
+    # The way back from contact 0 reaches 10 + c + 10 mm, 15 mm wide: 47 mm at the full
+    # clearance c = 12 mm, 43 at 8. A neighbour whose near side is 45 mm out leaves 8.
+    candidates = _with_neighbour(camera, top, grasp, points, 0.055)
+    plan = direct.plan_direct(candidates, *arguments)
+    outlines = direct.objects_on_plane(candidates, *arguments[:3], top)
+    assert direct.preshape_clearances(MODEL, plan.configuration, (outlines[1],)) == (
+        0.008, 0.012, 0.012)
+    finger = plan.configuration.fingers[0]
+    preshape = plan.phases[1].targets['joints'][MODEL.proximal_joints[finger]]
+    reach = plan.configuration.reach[0]
+    assert preshape == pytest.approx(direct.contact_angle(MODEL, reach - 0.008))
+
+
 def test_a_failed_pick_sends_its_object_to_the_back_of_the_order():
     camera, top = world.overhead_camera(), 0.02
     points, _, grasp = _known_grasp(camera, top)
