@@ -437,13 +437,7 @@ class Trials:
         sample = self._pausing_camera(self._sampler(scene, recording))
         if nudge is not None:
             sample = self._nudger(nudge, result, sample)
-        for _ in range(EXECUTE_RETRIES):
-            client.statuses.clear()
-            answer = self.call(client.execute_grasp(), EXECUTE_S, 'planner/execute_grasp',
-                               sample)
-            if NOT_YET not in answer.message:
-                break
-            self.wait_sim(1.0)  # the planner has not matched the detector yet (discovery)
+        answer = self._execute(sample)
         statuses = list(client.statuses)
         if nudge is not None:
             kinds = [s.get('correction', '') for s in statuses if s.get('correction')]
@@ -526,13 +520,7 @@ class Trials:
         client = self.client
         rests = client.object_positions()
         sample = self._pausing_camera(lambda: None)
-        for _ in range(EXECUTE_RETRIES):
-            client.statuses.clear()
-            answer = self.call(client.execute_grasp(), EXECUTE_S, 'planner/execute_grasp',
-                               sample)
-            if NOT_YET not in answer.message:
-                break
-            self.wait_sim(1.0)
+        answer = self._execute(sample)
         pick = {'object': None, 'success': False, 'phase_reached': answer.phase,
                 'lift_height_m': 0.0, 'slip_m': None, 'disturbed': [], 'stop': '',
                 'error': '' if answer.success else answer.message}
@@ -569,6 +557,19 @@ class Trials:
         client.publish_home(self.barrett.proximal_joints)  # out of the next frames
         self.wait_sim(HOME_S)  # and a dropped object settles
         return pick
+
+    def _execute(self, sample):
+        """An ExecuteGrasp goal's result (``sample()`` called while it runs), sent again a
+        simulated second later while the planner has no candidates yet."""
+        client = self.client
+        for _ in range(EXECUTE_RETRIES):
+            client.statuses.clear()
+            answer = self.call(client.execute_grasp(), EXECUTE_S, 'planner/execute_grasp',
+                               sample)
+            if NOT_YET not in answer.message:
+                break
+            self.wait_sim(1.0)  # the planner has not matched the detector yet (discovery)
+        return answer
 
     def _pausing_camera(self, sample):
         """``sample`` that also pauses the sim's camera once the planner says 'planned':
