@@ -54,18 +54,9 @@ LIFTED_M = 0.05  # an object this far above where it rested is the one a pick to
 def draw_scenes(split: str, count: int, per_scene: int, seed: int) -> list[list[dict]]:
     """``count`` scenes of ``per_scene`` objects each, laid out (module docstring; a draw
     that does not fit on the table is drawn again)."""
-    rng = np.random.default_rng(seed)
     pool = population.population(split, max(2, count * per_scene // len(population.FAMILIES)
                                             + 1), seed)
-    drawn = []
-    while len(drawn) < count:
-        picked = [pool[i] for i in rng.choice(len(pool), per_scene, replace=False)]
-        named = [{**d, 'name': f"s{len(drawn)}_{d['name']}"} for d in picked]
-        try:
-            drawn.append(scenes.layout(named, rng))
-        except ValueError:
-            continue  # these do not fit together: draw others
-    return drawn
+    return scenes.draw(pool, count, per_scene, np.random.default_rng(seed))
 
 
 def attempt(sim, rests, height, config, mu, source, tactile, save, tag, failed):
@@ -78,8 +69,9 @@ def attempt(sim, rests, height, config, mu, source, tactile, save, tag, failed):
     candidates = found.to_candidates()
     arguments = (candidates, camera.k, np.array(camera.position), camera.optical_rotation(),
                  MODEL, mu, height)
-    ids = direct.pickable_objects(candidates, camera.k, np.array(camera.position),
-                                  camera.optical_rotation(), height, failed)
+    centroids = direct.centroids_on_plane(candidates, camera.k, np.array(camera.position),
+                                          camera.optical_rotation(), height)
+    ids = direct.pickable_objects(centroids, failed)
     if source == 'detector':
         plan = direct.plan_direct(*arguments, pickable=ids)
     else:
@@ -91,8 +83,7 @@ def attempt(sim, rests, height, config, mu, source, tactile, save, tag, failed):
         _save(save, tag, image, found, plan)
     if plan is None:
         return 'no plan', f'{len(found.objects)} objects, {len(found.grasps)} grasps', None
-    centroid = direct.centroids_on_plane(candidates, camera.k, np.array(camera.position),
-                                         camera.optical_rotation(), height).get(plan.object_id)
+    centroid = centroids.get(plan.object_id)
     outcome = _played(sim, rests, mu, plan, tactile)
     if outcome[0] != 'picked' and centroid is not None:
         failed.append(centroid)
@@ -124,8 +115,9 @@ def _played(sim, rests, mu, plan, tactile):
         sim.step(0.5)  # whatever dropped settles
 
 
-def clear(documents, config, mu, source, tactile, save) -> dict:
-    """Pick until the table is empty, a pick finds no plan, or 2N attempts."""
+def clear(documents, config, mu, source, tactile, save, label='') -> dict:
+    """Pick until the table is empty, a pick finds no plan, or 2N attempts (``label``
+    begins the saved frames' names)."""
     sim = world.SimWorld()
     try:
         placed = {sim.add_object(spec_from_document(d)): d['name'] for d in documents}
@@ -139,7 +131,7 @@ def clear(documents, config, mu, source, tactile, save) -> dict:
             attempts += 1
             outcome, message, body = attempt(sim, rests, thickness, config, mu, source,
                                              tactile, save,
-                                             f"{documents[0]['name'][:3]}{source}_{attempts}",
+                                             f'{label}{source}_{attempts}',
                                              failed)
             moved = [b for b in placed if b != body and np.hypot(*(
                 bodies.body_pose(sim.bullet, sim.client, b)[0][:2] - rests[b][:2]))
@@ -186,7 +178,7 @@ def main() -> None:
         for source in sources:
             row = {'scene': k, 'source': source, **clear(
                 documents, config, arguments.mu, source, not arguments.no_tactile,
-                arguments.save or None)}
+                arguments.save or None, f's{k}_')}
             rows.append(row)
             print(f"scene {k} {source:<9} cleared {row['cleared']}/{row['objects']} in "
                   f"{row['attempts']} attempts, {row['disturbed']} disturbed, stop: "

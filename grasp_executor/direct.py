@@ -326,15 +326,14 @@ def objects_on_plane(candidates: Candidates, k, position, rotation, height
     return outlines
 
 
-def pickable_objects(candidates: Candidates, k, position, rotation, height,
-                     failed: list[np.ndarray]) -> list[int] | None:
+def pickable_objects(centroids: dict[int, np.ndarray], failed: list[np.ndarray]
+                     ) -> list[int] | None:
     """The ids of the objects a pick may go to after picks of the objects at ``failed``
-    (their centroids, world x, y) failed: those whose centroid lies farther than
-    :data:`FAILED_NEAR_M` from every one; None (any object) when nothing failed or no other
-    object is left."""
+    (their centroids, world x, y) failed: of ``centroids`` (:func:`centroids_on_plane`),
+    those farther than :data:`FAILED_NEAR_M` from every one; None (any object) when nothing
+    failed or no other object is left."""
     if not failed:
         return None
-    centroids = centroids_on_plane(candidates, k, position, rotation, height)
     fresh = [i for i, c in centroids.items()
              if all(float(np.hypot(*(c - np.asarray(f)))) > FAILED_NEAR_M for f in failed)]
     return fresh or None

@@ -662,8 +662,9 @@ class PlannerNode(GuardedNode):
                    self.get_parameter('lift_height_m').value)
         below = position - np.array([0.0, 0.0, table_z])  # planned as if the table were at 0
         rejected = Counter()
+        centroids = direct.centroids_on_plane(candidates, self.camera_k, below, rotation, top)
         pickable = None if object_id is not None or rank >= 0 else direct.pickable_objects(
-            candidates, self.camera_k, below, rotation, top, self._recent_failures())
+            centroids, self._recent_failures())
         if pickable is not None and source != 'detector':  # a baseline takes the largest
             object_id = max(pickable, key=lambda i: candidates.object(i).area_px)
         if source == 'detector':
@@ -682,8 +683,7 @@ class PlannerNode(GuardedNode):
                                f'Barrett hand{why}' if source == 'detector' else
                                f'the {source} baseline found no grasp the hand reaches')
         settings = executor.ExecutionSettings(squeeze_rad=self.get_parameter('squeeze_rad').value)
-        self.pick_target = direct.centroids_on_plane(candidates, self.camera_k, below, rotation,
-                                                     top).get(plan.object_id)
+        self.pick_target = centroids.get(plan.object_id)
 
         phases = direct.raised(plan.phases, table_z)
 

@@ -407,11 +407,11 @@ class SimBridgeNode(GuardedNode):
         if self.world.time_s >= self.next_diagnostics_s:
             self.next_diagnostics_s = self.world.time_s + DIAGNOSTICS_PERIOD_S
             self._publish_diagnostics()
+        poses = {body: self._pose(body) for body in self.objects}  # each body once a tick
         if self.body is not None:
-            self.object_pose_pub.publish(self._pose(self.body))
-        poses = PoseArray(header=self._header(WORLD_FRAME),
-                          poses=[self._pose(body).pose for body in self.objects])
-        self.object_poses_pub.publish(poses)
+            self.object_pose_pub.publish(poses[self.body])
+        self.object_poses_pub.publish(PoseArray(header=self._header(WORLD_FRAME),
+                                                poses=[p.pose for p in poses.values()]))
         if self.hand is not None:
             names, positions, velocities, efforts = self.hand.joint_states()
             self.joint_pub.publish(JointState(

@@ -84,6 +84,26 @@ def layout(documents: list[dict], rng: np.random.Generator,
     return placed
 
 
+def draw(documents: list[dict], count: int, per_scene: int, rng: np.random.Generator
+         ) -> list[list[dict]]:
+    """``count`` scenes of ``per_scene`` distinct ``documents`` each, named
+    ``<name>_<k>`` (k: the place in its scene) and laid out by :func:`layout`; a draw that
+    does not fit is drawn again, at most 100 times per scene (then ValueError)."""
+    drawn: list[list[dict]] = []
+    for _ in range(100 * count):
+        if len(drawn) == count:
+            return drawn
+        chosen = [{**documents[i], 'name': f"{documents[i].get('name', 'object')}_{k}"}
+                  for k, i in enumerate(rng.choice(len(documents), per_scene, replace=False))]
+        try:
+            drawn.append(layout(chosen, rng))
+        except ValueError:
+            continue  # these do not fit together: draw others
+    if len(drawn) < count:
+        raise ValueError(f'{per_scene} of these objects rarely fit on the table together')
+    return drawn
+
+
 def _beside(document: dict, neighbour: np.ndarray, yaw: float, gap: float,
             heading: float) -> tuple[float, float, float]:
     """The pose (x, y, yaw) that puts ``document`` ``gap`` from ``neighbour`` along

@@ -816,21 +816,8 @@ def draw_scenes(paths: list[str], count: int, per_scene: int, seed: int) -> list
     table by :func:`sim_bridge.scenes.layout` (a draw that does not fit is drawn again)."""
     from grasp_vision.textfiles import load_json
     from sim_bridge import scenes
-    rng = np.random.default_rng([seed, 12])
-    documents = [load_json(path) for path in paths]
-    drawn: list[list[dict]] = []
-    for _ in range(100 * count):
-        if len(drawn) == count:
-            break
-        chosen = [{**documents[i], 'name': f"{documents[i].get('name', 'object')}_{k}"}
-                  for k, i in enumerate(rng.choice(len(documents), per_scene, replace=False))]
-        try:
-            drawn.append(scenes.layout(chosen, rng))
-        except ValueError:
-            continue
-    if len(drawn) < count:
-        raise ValueError(f'{per_scene} of these objects rarely fit on the table together')
-    return drawn
+    return scenes.draw([load_json(path) for path in paths], count, per_scene,
+                       np.random.default_rng([seed, 12]))
 
 
 def summarise_scenes(lines: list[dict]) -> dict:

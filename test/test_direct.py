@@ -160,12 +160,12 @@ def test_a_failed_pick_sends_its_object_to_the_back_of_the_order():
     arguments = (candidates, camera.k, np.array(camera.position), camera.optical_rotation(),
                  top)
     centres = direct.centroids_on_plane(*arguments)
-    assert direct.pickable_objects(*arguments, []) is None  # nothing failed: any object
+    assert direct.pickable_objects(centres, []) is None  # nothing failed: any object
     near = centres[0] + [direct.FAILED_NEAR_M * 0.9, 0.0]
-    assert direct.pickable_objects(*arguments, [near]) == [1]
+    assert direct.pickable_objects(centres, [near]) == [1]
     far = centres[0] + [direct.FAILED_NEAR_M * 1.1, 0.0]
-    assert direct.pickable_objects(*arguments, [far]) == [0, 1]  # a pick elsewhere failed
-    assert direct.pickable_objects(*arguments, [centres[0], centres[1]]) is None  # all again
+    assert direct.pickable_objects(centres, [far]) == [0, 1]  # a pick elsewhere failed
+    assert direct.pickable_objects(centres, [centres[0], centres[1]]) is None  # all again
 
 
 def test_a_named_object_is_picked_even_when_another_ranks_first():
