@@ -4,8 +4,8 @@
   ros__parameters:
     # Assumed finger-object friction coefficient: the Barrett closing directions' friction cones, and direct pinch (psi <= 2 atan mu) vs capture. Range [0.01, 2.0].
     friction_coefficient: 0.4
-    # Barrett: how far each finger is driven past the angle where it stopped on the object (rad). Range [0.0, 0.5].
-    squeeze_rad: 0.35
+    # Barrett: how far each finger is driven past the angle where it stopped on the object (rad), times its force weight; it bounds how far a finger runs on if the object gives way (the effort caps set the force). Range [0.0, 0.5].
+    squeeze_rad: 0.15
     # Assumed object mass (kg): sizes the finger units' push and squeeze forces. Range [0.001, 5.0].
     object_mass_kg: 0.1
     # Barrett: palm height above the table for the approach (m). Range [0.1, 1.0].

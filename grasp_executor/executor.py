@@ -103,7 +103,11 @@ class ExecutionSettings:
     # bench/population_bench.py were lifted against 146 (free motion reads 0.02-0.05).
     contact_effort: float = 0.5
     stall_rad: float = 0.3
-    squeeze_rad: float = 0.35
+    # rad past the stall (times the force weight). The effort caps set the force; the squeeze
+    # bounds how far a finger runs on when the object gives way in the lift: at 0.35 the
+    # fingers of 2-3 cm pinches curled past the object as the table's support went (dev
+    # seed 20, mesh and convex: 50/60 lifted; at 0.15, 58/60).
+    squeeze_rad: float = 0.15
     settle_s: float = 0.3
     preshape_tolerance_rad: float = 0.1  # a finger farther from its preshape is blocked
 

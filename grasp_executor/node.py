@@ -236,10 +236,10 @@ class PlannerNode(GuardedNode):
                      'Assumed finger-object friction coefficient: the friction cones of the '
                      'Barrett closing directions, and direct pinch (psi <= 2 atan mu) vs '
                      'capture.', 0.01, 2.0)
-        table.number('squeeze_rad', 0.35,
+        table.number('squeeze_rad', 0.15,
                      'Barrett: how far each finger is driven past the angle where it stopped '
-                     'on the object (rad); with the joint effort limit this sets the grasp '
-                     'force.', 0.0, 0.5)
+                     'on the object (rad), times its force weight; it bounds how far a finger '
+                     'runs on if the object gives way (the effort caps set the force).', 0.0, 0.5)
         table.number('object_mass_kg', 0.1,
                      "Assumed object mass (kg): sizes the finger units' push and squeeze "
                      'forces.', 0.001, 5.0)
