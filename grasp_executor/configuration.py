@@ -28,8 +28,13 @@ table coordinates, metres) is reachable by a palm pose (x, y, yaw) and spread s 
 Every assignment of F3 to one of the contacts (and F1/F2 to the other two, both orders) is
 solved by least squares from three starting spreads (palm over the contacts' centroid, F3's
 line along its contact's force); the best reachable one is kept, scored by its smallest
-friction and reach margins. A search given ``stop`` asks it before every solve and raises
-:class:`SearchStoppedError` once it answers True (a cancelled goal ends its planning at once).
+friction and reach margins. The eighteen searches run side by side, as one batch of
+damped Gauss-Newton (Levenberg-Marquardt) steps with forward-difference Jacobians
+(:func:`_least_squares`): scipy's trust-region solver, one search at a time, took 0.5-4 s
+of a plan on a quiet machine, most of it in its own per-call overhead. A search given
+``stop`` asks it before the searches and before every veto, and raises
+:class:`SearchStoppedError` once it answers True (a cancelled goal ends its planning at
+once).
 """
 from __future__ import annotations
 
@@ -38,7 +43,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from grasp_executor.hands import BarrettModel, tilt_rotation
 from grasp_vision.force_closure import cross2
@@ -57,15 +61,24 @@ FLEX_SOFT = (0.15, 0.7)
 EXTEND_SOFT = (0.05, 0.3)
 SOFT_CONE = 0.7
 SOFT_WEIGHT = 0.1
+# Each search's end point is searched on from with closing directions preferred within
+# INNER_CONE of the cone, and kept if that ends reachable with more margin. The soft terms
+# are zero anywhere inside their bounds, so a search stops at the first point there (scipy's
+# trust-region steps overshot deeper): on 231 development searches the batch's best
+# margins were 0.015 rad below scipy's without this second pass, 0.002 above with it.
+INNER_CONE = 0.5
 
 # Largest palm tilt (rad) that levels the fingertips, and the weight (m per rad) of its
 # excess in the search.
 MAX_TILT_RAD = 0.4
 TILT_WEIGHT = 0.05
-# Relative tolerances of the least-squares search (scipy's default 1e-8 took 2.2 times as
-# long on ten-triplet documents for the same plans: residuals are metres, 1e-5 is far below
-# LINE_TOLERANCE_M).
+# Relative tolerances of the least-squares search (residuals are metres: 1e-5 is far below
+# LINE_TOLERANCE_M), its iteration limit, forward-difference step (relative, as scipy's
+# '2-point') and damping range.
 SOLVER_TOLERANCE = 1e-5
+SOLVER_ITERATIONS = 100
+DIFFERENCE_STEP = 1.5e-8
+DAMPING_RANGE = (1e-9, 1e8)
 # Why a search end point is not a configuration, in the order they are checked.
 REJECTIONS = ('reach', 'friction cone', 'fingertip heights')
 
@@ -93,17 +106,22 @@ def tip_offsets(model: BarrettModel, angles, spread: float, yaw: float,
 def levelling_tilt(tips: np.ndarray) -> tuple[tuple[float, float], float]:
     """The world-horizontal rotation vector (x, y; rad) that turns the plane through three
     points (3, 3) level, and its angle (rad; pi / 2 for collinear points)."""
-    (ax, ay, az), (bx, by, bz) = (tips[1] - tips[0]).tolist(), (tips[2] - tips[0]).tolist()
-    nx, ny, nz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
-    if nz < 0.0:
-        nx, ny, nz = -nx, -ny, -nz
-    sine = math.hypot(nx, ny)  # |normal x up|, unnormalised
-    if sine + abs(nz) < 1e-15:
-        return (0.0, 0.0), math.pi / 2
-    angle = math.atan2(sine, nz)
-    if sine < 1e-15:
-        return (0.0, 0.0), 0.0
-    return (ny / sine * angle, -nx / sine * angle), angle
+    tilts, angles = _levelling_tilts(np.asarray(tips, float)[None])
+    return (float(tilts[0, 0]), float(tilts[0, 1])), float(angles[0])
+
+
+def _levelling_tilts(tips: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`levelling_tilt` of a batch of point triples (B, 3, 3): tilts (B, 2), angles
+    (B,)."""
+    normal = np.cross(tips[:, 1] - tips[:, 0], tips[:, 2] - tips[:, 0])
+    normal = np.where(normal[:, 2:] < 0.0, -normal, normal)
+    sine = np.hypot(normal[:, 0], normal[:, 1])  # |normal x up|, unnormalised
+    collinear = sine + np.abs(normal[:, 2]) < 1e-15
+    angles = np.where(collinear, math.pi / 2, np.arctan2(sine, normal[:, 2]))
+    level = collinear | (sine < 1e-15)
+    scale = np.where(level, 0.0, angles / np.where(level, 1.0, sine))
+    return np.column_stack([normal[:, 1] * scale, -normal[:, 0] * scale]), \
+        np.where(sine < 1e-15, np.where(collinear, math.pi / 2, 0.0), angles)
 
 
 def _drop_table(model: BarrettModel) -> tuple[np.ndarray, np.ndarray]:
@@ -144,38 +162,51 @@ class Configuration:
 def closing_lines(model: BarrettModel, palm: tuple[float, float, float], spread: float
                   ) -> tuple[np.ndarray, np.ndarray]:
     """Start points (3, 2) and unit directions (3, 2) of F1, F2, F3 in table coordinates."""
-    x, y, yaw = palm
-    c, s = math.cos(yaw), math.sin(yaw)
-    rotation = np.array([[c, -s], [s, c]])
-    directions = np.array([[math.cos(spread), -math.sin(spread)],
-                           [math.cos(spread), math.sin(spread)], [-1.0, 0.0]])
-    bases = np.array(model.finger_bases, float)
-    joints = bases - model.knuckle * directions
+    starts, directions = _closing_lines(model, np.array([[*palm, spread]], float))
+    return starts[0], directions[0]
+
+
+def _closing_lines(model: BarrettModel, unknowns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`closing_lines` of a batch of palm poses and spreads (B, 4: x, y, yaw,
+    spread): starts and directions (B, 3, 2)."""
+    yaw, spread = unknowns[:, 2], unknowns[:, 3]
+    c, s = np.cos(yaw)[:, None, None], np.sin(yaw)[:, None, None]
+    cs, ss = np.cos(spread), np.sin(spread)
+    directions = np.stack([np.column_stack([cs, -ss]), np.column_stack([cs, ss]),
+                           np.broadcast_to([-1.0, 0.0], (len(unknowns), 2))], axis=1)
+    joints = np.asarray(model.finger_bases, float) - model.knuckle * directions
     flip = np.array([1.0, -1.0])  # palm facing down: palm y is table -y
-    starts = (joints * flip) @ rotation.T + [x, y]
-    return starts, (directions * flip) @ rotation.T
+
+    def turned(v):  # flipped, then rotated by the yaw
+        v = v * flip
+        return np.stack([c[..., 0] * v[..., 0] - s[..., 0] * v[..., 1],
+                         s[..., 0] * v[..., 0] + c[..., 0] * v[..., 1]], axis=-1)
+    return turned(joints) + unknowns[:, None, :2], turned(directions)
 
 
 def _on_segments(starts: np.ndarray, directions: np.ndarray, segments: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray]:
-    """Where each closing line meets its contact segment (3, 2, 2): the contact points (3, 2)
-    and the lines' distances from the segments (3,) (zero when they cross)."""
-    ends = np.stack([cross2(directions, segments[:, k] - starts) for k in (0, 1)], axis=1)
-    crossing = ends[:, 0] * ends[:, 1] <= 0.0
-    span = ends[:, 0] - ends[:, 1]
-    t = np.where(crossing, ends[:, 0] / np.where(np.abs(span) > 1e-12, span, 1.0),
-                 np.where(np.abs(ends[:, 0]) <= np.abs(ends[:, 1]), 0.0, 1.0))
-    points = segments[:, 0] + t[:, None] * (segments[:, 1] - segments[:, 0])
-    return points, np.where(crossing, 0.0, np.abs(ends).min(axis=1))
+    """Where each closing line meets its contact segment (..., 3, 2, 2): the contact points
+    (..., 3, 2) and the lines' distances from the segments (..., 3) (zero when they
+    cross)."""
+    ends = np.stack([cross2(directions, segments[..., k, :] - starts) for k in (0, 1)],
+                    axis=-1)
+    crossing = ends[..., 0] * ends[..., 1] <= 0.0
+    span = ends[..., 0] - ends[..., 1]
+    t = np.where(crossing, ends[..., 0] / np.where(np.abs(span) > 1e-12, span, 1.0),
+                 np.where(np.abs(ends[..., 0]) <= np.abs(ends[..., 1]), 0.0, 1.0))
+    points = segments[..., 0, :] + t[..., None] * (segments[..., 1, :] - segments[..., 0, :])
+    return points, np.where(crossing, 0.0, np.abs(ends).min(axis=-1))
 
 
 @dataclass(frozen=True)
 class _Fit:
-    """A palm pose and spread against a triplet: where each finger's line meets its contact
-    segment (points (3, 2), distances (3,)), the reach along the line (3,), the push sense
-    (3,), the angle from the force direction (3,), the fingertip centre's reach as a
-    fraction of the finger length (3,), the spread of the tip centres' heights (m) and the
-    slope of the plane through the tip centres (rad) with its levelling tilt."""
+    """Palm poses and spreads against a triplet, a batch of B: where each finger's line
+    meets its contact segment (points (B, 3, 2), distances (B, 3)), the reach along the line
+    (B, 3), the push sense (B, 3), the angle from the force direction (B, 3), the fingertip
+    centre's reach as a fraction of the finger length (B, 3), the spread of the tip centres'
+    heights (m, (B,)) and the slope of the plane through the tip centres (rad, (B,)) with
+    its levelling tilt (B, 2)."""
 
     points: np.ndarray
     distance: np.ndarray
@@ -183,70 +214,147 @@ class _Fit:
     senses: np.ndarray
     angle: np.ndarray
     tip: np.ndarray
-    tip_spread: float
-    slope: float
-    tilt: tuple[float, float]
+    tip_spread: np.ndarray
+    slope: np.ndarray
+    tilt: np.ndarray
 
-    def fits_height(self, max_tip_spread: float) -> bool:
-        return self.tip_spread <= max_tip_spread or self.slope <= MAX_TILT_RAD
+    def fits_height(self, max_tip_spread: float) -> np.ndarray:
+        return (self.tip_spread <= max_tip_spread) | (self.slope <= MAX_TILT_RAD)
 
-    def height_excess(self, max_tip_spread: float) -> float:
+    def height_excess(self, max_tip_spread: float) -> np.ndarray:
         """How far (m) the tips are from fitting, level or tilted."""
-        return min(max(self.tip_spread - max_tip_spread, 0.0),
-                   TILT_WEIGHT * max(self.slope - MAX_TILT_RAD, 0.0))
+        return np.minimum(np.maximum(self.tip_spread - max_tip_spread, 0.0),
+                          TILT_WEIGHT * np.maximum(self.slope - MAX_TILT_RAD, 0.0))
 
 
 def _fit(unknowns, model, segments, normals, fingers, drops) -> _Fit:
-    starts, directions = closing_lines(model, tuple(unknowns[:3]), unknowns[3])
-    starts, directions = starts[list(fingers)], directions[list(fingers)]
+    """The :class:`_Fit` of palm poses and spreads ``unknowns`` (B, 4) with the finger of
+    each contact ``fingers`` (B, 3)."""
+    starts, directions = _closing_lines(model, unknowns)
+    rows = np.arange(len(unknowns))[:, None]
+    starts, directions = starts[rows, fingers], directions[rows, fingers]
     points, distance = _on_segments(starts, directions, segments)
-    reach = ((points - starts) * directions).sum(axis=1)
-    cosine = np.clip((directions * normals).sum(axis=1), -1.0, 1.0)
+    reach = ((points - starts) * directions).sum(axis=-1)
+    cosine = np.clip((directions * normals).sum(axis=-1), -1.0, 1.0)
     senses = np.where(cosine >= 0.0, 1, -1)
     centre = reach - senses * model.link_width / 2
     heights = np.interp(centre, *drops)
-    tips = np.column_stack([starts + centre[:, None] * directions, -heights])
-    tilt, slope = levelling_tilt(tips)
+    tips = np.concatenate([starts + centre[..., None] * directions, -heights[..., None]],
+                          axis=-1)
+    tilt, slope = _levelling_tilts(tips)
     return _Fit(points, distance, reach, senses, np.arccos(np.abs(cosine)),
-                centre / (model.proximal + model.distal), float(np.ptp(heights)), slope, tilt)
+                centre / (model.proximal + model.distal), np.ptp(heights, axis=-1), slope,
+                tilt)
 
 
-def _residuals(unknowns, model, segments, normals, fingers, limit, drops, max_tip_spread):
-    """Distances of the contact segments from their lines, then, weighted by
-    :data:`SOFT_WEIGHT`, how far each fingertip is outside its comfortable reach
-    (:data:`FLEX_SOFT` or :data:`EXTEND_SOFT` of the finger length) and each closing
-    direction outside :data:`SOFT_CONE` of the friction cone, and the tips' height spread
-    beyond ``max_tip_spread`` unless a tilt up to :data:`MAX_TILT_RAD` levels them: the line
-    residuals alone are zero wherever the lines cross the segments."""
+def _residuals(unknowns, model, segments, normals, fingers, limit, drops, max_tip_spread,
+               soft_cone=SOFT_CONE):
+    """Residuals (B, 10) of a batch of palm poses and spreads (B, 4): distances of the
+    contact segments from their lines, then, weighted by :data:`SOFT_WEIGHT`, how far each
+    fingertip is outside its comfortable reach (:data:`FLEX_SOFT` or :data:`EXTEND_SOFT` of
+    the finger length) and each closing direction outside ``soft_cone`` of the friction
+    cone, and the tips' height spread beyond ``max_tip_spread`` unless a tilt up to
+    :data:`MAX_TILT_RAD` levels them: the line residuals alone are zero wherever the lines
+    cross the segments."""
     fit = _fit(unknowns, model, segments, normals, fingers, drops)
     low = np.where(fit.senses > 0, FLEX_SOFT[0], EXTEND_SOFT[0])
     high = np.where(fit.senses > 0, FLEX_SOFT[1], EXTEND_SOFT[1])
     outside = np.maximum(low - fit.tip, 0.0) + np.maximum(fit.tip - high, 0.0)
-    beyond = np.maximum(fit.angle - SOFT_CONE * limit, 0.0)
+    beyond = np.maximum(fit.angle - soft_cone * limit, 0.0)
     return np.concatenate([fit.distance, SOFT_WEIGHT * outside, SOFT_WEIGHT * beyond,
-                           [fit.height_excess(max_tip_spread)]])
+                           fit.height_excess(max_tip_spread)[:, None]], axis=1)
+
+
+def _least_squares(residuals: Callable[[np.ndarray, np.ndarray], np.ndarray],
+                   guesses: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """Minimise the sum of squares of ``residuals(points (k, n), rows (k,)) -> (k, m)``
+    (``rows``: the problem of each point) from each row of ``guesses`` (B, n), side by
+    side, within the bounds ``low``/``high`` (n,): damped Gauss-Newton steps on
+    forward-difference Jacobians, each projected onto the bounds (an unknown on a bound the
+    descent pushes against is held there for the step), the damping proportional
+    to the normal matrix's diagonal and set by how much of the predicted reduction a step
+    delivers (cut by 3 above three quarters, doubled under a quarter, quadrupled when the
+    cost rose); a row stops when a step that delivered over a quarter of its prediction
+    changes its cost by under :data:`SOLVER_TOLERANCE` of it, a step moves it by under
+    :data:`SOLVER_TOLERANCE` relative,
+    its cost is zero or its damping leaves :data:`DAMPING_RANGE`, or after
+    :data:`SOLVER_ITERATIONS`. Returns the end points."""
+    x = np.clip(np.asarray(guesses, float), low, high)
+    count, n = x.shape
+    r = residuals(x, np.arange(count))
+    cost = (r * r).sum(axis=1)
+    damping = np.full(count, 1e-3)
+    active = cost > 0.0
+    identity = np.eye(n)
+    for _ in range(SOLVER_ITERATIONS):
+        rows = np.flatnonzero(active)
+        if not len(rows):
+            break
+        xa, ra = x[rows], r[rows]
+        step = DIFFERENCE_STEP * np.maximum(1.0, np.abs(xa))
+        probes = xa[:, None, :] + identity[None] * step[:, :, None]
+        probed = residuals(probes.reshape(-1, n), np.repeat(rows, n))
+        jacobian = (probed.reshape(len(rows), n, -1) - ra[:, None, :]) / step[:, :, None]
+        normal = jacobian @ jacobian.transpose(0, 2, 1)
+        gradient = jacobian @ ra[:, :, None]
+        diagonal = np.diagonal(normal, axis1=1, axis2=2)
+        damped = normal + identity * (damping[rows, None] * (diagonal + 1e-12))[:, :, None]
+        # Unknowns on a bound that the descent would push through stay there: the step is
+        # solved for the others alone (a projected full step stalls beside a bound).
+        held = (((xa <= low) & (gradient[..., 0] > 0.0))
+                | ((xa >= high) & (gradient[..., 0] < 0.0)))
+        free = ~held
+        damped = np.where(free[:, :, None] & free[:, None, :], damped, identity)
+        descent = -np.linalg.solve(damped, np.where(free, gradient[..., 0], 0.0)[..., None])
+        trial = np.clip(xa + descent[..., 0], low, high)
+        move = trial - xa
+        r_trial = residuals(trial, rows)
+        cost_trial = (r_trial * r_trial).sum(axis=1)
+        # The reduction the linear model predicted for the (projected) move, against the
+        # one that came: a step that delivers under a quarter of it raises the damping.
+        predicted = -(2.0 * (gradient[..., 0] * move).sum(axis=1)
+                      + np.einsum('bi,bij,bj->b', move, normal, move))
+        actual = cost[rows] - cost_trial
+        ratio = actual / np.where(predicted > 0.0, predicted, np.inf)
+        better = actual > 0.0
+        done = better & (((actual <= SOLVER_TOLERANCE * cost[rows]) & (ratio > 0.25))
+                         | (np.abs(move) <= SOLVER_TOLERANCE
+                            * (SOLVER_TOLERANCE + np.abs(xa))).all(axis=1)
+                         | (cost_trial == 0.0))
+        accepted = rows[better]
+        x[accepted], r[accepted], cost[accepted] = trial[better], r_trial[better], \
+            cost_trial[better]
+        damping[rows] *= np.where(~better, 4.0, np.where(ratio > 0.75, 1 / 3, np.where(
+            ratio < 0.25, 2.0, 1.0)))
+        active[rows[done]] = False
+        active &= (damping >= DAMPING_RANGE[0]) & (damping <= DAMPING_RANGE[1])
+    return x
 
 
 def _evaluate(model, unknowns, segments, normals, fingers, limit, drops, max_tip_spread):
-    """The search's end point checked: (the first of :data:`REJECTIONS` it fails, or None),
-    contacts, reach, margin, senses and tilt."""
+    """The search's end points (B, 4), with ``fingers`` (B, 3), checked: for each, (the
+    first of :data:`REJECTIONS` it fails, or None), contacts, reach, margin, senses and
+    tilt."""
     fit = _fit(unknowns, model, segments, normals, fingers, drops)
     low, high = model.spread_limits
     least = np.where(fit.senses > 0, MIN_REACH, EXTEND_MIN_REACH)
     most = np.where(fit.senses > 0, MAX_REACH, EXTEND_MAX_REACH)
-    if (fit.distance.max() >= LINE_TOLERANCE_M or not (fit.tip > least).all()
-            or not (fit.tip < most).all() or not low <= unknowns[3] <= high):
-        reason = 'reach'
-    elif not (fit.angle < limit).all():
-        reason = 'friction cone'
-    elif not fit.fits_height(max_tip_spread):
-        reason = 'fingertip heights'
-    else:
-        reason = None
-    margin = min(float((limit - fit.angle).min()),
-                 float(np.minimum(fit.tip - least, most - fit.tip).min()))
-    tilt = (0.0, 0.0) if fit.tip_spread <= max_tip_spread else fit.tilt
-    return reason, fit.points, fit.reach, margin, fit.senses, tilt
+    out_of_reach = ((fit.distance.max(axis=1) >= LINE_TOLERANCE_M)
+                    | ~(fit.tip > least).all(axis=1) | ~(fit.tip < most).all(axis=1)
+                    | ~((low <= unknowns[:, 3]) & (unknowns[:, 3] <= high)))
+    outside_cone = ~(fit.angle < limit).all(axis=1)
+    too_steep = ~fit.fits_height(max_tip_spread)
+    margins = np.minimum((limit - fit.angle).min(axis=1),
+                         np.minimum(fit.tip - least, most - fit.tip).min(axis=1))
+    ends = []
+    for k in range(len(unknowns)):
+        reason = ('reach' if out_of_reach[k] else 'friction cone' if outside_cone[k]
+                  else 'fingertip heights' if too_steep[k] else None)
+        tilt = (0.0, 0.0) if fit.tip_spread[k] <= max_tip_spread else \
+            (float(fit.tilt[k, 0]), float(fit.tilt[k, 1]))
+        ends.append((reason, fit.points[k], fit.reach[k], float(margins[k]), fit.senses[k],
+                     tilt))
+    return ends
 
 
 def find_configuration(model: BarrettModel, points: np.ndarray, normals: np.ndarray,
@@ -281,7 +389,7 @@ def search_configuration(model: BarrettModel, points: np.ndarray, normals: np.nd
     only collisions keep from the hand is reported as colliding, not as out of reach)."""
     problem = _Problem.of(model, points, normals, mu, margin_rad, segments, max_tip_spread)
     centre = problem.points.mean(axis=0)
-    best, why, stage = None, None, -1
+    assignments, guesses = [], []
     for f3 in range(3):
         others = [k for k in range(3) if k != f3]
         for order in (others, others[::-1]):
@@ -293,19 +401,23 @@ def search_configuration(model: BarrettModel, points: np.ndarray, normals: np.nd
             towards = float(np.dot(normal, centre - problem.points[f3])) >= 0.0
             yaw0 = math.atan2(-normal[1], -normal[0]) + (0.0 if towards else math.pi)
             for spread in (0.2, 0.8, 1.4):
-                check_stop(stop)
-                found, reason = problem.solve((centre[0], centre[1], yaw0), spread, fingers)
-                if reason is not None:
-                    if REJECTIONS.index(reason) > stage:
-                        why, stage = reason, REJECTIONS.index(reason)
-                    continue
-                if best is not None and found.margin <= best.margin:
-                    continue
-                vetoed = None if veto is None else veto(found)
-                if vetoed is None:
-                    best = found
-                elif stage < len(REJECTIONS):
-                    why, stage = vetoed, len(REJECTIONS)
+                assignments.append(fingers)
+                guesses.append((centre[0], centre[1], yaw0, spread))
+    check_stop(stop)
+    best, why, stage = None, None, -1
+    for found, reason in problem.solve(np.array(guesses), np.array(assignments)):
+        if reason is not None:
+            if REJECTIONS.index(reason) > stage:
+                why, stage = reason, REJECTIONS.index(reason)
+            continue
+        if best is not None and found.margin <= best.margin:
+            continue
+        check_stop(stop)
+        vetoed = None if veto is None else veto(found)
+        if vetoed is None:
+            best = found
+        elif stage < len(REJECTIONS):
+            why, stage = vetoed, len(REJECTIONS)
     return best, None if best is not None else why
 
 
@@ -322,7 +434,7 @@ def configuration_near(model: BarrettModel, points: np.ndarray, normals: np.ndar
     the hand (:mod:`grasp_executor.hand_search`)."""
     check_stop(stop)
     problem = _Problem.of(model, points, normals, mu, margin_rad, segments, max_tip_spread)
-    found, reason = problem.solve(palm, spread, list(fingers))
+    found, reason = problem.solve(np.array([[*palm, spread]], float), np.array([fingers]))[0]
     if reason is None and veto is not None:
         reason = veto(found)
     return (found, None) if reason is None else (None, reason)
@@ -352,25 +464,38 @@ class _Problem:
         return cls(model, points, normals, segments, math.atan(mu) - margin_rad,
                    _drop_table(model), max_tip_spread)
 
-    def solve(self, palm, spread: float, fingers: list[int]
-              ) -> tuple[Configuration | None, str | None]:
-        """One least-squares search from ``palm`` (x, y, yaw) and ``spread``: the
-        configuration it ends at, or why that is not one (:data:`REJECTIONS`)."""
+    def solve(self, guesses: np.ndarray, fingers: np.ndarray
+              ) -> list[tuple[Configuration | None, str | None]]:
+        """Least-squares searches, side by side, from palm poses and spreads ``guesses``
+        (B, 4: x, y, yaw, spread) with the finger of each contact ``fingers`` (B, 3): for
+        each, the configuration it ends at, or why that is not one (:data:`REJECTIONS`)."""
         model = self.model
-        bounds = ([-np.inf, -np.inf, -np.inf, model.spread_limits[0]],
-                  [np.inf, np.inf, np.inf, model.spread_limits[1]])
-        guess = np.array([palm[0], palm[1], palm[2],
-                          float(np.clip(spread, *model.spread_limits))])
-        arguments = (model, self.segments, self.normals, fingers, self.limit, self.drops,
-                     self.max_tip_spread)
-        solution = least_squares(_residuals, guess, args=arguments, bounds=bounds,
-                                 ftol=SOLVER_TOLERANCE, xtol=SOLVER_TOLERANCE,
-                                 gtol=SOLVER_TOLERANCE)
-        reason, contacts, reach, margin, senses, tilt = _evaluate(
-            model, solution.x, self.segments, self.normals, fingers, self.limit, self.drops,
-            self.max_tip_spread)
-        if reason is not None:
-            return None, reason
-        return Configuration(tuple(float(v) for v in solution.x[:3]), float(solution.x[3]),
-                             tuple(fingers), tuple(float(r) for r in reach), margin,
-                             tuple(int(v) for v in senses), contacts, tilt), None
+        low = np.array([-np.inf, -np.inf, -np.inf, model.spread_limits[0]])
+        high = np.array([np.inf, np.inf, np.inf, model.spread_limits[1]])
+        fingers = np.asarray(fingers, int)
+
+        def ends(soft_cone, guesses):
+            def residuals(unknowns, rows):
+                return _residuals(unknowns, model, self.segments, self.normals,
+                                  fingers[rows], self.limit, self.drops, self.max_tip_spread,
+                                  soft_cone)
+            points = _least_squares(residuals, guesses, low, high)
+            return points, _evaluate(model, points, self.segments, self.normals, fingers,
+                                     self.limit, self.drops, self.max_tip_spread)
+        first, checked = ends(SOFT_CONE, guesses)
+        deeper, rechecked = ends(INNER_CONE, first)
+        results = []
+        for k in range(len(fingers)):
+            point, check = first[k], checked[k]
+            if rechecked[k][0] is None and (check[0] is not None
+                                            or rechecked[k][3] > check[3]):
+                point, check = deeper[k], rechecked[k]
+            reason, contacts, reach, margin, senses, tilt = check
+            if reason is not None:
+                results.append((None, reason))
+                continue
+            results.append((Configuration(
+                tuple(float(v) for v in point[:3]), float(point[3]),
+                tuple(int(v) for v in fingers[k]), tuple(float(r) for r in reach), margin,
+                tuple(int(v) for v in senses), contacts, tilt), None))
+        return results

@@ -21,7 +21,9 @@ judge, in the sim: the object's centre at least :data:`MIN_LIFT_M` above where i
 still so after a :data:`HOLD_S` hold, and through a shake of the palm (the finger units'
 tips) of :data:`SHAKE_AMPLITUDE_M` up and down at :data:`SHAKE_HZ` for :data:`SHAKE_S`,
 with the object's slip relative to the palm (the tips' midpoint) below :data:`MAX_SLIP_M`.
-Times are simulated (the sim's stamps).
+Times are simulated (the sim's stamps). While only the sim acts -- a reset scene settling,
+the hold, the hand going home between picks -- the sim runs at :data:`FAST_RTF`, as fast
+as the machine allows; the detector and the planner always see the set-up's factor.
 
 With ``--table-height-range`` or ``--camera-tilt-max`` every trial draws (from ``--seed``) a
 table height in [LO, HI] and an overhead camera tilt in [0, RAD] towards a random azimuth,
@@ -64,6 +66,7 @@ judge, 1 when one failed or the run broke off, 2 on bad arguments.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import glob
 import json
 import math
@@ -107,6 +110,12 @@ EXECUTE_S = 240.0
 POLL_S = 0.01
 FRESH_DOCUMENTS = 1  # candidate documents to see after a reset before executing
 SETTLE_S = 1.0  # only documents of images this long (sim time) after a reset are fresh
+# The sim's real_time_factor while only the sim acts -- the settling after a reset (until
+# FAST_LEAD_S before SETTLE_S), the judge's hold, the rest after the shake, the hand going
+# home between picks: the parameter's maximum, so as fast as the machine allows. The
+# detector and the planner never run at it (their reactions are fixed in wall time).
+FAST_RTF = 100.0
+FAST_LEAD_S = 0.2
 NOT_YET = 'no grasp candidates received yet'  # the planner's answer before its first document
 EXECUTE_RETRIES = 20
 
@@ -346,10 +355,32 @@ class Trials:
         stamps = [float(document_stamp(d) or 'nan') for d in documents]
         return 0 if now is None else sum(SETTLE_S <= stamp <= now for stamp in stamps)
 
-    def wait_sim(self, seconds: float, tick=None) -> None:
+    def wait_sim(self, seconds: float, tick=None, fast: bool = False) -> None:
+        """Wait ``seconds`` of simulated time; ``fast``: at :data:`FAST_RTF` (nothing but the
+        sim may act meanwhile)."""
         start = self.client.sim_time()
-        self.wait(lambda: (self.client.sim_time() or 0.0) >= (start or 0.0) + seconds,
-                  10.0 + 5.0 * seconds, 'the simulation stopped', tick)
+        with self._fast(fast):
+            self.wait(lambda: (self.client.sim_time() or 0.0) >= (start or 0.0) + seconds,
+                      10.0 + 5.0 * seconds, 'the simulation stopped', tick)
+
+    @contextlib.contextmanager
+    def _fast(self, fast: bool = True):
+        """The sim at :data:`FAST_RTF` inside (if ``fast``), at the set-up's factor after."""
+        if fast:
+            self.set_parameters('sim_bridge', {'real_time_factor': FAST_RTF})
+        try:
+            yield
+        finally:
+            if fast:
+                self.set_parameters('sim_bridge', {'real_time_factor': self.setup.get(
+                    'sim_bridge', {}).get('real_time_factor', 1.0)})
+
+    def _settle(self) -> None:
+        """Fast-forward a reset scene to :data:`FAST_LEAD_S` before :data:`SETTLE_S` (poses
+        of the old clock, later than that, may still be arriving)."""
+        with self._fast():
+            self.wait(lambda: SETTLE_S - FAST_LEAD_S <= (self.client.sim_time() or 0.0)
+                      <= SETTLE_S + 1.0, RESET_S, 'the simulation stopped after the reset')
 
     def set_parameters(self, node: str, values: dict) -> None:
         if not values:
@@ -431,6 +462,7 @@ class Trials:
         if not reset.success:
             raise ValueError(f'reset refused: {reset.message}')
         seen = client.counts.get('grasp_candidates', 0)
+        self._settle()
         self.wait(lambda: self._settled_documents(seen) >= FRESH_DOCUMENTS, CANDIDATES_S,
                   'no grasp candidates after the reset')
         rest = client.position('object_pose')
@@ -457,7 +489,7 @@ class Trials:
         if not answer.success:
             result['error'] = answer.message
             return
-        self.wait_sim(HOLD_S, sample)
+        self.wait_sim(HOLD_S, sample, fast=True)
         lift = float(client.position('object_pose')[2] - rest[2])
         result['lift_height_m'] = round(lift, 4)
         if lift < MIN_LIFT_M:
@@ -491,6 +523,7 @@ class Trials:
             reset = self.call(client.trigger('sim_bridge/reset'), RESET_S, 'sim_bridge/reset')
             if not reset.success:
                 raise ValueError(f'reset refused: {reset.message}')
+            self._settle()
             while left and result['attempts'] < 2 * len(documents):
                 seen = client.counts.get('grasp_candidates', 0)
                 self.wait(lambda seen=seen: self._settled_documents(seen) >= FRESH_DOCUMENTS,
@@ -529,7 +562,7 @@ class Trials:
             pick['stop'] = 'no candidate'
             return pick
         if answer.success:
-            self.wait_sim(HOLD_S, sample)
+            self.wait_sim(HOLD_S, sample, fast=True)
         now = client.object_positions()
         if len(now) != len(rests):
             raise ValueError(f'{len(now)} objects on the table where {len(rests)} lay')
@@ -555,7 +588,7 @@ class Trials:
             if not taken.success or not taken.message.startswith(f'took {left[index]} '):
                 raise ValueError(f'take_object: {taken.message}')
         client.publish_home(self.barrett.proximal_joints)  # out of the next frames
-        self.wait_sim(HOME_S)  # and a dropped object settles
+        self.wait_sim(HOME_S, fast=True)  # and a dropped object settles
         return pick
 
     def _execute(self, sample):
@@ -720,7 +753,7 @@ class Trials:
             time.sleep(POLL_S)
         if scene == 'overhead':
             client.publish_palm(base, (0.0, 0.0, 0.0))
-        self.wait_sim(0.3, sample)
+        self.wait_sim(0.3, sample, fast=True)
         return slip(np.array(objects), np.array(grips))
 
     def _save(self, out: str, name: str, scene: str, recording: Recording,

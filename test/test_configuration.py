@@ -130,3 +130,41 @@ def test_tips_at_different_heights_are_levelled_by_tilting_the_hand():
     tilted = configuration.tip_offsets(MODEL, angles, found.spread, yaw, found.tilt)
     assert np.ptp(flat[:, 2]) > 0.005
     assert np.ptp(tilted[:, 2]) < 1e-5  # level up to the search's interpolated drops
+
+
+def test_the_batched_least_squares_solves_each_row_within_its_bounds():
+    # Row k minimises |x - targets[k]|^2 + (x0 + x1 - 1)^2 (hand-worked minimum:
+    # x = t + (1 - t0 - t1) / 3 * (1, 1)); row 2's x1 is bounded above by 0.1, so its minimum
+    # is on the bound, x0 then minimising (x0 - t0)^2 + (x0 + 0.1 - 1)^2: x0 = (t0 + 0.9) / 2.
+    targets = np.array([[0.0, 0.0], [2.0, -1.0], [0.3, 0.6]])
+
+    def residuals(points, rows):
+        t = targets[rows]
+        return np.column_stack([points - t, points.sum(axis=1) - 1.0])
+
+    low = np.array([-np.inf, -np.inf])
+    high = np.array([np.inf, np.inf])
+    ends = configuration._least_squares(residuals, np.zeros((2, 2)), low, high)
+    for end, t in zip(ends, targets[:2], strict=True):
+        assert end == pytest.approx(t + (1.0 - t.sum()) / 3.0, abs=1e-5)
+    bounded = configuration._least_squares(
+        lambda points, rows: residuals(points, rows + 2), np.zeros((1, 2)), low,
+        np.array([np.inf, 0.1]))[0]
+    assert bounded == pytest.approx([(0.3 + 0.9) / 2, 0.1], abs=1e-5)
+
+
+def test_the_batched_closing_lines_and_tilts_match_one_at_a_time():
+    rng = np.random.default_rng(3)
+    unknowns = rng.uniform([-0.1, -0.1, -3.0, 0.0], [0.1, 0.1, 3.0, math.pi], (5, 4))
+    starts, directions = configuration._closing_lines(MODEL, unknowns)
+    tips = rng.normal(size=(5, 3, 3))
+    tilts, angles = configuration._levelling_tilts(tips)
+    for k, row in enumerate(unknowns):
+        one = configuration.closing_lines(MODEL, tuple(row[:3]), row[3])
+        assert starts[k] == pytest.approx(one[0]) and directions[k] == pytest.approx(one[1])
+        # The tilt turns the plane's normal upright.
+        normal = np.cross(tips[k, 1] - tips[k, 0], tips[k, 2] - tips[k, 0])
+        normal *= np.sign(normal[2])
+        turned = Rotation.from_rotvec([*tilts[k], 0.0]).apply(normal / np.linalg.norm(normal))
+        assert turned == pytest.approx([0.0, 0.0, 1.0], abs=1e-9)
+        assert angles[k] == pytest.approx(math.acos(normal[2] / np.linalg.norm(normal)))
