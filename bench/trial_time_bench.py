@@ -11,7 +11,8 @@ version is a checkout (``git worktree add DIR REV``) run with this venv and ``PY
 set to it, so its nodes, config and runner are its own. Per version: trials lifted and the
 median over objects of each object's least ``time_s`` over the repeats (run_trials' wall
 time from the goal's start to the judge's verdict), and the median of all its trials.
-Results go to ``out/trial_time_bench.json``.
+The failed trials are listed (object, phase reached, error). Results go to
+``out/trial_time_bench.json``.
 """
 from __future__ import annotations
 
@@ -92,10 +93,16 @@ def main() -> None:
         lifted = sum(trial['success'] for trial in every)
         row = {'lifted': lifted, 'trials': len(every),
                'median_least_s': statistics.median(least.values()),
-               'median_all_s': statistics.median(t['time_s'] for t in every)}
+               'median_all_s': statistics.median(t['time_s'] for t in every),
+               'failures': [{key: trial.get(key) for key in ('object', 'phase_reached',
+                                                             'time_s', 'error')}
+                            for trial in every if not trial['success']]}
         summary['versions'][label] = row
         print(f"{label:<26}{f'{lifted}/{len(every)}':>12}{row['median_least_s']:>16.1f}"
               f"{row['median_all_s']:>14.1f}")
+        for failure in row['failures']:
+            print(f"    failed: {failure['object']} ({failure['phase_reached']}) "
+                  f"{failure['error']}")
     os.makedirs(os.path.join(ROOT, 'out'), exist_ok=True)
     with open(os.path.join(ROOT, 'out', 'trial_time_bench.json'), 'w',
               encoding='utf-8') as stream:
