@@ -116,12 +116,12 @@ def _levelling_tilts(tips: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     normal = np.cross(tips[:, 1] - tips[:, 0], tips[:, 2] - tips[:, 0])
     normal = np.where(normal[:, 2:] < 0.0, -normal, normal)
     sine = np.hypot(normal[:, 0], normal[:, 1])  # |normal x up|, unnormalised
-    collinear = sine + np.abs(normal[:, 2]) < 1e-15
-    angles = np.where(collinear, math.pi / 2, np.arctan2(sine, normal[:, 2]))
-    level = collinear | (sine < 1e-15)
+    level = sine < 1e-15  # already level, or collinear points (no plane)
+    collinear = sine + np.abs(normal[:, 2]) < 1e-15  # implies level
+    angles = np.where(collinear, math.pi / 2,
+                      np.where(level, 0.0, np.arctan2(sine, normal[:, 2])))
     scale = np.where(level, 0.0, angles / np.where(level, 1.0, sine))
-    return np.column_stack([normal[:, 1] * scale, -normal[:, 0] * scale]), \
-        np.where(sine < 1e-15, np.where(collinear, math.pi / 2, 0.0), angles)
+    return np.column_stack([normal[:, 1] * scale, -normal[:, 0] * scale]), angles
 
 
 def _drop_table(model: BarrettModel) -> tuple[np.ndarray, np.ndarray]:
