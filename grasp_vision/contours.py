@@ -206,8 +206,14 @@ def _on_border(points: np.ndarray, width: int, height: int) -> np.ndarray:
 def object_contours(segmentation: Segmentation, object_index: int, sigma_px: float,
                     min_hole_area_px: float) -> list[Contour]:
     """Outer contour first, then holes of at least ``min_hole_area_px``, for object k-1."""
-    mask = (segmentation.labels == object_index + 1).astype(np.uint8)
-    found, hierarchy = cv2.findContours(mask, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+    # The object's box and a pixel round it (where the image has one): the same contours as
+    # in the whole image, found in a crop.
+    x, y, w, h = segmentation.boxes[object_index]
+    x0, y0 = max(int(x) - 1, 0), max(int(y) - 1, 0)
+    crop = segmentation.labels[y0:y + h + 1, x0:x + w + 1]
+    mask = (crop == object_index + 1).astype(np.uint8)
+    found, hierarchy = cv2.findContours(mask, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE,
+                                        offset=(x0, y0))
     if hierarchy is None:
         return []
     scale = segmentation.scale

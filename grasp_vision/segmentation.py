@@ -85,8 +85,9 @@ class Segmentation:
     ``labels`` is int32 on the working grid (0 = table, k = object k, 1-based) and
     ``scale`` the full-resolution pixels per working pixel. ``blurred`` is the pre-blurred
     full-resolution (H, W, C) image (input dtype) used for sub-pixel refinement;
-    ``object_log_ratio`` holds each object's median log-ratio to the table and
-    ``areas_px`` its full-resolution area.
+    ``object_log_ratio`` holds each object's median log-ratio to the table,
+    ``areas_px`` its full-resolution area and ``boxes`` (count, 4) its bounding box on the
+    working grid (x, y, width, height; int).
     """
 
     labels: np.ndarray
@@ -95,6 +96,7 @@ class Segmentation:
     table: TableModel
     object_log_ratio: list[np.ndarray]
     areas_px: list[float]
+    boxes: np.ndarray
 
     @property
     def count(self) -> int:
@@ -362,16 +364,18 @@ def hysteresis(distance: np.ndarray, threshold: float, low: float,
 
 
 def _geodesic_labels(markers: np.ndarray, mask: np.ndarray, steps: int) -> np.ndarray:
-    """Grow int32 ``markers`` (0 = none) inside uint8 ``mask`` one 3 x 3 step at a time."""
-    labels = markers.copy()
+    """Grow int32 ``markers`` (0 = none) inside uint8 ``mask`` one 3 x 3 step at a time, a
+    pixel reached from several labels taking the largest."""
+    wide = int(markers.max(initial=0)) >= 2 ** 16  # uint16 dilates fastest
+    labels = markers.astype(np.float32 if wide else np.uint16)
     kernel = np.ones((3, 3), np.uint8)
+    free = (labels == 0) & (mask > 0)
     for _ in range(steps):
-        free = (labels == 0) & (mask > 0)
         if not free.any():
             break
-        grown = cv2.dilate(labels.astype(np.float32), kernel).astype(np.int32)
-        labels = np.where(free, grown, labels)
-    return labels
+        np.copyto(labels, cv2.dilate(labels, kernel), where=free)
+        free &= labels == 0
+    return labels.astype(np.int32)
 
 
 def split_touching(mask: np.ndarray, distance: np.ndarray, min_area_px: float) -> np.ndarray:
@@ -416,16 +420,32 @@ def _waist_cut(crop: np.ndarray, depth: np.ndarray, distance: np.ndarray
                ) -> np.ndarray | None:
     """Boolean cut through the waists of one region that are seams, or None (see
     :func:`split_touching`); the first depth ``r`` at which the region falls into strong
-    parts with at least one seam between two of them decides."""
-    deepest = float(depth.max())
+    parts with at least one seam between two of them decides.
+
+    A part's deepest pixel is a local maximum of ``depth``, and the local maxima of two
+    parts are never 8-connected (adjacent local maxima are equally deep, so they would join
+    the parts). So only the plateaus of local maxima at least :data:`_MIN_SPLIT_RADIUS_PX`
+    deep are looked at: with fewer than two there is no cut, radii from half the second
+    deepest on cannot give two strong parts, and a part's peak is that of its plateaus.
+    """
     square = np.ones((3, 3), np.uint8)
-    for radius in np.arange(1.0, NECK_RATIO * deepest + 1e-9, 1.0):
+    plateau = (depth >= cv2.dilate(depth, square)) & (depth >= _MIN_SPLIT_RADIUS_PX)
+    count, plateaus = cv2.connectedComponents(plateau.astype(np.uint8), connectivity=8)
+    if count < 3:
+        return None
+    rows, cols = np.nonzero(plateau)
+    heights = depth[rows, cols]
+    tops = np.zeros(count, np.float32)
+    np.maximum.at(tops, plateaus[rows, cols], heights)
+    second_top = float(np.sort(tops[1:])[-2])
+    deepest = float(depth.max())
+    for radius in np.arange(1.0, NECK_RATIO * second_top + 1e-9, 1.0):
         count, parts = cv2.connectedComponents((depth > radius).astype(np.uint8),
                                                connectivity=8)
         if count < 3:
             continue
         peaks = np.zeros(count, np.float32)
-        np.maximum.at(peaks, parts.ravel(), depth.ravel())
+        np.maximum.at(peaks, parts[rows, cols], heights)
         peaks = peaks[1:]
         strong = np.flatnonzero(peaks >= max(radius / NECK_RATIO, _MIN_SPLIT_RADIUS_PX)) + 1
         if len(strong) < 2:
@@ -488,4 +508,5 @@ def segment(image: np.ndarray, contrast_threshold: float, shadow_max_darkening: 
         values = log_ratio[y:y + h, x:x + w][inside][::_COLOUR_SUBSAMPLE]
         object_log_ratio.append(np.array([np.median(values[:, c]) for c in range(count)]))
         areas.append(float(stats[old_id, cv2.CC_STAT_AREA] * area_scale))
-    return Segmentation(labels, width / ww, blurred, table, object_log_ratio, areas)
+    return Segmentation(labels, width / ww, blurred, table, object_log_ratio, areas,
+                        stats[keep, :4].astype(int).reshape(-1, 4))

@@ -411,11 +411,13 @@ def _distinct_per_group(need: np.ndarray, groups: np.ndarray, limit: float, per_
     order = order[_rank_in_group(groups[order]) < DISTINCT_DEPTH * per_group]
     labels = groups[order]
     bounds, duplicates = _near_duplicates(contacts[order], labels, separation)
+    bounds, duplicates = bounds.tolist(), duplicates.tolist()  # per-row work in plain Python
     kept_by_group: dict[int, list[int]] = {}
-    kept = np.zeros(len(order), bool)
+    kept = [False] * len(order)
     for row, label in enumerate(labels.tolist()):
         chosen = kept_by_group.setdefault(label, [])
-        if len(chosen) < per_group and not kept[duplicates[bounds[row]:bounds[row + 1]]].any():
+        if len(chosen) < per_group and not any(
+                kept[earlier] for earlier in duplicates[bounds[row]:bounds[row + 1]]):
             chosen.append(row)
             kept[row] = True
     by_label = [chosen for _, chosen in sorted(kept_by_group.items())]
@@ -440,16 +442,12 @@ def _near_duplicates(contacts: np.ndarray, labels: np.ndarray, separation: float
     close = du * du + dv * dv <= 1.001 * separation ** 2 + 1e-9
     earlier, later = earlier[close], later[close]
     mine, theirs = contacts[later], contacts[earlier]  # (P, 3, 2)
-    best = np.full(len(later), np.inf)
-    for permutation in _PERMUTATIONS:  # written out per finger (tiny axes are slow)
-        worst_finger = None
-        for finger, other in enumerate(permutation):
-            du = mine[:, other, 0] - theirs[:, finger, 0]
-            dv = mine[:, other, 1] - theirs[:, finger, 1]
-            gap = du * du + dv * dv
-            worst_finger = gap if worst_finger is None else np.maximum(worst_finger, gap)
-        best = np.minimum(best, worst_finger)
-    near = best < separation ** 2
+    du = mine[:, :, None, 0] - theirs[:, None, :, 0]  # (P, mine, theirs)
+    dv = mine[:, :, None, 1] - theirs[:, None, :, 1]
+    gaps = du * du + dv * dv
+    # For each matching (theirs' finger f against mine's permutation[f]) its worst gap.
+    worst = gaps[:, _PERMUTATIONS, np.arange(3)].max(axis=2)  # (P, permutations)
+    near = worst.min(axis=1, initial=np.inf) < separation ** 2
     firsts, seconds = earlier[near], later[near]
     order = np.argsort(seconds, kind='stable')
     bounds = np.searchsorted(seconds[order], np.arange(len(contacts) + 1))
