@@ -217,6 +217,28 @@ class _Fit:
     tip_spread: np.ndarray
     slope: np.ndarray
     tilt: np.ndarray
+    cosine: np.ndarray  # (B, 3) closing direction . force direction, level palm
+    along: np.ndarray  # (B, 3, 2) ... of the closing direction and the force direction
+    # along the levelling tilt's axis
+
+    def pushes(self, max_tip_spread: float) -> np.ndarray:
+        """Angle (B, 3) of each finger's push from its contact's force direction, with
+        the hand tilted where its tips need it (:meth:`tilted`).
+
+        The tilt turns each finger's closing plane about the tilt's axis k (by |tilt|), so
+        a push along the closing direction d leaves the table plane: its cosine with the
+        force direction n becomes cos|tilt| (d . n) + (1 - cos|tilt|) (k . d)(k . n) (the
+        rotation of d, whose vertical part is perpendicular to n): a tilt of 0.3 rad across
+        a finger takes 0.3 rad of its friction cone."""
+        turn = np.where(self.tilted(max_tip_spread), self.slope, 0.0)[:, None]
+        cosine = (np.cos(turn) * self.cosine
+                  + (1.0 - np.cos(turn)) * self.along[..., 0] * self.along[..., 1])
+        return np.arccos(np.clip(np.abs(cosine), 0.0, 1.0))
+
+    def tilted(self, max_tip_spread: float) -> np.ndarray:
+        """(B,) True where the tips are not level within ``max_tip_spread`` with the palm
+        level, so the hand is tilted by ``tilt``."""
+        return self.tip_spread > max_tip_spread
 
     def fits_height(self, max_tip_spread: float) -> np.ndarray:
         return (self.tip_spread <= max_tip_spread) | (self.slope <= MAX_TILT_RAD)
@@ -242,9 +264,12 @@ def _fit(unknowns, model, segments, normals, fingers, drops) -> _Fit:
     tips = np.concatenate([starts + centre[..., None] * directions, -heights[..., None]],
                           axis=-1)
     tilt, slope = _levelling_tilts(tips)
+    axis = tilt / np.where(slope > 0.0, slope, 1.0)[:, None]  # unit, or zero when level
+    along = np.stack([(directions * axis[:, None]).sum(axis=-1),
+                      (normals * axis[:, None]).sum(axis=-1)], axis=-1)
     return _Fit(points, distance, reach, senses, np.arccos(np.abs(cosine)),
                 centre / (model.proximal + model.distal), np.ptp(heights, axis=-1), slope,
-                tilt)
+                tilt, cosine, along)
 
 
 def _residuals(unknowns, model, segments, normals, fingers, limit, drops, max_tip_spread,
@@ -260,7 +285,7 @@ def _residuals(unknowns, model, segments, normals, fingers, limit, drops, max_ti
     low = np.where(fit.senses > 0, FLEX_SOFT[0], EXTEND_SOFT[0])
     high = np.where(fit.senses > 0, FLEX_SOFT[1], EXTEND_SOFT[1])
     outside = np.maximum(low - fit.tip, 0.0) + np.maximum(fit.tip - high, 0.0)
-    beyond = np.maximum(fit.angle - soft_cone * limit, 0.0)
+    beyond = np.maximum(fit.pushes(max_tip_spread) - soft_cone * limit, 0.0)
     return np.concatenate([fit.distance, SOFT_WEIGHT * outside, SOFT_WEIGHT * beyond,
                            fit.height_excess(max_tip_spread)[:, None]], axis=1)
 
@@ -342,16 +367,17 @@ def _evaluate(model, unknowns, segments, normals, fingers, limit, drops, max_tip
     out_of_reach = ((fit.distance.max(axis=1) >= LINE_TOLERANCE_M)
                     | ~(fit.tip > least).all(axis=1) | ~(fit.tip < most).all(axis=1)
                     | ~((low <= unknowns[:, 3]) & (unknowns[:, 3] <= high)))
-    outside_cone = ~(fit.angle < limit).all(axis=1)
+    pushes = fit.pushes(max_tip_spread)
+    outside_cone = ~(pushes < limit).all(axis=1)
     too_steep = ~fit.fits_height(max_tip_spread)
-    margins = np.minimum((limit - fit.angle).min(axis=1),
+    margins = np.minimum((limit - pushes).min(axis=1),
                          np.minimum(fit.tip - least, most - fit.tip).min(axis=1))
+    tilted = fit.tilted(max_tip_spread)
     ends = []
     for k in range(len(unknowns)):
         reason = ('reach' if out_of_reach[k] else 'friction cone' if outside_cone[k]
                   else 'fingertip heights' if too_steep[k] else None)
-        tilt = (0.0, 0.0) if fit.tip_spread[k] <= max_tip_spread else \
-            (float(fit.tilt[k, 0]), float(fit.tilt[k, 1]))
+        tilt = (float(fit.tilt[k, 0]), float(fit.tilt[k, 1])) if tilted[k] else (0.0, 0.0)
         ends.append((reason, fit.points[k], fit.reach[k], float(margins[k]), fit.senses[k],
                      tilt))
     return ends

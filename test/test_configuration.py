@@ -168,3 +168,30 @@ def test_the_batched_closing_lines_and_tilts_match_one_at_a_time():
         turned = Rotation.from_rotvec([*tilts[k], 0.0]).apply(normal / np.linalg.norm(normal))
         assert turned == pytest.approx([0.0, 0.0, 1.0], abs=1e-9)
         assert angles[k] == pytest.approx(math.acos(normal[2] / np.linalg.norm(normal)))
+
+
+def test_a_tilt_across_a_finger_costs_its_friction_cone_and_one_along_it_nothing():
+    """_Fit.pushes: three fingers pushing along their contacts' force directions, the hand
+    tilted by 0.3 rad about world x. F1 closes along y (the tilt turns its push 0.3 rad out
+    of the table plane), F2 along x (the axis: its push stays horizontal), F3 at 45 degrees
+    to both with its force direction 0.2 rad off its push in the table plane (by hand:
+    cos = cos 0.3 cos 0.2 + (1 - cos 0.3) (k.d) (k.n), k.d = cos 45 deg, k.n = cos(45 deg
+    + 0.2 rad))."""
+    tilt = 0.3
+    directions = np.array([[0.0, 1.0], [1.0, 0.0], [math.sqrt(0.5), math.sqrt(0.5)]])
+    angle = np.array([0.0, 0.0, 0.2])
+    third = math.pi / 4 + 0.2
+    normals = np.array([[0.0, 1.0], [1.0, 0.0], [math.cos(third), math.sin(third)]])
+    axis = np.array([1.0, 0.0])
+    fit = configuration._Fit(
+        points=np.zeros((1, 3, 2)), distance=np.zeros((1, 3)), reach=np.zeros((1, 3)),
+        senses=np.ones((1, 3)), angle=angle[None], tip=np.zeros((1, 3)),
+        tip_spread=np.array([0.01]), slope=np.array([tilt]), tilt=np.array([[tilt, 0.0]]),
+        cosine=np.cos(angle)[None],
+        along=np.stack([directions @ axis, normals @ axis], axis=-1)[None])
+    expected_third = math.acos(math.cos(tilt) * math.cos(0.2) + (1 - math.cos(tilt))
+                               * math.sqrt(0.5) * math.cos(third))
+    assert fit.pushes(0.003)[0] == pytest.approx([tilt, 0.0, expected_third], abs=1e-12)
+    assert expected_third > 0.2
+    # Tips level within the allowance: the palm is not tilted, the pushes are as planned.
+    assert fit.pushes(0.02)[0] == pytest.approx(angle, abs=1e-12)
