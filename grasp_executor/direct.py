@@ -74,8 +74,10 @@ FAILED_NEAR_M = 0.02
 # The fingertip centres at contact lie within this height of each other, the hand tilted
 # where a level palm would spread them more: the object's true thickness is unknown
 # (``object_height_m`` is the integrator's guess), and tips level at the lowest height the
-# table allows sit on the side faces of any object from 1.4 cm up.
-LEVEL_TIP_SPREAD_M = 0.003
+# table allows sit on the side faces of any object from 1.4 cm up. At 3 mm the highest tip
+# centre of a pinch on a 1.6 cm disc sat 0.7 mm under its top edge and rolled over it in the
+# lift; the smaller tilts that 1 mm asks for cost little of the cones (configuration._Fit).
+LEVEL_TIP_SPREAD_M = 0.001
 LOAD_WEIGHT = 1.0  # value lost per unit of the largest weight share beyond 1
 # Triplets are compared this many at a time in rank order; later ones are tried only when
 # none of the earlier batches is reachable (the ten best-scored squeezes of an 11-13 cm ring
