@@ -203,23 +203,22 @@ def _on_segments(starts: np.ndarray, directions: np.ndarray, segments: np.ndarra
 class _Fit:
     """Palm poses and spreads against a triplet, a batch of B: where each finger's line
     meets its contact segment (points (B, 3, 2), distances (B, 3)), the reach along the line
-    (B, 3), the push sense (B, 3), the angle from the force direction (B, 3), the fingertip
-    centre's reach as a fraction of the finger length (B, 3), the spread of the tip centres'
-    heights (m, (B,)) and the slope of the plane through the tip centres (rad, (B,)) with
-    its levelling tilt (B, 2)."""
+    (B, 3), the push sense (B, 3), the fingertip centre's reach as a fraction of the finger
+    length (B, 3), the spread of the tip centres' heights (m, (B,)), the slope of the plane
+    through the tip centres (rad, (B,)) with its levelling tilt (B, 2), the cosine of each
+    closing direction with its contact's force direction (B, 3), and the components of both
+    along the tilt's unit axis (B, 3, 2; zero when level)."""
 
     points: np.ndarray
     distance: np.ndarray
     reach: np.ndarray
     senses: np.ndarray
-    angle: np.ndarray
     tip: np.ndarray
     tip_spread: np.ndarray
     slope: np.ndarray
     tilt: np.ndarray
-    cosine: np.ndarray  # (B, 3) closing direction . force direction, level palm
-    along: np.ndarray  # (B, 3, 2) ... of the closing direction and the force direction
-    # along the levelling tilt's axis
+    cosine: np.ndarray
+    along: np.ndarray
 
     def pushes(self, max_tip_spread: float) -> np.ndarray:
         """Angle (B, 3) of each finger's push from its contact's force direction, with
@@ -267,9 +266,8 @@ def _fit(unknowns, model, segments, normals, fingers, drops) -> _Fit:
     axis = tilt / np.where(slope > 0.0, slope, 1.0)[:, None]  # unit, or zero when level
     along = np.stack([(directions * axis[:, None]).sum(axis=-1),
                       (normals * axis[:, None]).sum(axis=-1)], axis=-1)
-    return _Fit(points, distance, reach, senses, np.arccos(np.abs(cosine)),
-                centre / (model.proximal + model.distal), np.ptp(heights, axis=-1), slope,
-                tilt, cosine, along)
+    return _Fit(points, distance, reach, senses, centre / (model.proximal + model.distal),
+                np.ptp(heights, axis=-1), slope, tilt, cosine, along)
 
 
 def _residuals(unknowns, model, segments, normals, fingers, limit, drops, max_tip_spread,

@@ -185,7 +185,7 @@ def test_a_tilt_across_a_finger_costs_its_friction_cone_and_one_along_it_nothing
     axis = np.array([1.0, 0.0])
     fit = configuration._Fit(
         points=np.zeros((1, 3, 2)), distance=np.zeros((1, 3)), reach=np.zeros((1, 3)),
-        senses=np.ones((1, 3)), angle=angle[None], tip=np.zeros((1, 3)),
+        senses=np.ones((1, 3)), tip=np.zeros((1, 3)),
         tip_spread=np.array([0.01]), slope=np.array([tilt]), tilt=np.array([[tilt, 0.0]]),
         cosine=np.cos(angle)[None],
         along=np.stack([directions @ axis, normals @ axis], axis=-1)[None])

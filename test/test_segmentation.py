@@ -74,6 +74,20 @@ def test_touching_objects_are_cut_at_a_dim_seam_only():
     assert np.array_equal(segmentation.split_touching(mask, distance, 100), mask)
 
 
+def test_a_region_with_one_deepest_plateau_has_no_waist_and_growth_ties_take_the_larger():
+    """A disk (one plateau of local maxima) is never cut, whatever its seam; in a 1 x 7
+    strip grown from labels 1 and 2 at its ends the middle pixel is reached by both at
+    step 3 and takes 2."""
+    crop = np.zeros((70, 70), np.uint8)
+    crop[disk(crop.shape, (35, 35), 30)] = 1
+    depth = cv2.distanceTransform(crop, cv2.DIST_L2, 5)
+    assert segmentation._waist_cut(crop, depth, np.zeros_like(depth)) is None
+    markers = np.array([[0, 1, 0, 0, 0, 0, 0, 2, 0]], np.int32)
+    strip = np.array([[0, 1, 1, 1, 1, 1, 1, 1, 0]], np.uint8)
+    grown = segmentation._geodesic_labels(markers, strip, 10)
+    assert grown.tolist() == [[0, 1, 1, 1, 2, 2, 2, 2, 0]]
+
+
 def test_no_population_object_is_split_or_merged():
     """Every family of the closed loop's population, drawn 1 mm/px: one object each."""
     documents = population.population('dev', 3, seed=2)
