@@ -130,5 +130,6 @@ def plan_baseline(source: str, candidates: Candidates, k: np.ndarray, camera_pos
              else antipodal_pinch(model, outline, mu))
     if found is None:
         return None
+    top = direct.object_top(candidates, target.id, object_height_m)
     return direct.DirectPlan(-1, found.points, found, direct.capture_phases(
-        model, found, object_height_m, approach_height_m, lift_m), source, object_id=target.id)
+        model, found, top, approach_height_m, lift_m), source, object_id=target.id)

@@ -191,14 +191,16 @@ def plan_direct(candidates: Candidates, k: np.ndarray, camera_position: np.ndarr
     """The best reachable triplet of ``candidates`` as a direct-capture plan, or None.
 
     Contacts are seen on the object's top face, the plane ``object_height_m`` above the
-    table. Each triplet's contacts may move within the middle :data:`REGION_FRACTION` of their
-    robust regions. Among the reachable triplets of the first batch that has any
-    (:func:`_batches`: :data:`PLAN_BATCH` ranks of one guarantee), the one with the best
-    detector score plus :data:`MARGIN_WEIGHT` times its reachability margin, less
-    :data:`LOAD_WEIGHT` times its largest weight share (:func:`weight_shares`) beyond 1, is
-    planned. The fingertip centres at contact lie within :data:`LEVEL_TIP_SPREAD_M` of one
-    height, the hand tilted where needed. ``rejected``, when given, counts why each triplet
-    tried and not reachable was rejected (:func:`describe_rejections`).
+    table, or its measured ``height_m`` where the candidates carry one (:func:`object_top`;
+    its neighbours' outlines likewise at their own). Each triplet's contacts may move
+    within the middle :data:`REGION_FRACTION` of their robust regions. Among the reachable
+    triplets of the first batch that has any (:func:`_batches`: :data:`PLAN_BATCH` ranks of
+    one guarantee), the one with the best detector score plus :data:`MARGIN_WEIGHT` times
+    its reachability margin, less :data:`LOAD_WEIGHT` times its largest weight share
+    (:func:`weight_shares`) beyond 1, is planned. The fingertip centres at contact lie
+    within :data:`LEVEL_TIP_SPREAD_M` of one height, the hand tilted where needed.
+    ``rejected``, when given, counts why each triplet tried and not reachable was rejected
+    (:func:`describe_rejections`).
 
     When no triplet is reachable, the hand's own search (:mod:`grasp_executor.hand_search`)
     looks for a robust point-contact grasp on each object's contours, the largest object
@@ -216,28 +218,39 @@ def plan_direct(candidates: Candidates, k: np.ndarray, camera_position: np.ndarr
                                  object_height_m)
     centroids = centroids_on_plane(candidates, k, camera_position, camera_rotation,
                                    object_height_m)
+
+    def top_of(object_id):
+        return object_top(candidates, object_id, object_height_m)
     grasps = [g for g in candidates.grasps if pickable is None or g.object_id in pickable]
     best = None
     for batch in _batches(grasps):  # in rank order, as published
         best = _best_reachable(model, mu, batch, k, camera_position, camera_rotation,
-                               object_height_m, outlines, centroids, rejected, stop)
+                               top_of, outlines, centroids, rejected, stop)
         if best is not None:
             break
     if best is None:
-        return _hand_plan(candidates, model, mu, outlines, centroids, object_height_m,
+        return _hand_plan(candidates, model, mu, outlines, centroids, top_of,
                           approach_height_m, lift_m, stop, pickable) if hand_search else None
     rank, found = best
     grasped = next(g.object_id for g in grasps if g.rank == rank)
     clearances = preshape_clearances(model, found, _neighbours(outlines, grasped))
     return DirectPlan(rank, found.points, found,
-                      capture_phases(model, found, object_height_m, approach_height_m, lift_m,
+                      capture_phases(model, found, top_of(grasped), approach_height_m, lift_m,
                                      clearances), object_id=grasped)
 
 
-def _hand_plan(candidates, model, mu, outlines, centroids, height, approach, lift, stop,
+def object_top(candidates: Candidates, object_id: int | None, default: float) -> float:
+    """The height (m) above the table of the top face of object ``object_id``: its
+    measured ``height_m`` where the candidates carry one (stereo), else ``default``."""
+    obj = None if object_id is None else candidates.object(object_id)
+    return default if obj is None or obj.height_m is None else obj.height_m
+
+
+def _hand_plan(candidates, model, mu, outlines, centroids, top_of, approach, lift, stop,
                pickable=None) -> DirectPlan | None:
     """The hand search's plan for the largest of the :data:`HAND_SEARCH_OBJECTS` largest
-    objects (by ``area_px``; of the ``pickable`` ones) it finds a grasp of, or None."""
+    objects (by ``area_px``; of the ``pickable`` ones) it finds a grasp of, or None;
+    ``top_of``: an object's top height by its id."""
     areas = {obj.id: obj.area_px for obj in candidates.objects}
     ids = sorted((i for i in outlines if outlines[i] and (pickable is None or i in pickable)),
                  key=lambda i: -areas.get(i, 0.0))
@@ -252,7 +265,8 @@ def _hand_plan(candidates, model, mu, outlines, centroids, height, approach, lif
             found = grasp.configuration
             clearances = preshape_clearances(model, found, others)
             return DirectPlan(-1, found.points, found,
-                              capture_phases(model, found, height, approach, lift, clearances),
+                              capture_phases(model, found, top_of(object_id), approach, lift,
+                                             clearances),
                               'hand search', grasp.tolerance_m, grasp.mu_min, object_id)
     return None
 
@@ -279,17 +293,19 @@ def _batches(grasps: list[CandidateGrasp]) -> list[list[CandidateGrasp]]:
     return batches
 
 
-def _best_reachable(model, mu, grasps, k, camera_position, camera_rotation, object_height_m,
+def _best_reachable(model, mu, grasps, k, camera_position, camera_rotation, top_of,
                     outlines, centroids, rejected: Counter | None, stop=None
                     ) -> tuple[int, Configuration] | None:
-    """The rank and configuration of the most valuable reachable one of ``grasps``; each
-    rejected one's reason counted in ``rejected``."""
+    """The rank and configuration of the most valuable reachable one of ``grasps``, each
+    on its object's top (``top_of`` its object id); each rejected one's reason counted in
+    ``rejected``."""
     best, best_value = None, -math.inf
     rejected = Counter() if rejected is None else rejected
     for grasp in grasps:
         try:  # a grasp that does not project (a contact above the horizon) is left out
             points, normals, segments = _grasp_on_plane(grasp, k, camera_position,
-                                                        camera_rotation, object_height_m)
+                                                        camera_rotation,
+                                                        top_of(grasp.object_id))
         except ValueError:
             rejected['off plane'] += 1
             continue
@@ -316,13 +332,15 @@ def _best_reachable(model, mu, grasps, k, camera_position, camera_rotation, obje
 
 def objects_on_plane(candidates: Candidates, k, position, rotation, height
                       ) -> dict[int, list[np.ndarray]]:
-    """Each object's contours (outer and holes) on the plane ``height``, by object id;
-    objects whose contours do not project are left out (not checked for collisions)."""
+    """Each object's contours (outer and holes) on its top, the plane ``height`` or its
+    measured height (:func:`object_top`), by object id; objects whose contours do not
+    project are left out (not checked for collisions)."""
     outlines = {}
     for obj in candidates.objects:
+        top = object_top(candidates, obj.id, height)
         try:
             outlines[obj.id] = [pixels_to_plane(c.points_px, k, position, rotation,
-                                                height)[:, :2] for c in obj.contours]
+                                                top)[:, :2] for c in obj.contours]
         except ValueError:
             continue
     return outlines
@@ -343,15 +361,16 @@ def pickable_objects(centroids: dict[int, np.ndarray], failed: list[np.ndarray]
 
 def centroids_on_plane(candidates: Candidates, k, position, rotation, height
                        ) -> dict[int, np.ndarray]:
-    """Each object's area centroid (2,) on the plane ``height``, by object id (the centre of
-    mass's top view for a uniform plate); objects without a usable centroid are left out."""
+    """Each object's area centroid (2,) on its top (as :func:`objects_on_plane`), by object
+    id (the centre of mass's top view for a uniform plate); objects without a usable
+    centroid are left out."""
     centroids = {}
     for obj in candidates.objects:
         if obj.centroid_px is None:
             continue
         try:
             centroids[obj.id] = pixels_to_plane(obj.centroid_px[None], k, position, rotation,
-                                                height)[0, :2]
+                                                object_top(candidates, obj.id, height))[0, :2]
         except ValueError:
             continue
     return centroids
@@ -455,11 +474,13 @@ def _region_ends(grasp: CandidateGrasp, k, position, rotation, height) -> np.nda
 def grasp_regions(candidates: Candidates, rank: int, found: Configuration, k, position,
                   rotation, height) -> np.ndarray:
     """The robust regions (3, 2, 2: per finger F1, F2, F3, the two ends, world x, y) of the
-    grasp of ``rank`` on the plane ``height`` as the configuration ``found`` assigns its
-    contacts to the fingers."""
+    grasp of ``rank`` on its object's top (the plane ``height`` or the measured one,
+    :func:`object_top`) as the configuration ``found`` assigns its contacts to the
+    fingers."""
     grasp = next(g for g in candidates.grasps if g.rank == rank)
     regions = np.zeros((3, 2, 2))
-    regions[list(found.fingers)] = _region_ends(grasp, k, position, rotation, height)
+    regions[list(found.fingers)] = _region_ends(
+        grasp, k, position, rotation, object_top(candidates, grasp.object_id, height))
     return regions
 
 

@@ -699,7 +699,9 @@ class PlannerNode(GuardedNode):
 
         chosen = {'rank': plan.rank, 'source': plan.source, 'object_id': plan.object_id,
                   'palm_tilt_rad': math.hypot(*plan.configuration.tilt),
-                  'table_z_m': round(table_z, 4), 'object_top_height_m': round(top, 4),
+                  'table_z_m': round(table_z, 4),
+                  'object_top_height_m': round(direct.object_top(candidates, plan.object_id,
+                                                                 top), 4),
                   'geometry': 'measured' if candidates.table is not None else 'configured'}
         if plan.source == 'detector':  # where the contacts may lie, for the trials' residuals
             chosen['regions_m'] = direct.grasp_regions(

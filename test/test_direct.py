@@ -507,3 +507,27 @@ def test_a_plan_is_raised_onto_a_higher_table_whole():
     assert moved[0].targets['joints'] == {'a': 1.0}
     assert phases[1].conditions['tip_height_m'] == 0.01  # the original is left as it was
     assert direct.raised(phases, 0.0) is phases
+
+
+def test_each_object_is_seen_on_its_own_measured_top():
+    """A camera 0.6 m above the origin looking straight down (f 500 px, centre (320, 240))
+    sees pixel u = 420 on the ray x = 0.2 z: on a top h above the table at x = 0.2 (0.6 - h).
+    Object 0 was measured 5 cm tall (x = 0.11), object 1 was not and takes the default 2 cm
+    (x = 0.116)."""
+    rotation = np.diag([1.0, -1.0, -1.0])
+    k = np.array([[500.0, 0.0, 320.0], [0.0, 500.0, 240.0], [0.0, 0.0, 1.0]])
+    outline = ((420, 240), (430, 240), (430, 250), (420, 250))
+    tall = CandidateObject(0, (CandidateContour('outer', outline),), 100.0,
+                           np.array([420.0, 240.0]), False, 0.05, 0.0001)
+    unmeasured = CandidateObject(1, (CandidateContour('outer', outline),), 100.0,
+                                 np.array([420.0, 240.0]))
+    candidates = Candidates((tall, unmeasured))
+    position = np.array([0.0, 0.0, 0.6])
+    assert direct.object_top(candidates, 0, 0.02) == 0.05
+    assert direct.object_top(candidates, 1, 0.02) == 0.02
+    assert direct.object_top(candidates, 7, 0.02) == 0.02  # not among the objects
+    outlines = direct.objects_on_plane(candidates, k, position, rotation, 0.02)
+    centroids = direct.centroids_on_plane(candidates, k, position, rotation, 0.02)
+    for object_id, x in ((0, 0.11), (1, 0.116)):
+        assert outlines[object_id][0][0] == pytest.approx([x, 0.0])
+        assert centroids[object_id] == pytest.approx([x, 0.0])
