@@ -116,6 +116,10 @@ SETTLE_S = 1.0  # only documents of images this long (sim time) after a reset ar
 # detector and the planner never run at it (their reactions are fixed in wall time).
 FAST_RTF = 100.0
 FAST_LEAD_S = 0.2
+# A reset has settled once the sim clock reads between SETTLE_S - FAST_LEAD_S and this
+# much past SETTLE_S: a later reading is a pose of the clock before the reset.
+SETTLE_LATE_S = 1.0
+BRIDGE_RTF = 1.0  # sim_bridge's own real_time_factor (its default) when the set-up sets none
 NOT_YET = 'no grasp candidates received yet'  # the planner's answer before its first document
 EXECUTE_RETRIES = 20
 
@@ -373,14 +377,15 @@ class Trials:
         finally:
             if fast:
                 self.set_parameters('sim_bridge', {'real_time_factor': self.setup.get(
-                    'sim_bridge', {}).get('real_time_factor', 1.0)})
+                    'sim_bridge', {}).get('real_time_factor', BRIDGE_RTF)})
 
     def _settle(self) -> None:
         """Fast-forward a reset scene to :data:`FAST_LEAD_S` before :data:`SETTLE_S` (poses
         of the old clock, later than that, may still be arriving)."""
         with self._fast():
             self.wait(lambda: SETTLE_S - FAST_LEAD_S <= (self.client.sim_time() or 0.0)
-                      <= SETTLE_S + 1.0, RESET_S, 'the simulation stopped after the reset')
+                      <= SETTLE_S + SETTLE_LATE_S, RESET_S,
+                      'the simulation stopped after the reset')
 
     def set_parameters(self, node: str, values: dict) -> None:
         if not values:
