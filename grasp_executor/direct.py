@@ -45,7 +45,7 @@ from grasp_executor.geometry import directions_to_plane, pixels_to_plane, weight
 from grasp_executor.hands import BarrettModel
 from grasp_executor.outline import point_in_polygon, segments_cross
 from grasp_executor.tactile import barrett_pad_names
-from grasp_vision.candidates import CandidateGrasp, Candidates
+from grasp_vision.candidates import CandidateGrasp, CandidateObject, Candidates
 
 SQUEEZE_RAD = 0.5  # planned closing limit past the expected contact angle
 REGION_FRACTION = 0.6  # part of each robust region the planner may move a contact in
@@ -242,7 +242,11 @@ def plan_direct(candidates: Candidates, k: np.ndarray, camera_position: np.ndarr
 def object_top(candidates: Candidates, object_id: int | None, default: float) -> float:
     """The height (m) above the table of the top face of object ``object_id``: its
     measured ``height_m`` where the candidates carry one (stereo), else ``default``."""
-    obj = None if object_id is None else candidates.object(object_id)
+    return _top(None if object_id is None else candidates.object(object_id), default)
+
+
+def _top(obj: CandidateObject | None, default: float) -> float:
+    """:func:`object_top` of an object (or of none: ``default``)."""
     return default if obj is None or obj.height_m is None else obj.height_m
 
 
@@ -337,7 +341,7 @@ def objects_on_plane(candidates: Candidates, k, position, rotation, height
     project are left out (not checked for collisions)."""
     outlines = {}
     for obj in candidates.objects:
-        top = object_top(candidates, obj.id, height)
+        top = _top(obj, height)
         try:
             outlines[obj.id] = [pixels_to_plane(c.points_px, k, position, rotation,
                                                 top)[:, :2] for c in obj.contours]
@@ -370,7 +374,7 @@ def centroids_on_plane(candidates: Candidates, k, position, rotation, height
             continue
         try:
             centroids[obj.id] = pixels_to_plane(obj.centroid_px[None], k, position, rotation,
-                                                object_top(candidates, obj.id, height))[0, :2]
+                                                _top(obj, height))[0, :2]
         except ValueError:
             continue
     return centroids
