@@ -132,4 +132,5 @@ def plan_baseline(source: str, candidates: Candidates, k: np.ndarray, camera_pos
         return None
     top = direct.object_top(candidates, target.id, object_height_m)
     return direct.DirectPlan(-1, found.points, found, direct.capture_phases(
-        model, found, top, approach_height_m, lift_m), source, object_id=target.id)
+        model, found, top, approach_height_m, lift_m, rings=outlines[target.id]), source,
+        object_id=target.id)

@@ -117,8 +117,9 @@ def measured_geometry(candidates: Candidates, position: np.ndarray, rotation: np
 
 
 def raised(phases: list[Phase], dz: float) -> list[Phase]:
-    """The phases with every palm target and the close phase's ``tip_height_m`` ``dz`` (m)
-    higher: a plan made for a table at z = 0 carried to a table top at z = ``dz``."""
+    """The phases with every palm target, the close phase's ``tip_height_m`` and its touch
+    geometry's object top ``dz`` (m) higher: a plan made for a table at z = 0 carried to a
+    table top at z = ``dz``."""
     if dz == 0.0:
         return phases
     moved = []
@@ -130,6 +131,8 @@ def raised(phases: list[Phase], dz: float) -> list[Phase]:
             targets['palm'] = tuple(palm)
         if 'tip_height_m' in conditions:
             conditions['tip_height_m'] += dz
+        if 'top_m' in targets.get('touch', {}):
+            targets['touch'] = {**targets['touch'], 'top_m': targets['touch']['top_m'] + dz}
         moved.append(Phase(phase.name, targets, conditions))
     return moved
 
@@ -138,9 +141,14 @@ def barrett_touch(model: BarrettModel, read, mu: float,
                   report=lambda kind, text: None) -> executor.Touch:
     """The Barrett hand's tactile pads for :func:`grasp_executor.executor.execute`, read by
     ``read()`` (newest readings by pad name, or None)."""
+    def tips(palm, positions):
+        angles = [positions.get(name, 0.0) for name in model.proximal_joints]
+        spread = positions.get(model.spread_joints[0], 0.0)
+        return tip_offsets(model, angles, spread, palm[3], tuple(palm[4:6]) or (0.0, 0.0)
+                           ) + np.asarray(palm[:3], float)
     return executor.Touch(read, barrett_pad_names(model.proximal_joints),
                           lambda angle: tip_centre(model, angle)[0], model.proximal_limits,
-                          mu, report)
+                          mu, report, tips, model.link_width / 2)
 
 
 def tip_floor(model: BarrettModel) -> float:
@@ -236,7 +244,7 @@ def plan_direct(candidates: Candidates, k: np.ndarray, camera_position: np.ndarr
     clearances = preshape_clearances(model, found, _neighbours(outlines, grasped))
     return DirectPlan(rank, found.points, found,
                       capture_phases(model, found, top_of(grasped), approach_height_m, lift_m,
-                                     clearances), object_id=grasped)
+                                     clearances, outlines.get(grasped)), object_id=grasped)
 
 
 def object_top(candidates: Candidates, object_id: int | None, default: float) -> float:
@@ -270,7 +278,7 @@ def _hand_plan(candidates, model, mu, outlines, centroids, top_of, approach, lif
             clearances = preshape_clearances(model, found, others)
             return DirectPlan(-1, found.points, found,
                               capture_phases(model, found, top_of(object_id), approach, lift,
-                                             clearances),
+                                             clearances, rings),
                               'hand search', grasp.tolerance_m, grasp.mu_min, object_id)
     return None
 
@@ -507,10 +515,14 @@ def squeeze_efforts(model: BarrettModel, weights: dict[str, float]) -> dict[str,
 
 
 def capture_phases(model: BarrettModel, found: Configuration, height: float, approach: float,
-                   lift: float, clearances: tuple[float, ...] | None = None) -> list[Phase]:
+                   lift: float, clearances: tuple[float, ...] | None = None,
+                   rings: list[np.ndarray] | None = None) -> list[Phase]:
     """The phases of the module docstring for a configuration; palm targets are (x, y, z, yaw,
     tilt x, tilt y) in the world frame. ``clearances``: each contact's preshape clearance
-    (:func:`preshape_clearances`; default :data:`PRESHAPE_CLEARANCE_M`)."""
+    (:func:`preshape_clearances`; default :data:`PRESHAPE_CLEARANCE_M`). ``rings``, the
+    grasped object's contours on its top (world x, y), go with the close phase's touch
+    geometry (with its top's height): touch is then matched to the outline
+    (:class:`grasp_executor.tactile.ShapeEstimate`)."""
     yaw, (tilt_x, tilt_y) = found.palm[2], found.tilt
     angles, preshape, closed = [0.0] * 3, [0.0] * 3, [0.0] * 3
     low, high = model.proximal_limits
@@ -545,7 +557,9 @@ def capture_phases(model: BarrettModel, found: Configuration, height: float, app
              'contacts': {model.proximal_joints[f]: (starts[f] + found.reach[c] * lines[f]
                                                      ).tolist() for c, f in flexing},
              'angles': {model.proximal_joints[f]: angles[f] for _, f in flexing},
-             'preshape': dict(opened)}
+             'preshape': dict(opened), 'top_m': height}
+    if rings:
+        touch['rings'] = [np.asarray(ring, float).tolist() for ring in rings]
 
     return [
         Phase('approach', {'palm': palm(approach), 'joints': {**spread, **opened}}),

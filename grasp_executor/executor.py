@@ -26,6 +26,7 @@ move, with the tips still in free space) must be at least
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Protocol
@@ -35,7 +36,7 @@ import numpy as np
 from grasp_executor import standing
 from grasp_executor.capture import Phase
 from grasp_executor.hands import FingerUnitsModel
-from grasp_executor.tactile import PadReading, PoseEstimate, slipping, travel
+from grasp_executor.tactile import PadReading, PoseEstimate, ShapeEstimate, slipping, travel
 
 PROBE_MIN_TRAVEL_M = 0.01  # a back face within this of the units' far reach leaves no room
 HOLD_EFFORT = 0.25  # N m (a tenth of the Barrett's): a finger pressing on the object
@@ -56,6 +57,10 @@ CARRIED_PHASES = ('lift', 'hold')  # finger-unit phases after which the object m
 # Touch (Barrett, with a :class:`Touch`; see :func:`execute`).
 MAX_CORRECTION_M = 0.04  # the largest correction from the plan (m, :func:`tactile.travel`)
 MAX_CORRECTIONS = 8  # palm corrections in one execution
+PROBE_TOLERANCE_M = 0.003  # a probe that shows less than this error squeezes as it stands
+# A probe whose touches break the current correction's pose by at most this much (squared
+# mm, tactile.ShapeEstimate.misfit) needs none: the touches are where the plan put them.
+CONSISTENT_MM2 = 4.0
 REGRASPS = 2  # a close that fails (a finger touched nothing) corrects and closes again
 MISS_DEPTH_M = 0.02  # a finger that missed measures its surface at least this far beyond
 OPENING_MARGIN_M = 0.003  # fingers open this much beyond what a correction moves them
@@ -64,6 +69,7 @@ OPENING_MARGIN_M = 0.003  # fingers open this much beyond what a correction move
 # and the tip's width.
 LANDING_DEPTH_M = 0.02
 LANDING_RISE_M = 0.015  # the palm rises this much before it moves over to the correction
+LANDING_MARGIN_M = 0.003  # a tip this far below the object's top, or higher, is on the top
 MAX_LANDINGS = 3
 GUARDED_DESCENT_M = 0.03  # the last part of the descent, guarded, in steps of
 GUARDED_STEP_M = 0.002  # (m per move period; palm corrections move at this pace too)
@@ -120,7 +126,7 @@ class Touch:
     executor then senses by the joint efforts alone); ``pads`` names each proximal joint's
     pad; ``reach(angle)`` is a fingertip centre's reach along its closing line at a proximal
     angle (m); ``limits`` the proximal joints' range (rad); ``report(kind, text)`` is told
-    every correction (kind: ``landing``, ``regrasp``, ``slip``).
+    every correction (kind: ``landing``, ``touch``, ``regrasp``, ``slip``).
     """
 
     read: Callable[[], dict[str, PadReading] | None]
@@ -129,6 +135,11 @@ class Touch:
     limits: tuple[float, float]
     mu: float = 0.5
     report: Callable[[str, str], None] = lambda kind, text: None
+    # The fingertip centres ((3, 3): one world point per proximal joint, in their order) for
+    # a palm pose and joint positions by name; with it and the object's outline in the plan,
+    # touch is matched to the outline (:class:`grasp_executor.tactile.ShapeEstimate`).
+    tips: Callable[[tuple, dict[str, float]], np.ndarray] | None = None
+    radius: float = 0.0  # a fingertip's half width (m)
 
     def pad(self, readings: dict[str, PadReading] | None, joint: str) -> PadReading | None:
         return None if readings is None else readings.get(self.pads.get(joint, ''))
@@ -142,9 +153,14 @@ class Touch:
 
 def corrected(palm: tuple, correction: np.ndarray) -> tuple:
     """A palm target (x, y, z, yaw[, tilt x, tilt y]) moved by a correction (tx, ty,
-    theta): turned by theta about its own vertical axis and shifted by (tx, ty)."""
-    return (palm[0] + correction[0], palm[1] + correction[1], palm[2],
-            palm[3] + correction[2], *palm[4:])
+    theta): turned by theta about its own vertical axis and shifted by (tx, ty). A tilt (a
+    world-horizontal rotation vector) turns with it, so the tilted hand turns as one body."""
+    moved = (palm[0] + correction[0], palm[1] + correction[1], palm[2],
+             palm[3] + correction[2])
+    if len(palm) < 6:
+        return (*moved, *palm[4:])
+    c, s = np.cos(correction[2]), np.sin(correction[2])
+    return (*moved, c * palm[4] - s * palm[5], s * palm[4] + c * palm[5], *palm[6:])
 
 
 def _describe(correction: np.ndarray) -> str:
@@ -328,12 +344,16 @@ def execute(robot: Robot, phases: list[Phase], proximal_joints: tuple[str, ...],
     With ``touch`` and the close phase's ``touch`` geometry (its planned contacts, lines,
     contact and preshape angles, :func:`grasp_executor.direct.capture_phases`) execution
     corrects the object's position error as it goes, from an estimate of the object's shift
-    and turn (:class:`grasp_executor.tactile.PoseEstimate`): the last
-    :data:`GUARDED_DESCENT_M` of the descent is guarded, and a fingertip that lands on the
-    object stops it, the palm rising and moving away from where it landed before it
-    descends again; a close in which a finger touches nothing re-grasps (at most
-    :data:`REGRASPS` times) from where the pads of the others first touched and from the
-    miss; in the lift and hold a slipping contact (:func:`grasp_executor.tactile.slipping`,
+    and turn: matched to the object's outline (:class:`grasp_executor.tactile.ShapeEstimate`)
+    where the geometry carries it and ``touch`` the fingertips' kinematics, else along the
+    closing lines (:class:`grasp_executor.tactile.PoseEstimate`). The last
+    :data:`GUARDED_DESCENT_M` of the descent is guarded, and a fingertip that touches the
+    object stops it, the palm rising and moving to the correction before it descends again;
+    the close first probes (the fingers stop at their first touch; a pose off the plan
+    opens them, moves the palm and probes again, :func:`_close_by_touch`), and a close in
+    which a finger touches nothing re-grasps (at most :data:`REGRASPS` times in all) from
+    what the pads felt; in the lift and hold a slipping contact
+    (:func:`grasp_executor.tactile.slipping`,
     :data:`SLIP_CHECKS` checks in a row) is squeezed :data:`SLIP_SQUEEZE_RAD` harder. Every
     later palm target carries the correction, and each correction is reported.
     """
@@ -412,6 +432,10 @@ class _Sensing:
             np.array(geometry['centre'], float),
             {k: np.array(v, float) for k, v in geometry['directions'].items()},
             {k: np.array(v, float) for k, v in geometry['contacts'].items()})
+        rings = geometry.get('rings')
+        self.shape = None if not rings or touch.tips is None else ShapeEstimate(
+            self.estimate.centre, [np.array(ring, float) for ring in rings])
+        self.top = float(geometry.get('top_m', np.inf))  # the object's top face (world z, m)
         self.correction = np.zeros(3)
         self.corrections = 0
         self.held: dict[str, PadReading] = {}  # contacts at the end of the close
@@ -419,20 +443,23 @@ class _Sensing:
         self.slips: dict[str, int] = {}  # checks in a row each held finger slipped
         self.efforts: dict[str, float] = {}  # the squeeze's effort caps (execute's, shared)
 
-    def update(self, kind: str, fingers: list[str]) -> bool:
+    def update(self, kind: str, fingers: list[str], least: float = 0.001) -> bool:
         """Solve the estimate after new measurements of ``fingers``; adopt it (clipped to
-        :data:`MAX_CORRECTION_M`) when it moves the hand by a millimetre or more. Returns
+        :data:`MAX_CORRECTION_M`) when it moves the hand by ``least`` (m) or more. Returns
         whether it did."""
-        new = self.estimate.solve()
+        if self.shape is not None and kind == 'touch' and self.shape.misfit(
+                self.correction[None])[0] <= CONSISTENT_MM2:
+            return False  # the touches are where the plan put them
+        new = self.estimate.solve() if self.shape is None else self.shape.solve()
         size = travel(new)
         if size > MAX_CORRECTION_M:
             new = new * (MAX_CORRECTION_M / size)
-        if travel(new - self.correction) < 0.001 or self.corrections >= MAX_CORRECTIONS:
+        if travel(new - self.correction) < least or self.corrections >= MAX_CORRECTIONS:
             return False
         self.correction = new
         self.corrections += 1
         what = {'landing': 'landed on the object', 'regrasp': 'missed or touched early'
-                }.get(kind, 'touched away from the plan')
+                }.get(kind, 'touched away from the plan')  # 'touch': the probe's
         self.touch.report(kind, f"{', '.join(fingers)} {what}: palm corrected by "
                           f'{_describe(new)}')
         return True
@@ -454,8 +481,7 @@ class _Sensing:
                                             lambda: self.touch.touching(fingers))
             if not landed or len(landed) == len(fingers):
                 return reached  # down, or on something under every tip: close from here
-            for name in landed:
-                self.estimate.measure(name, -LANDING_DEPTH_M, self.correction)
+            self.note_landing(landed, reached, robot.joints()[0])
             if not self.update('landing', landed):
                 return reached
             up = (*reached[:2], reached[2] + LANDING_RISE_M, *reached[3:])
@@ -465,20 +491,98 @@ class _Sensing:
             _move(robot, up, start, joints, fine)
         return start
 
+    def note_landing(self, landed: list[str], palm: tuple, positions: dict[str, float]
+                     ) -> None:
+        """The estimate told that the pads of the fingers ``landed`` touched in the descent,
+        the others not, with the palm at ``palm`` and the joints at ``positions``. Matched
+        to the outline: a tip whose bottom is within :data:`LANDING_MARGIN_M` of the
+        object's top or above it has come down on the top (the top reaches under the tip's
+        centre: a rounded tip on less of it slides off the edge); a lower one touches the
+        side or the top's edge (the outline a tip's radius from its centre, less where the
+        centre is above the top)."""
+        if self.shape is None:
+            for name in landed:
+                self.estimate.measure(name, -LANDING_DEPTH_M, self.correction)
+            return
+        radius = self.touch.radius
+        for name in self.angles:
+            centre = self.tip(name, palm, positions)
+            if name not in landed:
+                self.shape.clear.append((centre[None, :2], radius))
+            elif centre[2] - radius >= self.top - LANDING_MARGIN_M:
+                self.shape.landed.append(centre[None, :2])
+            else:  # the sphere meets the side, or the top's edge below its centre
+                above = max(centre[2] - self.top, 0.0)
+                self.shape.touched.append((centre[None, :2],
+                                           math.sqrt(max(radius ** 2 - above ** 2, 0.0))))
+
+    def note_close(self, trace: list, touches: dict[str, float], planned: dict[str, float]
+                   ) -> None:
+        """The estimate told what one close felt: ``trace`` holds each step's palm command,
+        joint positions and the fingers stopped by effort before it (:func:`_close`);
+        ``touches`` the angle at which each pad first touched, ``planned`` each finger's
+        limit. A fingertip is a sphere round its centre where it meets the object's side:
+        one below the object's top that had not touched kept a tip radius from the outline,
+        and its first touch puts the outline a tip radius from its centre.
+
+        (The fingertips of a closing Barrett finger rise as it passes its contact angle: one
+        that closes on nothing may have passed over the object, so a tip above the top tells
+        nothing.)"""
+        if self.shape is None:
+            before = self.correction
+            for name, delta in self.deltas(touches).items():
+                self.estimate.measure(name, delta, before)
+            for name in self.angles:
+                if name not in touches:  # its surface lies beyond its closing limit
+                    beyond = self.touch.reach(planned[name]) - self.touch.reach(
+                        self.angles[name])
+                    self.estimate.measure(name, min(beyond, MISS_DEPTH_M), before)
+            return
+        clear: list[np.ndarray] = []
+        first: set[str] = set()
+        radius = self.touch.radius
+        for step, (palm, positions, stopped) in enumerate(trace):
+            for name in self.angles:
+                if name in first or name in stopped:
+                    continue
+                centre = self.tip(name, palm, positions)
+                if name in touches and positions[name] == touches[name]:
+                    first.add(name)
+                    if step > 0:  # touching from the start: told by the descent
+                        self.shape.touched.append((centre[None, :2], radius))
+                elif centre[2] <= self.top:
+                    clear.append(centre[:2])
+        if clear:
+            self.shape.clear.append((np.array(clear), radius))
+
+    def tip(self, name: str, palm: tuple, positions: dict[str, float]) -> np.ndarray:
+        """Finger ``name``'s fingertip centre (3,; world) with the palm at ``palm`` and the
+        joints at ``positions``."""
+        return np.asarray(self.touch.tips(palm, positions), float)[
+            list(self.touch.pads).index(name)]
+
     def openings(self, positions: dict[str, float], before: np.ndarray) -> dict[str, float]:
         """How far (rad) each finger opens so that the correction from ``before`` to the
-        current one does not drive it into the object: by as much as its fingertip moves
-        (the translation, and the turn times its contact's distance from the centre; the
-        largest of those for a finger the estimate does not know) plus
-        :data:`OPENING_MARGIN_M`, at least :data:`BACK_OFF_RAD`."""
+        current one does not drive it into the object: by as much as the correction moves
+        its fingertip towards the object along its closing line (the shift and the turn
+        about the centre at its contact; a finger the estimate does not know, by the whole
+        shift and the largest turn's sweep) plus :data:`OPENING_MARGIN_M`, at least
+        :data:`BACK_OFF_RAD`."""
         change = self.correction - before
         shift = float(np.hypot(change[0], change[1]))
-        sweeps = {name: float(np.linalg.norm(point - self.estimate.centre)) * abs(change[2])
-                  for name, point in self.estimate.contacts.items()}
-        widest = max(sweeps.values(), default=0.0)
+        c, s = np.cos(before[2]), np.sin(before[2])
+        turned = np.array([[c, -s], [s, c]])  # the hand's directions as corrected before
+        approach, sweeps = {}, []
+        for name, point in self.estimate.contacts.items():
+            lever = turned @ (point - self.estimate.centre)
+            sweeps.append(float(np.linalg.norm(lever)) * abs(change[2]))
+            motion = change[:2] + change[2] * np.array([-lever[1], lever[0]])
+            approach[name] = max(float((turned @ self.estimate.directions[name]) @ motion),
+                                 0.0)
+        widest = shift + max(sweeps, default=0.0)
         openings = {}
         for name, angle in positions.items():
-            moved = shift + sweeps.get(name, widest)
+            moved = approach.get(name, widest)
             rate = (self.touch.reach(angle + 0.01) - self.touch.reach(angle - 0.01)) / 0.02
             openings[name] = max(BACK_OFF_RAD, (moved + OPENING_MARGIN_M) / max(rate, 0.02))
         return openings
@@ -583,10 +687,13 @@ def _guarded_move(robot, start, target, joints, settings, stop
 
 
 def _close(robot, palm, joints, planned, proximal, weights, senses, settings, follow,
-           sensing=None, touches=None, caps=None):
+           sensing=None, touches=None, caps=None, trace=None, probe=False):
     """The close phase by the joint efforts (module docstring), each finger's effort capped
     at its ``caps`` entry (N m) once it has contact; with ``sensing``, the proximal angle at
-    which each finger's pad first touched goes into ``touches``."""
+    which each finger's pad first touched goes into ``touches``, and each step's palm
+    command, joint positions and the fingers with contact before it into ``trace``. A
+    ``probe`` stops each finger where its pad first touches (or its effort shows contact),
+    without a squeeze, or at its limit, and succeeds once every finger has stopped."""
     command = {name: joints.get(name, 0.0) for name in proximal}
     contact = {name: False for name in proximal}
     capped: dict[str, float] = {}  # effort caps of the fingers with contact
@@ -605,10 +712,13 @@ def _close(robot, palm, joints, planned, proximal, weights, senses, settings, fo
         # the palm ahead of them and drove the tips of thin objects' grasps into the table.
         lagging = {name: min(command[name], positions.get(name, command[name]))
                    for name in proximal}
-        robot.move(palm_at(lagging), {**joints, **command}, capped or None)
+        commanded = palm_at(lagging)
+        robot.move(commanded, {**joints, **command}, capped or None)
         robot.wait(settings.close_period_s)
         positions, efforts = robot.joints()
         readings = None if sensing is None else sensing.touch.read()
+        if trace is not None:
+            trace.append((commanded, positions, frozenset(n for n, c in contact.items() if c)))
         for name in proximal:
             if contact[name]:
                 continue
@@ -616,6 +726,12 @@ def _close(robot, palm, joints, planned, proximal, weights, senses, settings, fo
             pad = None if readings is None else sensing.touch.pad(readings, name)
             if pad is not None and pad.touching and touches is not None:
                 touches.setdefault(name, positions[name])
+            if probe:
+                if name in (touches or {}) or command[name] == planned[name] or \
+                        abs(efforts[name]) > settings.contact_effort:
+                    contact[name] = True
+                    command[name] = positions[name]
+                continue
             if abs(efforts[name]) > settings.contact_effort or \
                     sense * (command[name] - positions[name]) > settings.stall_rad:
                 contact[name] = True
@@ -633,45 +749,67 @@ def _close(robot, palm, joints, planned, proximal, weights, senses, settings, fo
 
 def _close_by_touch(robot, palm, joints, planned, proximal, weights, senses, settings,
                     follow, sensing: _Sensing, caps=None):
-    """The close phase with tactile pads: :func:`_close`, which notes where each pad first
-    touched; when a finger reaches its limit without contact, the estimate takes those
-    touches and the miss (its surface at least :data:`MISS_DEPTH_M` beyond its planned
-    reach), the fingers open (:meth:`_Sensing.openings`, from at least their preshape), the
-    palm moves to the new correction and the fingers close again, at most :data:`REGRASPS`
-    times. (Correcting from the first touches before the fingers squeeze, instead, lifted
-    fewer of the development objects: the squeeze of the effort rule centres an object a
-    centimetre off by itself; docs/design.md.)"""
+    """The close phase with tactile pads.
+
+    Matched to the outline (:class:`grasp_executor.tactile.ShapeEstimate`): the fingers
+    first close until their pads touch, each stopping there without pushing, or to their
+    limit (a probe, :func:`_close` with ``probe``); what they felt and swept gives the
+    object's pose, and a correction of :data:`PROBE_TOLERANCE_M` or more opens the fingers
+    (:meth:`_Sensing.openings`, from at least their preshape), moves the palm and probes
+    again (at most :data:`REGRASPS` times). The close of the effort rule then squeezes from
+    where the fingers stand.
+
+    Every close (without the outline, the only kind): :func:`_close`, which notes where
+    each pad first touched; when a finger reaches its limit without contact, the estimate
+    takes those touches and the miss, and the hand re-grasps the same way (at most
+    :data:`REGRASPS` times in all). (Correcting the line estimate of
+    :class:`grasp_executor.tactile.PoseEstimate` from the first touches before the squeeze
+    lifted fewer of the development objects: docs/design.md.)"""
     start = corrected(palm, -sensing.correction)  # the planned palm
 
     def palm_at(angles):
         base = corrected(start, sensing.correction)
         return base if follow is None else (*base[:2], follow(angles), *base[3:])
 
-    command = {name: joints.get(name, 0.0) for name in proximal}
-    for attempt in range(REGRASPS + 1):
-        touches: dict[str, float] = {}
-        ok, message, closed, reached = _close(
-            robot, corrected(start, sensing.correction), {**joints, **command}, planned,
-            proximal, weights, senses, settings, follow, sensing, touches, caps)
-        if ok or attempt == REGRASPS:
-            return ok, message, closed, reached
-        # A finger closed on nothing: re-grasp from where the others first touched.
-        deltas = sensing.deltas(touches)
-        missed = [name for name in sensing.angles if name not in touches]
-        before = sensing.correction
-        for name, delta in deltas.items():
-            sensing.estimate.measure(name, delta, before)
-        for name in missed:  # its surface lies beyond its closing limit
-            beyond = sensing.touch.reach(planned[name]) - sensing.touch.reach(
-                sensing.angles[name])
-            sensing.estimate.measure(name, min(beyond, MISS_DEPTH_M), before)
-        if not sensing.update('regrasp', missed or list(deltas)):
-            return ok, message, closed, reached
+    def recentre(closed, reached, before):
         positions, _ = robot.joints()
-        command = {name: closed[name] for name in proximal}
+        command.update({name: closed[name] for name in proximal})
         _recentre(robot, reached, palm_at, positions, command, joints, senses,
                   sensing.openings(positions, before), settings, sensing.preshape)
-    return ok, message, closed, reached
+
+    command = {name: joints.get(name, 0.0) for name in proximal}
+    attempt = 0
+    while True:
+        if sensing.shape is not None:
+            touches: dict[str, float] = {}
+            trace: list = []
+            _, _, closed, reached = _close(
+                robot, corrected(start, sensing.correction), {**joints, **command}, planned,
+                proximal, weights, senses, settings, follow, sensing, touches, trace=trace,
+                probe=True)
+            before = sensing.correction
+            sensing.note_close(trace, touches, planned)
+            missed = [name for name in sensing.angles if name not in touches]
+            if attempt < REGRASPS and sensing.update('touch', missed or list(touches),
+                                                     PROBE_TOLERANCE_M):
+                attempt += 1
+                recentre(closed, reached, before)
+                continue
+            command.update({name: closed[name] for name in proximal})
+        touches, trace = {}, []
+        ok, message, closed, reached = _close(
+            robot, corrected(start, sensing.correction), {**joints, **command}, planned,
+            proximal, weights, senses, settings, follow, sensing, touches, caps, trace)
+        if ok or attempt >= REGRASPS:
+            return ok, message, closed, reached
+        # A finger closed on nothing: re-grasp from where the others first touched.
+        missed = [name for name in sensing.angles if name not in touches]
+        before = sensing.correction
+        sensing.note_close(trace, touches, planned)
+        if not sensing.update('regrasp', missed or list(touches)):
+            return ok, message, closed, reached
+        attempt += 1
+        recentre(closed, reached, before)
 
 
 def _recentre(robot, commanded, palm_at, positions, command, joints, senses, opening,

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
 # N: a pad pressed this hard touches. Free motion reads 0; a Barrett proximal effort of
@@ -153,3 +154,145 @@ def travel(correction: np.ndarray) -> float:
     """A correction's size (m): its translation and its turn as :data:`ROTATION_RADIUS_M`."""
     return math.hypot(math.hypot(correction[0], correction[1]),
                       correction[2] * ROTATION_RADIUS_M)
+
+
+# The shape-matched estimate (ShapeEstimate).
+SDF_CELL_M = 0.0005  # the outline's distance field: cells of half a millimetre
+SDF_MARGIN_M = 0.08  # around the outline's box (farther points read this far outside)
+TOUCH_TOLERANCE_M = 0.002  # a touch lies this close to where it puts the outline
+SWEEP_TOLERANCE_M = 0.001  # a tip that touched nothing may graze the outline this much
+PRIOR_SHIFT_M = 0.02  # the prior on the object's displacement: this shift, or
+PRIOR_TURN_RAD = 0.2  # this turn, costs as much as one touch 1 mm off the outline
+SEARCH_SHIFT_M = 0.04  # the coarse search's box (+- m, step SEARCH_STEP_M) and turns
+SEARCH_STEP_M = 0.002
+SEARCH_TURN_RAD = 0.45  # (+- rad, step SEARCH_TURN_STEP_RAD)
+SEARCH_TURN_STEP_RAD = 0.03
+
+
+@dataclass
+class ShapeEstimate:
+    """The object's planar displacement from where the plan put it, matched to its outline.
+
+    The plan knows the object's outline (``rings``: outer ring, then holes; world x, y, m,
+    as planned). The object moved by ``t`` and turned by ``theta`` about ``centre`` (the
+    palm's axis as planned) has its point ``o`` at ``centre + R(theta)(o - centre) + t``;
+    correcting the palm by the same (shift ``t``, turn ``theta`` about its axis) puts every
+    planned contact back on the object. Touch tells three kinds of thing about the pose, each
+    a set of world points (where the fingertips were, the hand already corrected):
+
+    - ``touched`` (points, offset): a fingertip pressed on the object's side: the nearest
+      of the points lies ``offset`` outside the outline (within :data:`TOUCH_TOLERANCE_M`),
+      none nearer (a fingertip's centre: its radius);
+    - ``clear`` (points, offset): a fingertip swept through these points and touched
+      nothing: none lies nearer the outline than ``offset`` outside it, by more than
+      :data:`SWEEP_TOLERANCE_M`;
+    - ``landed``: a fingertip came down on the object's top: one of these points is over
+      the object.
+
+    :meth:`solve` gives the pose that breaks these the least, in squared millimetres of
+    violation, plus a prior against displacement (:data:`PRIOR_SHIFT_M`,
+    :data:`PRIOR_TURN_RAD`): the least displacement where the touches leave it open. It is
+    found on a grid (+-:data:`SEARCH_SHIFT_M`, +-:data:`SEARCH_TURN_RAD`) and refined on a
+    finer one; the outline's signed distance (negative inside) comes from a raster of
+    :data:`SDF_CELL_M` cells.
+    """
+
+    centre: np.ndarray  # (2,) world, m
+    rings: list[np.ndarray]  # (N, 2) world, m: the outer ring first, then holes
+    touched: list[tuple[np.ndarray, float]] = field(default_factory=list)
+    clear: list[tuple[np.ndarray, float]] = field(default_factory=list)
+    landed: list[np.ndarray] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self._field, self._origin = _distance_field(self.rings)
+
+    @property
+    def empty(self) -> bool:
+        return not (self.touched or self.clear or self.landed)
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """The signed distance (m; negative inside) of planned-frame points (..., 2) from the
+        outline, read from the raster (points beyond it read :data:`SDF_MARGIN_M` or more)."""
+        cells = np.floor((points - self._origin) / SDF_CELL_M).astype(np.int64)
+        rows, cols = self._field.shape
+        inside = ((cells[..., 0] >= 0) & (cells[..., 0] < cols) & (cells[..., 1] >= 0)
+                  & (cells[..., 1] < rows))
+        values = self._field[np.clip(cells[..., 1], 0, rows - 1),
+                             np.clip(cells[..., 0], 0, cols - 1)]
+        return np.where(inside, values, np.maximum(values, SDF_MARGIN_M))
+
+    def cost(self, poses: np.ndarray) -> np.ndarray:
+        """The cost (:meth:`solve`) of poses (P, 3) (tx, ty m, theta rad): the prior plus
+        :meth:`misfit`."""
+        return ((np.hypot(poses[:, 0], poses[:, 1]) / PRIOR_SHIFT_M) ** 2
+                + (poses[:, 2] / PRIOR_TURN_RAD) ** 2 + self.misfit(poses))
+
+    def misfit(self, poses: np.ndarray) -> np.ndarray:
+        """How much poses (P, 3) break the observations: the sum of squared millimetres
+        beyond each one's tolerance."""
+        total = np.zeros(len(poses))
+        for points, offset in self.touched:
+            d = self._distances(poses, points) - offset
+            total += _mm2(np.maximum(np.abs(d).min(axis=1) - TOUCH_TOLERANCE_M, 0.0))
+            total += _mm2(np.maximum(-d - TOUCH_TOLERANCE_M, 0.0)).sum(axis=1)
+        for points, offset in self.clear:
+            d = self._distances(poses, points) - offset
+            total += _mm2(np.maximum(-d - SWEEP_TOLERANCE_M, 0.0)).sum(axis=1)
+        for points in self.landed:
+            d = self._distances(poses, points)
+            total += _mm2(np.maximum(d.min(axis=1), 0.0))
+        return total
+
+    def solve(self) -> np.ndarray:
+        """(tx, ty, theta), metres and radians: the least-cost pose (class docstring); zero
+        without observations."""
+        if self.empty:
+            return np.zeros(3)
+        shifts = np.arange(-SEARCH_SHIFT_M, SEARCH_SHIFT_M + 1e-9, SEARCH_STEP_M)
+        turns = np.arange(-SEARCH_TURN_RAD, SEARCH_TURN_RAD + 1e-9, SEARCH_TURN_STEP_RAD)
+        best = _least(self, _grid(shifts, shifts, turns))
+        fine = np.arange(-1.0, 1.0 + 1e-9, 0.25)
+        return _least(self, best + _grid(fine * SEARCH_STEP_M, fine * SEARCH_STEP_M,
+                                         fine * SEARCH_TURN_STEP_RAD))
+
+    def _distances(self, poses: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """Signed distances (P, M) of world points (M, 2) from the outline moved by each
+        pose: the points taken back into the planned frame."""
+        cos, sin = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
+        x = points[None, :, 0] - self.centre[0] - poses[:, 0:1]
+        y = points[None, :, 1] - self.centre[1] - poses[:, 1:2]
+        back = np.stack([cos * x + sin * y + self.centre[0],
+                         -sin * x + cos * y + self.centre[1]], axis=-1)
+        return self.distance(back)
+
+
+def _mm2(metres: np.ndarray) -> np.ndarray:
+    return (metres * 1e3) ** 2
+
+
+def _grid(xs: np.ndarray, ys: np.ndarray, turns: np.ndarray) -> np.ndarray:
+    return np.stack(np.meshgrid(xs, ys, turns, indexing='ij'), axis=-1).reshape(-1, 3)
+
+
+def _least(estimate: ShapeEstimate, poses: np.ndarray) -> np.ndarray:
+    """The pose of least cost among ``poses`` (the first of equals)."""
+    return poses[int(np.argmin(estimate.cost(poses)))]
+
+
+def _distance_field(rings: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The signed distance (m; negative in the material: inside an odd number of rings) on a
+    raster of :data:`SDF_CELL_M` cells over the rings' box and :data:`SDF_MARGIN_M` around
+    it, and the world position of its cell (0, 0)'s corner."""
+    stacked = np.vstack(rings)
+    origin = stacked.min(axis=0) - SDF_MARGIN_M
+    size = np.ceil((stacked.max(axis=0) + SDF_MARGIN_M - origin) / SDF_CELL_M).astype(int)
+    mask = np.zeros((int(size[1]), int(size[0])), np.uint8)
+    for ring in rings:  # even-odd, as the planner's inside test
+        layer = np.zeros_like(mask)
+        cv2.fillPoly(layer, [np.round((ring - origin) / SDF_CELL_M - 0.5).astype(np.int32)], 1)
+        mask ^= layer
+    # cell centres to the nearest centre across the edge, less the half cell to the edge
+    outside = cv2.distanceTransform((1 - mask).astype(np.uint8), cv2.DIST_L2, 5)
+    inside = cv2.distanceTransform(mask, cv2.DIST_L2, 5)
+    signed = np.where(mask > 0, 0.5 - inside, outside - 0.5)
+    return signed.astype(np.float32) * SDF_CELL_M, origin

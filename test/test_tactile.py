@@ -117,3 +117,136 @@ def test_travel_weighs_a_turn_by_the_rotation_radius():
     assert tactile.travel(np.array([0.003, 0.004, 0.0])) == pytest.approx(0.005)
     assert tactile.travel(np.array([0.0, 0.0, 0.1])) == pytest.approx(
         0.1 * tactile.ROTATION_RADIUS_M)
+
+
+BOX = np.array([[-0.03, -0.02], [0.03, -0.02], [0.03, 0.02], [-0.03, 0.02]])  # 6 x 4 cm
+RADIUS = 0.01  # a fingertip's radius
+
+
+def moved(points, pose, centre=(0.0, 0.0)):
+    """Points of the planned frame where the object moved by ``pose`` (about ``centre``)
+    puts them."""
+    centre = np.asarray(centre, float)
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    return (np.asarray(points, float) - centre) @ np.array([[c, s], [-s, c]]) + centre + \
+        np.asarray(pose[:2])
+
+
+def test_the_distance_field_is_signed_and_in_metres():
+    estimate = tactile.ShapeEstimate(np.zeros(2), [BOX])
+    # the centre 2 cm inside, a point 1 cm beyond the right side, one on the top side; the
+    # raster's half-millimetre cells put each within a cell
+    distances = estimate.distance(np.array([[0.0, 0.0], [0.04, 0.0], [0.0, 0.02]]))
+    np.testing.assert_allclose(distances, [-0.02, 0.01, 0.0], atol=tactile.SDF_CELL_M)
+    far = estimate.distance(np.array([[1.0, 1.0]]))[0]
+    assert far >= tactile.SDF_MARGIN_M
+
+
+def test_a_hole_is_outside_the_material():
+    hole = 0.5 * BOX[::-1]  # 3 x 2 cm, clockwise
+    estimate = tactile.ShapeEstimate(np.zeros(2), [BOX, hole])
+    # the centre lies 1 cm from the hole's edge, outside the material
+    assert estimate.distance(np.zeros((1, 2)))[0] == pytest.approx(0.01, abs=tactile.SDF_CELL_M)
+
+
+def box_touches(pose):
+    """Fingertip centres a radius off the moved box: two on its bottom side, one on its left
+    side (these fix a shift and a turn)."""
+    # points on the planned box's sides, and the outward normals there
+    sides = [((-0.02, -0.02), (0.0, -1.0)), ((0.02, -0.02), (0.0, -1.0)),
+             ((-0.03, 0.0), (-1.0, 0.0))]
+    touches = []
+    for point, normal in sides:
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        turned = np.array([[c, -s], [s, c]]) @ np.array(normal)
+        touches.append(moved([point], pose)[0] + RADIUS * turned)
+    return touches
+
+
+def test_three_touches_on_a_box_recover_its_shift_and_turn():
+    pose = np.array([0.006, -0.004, 0.25])
+    estimate = tactile.ShapeEstimate(np.zeros(2), [BOX])
+    for centre in box_touches(pose):
+        estimate.touched.append((centre[None], RADIUS))
+    found = estimate.solve()
+    assert estimate.misfit(found[None])[0] == pytest.approx(0.0, abs=0.5)
+    # Each touch may lie its tolerance off: the two on the bottom, 4 cm apart, leave the
+    # turn open by 2 x 2 mm / 4 cm, and the prior takes the smallest turn in that band
+    # (less a grid step).
+    slack = 2 * tactile.TOUCH_TOLERANCE_M / 0.04
+    assert pose[2] - slack - tactile.SEARCH_TURN_STEP_RAD <= found[2] <= pose[2] + 0.01
+    assert np.hypot(*(found[:2] - pose[:2])) < 0.004
+
+
+def test_touches_where_the_plan_put_them_break_nothing_and_move_nothing():
+    estimate = tactile.ShapeEstimate(np.zeros(2), [BOX])
+    for centre in box_touches(np.zeros(3)):
+        estimate.touched.append((centre[None], RADIUS))
+    assert estimate.misfit(np.zeros((1, 3)))[0] == 0.0
+    np.testing.assert_allclose(estimate.solve(), 0.0, atol=1e-9)
+
+
+def test_a_sweep_through_empty_space_pushes_the_object_off_it():
+    # A tip swept along y = 0 from x = -0.06 to x = -0.02 without touching: the box's left
+    # side (at x = -0.03 as planned) is at least a radius beyond the sweep's end.
+    estimate = tactile.ShapeEstimate(np.zeros(2), [BOX])
+    sweep = np.column_stack([np.linspace(-0.06, -0.02, 21), np.zeros(21)])
+    estimate.clear.append((sweep, RADIUS))
+    assert estimate.misfit(np.zeros((1, 3)))[0] > 0.0
+    tx, ty, theta = estimate.solve()
+    # the least displacement that clears the sweep: the left side to x = -0.02 + r - 1 mm
+    # (the sweep's tolerance), or the box moved off the line sideways by as much (y
+    # beyond 2 cm + r): the former is smaller
+    assert tx == pytest.approx(0.02 - tactile.SWEEP_TOLERANCE_M, abs=0.0015)
+    assert abs(ty) < 0.002 and abs(theta) < 0.05
+
+
+def test_a_landing_puts_the_object_under_the_fingertip():
+    estimate = tactile.ShapeEstimate(np.zeros(2), [BOX])
+    # a tip came down at x = 0.05 (2 cm beyond the box's right side): the box reaches it
+    foot = np.array([[0.05 + a, b] for a in (-RADIUS, 0.0, RADIUS) for b in (-RADIUS, 0.0,
+                                                                             RADIUS)])
+    estimate.landed.append(foot)
+    tx, ty, _ = estimate.solve()
+    assert tx == pytest.approx(0.01, abs=0.0015)  # the nearest footprint point over the box
+    assert abs(ty) < 0.002
+
+
+def test_a_turn_about_the_centre_moves_points_as_the_palm_turns():
+    centre = np.array([0.05, -0.02])
+    estimate = tactile.ShapeEstimate(centre, [BOX])
+    pose = np.array([0.002, 0.001, 0.2])
+    points = np.array([[0.0213, 0.0037], [-0.0171, 0.0289]])
+    # a point of the moved object read back: its planned point's distance (to a cell)
+    np.testing.assert_allclose(estimate._distances(pose[None], moved(points, pose, centre))[0],
+                               estimate.distance(points), atol=tactile.SDF_CELL_M)
+    # and not the distance of the point where it lies without the turn (2 cm off)
+    assert abs(estimate._distances(np.zeros((1, 3)), moved(points, pose, centre))[0, 1]
+               - estimate.distance(points)[1]) > 0.003
+
+
+def test_a_correction_turns_a_tilted_palm_as_one_body():
+    from grasp_executor.executor import corrected
+    palm = (0.1, 0.2, 0.3, 0.4, 0.1, 0.0)  # tilted about world x
+    turned = corrected(palm, np.array([0.01, -0.02, math.pi / 2]))
+    np.testing.assert_allclose(turned, (0.11, 0.18, 0.3, 0.4 + math.pi / 2, 0.0, 0.1),
+                               atol=1e-12)
+    assert corrected((0.0, 0.0, 0.3, 0.0), np.array([0.0, 0.0, 0.1]))[3] == 0.1
+
+
+def test_only_a_finger_the_correction_drives_towards_the_object_opens_by_it():
+    from grasp_executor import executor
+    geometry = {'centre': [0.0, 0.0], 'directions': {'a': [1.0, 0.0], 'b': [-1.0, 0.0]},
+                'contacts': {'a': [-0.03, 0.0], 'b': [0.03, 0.0]},
+                'angles': {'a': 0.5, 'b': 0.5}}
+    touch = executor.Touch(lambda: None, {'a': 'pa', 'b': 'pb'}, lambda q: 0.1 * q, (0.0, 2.0))
+    sensing = executor._Sensing(touch, geometry)
+    sensing.correction = np.array([0.01, 0.0, 0.0])
+    openings = sensing.openings({'a': 0.5, 'b': 0.5}, np.zeros(3))
+    # a closes along +x: the palm moving 1 cm along +x drives its tip 1 cm towards the
+    # object; at 0.1 m of reach per radian it opens (10 + 3 mm margin) / 0.1 m
+    assert openings['a'] == pytest.approx((0.01 + executor.OPENING_MARGIN_M) / 0.1)
+    assert openings['b'] == executor.BACK_OFF_RAD  # moved away from the object
+    # a turn about the centre moves a's contact (3 cm to -x) along -y: across its line
+    sensing.correction = np.array([0.0, 0.0, 0.1])
+    assert sensing.openings({'a': 0.5}, np.zeros(3))['a'] == executor.BACK_OFF_RAD
