@@ -119,7 +119,9 @@ def plan_baseline(source: str, candidates: Candidates, k: np.ndarray, camera_pos
                   ) -> direct.DirectPlan | None:
     """A direct-capture plan (rank -1) of the largest object (or of ``object_id``) by
     baseline ``source`` (``centroid`` or ``antipodal``), or None when it gives no
-    configuration. Baselines do not look at the other objects."""
+    configuration. Baselines do not look at the other objects, and their touch keeps the
+    line model (:class:`grasp_executor.tactile.PoseEstimate`): matched to the outline they
+    lifted fewer (docs/design.md)."""
     outlines = direct.objects_on_plane(candidates, k, camera_position, camera_rotation,
                                         object_height_m)
     target = candidates.largest() if object_id is None else candidates.object(object_id)
@@ -132,5 +134,4 @@ def plan_baseline(source: str, candidates: Candidates, k: np.ndarray, camera_pos
         return None
     top = direct.object_top(candidates, target.id, object_height_m)
     return direct.DirectPlan(-1, found.points, found, direct.capture_phases(
-        model, found, top, approach_height_m, lift_m, rings=outlines[target.id]), source,
-        object_id=target.id)
+        model, found, top, approach_height_m, lift_m), source, object_id=target.id)
