@@ -447,9 +447,6 @@ class _Sensing:
         """Solve the estimate after new measurements of ``fingers``; adopt it (clipped to
         :data:`MAX_CORRECTION_M`) when it moves the hand by ``least`` (m) or more. Returns
         whether it did."""
-        if self.shape is not None and kind == 'touch' and self.shape.misfit(
-                self.correction[None])[0] <= CONSISTENT_MM2:
-            return False  # the touches are where the plan put them
         new = self.estimate.solve() if self.shape is None else self.shape.solve()
         size = travel(new)
         if size > MAX_CORRECTION_M:
@@ -491,6 +488,11 @@ class _Sensing:
             _move(robot, up, start, joints, fine)
         return start
 
+    def consistent(self) -> bool:
+        """Whether the touches matched to the outline break the pose of the current
+        correction by at most :data:`CONSISTENT_MM2`: they are where the plan put them."""
+        return self.shape.misfit(self.correction[None])[0] <= CONSISTENT_MM2
+
     def note_landing(self, landed: list[str], palm: tuple, positions: dict[str, float]
                      ) -> None:
         """The estimate told that the pads of the fingers ``landed`` touched in the descent,
@@ -505,8 +507,9 @@ class _Sensing:
                 self.estimate.measure(name, -LANDING_DEPTH_M, self.correction)
             return
         radius = self.touch.radius
+        tips = self.tips(palm, positions)
         for name in self.angles:
-            centre = self.tip(name, palm, positions)
+            centre = tips[name]
             if name not in landed:
                 self.shape.clear.append((centre[None, :2], radius))
             elif centre[2] - radius >= self.top - LANDING_MARGIN_M:
@@ -542,10 +545,11 @@ class _Sensing:
         first: set[str] = set()
         radius = self.touch.radius
         for step, (palm, positions, stopped) in enumerate(trace):
-            for name in self.angles:
-                if name in first or name in stopped:
-                    continue
-                centre = self.tip(name, palm, positions)
+            done = first | stopped
+            waiting = [name for name in self.angles if name not in done]
+            tips = self.tips(palm, positions) if waiting else {}
+            for name in waiting:
+                centre = tips[name]
                 if name in touches and positions[name] == touches[name]:
                     first.add(name)
                     if step > 0:  # touching from the start: told by the descent
@@ -555,11 +559,11 @@ class _Sensing:
         if clear:
             self.shape.clear.append((np.array(clear), radius))
 
-    def tip(self, name: str, palm: tuple, positions: dict[str, float]) -> np.ndarray:
-        """Finger ``name``'s fingertip centre (3,; world) with the palm at ``palm`` and the
-        joints at ``positions``."""
-        return np.asarray(self.touch.tips(palm, positions), float)[
-            list(self.touch.pads).index(name)]
+    def tips(self, palm: tuple, positions: dict[str, float]) -> dict[str, np.ndarray]:
+        """Each finger's fingertip centre (3,; world) by proximal joint, the palm at ``palm``
+        and the joints at ``positions``."""
+        return dict(zip(self.touch.pads, np.asarray(self.touch.tips(palm, positions), float),
+                        strict=True))
 
     def openings(self, positions: dict[str, float], before: np.ndarray) -> dict[str, float]:
         """How far (rad) each finger opens so that the correction from ``before`` to the
@@ -790,8 +794,8 @@ def _close_by_touch(robot, palm, joints, planned, proximal, weights, senses, set
             before = sensing.correction
             sensing.note_close(trace, touches, planned)
             missed = [name for name in sensing.angles if name not in touches]
-            if attempt < REGRASPS and sensing.update('touch', missed or list(touches),
-                                                     PROBE_TOLERANCE_M):
+            if attempt < REGRASPS and not sensing.consistent() and sensing.update(
+                    'touch', missed or list(touches), PROBE_TOLERANCE_M):
                 attempt += 1
                 recentre(closed, reached, before)
                 continue
