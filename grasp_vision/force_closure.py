@@ -8,6 +8,13 @@ through the origin holds them all, and such a half-space can always be bounded b
 through two of them, so every pair's cross product is tried as the half-space normal (a
 vector off any such plane also proves rank 3).
 
+Three contacts, the search's case, have a closed form (:meth:`Contacts.closes`): each edge
+wrench is cos h a_i +- sin h b_i for two friction-free wrenches a_i, b_i of contact i, so every
+determinant of three edges is a polynomial in cos h and sin h whose 20 coefficients are
+computed once per triplet; each friction then costs one small matrix product instead of the
+15 cross products and their dot products. :func:`is_force_closure` keeps the general test as
+the reference (the tests compare the two on random and exactly degenerate triplets).
+
 The public functions are vectorised over leading batch dimensions; inside, the edge index
 comes first and the batch after it.
 """
@@ -47,6 +54,9 @@ class Contacts:
         self._count = count
         self._rows = np.concatenate([du / size, dv / size, cu, cu, cv, cv,
                                      np.where(length > 0, length, 1.0)[None]])
+        rows = self._rows
+        self._three = (_three_contact_terms(rows[0:3], rows[3:6], rows[6:9], rows[12:15],
+                                            rows[18]) if count == 3 else None)
 
     def edge_components(self, mu: float | np.ndarray, index: np.ndarray | None = None
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -64,7 +74,12 @@ class Contacts:
         return fu, fv, (cu * fv - cv * fu) / length
 
     def closes(self, mu: float | np.ndarray, index: np.ndarray | None = None) -> np.ndarray:
-        """Force closure at friction mu (see :meth:`edge_components` for ``index``)."""
+        """Force closure at friction mu (see :meth:`edge_components` for ``index``).
+
+        Three contacts take :func:`_spans_three` (the same test on terms prepared once);
+        other counts the edge wrenches' :func:`positively_spans`."""
+        if self._three is not None:
+            return _spans_three(self._three if index is None else self._three[:, index], mu)
         return _spans(*self.edge_components(mu, index))
 
 
@@ -138,6 +153,105 @@ def _spans(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
     return ~(valid & one_side).any(axis=0) & rank3
 
 
+@functools.lru_cache(maxsize=1)
+def _three_contact_layout() -> tuple[list[tuple[int, int]], list[tuple[int, ...]], np.ndarray,
+                                     np.ndarray]:
+    """Constants of :func:`_spans_three`: the ordered contact pairs (i, j), the subsets S of
+    the contacts (as 0/1 per contact), the (60, 20) matrix from the weighted terms to the
+    determinants of each of the 15 pairs' planes with its 4 other edges (row 15 r + p: the
+    r-th other edge of pair p; pairs in ``itertools.combinations`` order of the edges
+    (0+, 1+, 2+, 0-, 1-, 2-)), and each term's weight index into (2c²s, 2cs², c³, c²s, cs²,
+    s³)."""
+    ordered = [(i, j) for i in range(3) for j in range(3) if j != i]
+    subsets = list(itertools.product((0, 1), repeat=3))
+    signs = list(itertools.product((1, -1), repeat=3))
+    # The 20 determinants, in terms: det(w_i+, w_i-, w_jt) = -(2c²s A_ij + t 2cs² B_ij)
+    # (12, by (i, j) then t = +1, -1) and det(w_0s0, w_1s1, w_2s2) = sum over S of
+    # prod_{i in S} s_i c^(3-|S|) s^|S| D_S (8, by (s0, s1, s2)).
+    determinant = np.zeros((20, 20))
+    mixed = {}
+    for o, (i, j) in enumerate(ordered):
+        for t, sign in enumerate((1, -1)):
+            mixed[(i, j, sign)] = 2 * o + t
+            determinant[2 * o + t, o] = -1.0
+            determinant[2 * o + t, 6 + o] = -sign
+    for n, sign in enumerate(signs):
+        for m, subset in enumerate(subsets):
+            determinant[12 + n, 12 + m] = np.prod([sign[i] for i in range(3) if subset[i]])
+    edges = [(i, sign) for sign in (1, -1) for i in range(3)]
+    pairs = list(itertools.combinations(range(6), 2))
+    rows = np.zeros((4, len(pairs), 20))
+    for p, (first, second) in enumerate(pairs):
+        for r, third in enumerate(e for e in range(6) if e not in (first, second)):
+            triple = [edges[first], edges[second], edges[third]]
+            contacts = [contact for contact, _ in triple]
+            if len(set(contacts)) == 3:
+                canonical = sorted(triple)
+                row = 12 + signs.index(tuple(sign for _, sign in canonical))
+            else:
+                shared = max(contacts, key=contacts.count)
+                other = next(edge for edge in triple if edge[0] != shared)
+                canonical = [(shared, 1), (shared, -1), other]
+                row = mixed[(shared, *other)]
+            order = [triple.index(edge) for edge in canonical]
+            inversions = sum(order[a] > order[b] for a, b in itertools.combinations(range(3), 2))
+            rows[r, p] = (-1.0) ** inversions * determinant[row]
+    weights = np.array([0] * 6 + [1] * 6 + [2 + sum(subset) for subset in subsets])
+    return ordered, subsets, np.ascontiguousarray(rows.reshape(60, 20)), weights
+
+
+def _three_contact_terms(du: np.ndarray, dv: np.ndarray, cu: np.ndarray, cv: np.ndarray,
+                         length: np.ndarray) -> np.ndarray:
+    """The friction-independent terms (20, ...) of three contacts' edge-wrench determinants.
+
+    Contact i (unit direction d, position q about the centroid, spread L) has the wrenches
+    a_i = (d, q x d / L) and b_i = (t, q x t / L), t = d turned by +90 degrees; its cone
+    edges at half-angle h are w_i+- = cos h a_i +- sin h b_i. Rows: A_ij = (a_i x b_i) . a_j and
+    B_ij = (a_i x b_i) . b_j for the ordered pairs i != j, then D_S = det[x_0, x_1, x_2] with
+    x_i = b_i for i in S, else a_i."""
+    ordered, subsets, _, _ = _three_contact_layout()
+    a = [(du[i], dv[i], (cu[i] * dv[i] - cv[i] * du[i]) / length) for i in range(3)]
+    b = [(-dv[i], du[i], (cu[i] * du[i] + cv[i] * dv[i]) / length) for i in range(3)]
+    m = [_cross3(a[i], b[i]) for i in range(3)]
+    rows = [_dot3(m[i], a[j]) for i, j in ordered] + [_dot3(m[i], b[j]) for i, j in ordered]
+    for subset in subsets:
+        x = [b[i] if subset[i] else a[i] for i in range(3)]
+        rows.append(_dot3(_cross3(x[0], x[1]), x[2]))
+    return np.stack(rows)
+
+
+def _cross3(a: tuple, b: tuple) -> tuple:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _dot3(a: tuple, b: tuple) -> np.ndarray:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _spans_three(terms: np.ndarray, mu: float | np.ndarray) -> np.ndarray:
+    """Force closure of three contacts from their :func:`_three_contact_terms` (20, N) at mu
+    (a scalar or (N,)): :func:`_spans` of their six edge wrenches, in closed form.
+
+    The determinants of every triple of edge wrenches are polynomials in cos h and sin h of
+    the prepared terms, so one (60, 20) matrix product gives, for each of the 15 planes
+    through two edges, its determinants with the 4 other edges. The contacts are not
+    force-closure when some plane has the others strictly on one side only (the rest within
+    the tolerance), or when no determinant leaves the tolerance (rank below 3). A plane
+    whose two edges are parallel has only zero determinants and decides nothing, as in
+    :func:`_spans`. The terms are of order one, so the tolerance is absolute.
+    """
+    _, _, rows, weights = _three_contact_layout()
+    half = np.arctan(np.asarray(mu, dtype=float))
+    c, s = np.cos(half), np.sin(half)
+    scale = np.stack(np.broadcast_arrays(2 * c * c * s, 2 * c * s * s, c ** 3, c * c * s,
+                                         c * s * s, s ** 3))[weights]
+    dots = (rows @ (terms * (scale if scale.ndim > 1 else scale[:, None]))).reshape(
+        4, 15, *terms.shape[1:])
+    above = (dots > _TOLERANCE).any(axis=0)
+    below = (dots < -_TOLERANCE).any(axis=0)
+    return ~(above ^ below).any(axis=0) & (above | below).any(axis=0)
+
+
 def positively_spans(vectors: np.ndarray) -> np.ndarray:
     """Whether the (..., n, 3) vectors positively span R^3 (bool array of shape (...))."""
     return _spans(*_by_component(vectors))
@@ -145,8 +259,12 @@ def positively_spans(vectors: np.ndarray) -> np.ndarray:
 
 def is_force_closure(points: np.ndarray, directions: np.ndarray, mu: float | np.ndarray
                      ) -> np.ndarray:
-    """Force closure of contacts (..., K, 2) with directions (..., K, 2) at friction mu."""
-    return Contacts(points, directions).closes(mu)
+    """Force closure of contacts (..., K, 2) with directions (..., K, 2) at friction mu.
+
+    The reference test: the edge wrenches' :func:`positively_spans`, for any K (the search's
+    :meth:`Contacts.closes` takes a faster form of it for K = 3; the checks of published
+    grasps, :mod:`grasp_vision.groundtruth`, take this one)."""
+    return _spans(*Contacts(points, directions).edge_components(mu))
 
 
 def closure_angle(points: np.ndarray, directions: np.ndarray, upper: float = np.pi / 2,

@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from grasp_vision.force_closure import (
+    Contacts,
     closure_angle,
     edge_wrenches,
     is_force_closure,
@@ -54,6 +55,49 @@ def test_equilateral_midpoints_need_some_friction():
     assert not is_force_closure(points, directions, 0.0)
     for mu in (1e-3, 0.05, 0.4, 2.0):
         assert is_force_closure(points, directions, mu)
+
+
+def test_three_contact_closed_form_on_hand_checkable_cases():
+    """Contacts.closes (the search's closed form) on the cases above with three fingers."""
+    points, directions = triangle_midpoints()
+    contacts = Contacts(points[None], directions[None])
+    assert not contacts.closes(0.0)[0]
+    assert contacts.closes(np.array([1e-3])).all()
+    # Two fingers pinching a bar at offset 0.3 and a third beside them: friction decides.
+    pinch = np.array([[0.0, 0.0], [0.3, 1.0], [2.0, 0.5]])
+    pushes = np.array([[0.0, 1.0], [0.0, -1.0], [-1.0, 0.0]])
+    closes = Contacts(np.repeat(pinch[None], 2, 0), np.repeat(pushes[None], 2, 0)).closes(
+        np.array([0.25, 0.35]))
+    assert closes.tolist() == [False, True]  # atan 0.3 sits between them
+
+
+def degenerate_batches(rng, count):
+    """Random contact triplets and ones with exact degeneracies: antiparallel normals,
+    collinear contacts, and contacts and normals on a coarse lattice."""
+    points = rng.normal(size=(4, count, 3, 2))
+    directions = rng.normal(size=(4, count, 3, 2))
+    directions[1, :, 1] = -directions[1, :, 0]
+    points[2, :, 2] = points[2, :, 0] + rng.uniform(-2, 2, (count, 1)) * (
+        points[2, :, 1] - points[2, :, 0])
+    points[3], directions[3] = np.round(points[3] * 2) / 2, np.round(directions[3])
+    directions[3][np.all(directions[3] == 0, axis=-1)] = [1.0, 0.0]
+    return points, directions
+
+
+@pytest.mark.parametrize('mu', [0.0, 1e-3, 0.1, MU, 1.0, 5.0])
+def test_three_contact_closed_form_agrees_with_the_reference(mu):
+    rng = np.random.default_rng(int(mu * 1000) + 1)
+    closing = 0
+    for points, directions in zip(*degenerate_batches(rng, 1500), strict=True):
+        reference = is_force_closure(points, directions, mu)
+        closing += reference.sum()
+        contacts = Contacts(points, directions)
+        assert (contacts.closes(mu) == reference).all()
+        index = rng.permutation(len(points))[:500]
+        frictions = rng.uniform(0.5, 1.5, len(index)) * max(mu, 1e-3)
+        assert (contacts.closes(frictions, index)
+                == is_force_closure(points[index], directions[index], frictions)).all()
+    assert (closing == 0) if mu == 0.0 else (0 < closing < 4 * 1500)
 
 
 def test_batched_evaluation_matches_single():
