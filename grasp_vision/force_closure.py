@@ -202,30 +202,31 @@ def _three_contact_layout() -> tuple[list[tuple[int, int]], list[tuple[int, ...]
 
 def _three_contact_terms(du: np.ndarray, dv: np.ndarray, cu: np.ndarray, cv: np.ndarray,
                          length: np.ndarray) -> np.ndarray:
-    """The friction-independent terms (20, ...) of three contacts' edge-wrench determinants.
+    """The friction-independent terms (20, ...) of three contacts' edge-wrench determinants,
+    from the unit directions, the centred positions (each (3, ...)) and the spread.
 
     Contact i (unit direction d, position q about the centroid, spread L) has the wrenches
     a_i = (d, q x d / L) and b_i = (t, q x t / L), t = d turned by +90 degrees; its cone
     edges at half-angle h are w_i+- = cos h a_i +- sin h b_i. Rows: A_ij = (a_i x b_i) . a_j and
     B_ij = (a_i x b_i) . b_j for the ordered pairs i != j, then D_S = det[x_0, x_1, x_2] with
-    x_i = b_i for i in S, else a_i."""
+    x_i = b_i for i in S, else a_i. Since |d| = 1, a_i x b_i = (d_v tb_i - d_u ta_i,
+    -(d_v ta_i + d_u tb_i), 1) with ta, tb the torques of a and b; the determinants are
+    expanded along the torque column."""
     ordered, subsets, _, _ = _three_contact_layout()
-    a = [(du[i], dv[i], (cu[i] * dv[i] - cv[i] * du[i]) / length) for i in range(3)]
-    b = [(-dv[i], du[i], (cu[i] * du[i] + cv[i] * dv[i]) / length) for i in range(3)]
-    m = [_cross3(a[i], b[i]) for i in range(3)]
-    rows = [_dot3(m[i], a[j]) for i, j in ordered] + [_dot3(m[i], b[j]) for i, j in ordered]
-    for subset in subsets:
-        x = [b[i] if subset[i] else a[i] for i in range(3)]
-        rows.append(_dot3(_cross3(x[0], x[1]), x[2]))
-    return np.stack(rows)
-
-
-def _cross3(a: tuple, b: tuple) -> tuple:
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-def _dot3(a: tuple, b: tuple) -> np.ndarray:
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    first, second = np.array(ordered).T
+    ta, tb = (cu * dv - cv * du) / length, (cu * du + cv * dv) / length
+    mx, my = (dv * tb - du * ta)[first], -(dv * ta + du * tb)[first]
+    u, v = du[second], dv[second]
+    a_terms = mx * u + my * v + ta[second]
+    b_terms = my * u - mx * v + tb[second]
+    # Force parts and torques of a (option 0) and b (option 1) per contact: (2, 3, ...).
+    fx, fy, torque = np.stack([du, -dv]), np.stack([dv, du]), np.stack([ta, tb])
+    option, contact = np.array(subsets), np.arange(3)  # option (8, 3): b for contact i
+    x, y, z = fx[option, contact], fy[option, contact], torque[option, contact]  # (8, 3, ...)
+    determinants = (z[:, 0] * (x[:, 1] * y[:, 2] - y[:, 1] * x[:, 2])
+                    - z[:, 1] * (x[:, 0] * y[:, 2] - y[:, 0] * x[:, 2])
+                    + z[:, 2] * (x[:, 0] * y[:, 1] - y[:, 0] * x[:, 1]))
+    return np.concatenate([a_terms, b_terms, determinants])
 
 
 def _spans_three(terms: np.ndarray, mu: float | np.ndarray) -> np.ndarray:
