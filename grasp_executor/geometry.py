@@ -48,15 +48,19 @@ def directions_to_plane(pixels: np.ndarray, directions: np.ndarray, k: np.ndarra
 
 
 def silhouette_to_plane(pixels: np.ndarray, k: np.ndarray, position: np.ndarray,
-                        rotation: np.ndarray, lowest_px: int = 5) -> tuple[np.ndarray, float]:
+                        rotation: np.ndarray, lowest_px: int = 5,
+                        face: tuple[np.ndarray, float] | None = None
+                        ) -> tuple[np.ndarray, float]:
     """A standing object's outline (N, 2) pixels to its vertical plane: world points (N, 3)
-    and the plane's depth.
+    and the plane's depth (m along the camera's horizontal viewing direction).
 
     The camera looks side-on (its optical axis horizontal, within 0.3 rad); the silhouette
-    is taken to lie in the vertical plane facing the camera through the object's front
+    is taken to lie in the vertical plane facing the camera through the object's front face.
+    With ``face`` (a pixel and the measured depth along the optical axis of the front face
+    there, stereo) the plane goes through that point. Without, through the object's front
     bottom edge: where the rays through the ``lowest_px`` lowest outline pixels meet the
-    table (z = 0). Error model: the depth comes from grazing rays, so a pixel error e at
-    distance Z, camera height h, gives a depth error of about e Z^2 / (f h).
+    table (z = 0). Error model of the latter: the depth comes from grazing rays, so a pixel
+    error e at distance Z, camera height h, gives a depth error of about e Z^2 / (f h).
     """
     pixels = np.asarray(pixels, float).reshape(-1, 2)
     rotation = np.asarray(rotation, float)
@@ -65,9 +69,14 @@ def silhouette_to_plane(pixels: np.ndarray, k: np.ndarray, position: np.ndarray,
     if np.linalg.norm(horizontal) < np.cos(0.3):
         raise ValueError('the camera does not look side-on at the table')
     normal = horizontal / np.linalg.norm(horizontal)
-    lowest = pixels[np.argsort(pixels[:, 1])[-lowest_px:]]
-    base = pixels_to_plane(lowest, k, position, rotation, 0.0)
-    depth = float(np.median((base - position) @ normal))
+    if face is not None:
+        pixel, optical_depth = face
+        ray = np.linalg.solve(np.asarray(k, float), np.array([*np.asarray(pixel, float), 1.0]))
+        depth = float(optical_depth * (rotation @ (ray / ray[2])) @ normal)
+    else:
+        lowest = pixels[np.argsort(pixels[:, 1])[-lowest_px:]]
+        base = pixels_to_plane(lowest, k, position, rotation, 0.0)
+        depth = float(np.median((base - position) @ normal))
     rays = _rays(pixels, k, rotation)
     along = rays @ normal
     if np.any(along <= 1e-9):

@@ -88,6 +88,7 @@ DEPTH_TOLERANCE = 0.05  # the detector's object-plane depth may differ this much
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 PROBE_SLACK_M = 0.03  # the back-face probe may go this far in front of the seen front face
+MIN_STANDING_DEPTH_M = 0.003  # a measured front face and the probed back closer: an error
 PROBE_BUDGET_S = 30.0  # robot seconds a phase without waypoints (the probe) may take
 
 
@@ -722,15 +723,17 @@ class PlannerNode(GuardedNode):
         target = self.candidates.largest()
         if target is None:
             raise CaptureError('no object in the grasp candidates')
-        try:  # the largest object's outer contour
-            points, depth = geometry.silhouette_to_plane(target.outer, self.camera_k, position,
-                                                         rotation)
+        measured = target.face_depth_m is not None and target.centroid_px is not None
+        try:  # the largest object's outer contour, on its front face (stereo: measured)
+            points, depth = geometry.silhouette_to_plane(
+                target.outer, self.camera_k, position, rotation,
+                face=(target.centroid_px, target.face_depth_m) if measured else None)
             triangle = capture.triangle_of_silhouette(points[:, [0, 2]],
                                                       pixel_m=depth / self.camera_k[0, 0])
         except ValueError as error:
             raise CaptureError(f'standing object: {error}') from error
         front_y = float(points[:, 1].mean())
-        depth_m = self.get_parameter('standing_depth_m').value
+        configured_depth = self.get_parameter('standing_depth_m').value
         mass = self.get_parameter('object_mass_kg').value
         strategy = capture.choose_strategy(triangle.top_angle, mu)
 
@@ -738,12 +741,16 @@ class PlannerNode(GuardedNode):
             on_phase(Phase('probe', {}, {'front_y_m': front_y}))
             back = executor.probe_back_face(robot, units, triangle.g, front_y - PROBE_SLACK_M,
                                             max(0.5 * mu * mass * capture.GRAVITY, 0.05))
+            depth_m = standing_depth(front_y, back, configured_depth if not measured else None)
             _, phases = standing.plan_standing(
                 triangle, mass, mu, units.tip_radius, back - 0.5 * depth_m,
                 standing.retract_y(back, units.tip_radius), units.max_effort)
+            phases[0].conditions.update(back_y_m=round(back, 4), depth_m=round(depth_m, 4))
             return executor.execute_waypoints(robot, units, phases, on_phase=on_phase)
 
-        return 'finger_units', strategy, run, {'object_id': target.id}
+        return 'finger_units', strategy, run, {
+            'object_id': target.id, 'geometry': 'measured' if measured else 'configured',
+            'front_y_m': round(front_y, 4)}
 
     def _retreat(self, robot: RosRobot, hand: str) -> None:
         """Open the hand and lift clear after a failure (best effort, logged)."""
@@ -770,6 +777,20 @@ class PlannerNode(GuardedNode):
                 robot.wait(2.0)
         except CaptureError as error:
             self.get_logger().error(f'retreat after the failure failed: {error}')
+
+
+def standing_depth(front_y: float, back_y: float, configured_m: float | None) -> float:
+    """A standing object's depth along y (m): ``configured_m`` (``standing_depth_m``, mono),
+    or with None the probed back face's y less the measured front face's (stereo). Raises
+    :class:`CaptureError` when the back lies less than :data:`MIN_STANDING_DEPTH_M` behind
+    the front (the probe or the measurement is wrong)."""
+    if configured_m is not None:
+        return configured_m
+    depth = back_y - front_y
+    if depth < MIN_STANDING_DEPTH_M:
+        raise CaptureError(f'the probed back face (y = {back_y:.3f} m) lies {depth * 1e3:.1f} '
+                           f'mm behind the measured front face (y = {front_y:.3f} m)')
+    return depth
 
 
 def _camera_pose_check(values) -> str | None:

@@ -153,6 +153,11 @@ class CandidateObject:
     touches_border: bool = False
     height_m: float | None = None  # top above the table (m) when measured, else None
     height_sigma_m: float | None = None
+    # Stereo: depth along the optical axis (m) of the face it shows the camera (its top seen
+    # from above, its front seen side-on) where the centroid's ray meets it, and its standard
+    # deviation; None when not measured.
+    face_depth_m: float | None = None
+    face_depth_sigma_m: float | None = None
 
     def __post_init__(self) -> None:
         what = f'object {self.id}'
@@ -165,9 +170,14 @@ class CandidateObject:
         if self.centroid_px is not None:
             object.__setattr__(self, 'centroid_px',
                                _array(self.centroid_px, (2,), f'{what} centroid_px'))
-        for name in ('height_m', 'height_sigma_m'):
+        for name in ('height_m', 'height_sigma_m', 'face_depth_m', 'face_depth_sigma_m'):
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, _number(getattr(self, name), f'{what} {name}'))
+        if self.face_depth_m is not None and not (
+                self.face_depth_m > 0.0 and self.face_depth_sigma_m is not None
+                and self.face_depth_sigma_m >= 0.0):
+            raise CandidatesError(f'{what} face_depth_m must be positive, with a '
+                                  'face_depth_sigma_m of at least 0')
 
     @property
     def outer(self) -> np.ndarray:
@@ -333,7 +343,10 @@ class Candidates:
                          'contours': [{'kind': c.kind, 'points_px': c.points_px.tolist()}
                                       for c in obj.contours],
                          **({} if obj.height_m is None else {
-                             'height_m': obj.height_m, 'height_sigma_m': obj.height_sigma_m})}
+                             'height_m': obj.height_m, 'height_sigma_m': obj.height_sigma_m}),
+                         **({} if obj.face_depth_m is None else {
+                             'face_depth_m': obj.face_depth_m,
+                             'face_depth_sigma_m': obj.face_depth_sigma_m})}
                         for obj in self.objects],
             'grasps': [{'rank': g.rank, 'object_id': g.object_id, 'kind': g.kind,
                         'guarantee': g.guarantee, 'mu_min': g.mu_min, 'score': g.score,
@@ -374,13 +387,15 @@ def _list(values: np.ndarray | None) -> list | None:
 
 def object_from_document(obj: dict) -> CandidateObject:
     """One object of a document (``id``, ``contours``; ``area_px``, ``centroid_px``,
-    ``touches_border``, ``height_m`` optional). Raises :class:`CandidatesError` or, for a
-    missing or garbled key, KeyError, TypeError or AttributeError."""
+    ``touches_border``, ``height_m``, ``face_depth_m`` optional). Raises
+    :class:`CandidatesError` or, for a missing or garbled key, KeyError, TypeError or
+    AttributeError."""
     contours = tuple(CandidateContour(c['kind'], c['points_px']) for c in obj['contours'])
-    height = obj.get('height_m')
+    height, face = obj.get('height_m'), obj.get('face_depth_m')
     return CandidateObject(obj['id'], contours, obj.get('area_px', 0.0), obj.get('centroid_px'),
                            bool(obj.get('touches_border', False)), height,
-                           obj.get('height_sigma_m') if height is not None else None)
+                           obj.get('height_sigma_m') if height is not None else None,
+                           face, obj.get('face_depth_sigma_m') if face is not None else None)
 
 
 def grasp_from_document(grasp: dict) -> CandidateGrasp:

@@ -127,7 +127,10 @@ def candidates_to_message(candidates: Candidates, header: Header,
             height_m=obj.height_m if measured else NAN,
             height_sigma_m=(obj.height_sigma_m if measured and obj.height_sigma_m is not None
                             else NAN),
-            height_measured=measured))
+            height_measured=measured,
+            face_depth_m=NAN if obj.face_depth_m is None else obj.face_depth_m,
+            face_depth_sigma_m=NAN if obj.face_depth_m is None else obj.face_depth_sigma_m,
+            face_depth_measured=obj.face_depth_m is not None))
     for grasp in candidates.grasps:
         message.grasps.append(Grasp(
             rank=grasp.rank, object_id=grasp.object_id, kind=grasp.kind,
@@ -167,11 +170,12 @@ def message_to_candidates(message: GraspCandidates) -> Candidates:
                 raise CandidatesError(f'{name} has {len(contour.points)} metric points for '
                                       f'{len(points)} pixels')
             contours.append(CandidateContour(contour.kind, points))
-        measured = bool(obj.height_measured)
+        measured, faced = bool(obj.height_measured), bool(obj.face_depth_measured)
         objects.append(CandidateObject(
             int(obj.id), tuple(contours), obj.area_px, _optional(obj.centroid_px),
             bool(obj.touches_border), obj.height_m if measured else None,
-            obj.height_sigma_m if measured else None))
+            obj.height_sigma_m if measured else None,
+            obj.face_depth_m if faced else None, obj.face_depth_sigma_m if faced else None))
     grasps = []
     for grasp in message.grasps:
         contacts = tuple(CandidateContact(c.point_px, c.direction,

@@ -91,6 +91,8 @@ class DetectedObject:
     regions: list[region_ops.Region]
     touches_border: bool
     height: stereo_ops.Height | None = None  # its top above the table, when measured
+    face: stereo_ops.Face | None = None  # the face it shows the camera, when measured
+    face_depth: tuple[float, float] | None = None  # that face at the centroid: depth, sigma (m)
 
 
 
@@ -118,7 +120,9 @@ class Detection:
                                  for c in obj.contours),
             round(float(obj.area_px), 1), np.round(obj.centroid, 2), bool(obj.touches_border),
             *((None, None) if obj.height is None or self.table is None else
-              (round(obj.height.height_m, 6), round(obj.height.uncertainty_m, 6))))
+              (round(obj.height.height_m, 6), round(obj.height.uncertainty_m, 6))),
+            *((None, None) if obj.face_depth is None else
+              (round(obj.face_depth[0], 6), round(obj.face_depth[1], 6))))
             for obj in self.objects)
         table = None if self.table is None else TablePlane(
             np.round(self.table.normal, 9), round(-self.table.offset, 6),
@@ -318,8 +322,12 @@ def detect_stereo(left: np.ndarray, right: np.ndarray, rig: stereo_ops.StereoRig
             depths.append(_top_depth(rig.camera, geometry.plane, found.height_m, centre))
         keep.append(index)
     depth = float(np.median(depths)) if depths else config.object_plane_depth_m
+    faces = {index: face for index, face in enumerate(geometry.faces) if face is not None}
     detection = _detect_segmented((height, width), seg, keep, rig.camera, config, depth,
-                                  started, stages, heights)
+                                  started, stages, heights, faces)
+    for obj in detection.objects:
+        at = None if obj.face is None else obj.face.depth_at(rig.camera, obj.centroid)
+        obj.face_depth = None if at is None else (at, obj.face.uncertainty_m)
     if depths:
         detection.table = geometry.plane
     detection.disparity = geometry.disparity
@@ -348,9 +356,10 @@ def _top_depth(camera: PinholeCamera, table: stereo_ops.Plane, height_m: float,
 def _detect_segmented(shape: tuple[int, int], seg: segmentation_ops.Segmentation,
                       indices, camera: PinholeCamera, config: DetectorConfig,
                       depth_m: float, started: float, stages: dict[str, float],
-                      heights: dict | None = None) -> Detection:
+                      heights: dict | None = None, faces: dict | None = None) -> Detection:
     """Contours, regions and ranked grasps of the segments ``indices`` of ``seg``, with
-    metric sizes at ``depth_m``; ``heights`` (segment index: Height) goes onto the objects.
+    metric sizes at ``depth_m``; ``heights`` and ``faces`` (segment index: Height, Face) go
+    onto the objects.
     ``stages``: the times (ms) of the stages before, from ``started``."""
     height, width = shape
     split = time.perf_counter()
@@ -373,7 +382,8 @@ def _detect_segmented(shape: tuple[int, int], seg: segmentation_ops.Segmentation
         detection.objects.append(DetectedObject(len(detection.objects), area, centroid,
                                                 contours, regions,
                                                 bool(contours[0].on_border.any()),
-                                                (heights or {}).get(index)))
+                                                (heights or {}).get(index),
+                                                (faces or {}).get(index)))
     searching = time.perf_counter()
     span_px = config.max_span_m / metres_per_px if config.max_span_m > 0 else np.inf
     detection.grasps = _search_objects(detection.objects, config, min_length_px, finger_px,

@@ -23,6 +23,7 @@ import numpy as np
 from grasp_vision.camera import PinholeCamera
 
 SUBPIXEL = 16  # OpenCV's matchers give disparities in 1/16 px
+MIN_TEXTURE_GREY = 1.0  # least standard deviation of grey levels in a block that is matched
 RIG_TOLERANCE = 1e-3  # relative: the two cameras' intrinsics must agree this well
 MIN_BASELINE_M = 1e-4
 MAX_BASELINE_M = 10.0
@@ -211,6 +212,12 @@ def match(left: np.ndarray, right: np.ndarray, max_disparity_px: int,
         mode=cv2.STEREO_SGBM_MODE_SGBM)
     raw = matcher.compute(crops[0], crops[1]).astype(np.float32) / SUBPIXEL
     raw[raw < min_disparity_px] = np.nan  # OpenCV marks unmatched pixels below the range
+    # the matcher's smoothness carries disparities into textureless areas (a plain wall):
+    # where the left block's grey levels vary by less than MIN_TEXTURE_GREY, none is kept
+    grey_level = crops[0].astype(np.float32)
+    mean = cv2.blur(grey_level, (block_px, block_px))
+    spread = cv2.blur(grey_level * grey_level, (block_px, block_px)) - mean * mean
+    raw[spread < MIN_TEXTURE_GREY ** 2] = np.nan
     # columns the matcher could not search fully (closer to the crop's left edge than the
     # largest disparity) stay NaN
     raw[:, :max(0, min_disparity_px + count - 1)] = np.nan
@@ -226,6 +233,26 @@ class Height:
     height_m: float
     uncertainty_m: float  # one standard deviation of the estimate
     pixels: int  # pixels of the top face that were measured
+
+
+@dataclass(frozen=True)
+class Face:
+    """The plane of the face an object shows the camera (its top seen from above, its front
+    seen side-on), refined to sub-pixel."""
+
+    plane: Plane
+    uncertainty_m: float  # one standard deviation of its depth at its pixels' centroid
+    pixels: int  # pixels of the face that were measured
+
+    def depth_at(self, camera: PinholeCamera, pixel: np.ndarray) -> float | None:
+        """Depth along the optical axis (m) where the ray through ``pixel`` (u, v) meets
+        the face's plane; None when the ray runs along it or meets it behind the camera."""
+        ray = camera.back_project(np.asarray(pixel, float).reshape(1, 2), 1.0)[0]
+        along = float(self.plane.normal @ ray)
+        if abs(along) < 1e-9:
+            return None
+        depth = -self.plane.offset / along
+        return depth if depth > 0.0 else None
 
 
 def top_height(heights_m: np.ndarray, min_pixels: int = 20) -> Height | None:
@@ -329,6 +356,7 @@ class Geometry:
     heights: tuple[Height | None, ...]  # per object mask, None when it was not measured
     disparity: np.ndarray  # (H, W) px, NaN outside the matched box and where unmatched
     box: tuple[int, int, int, int] | None  # the matched box (u0, v0, u1, v1), end exclusive
+    faces: tuple[Face | None, ...] = ()  # per object mask, None when it was not measured
 
 
 def coarse_match(left: np.ndarray, right: np.ndarray, rig: StereoRig,
@@ -360,6 +388,10 @@ def coarse_match(left: np.ndarray, right: np.ndarray, rig: StereoRig,
 
 
 REFINED_PIXELS = 2000  # at most this many pixels of a plane go into its refinement
+# The table holds at least this share of the pixels matched round the objects (on PyBullet's
+# and the ray-cast overhead scenes 0.6-0.8; side-on, the best plane through the strip of
+# table at the objects' depth and their matched rims, 0.13).
+MIN_TABLE_SHARE = 0.35
 
 
 def measure(left: np.ndarray, right: np.ndarray, rig: StereoRig, masks: list[np.ndarray],
@@ -373,8 +405,10 @@ def measure(left: np.ndarray, right: np.ndarray, rig: StereoRig, masks: list[np.
     over the masks' joint bounding box grown by ``margin_px`` (the table around them is in
     it), within the disparities of ``depth_range_m``. The table is the plane
     :func:`fit_plane` finds (band ``band_m``) among the matched pixels farther than
-    ``edge_px`` from every mask. An object's top is found among its mask's pixels (the
-    mask shrunk by ``edge_px``) as in :func:`top_height`. Each plane's disparities are
+    ``edge_px`` from every mask, if it holds :data:`MIN_TABLE_SHARE` of them. An object's
+    top is found among its mask's pixels (the mask shrunk by ``edge_px``) as in
+    :func:`top_height`; with no table (a side view), its face is the plane most of those
+    pixels lie on (:func:`_dominant_face`), else its top. Each plane's disparities are
     then refined to sub-pixel (:func:`refine_disparity_plane`, on at most
     :data:`REFINED_PIXELS` of its pixels) and the heights taken from the refined planes; an
     object's uncertainty combines its refinement's and the table's."""
@@ -401,15 +435,12 @@ def measure(left: np.ndarray, right: np.ndarray, rig: StereoRig, masks: list[np.
         u, v = u[pick], v[pick]
     points = rig.points(u, v, disparity[v, u])
     rough = fit_plane(points, band_m, rng)
-    if rough is None:
-        return Geometry(None, empty.heights, disparity, box)
     pair = _smoothed(left, right)
-    on = np.abs(rough.height(points)) < band_m
-    table = _refined_plane(pair, rig, u[on], v[on], disparity[v[on], u[on]], rng)
-    if table is None:
-        return Geometry(None, empty.heights, disparity, box)
-    plane, table_sigma = table
-    found = []
+    table = None
+    if rough is not None and rough.inliers >= MIN_TABLE_SHARE * len(points):
+        on = np.abs(rough.height(points)) < band_m
+        table = _refined_plane(pair, rig, u[on], v[on], disparity[v[on], u[on]], rng)
+    found, faces = [], []
     for mask in masks:
         inner = (cv2.erode(np.asarray(mask, np.uint8)[window], kernel) > 0) & np.isfinite(
             disparity[window])
@@ -418,26 +449,54 @@ def measure(left: np.ndarray, right: np.ndarray, rig: StereoRig, masks: list[np.
             pick = rng.choice(len(mu), REFINED_PIXELS, replace=False)
             mv, mu = mv[pick], mu[pick]
         mu, mv = mu + u0, mv + v0
-        heights = plane.height(rig.points(mu, mv, disparity[mv, mu]))
-        rough_top = top_height(heights)
-        if rough_top is None:
+        if table is None:  # no table (a side view, a table out of view): the face alone
             found.append(None)
+            faces.append(_dominant_face(pair, rig, mu, mv, disparity[mv, mu], band_m, rng))
             continue
-        band = max(3.0 * rough_top.uncertainty_m * math.sqrt(rough_top.pixels), 0.002)
-        top = np.abs(heights - rough_top.height_m) < band
-        refined = _refined_plane(pair, rig, mu[top], mv[top], disparity[mv[top], mu[top]], rng)
-        if refined is None:
-            found.append(None)
-            continue
-        top_plane, sigma = refined
-        centre = rig.points(np.array([mu[top].mean()]), np.array([mv[top].mean()]),
-                            np.array([1.0]))  # a ray's direction, scaled below
-        ray = centre[0] / centre[0][2]
-        depth = -top_plane.offset / float(top_plane.normal @ ray)
-        point = ray * depth
-        found.append(Height(float(plane.height(point[None])[0]),
-                            math.hypot(sigma, table_sigma), int(top.sum())))
-    return Geometry(plane, tuple(found), disparity, box)
+        height, face = _top(pair, rig, table, mu, mv, disparity[mv, mu], rng)
+        found.append(height)
+        faces.append(face)
+    return Geometry(None if table is None else table[0], tuple(found), disparity, box,
+                    tuple(faces))
+
+
+def _top(pair, rig: StereoRig, table: tuple[Plane, float], u, v, disparity, rng
+         ) -> tuple[Height | None, Face | None]:
+    """An object's top above the table from its pixels (u, v) with matcher disparities: the
+    :func:`top_height` band, refined; its height where the ray through the band's centroid
+    meets the refined top, the uncertainty combining the top's and the table's."""
+    plane, table_sigma = table
+    heights = plane.height(rig.points(u, v, disparity))
+    rough_top = top_height(heights)
+    if rough_top is None:
+        return None, None
+    band = max(3.0 * rough_top.uncertainty_m * math.sqrt(rough_top.pixels), 0.002)
+    top = np.abs(heights - rough_top.height_m) < band
+    refined = _refined_plane(pair, rig, u[top], v[top], disparity[top], rng)
+    if refined is None:
+        return None, None
+    top_plane, sigma = refined
+    centre = rig.points(np.array([u[top].mean()]), np.array([v[top].mean()]),
+                        np.array([1.0]))  # a ray's direction, scaled below
+    ray = centre[0] / centre[0][2]
+    depth = -top_plane.offset / float(top_plane.normal @ ray)
+    point = ray * depth
+    return (Height(float(plane.height(point[None])[0]), math.hypot(sigma, table_sigma),
+                   int(top.sum())), Face(top_plane, sigma, int(top.sum())))
+
+
+def _dominant_face(pair, rig: StereoRig, u, v, disparity, band_m: float, rng) -> Face | None:
+    """The plane most of an object's pixels (u, v) lie on (:func:`fit_plane` with band
+    ``band_m``, any tilt short of grazing), refined; None when too few were matched."""
+    if len(u) < 20:
+        return None
+    points = rig.points(u, v, disparity)
+    rough = fit_plane(points, band_m, rng, max_tilt_rad=math.radians(75.0))
+    if rough is None:
+        return None
+    on = np.abs(rough.height(points)) < band_m
+    refined = _refined_plane(pair, rig, u[on], v[on], disparity[on], rng)
+    return None if refined is None else Face(refined[0], refined[1], int(on.sum()))
 
 
 def _refined_plane(pair, rig: StereoRig, u, v, disparity, rng) -> tuple[Plane, float] | None:

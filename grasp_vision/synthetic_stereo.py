@@ -112,9 +112,10 @@ def texture(points: np.ndarray, flat: np.ndarray, seed: int) -> np.ndarray:
         return ((1 - fa) * (1 - fb) * g[i, j] + fa * (1 - fb) * g[i + 1, j]
                 + (1 - fa) * fb * g[i, j + 1] + fa * fb * g[i + 1, j + 1])
 
-    x, y, z = points[..., 0], points[..., 1], points[..., 2]
+    hit = np.isfinite(points).all(axis=-1)  # rays that meet nothing stay black
+    x, y, z = (np.where(hit, points[..., k], 0.0) for k in range(3))
     value = np.where(flat, sample(x, y, 0), sample(x + y, z, 1))
-    return np.clip(np.nan_to_num(value), 0, 255).astype(np.uint8)
+    return np.where(hit, np.clip(value, 0, 255), 0).astype(np.uint8)
 
 
 def render_pair(camera: PinholeCamera, baseline: float, rotation: np.ndarray,

@@ -95,11 +95,13 @@ def random_lying(rng: np.random.Generator, index: int) -> dict:
 
 
 def random_standing_prism(rng: np.random.Generator, index: int, mu: float = 0.3,
-                          top_range_deg: tuple[float, float] | None = None) -> dict:
+                          top_range_deg: tuple[float, float] | None = None,
+                          depth_range_m: tuple[float, float] = (0.03, 0.05)) -> dict:
     """A random upright triangle prism spec document (SPEC 5): top angle psi within
     ``top_range_deg`` (default: from 2 deg above 2 atan(mu), where paper B's capture is
     needed, to 85 deg), height 5-9 cm, apex shifted sideways by up to 40 % of the half base,
-    depth 3-5 cm, mass 0.05-0.3 kg, friction ``mu``."""
+    depth (``thickness_m``, along the side camera's view) within ``depth_range_m``, mass
+    0.05-0.3 kg, friction ``mu``."""
     low, high = np.radians(top_range_deg or (np.degrees(2.0 * np.arctan(mu)) + 2.0, 85.0))
     while True:
         top = rng.uniform(low, high)
@@ -110,7 +112,7 @@ def random_standing_prism(rng: np.random.Generator, index: int, mu: float = 0.3,
         if low <= psi <= high:
             break
     return {'name': f'prism{index}', 'outer': [[-half, 0.0], [half, 0.0], [apex, height]],
-            'thickness_m': float(rng.uniform(0.03, 0.05)),
+            'thickness_m': float(rng.uniform(*depth_range_m)),
             'mass_kg': float(rng.uniform(0.05, 0.3)), 'friction': mu, 'standing': True}
 
 

@@ -437,8 +437,8 @@ class Trials:
         if geometry is not None:
             result.update(table_height_true_m=round(geometry['table_height_m'], 4),
                           table_height_measured_m=None, thickness_measured_m=None,
-                          thickness_true_m=None if getattr(spec, 'standing', True)
-                          else spec.thickness_m)
+                          thickness_true_m=spec.thickness_m if hasattr(spec, 'thickness_m')
+                          else None)
         if nudge is not None:
             result.update(pose_error_m=round(math.hypot(*nudge[:2]), 4),
                           yaw_error_rad=round(nudge[2], 4), corrections=0,
@@ -489,8 +489,12 @@ class Trials:
         planned = next((s for s in statuses if s.get('phase') == 'plan'
                         and s.get('geometry') == 'measured'), None)
         if planned is not None and 'table_height_true_m' in result:  # else none measured
-            result['table_height_measured_m'] = float(planned['table_z_m'])
-            result['thickness_measured_m'] = float(planned['object_top_height_m'])
+            if scene == 'side':  # the depth from the front face seen to the back probed
+                depth = next((s['depth_m'] for s in statuses if 'depth_m' in s), None)
+                result['thickness_measured_m'] = None if depth is None else float(depth)
+            else:
+                result['table_height_measured_m'] = float(planned['table_z_m'])
+                result['thickness_measured_m'] = float(planned['object_top_height_m'])
         if not answer.success:
             result['error'] = answer.message
             return

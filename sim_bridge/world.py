@@ -36,7 +36,11 @@ BACKDROP_RGBA = (0.56, 0.48, 0.4, 1.0)
 TEXTURE_PERIOD_M = 0.5
 TEXTURE_PIXELS = 2048
 TEXTURE_CELL_PX = 32
-TEXTURE_BRIGHTNESS = (0.6, 1.0)
+TEXTURE_BRIGHTNESS = (0.6, 1.0)  # the table's
+# Objects' texture stays brighter: at 0.6 their dark patches rendered as the table-coloured
+# backdrop of the side scene and the segmentation cut into the silhouettes of standing prisms
+# (intersection over union 0.5-0.9 with the true silhouette against 0.91-0.96 at 0.8).
+OBJECT_TEXTURE_BRIGHTNESS = (0.8, 1.0)
 TABLE_HALF_SIZE_M = 2.0
 
 
@@ -120,15 +124,16 @@ def tilted_camera(tilt_rad: float, azimuth_rad: float, distance_m: float = 0.6,
                   tuple(up / np.linalg.norm(up)), **kwargs)
 
 
-def write_texture(path: str, seed: int) -> None:
-    """A grey PNG tile of periodic value noise (module constants) for surfaces' textures;
-    a body's colour tints it."""
+def write_texture(path: str, seed: int,
+                  brightness: tuple[float, float] = TEXTURE_BRIGHTNESS) -> None:
+    """A grey PNG tile of periodic value noise (module constants) for surfaces' textures,
+    its values ``brightness`` (low, high) of white; a body's colour tints it."""
     cells = TEXTURE_PIXELS // TEXTURE_CELL_PX
     noise = np.random.default_rng(seed).uniform(0.0, 1.0, (cells, cells))
     size = TEXTURE_PIXELS
     smooth = cv2.resize(np.tile(noise, (3, 3)), (3 * size, 3 * size),
                         interpolation=cv2.INTER_CUBIC)[size:2 * size, size:2 * size]
-    low, high = TEXTURE_BRIGHTNESS
+    low, high = brightness
     grey = np.clip(255.0 * (low + (high - low) * np.clip(smooth, 0.0, 1.0)), 0, 255)
     cv2.imwrite(path, np.repeat(grey.astype(np.uint8)[..., None], 3, axis=2))
 
@@ -175,8 +180,9 @@ class SimWorld:
     def reset(self, texture_seed: int | None = None, table_height_m: float = 0.0) -> None:
         """Remove everything, with the model files of the last scene, and rebuild the empty
         table, its top at z = ``table_height_m`` (m, 0-0.3). With ``texture_seed`` the table
-        and the objects added next carry a value-noise texture (:func:`write_texture`) that
-        a stereo matcher can work on; without, they are plain. File caching is off:
+        and the objects added next carry value-noise textures (:func:`write_texture`, the
+        objects' in :data:`OBJECT_TEXTURE_BRIGHTNESS`) that a stereo matcher can work on;
+        without, they are plain. File caching is off:
         PyBullet's cache would keep every generated mesh."""
         if not (math.isfinite(table_height_m) and 0.0 <= table_height_m <= 0.3):
             raise ValueError(f'the table height must be within 0-0.3 m, got {table_height_m}')
@@ -190,11 +196,16 @@ class SimWorld:
                                          deterministicOverlappingPairs=1, enableFileCaching=0,
                                          physicsClientId=client)
         self.table_height_m = float(table_height_m)
-        self.texture = None
+        self.texture = self.object_texture = None
         if texture_seed is not None:
-            path = os.path.join(self.new_folder(), 'texture.png')
-            write_texture(path, texture_seed)
-            self.texture = bullet.loadTexture(path, physicsClientId=client)
+            folder = self.new_folder()
+            write_texture(os.path.join(folder, 'table.png'), texture_seed)
+            write_texture(os.path.join(folder, 'object.png'), texture_seed + 1,
+                          OBJECT_TEXTURE_BRIGHTNESS)
+            self.texture = bullet.loadTexture(os.path.join(folder, 'table.png'),
+                                              physicsClientId=client)
+            self.object_texture = bullet.loadTexture(os.path.join(folder, 'object.png'),
+                                                     physicsClientId=client)
         plane = bullet.createCollisionShape(bullet.GEOM_PLANE, physicsClientId=client)
         half = TABLE_HALF_SIZE_M
         if self.texture is None:
@@ -261,7 +272,7 @@ class SimWorld:
         body = bodies.create_object(self.bullet, self.client, spec, np.array(position),
                                     np.array(upright), self.new_folder(),
                                     uvs=surface_uvs if self.texture is not None else None)
-        texture = {} if self.texture is None else {'textureUniqueId': self.texture}
+        texture = {} if self.texture is None else {'textureUniqueId': self.object_texture}
         self.bullet.changeVisualShape(body, -1, rgbaColor=list(colour), **texture,
                                       physicsClientId=self.client)
         return body

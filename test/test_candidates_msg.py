@@ -132,3 +132,27 @@ def odd_region(message):
 def test_an_inconsistent_message_is_refused_with_the_reason(document, change, words):
     with pytest.raises(CandidatesError, match=re.escape(words)):
         message_to_document(broken(document, change))
+
+
+def test_a_measured_face_depth_goes_through_the_message(document):
+    """The stereo face depth of an object survives document -> message -> document; an
+    object without one says so (NaN, not measured)."""
+    measured = copy.deepcopy(document)
+    measured['objects'][0].update(face_depth_m=0.5812, face_depth_sigma_m=0.0003)
+    message = message_of(measured)
+    obj = message.objects[0]
+    assert obj.face_depth_measured and obj.face_depth_m == pytest.approx(0.5812)
+    assert obj.face_depth_sigma_m == pytest.approx(0.0003)
+    back = message_to_document(message)['objects'][0]
+    assert back['face_depth_m'] == pytest.approx(0.5812)
+    plain = message_of(document).objects[0]
+    assert not plain.face_depth_measured and math.isnan(plain.face_depth_m)
+    assert 'face_depth_m' not in message_to_document(message_of(document))['objects'][0]
+
+
+def test_a_face_depth_that_is_not_positive_is_refused(document):
+    message = message_of(document)
+    message.objects[0].face_depth_measured = True
+    message.objects[0].face_depth_m, message.objects[0].face_depth_sigma_m = -0.2, 0.001
+    with pytest.raises(CandidatesError, match='face_depth_m must be positive'):
+        message_to_document(message)

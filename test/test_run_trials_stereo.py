@@ -31,6 +31,26 @@ def test_run_trials_draws_the_table_and_tilt_and_measures_them_by_stereo(tmp_pat
     assert '-p input_mode:=stereo' in detector
 
 
+def test_a_standing_prism_seen_side_on_by_stereo_gets_its_measured_depth(tmp_path):
+    """A capture of an upright 75-degree prism only 12 mm deep (the configured
+    standing_depth_m is 40 mm): the pair measures its front face, the probe finds its back,
+    and the trial line reports the depth between them."""
+    with open(config_path('objects', 'prism_75.json'), encoding='utf-8') as stream:
+        spec = dict(json.load(stream), thickness_m=0.012, name='prism_75_thin')
+    path = tmp_path / 'prism_75_thin.json'
+    path.write_text(json.dumps(spec))
+    done = subprocess.run([trials.executable('run_trials'), '--json', '--objects', str(path),
+                           '--scene', 'side', '--table-height-range', '0', '0',
+                           '--log-dir', str(tmp_path)],
+                          capture_output=True, text=True, timeout=400)
+    lines = [json.loads(line) for line in done.stdout.splitlines() if line.startswith('{')]
+    assert done.returncode == 0, done.stdout + done.stderr
+    trial = lines[0]
+    assert trial['success'] and trial['strategy'] == 'capture', trial
+    assert trial['thickness_true_m'] == 0.012 and trial['table_height_measured_m'] is None
+    assert trial['thickness_measured_m'] == pytest.approx(0.012, abs=0.002)
+
+
 @pytest.mark.parametrize('arguments', [['--mono'], ['--table-height-range', '0.1', '0.05'],
                                        ['--camera-tilt-max', '0.8']])
 def test_run_trials_refuses_stereo_arguments_that_do_not_fit(arguments):

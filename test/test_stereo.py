@@ -2,6 +2,7 @@
 ray-cast textured pair: a table seen by a camera tilted up to 0.35 rad, boxes on it."""
 import math
 
+import cv2
 import numpy as np
 import pytest
 
@@ -186,3 +187,58 @@ def test_a_mismatched_pair_is_refused_and_an_empty_box_matches_nothing():
     assert np.isnan(stereo.match(grey, grey, 16, box=(10, 10, 10, 20))).all()
     assert stereo.fit_plane(np.full((5, 3), np.nan), 0.001, np.random.default_rng(0)) is None
     assert stereo.top_height(np.full(50, np.nan)) is None
+
+
+def side_view(depth: float, noise: float) -> synthetic_stereo.StereoScene:
+    """A 6 cm wide box 8 cm tall and ``depth`` deep standing at the origin, seen side-on
+    by a level camera 0.6 m away along +y, 5 cm above the table; beyond the table's
+    horizon nothing (black)."""
+    rotation = np.column_stack([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+    camera = PinholeCamera(600.0, 600.0, 319.5, 239.5)
+    return synthetic_stereo.render_pair(camera, 0.06, rotation, np.array([0.0, -0.6, 0.05]), 0.0,
+                          (synthetic_stereo.Box((0.0, 0.0), (0.06, depth), 0.0, 0.08),), seed=3,
+                          noise=noise)
+
+
+@pytest.mark.parametrize('depth', [0.01, 0.03, 0.07])
+@pytest.mark.parametrize('noise', [0.0, 2.0])
+def test_a_side_view_measures_the_front_face_and_no_table(depth, noise):
+    """Side-on the table is seen edge-on: no plane holds most of the matched pixels round
+    the object (the strip of table at its depth and its matched rim do not), so there is no
+    table and no height; the object's front face is measured, at 0.6 m - depth / 2 where its
+    centroid's ray meets it."""
+    scene = side_view(depth, noise)
+    geometry = stereo.measure(scene.left, scene.right, scene.rig, list(scene.masks))
+    assert geometry.plane is None and geometry.heights == (None,)
+    (face,) = geometry.faces
+    v, u = np.nonzero(scene.masks[0])
+    measured = face.depth_at(scene.rig.camera, np.array([u.mean(), v.mean()]))
+    assert measured == pytest.approx(0.6 - depth / 2, abs=0.001)
+    assert 0.0 < face.uncertainty_m < 0.001 and face.pixels > 100
+    assert face.plane.tilt_rad < 0.05  # it faces the camera
+
+
+def test_overhead_faces_are_the_measured_tops():
+    """Seen from above an object's face is its top: its depth where the centroid's ray meets
+    it puts the top at the measured height above the table."""
+    scene = synthetic_stereo.random_pair(np.random.default_rng(8), count_range=(2, 2), noise=0.0)
+    geometry = stereo.measure(scene.left, scene.right, scene.rig, list(scene.masks))
+    for mask, height, face in zip(scene.masks, geometry.heights, geometry.faces, strict=True):
+        v, u = np.nonzero(mask)
+        depth = face.depth_at(scene.rig.camera, np.array([u.mean(), v.mean()]))
+        point = scene.rig.camera.back_project(np.array([[u.mean(), v.mean()]]), depth)
+        assert geometry.plane.height(point)[0] == pytest.approx(height.height_m, abs=5e-4)
+
+
+def test_textureless_blocks_are_not_matched():
+    """A uniform patch in an otherwise textured pair: the matcher's smoothness would carry
+    disparities into it; none is kept there, while the textured rest is matched."""
+    rng = np.random.default_rng(2)
+    left = rng.integers(0, 255, (120, 200)).astype(np.uint8)
+    left = cv2.GaussianBlur(left, (5, 5), 1.0)
+    left[40:80, 80:140] = 128
+    right = np.roll(left, -10, axis=1)
+    disparity = stereo.match(left, right, 32)
+    assert np.isnan(disparity[50:70, 95:125]).all()
+    assert np.isfinite(disparity[5:35, 60:190]).mean() > 0.9
+    assert np.nanmedian(disparity[5:35, 60:190]) == pytest.approx(10.0, abs=0.5)

@@ -9,3 +9,9 @@ Contour[] contours                # the outer contour first, then the holes
 float64 height_m
 float64 height_sigma_m
 bool height_measured
+# Stereo: depth along the optical axis (m) of the face the object shows the camera (its top
+# seen from above, its front seen side-on) where the ray through centroid_px meets it, its
+# standard deviation (m), and whether it was measured (false: both NaN).
+float64 face_depth_m
+float64 face_depth_sigma_m
+bool face_depth_measured
