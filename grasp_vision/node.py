@@ -402,9 +402,10 @@ class DetectorNode(GuardedNode):
         if result.table is None:
             self.unmeasured += 1
             self.problems.report('stereo_unmeasured', 'no table plane measured in a pair (a '
-                                 'textureless, occluded or out-of-range view): its candidates '
-                                 'use the configured object_plane_depth_m and carry no '
-                                 'measured heights')
+                                 'side-on, textureless, occluded or out-of-range view): its '
+                                 'candidates use the configured object_plane_depth_m and '
+                                 'carry no measured heights, only the faces measured '
+                                 '(face_depth_m)')
         elif any(obj.height is None for obj in result.objects):
             self.problems.report('stereo_object_unmeasured', "an object's height could not "
                                  'be measured (too little of its top matched): it is '
