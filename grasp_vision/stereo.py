@@ -413,10 +413,10 @@ def measure(left: np.ndarray, right: np.ndarray, rig: StereoRig, masks: list[np.
     :data:`REFINED_PIXELS` of its pixels) and the heights taken from the refined planes; an
     object's uncertainty combines its refinement's and the table's."""
     height, width = left.shape[:2]
-    empty = Geometry(None, tuple(None for _ in masks), np.full((height, width), np.nan,
-                                                               np.float32), None)
     if not masks or not any(np.asarray(mask).any() for mask in masks):
-        return empty
+        nothing = tuple(None for _ in masks)
+        return Geometry(None, nothing, np.full((height, width), np.nan, np.float32), None,
+                        nothing)
     union = np.logical_or.reduce([np.asarray(mask, bool) for mask in masks])
     rows, cols = np.nonzero(union)
     box = (max(0, int(cols.min()) - margin_px), max(0, int(rows.min()) - margin_px),

@@ -10,18 +10,24 @@ from grasp_vision.config import config_path
 from sim_bridge import trials
 
 
-def test_run_trials_draws_the_table_and_tilt_and_measures_them_by_stereo(tmp_path):
-    """One lying trial on a table drawn 3-6 cm high under a camera tilted up to 0.3 rad:
-    the detector runs in stereo mode, and the trial line reports the drawn and the measured
-    table height and thickness."""
-    done = subprocess.run([trials.executable('run_trials'), '--json', '--seed', '4',
-                           '--objects', config_path('objects', 'box_11x7.json'),
-                           '--table-height-range', '0.03', '0.06', '--camera-tilt-max', '0.3',
+def first_trial(tmp_path, *arguments: str) -> dict:
+    """The first trial line of ``run_trials --json ARGUMENTS``, which must pass as a whole
+    (exit 0); its logs go to ``tmp_path``."""
+    done = subprocess.run([trials.executable('run_trials'), '--json', *arguments,
                            '--log-dir', str(tmp_path)],
                           capture_output=True, text=True, timeout=400)
     lines = [json.loads(line) for line in done.stdout.splitlines() if line.startswith('{')]
     assert done.returncode == 0, done.stdout + done.stderr
-    trial = lines[0]
+    return lines[0]
+
+
+def test_run_trials_draws_the_table_and_tilt_and_measures_them_by_stereo(tmp_path):
+    """One lying trial on a table drawn 3-6 cm high under a camera tilted up to 0.3 rad:
+    the detector runs in stereo mode, and the trial line reports the drawn and the measured
+    table height and thickness."""
+    trial = first_trial(tmp_path, '--seed', '4', '--objects',
+                        config_path('objects', 'box_11x7.json'), '--table-height-range', '0.03',
+                        '0.06', '--camera-tilt-max', '0.3')
     assert trial['success'], trial
     assert 0.03 <= trial['table_height_true_m'] <= 0.06
     assert trial['table_height_measured_m'] == pytest.approx(trial['table_height_true_m'],
@@ -39,13 +45,8 @@ def test_a_standing_prism_seen_side_on_by_stereo_gets_its_measured_depth(tmp_pat
         spec = dict(json.load(stream), thickness_m=0.012, name='prism_75_thin')
     path = tmp_path / 'prism_75_thin.json'
     path.write_text(json.dumps(spec))
-    done = subprocess.run([trials.executable('run_trials'), '--json', '--objects', str(path),
-                           '--scene', 'side', '--table-height-range', '0', '0',
-                           '--log-dir', str(tmp_path)],
-                          capture_output=True, text=True, timeout=400)
-    lines = [json.loads(line) for line in done.stdout.splitlines() if line.startswith('{')]
-    assert done.returncode == 0, done.stdout + done.stderr
-    trial = lines[0]
+    trial = first_trial(tmp_path, '--objects', str(path), '--scene', 'side',
+                        '--table-height-range', '0', '0')
     assert trial['success'] and trial['strategy'] == 'capture', trial
     assert trial['thickness_true_m'] == 0.012 and trial['table_height_measured_m'] is None
     assert trial['thickness_measured_m'] == pytest.approx(0.012, abs=0.002)
