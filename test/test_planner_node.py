@@ -46,13 +46,14 @@ def test_execute_lifts_a_box_with_the_barrett_hand(graph):
     response = graph.execute()
     assert response.success, response.message
     assert graph.lowest_point() > 0.08
+    # the result and the last status travel apart: the status may come a little later
+    assert graph.wait_for(lambda: statuses and statuses[-1].message == 'done', 10.0)
     phases = [s.values[1].value for s in statuses if s.message in ('planned', 'running')]
     assert phases == ['plan', 'approach', 'descend', 'close', 'lift', 'hold']
     assert all(s.level == DiagnosticStatus.OK for s in statuses)  # corrections too
     planned = {v.key: v.value for v in statuses[0].values}
     assert statuses[0].message == 'planned' and int(planned['rank']) >= 0
     assert 0.0 <= float(planned['palm_tilt_rad']) <= configuration.MAX_TILT_RAD
-    assert statuses[-1].message == 'done'
 
 
 @pytest.mark.parametrize('graph', [('overhead', [
