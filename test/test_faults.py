@@ -196,10 +196,22 @@ def test_without_the_detector_a_capture_finishes_and_the_next_is_refused_until_i
     assert response.success, response.message
 
 
-def test_an_object_shifted_15_mm_after_the_plan_is_found_by_touch_and_lifted(loop):
+@pytest.fixture()
+def real_time_loop():
+    """:func:`loop` with the simulator at real time: the probes' reactions to touch take
+    wall time, and at the loop's 2.5 they came 2.5 times later in the sim, which a loaded
+    suite stretched further (one fresh clone's run dropped the box)."""
+    running = ClosedLoop('overhead', [Parameter('object', value='box'),
+                                      Parameter('real_time_factor', value=1.0)])
+    yield running
+    running.close()
+
+
+def test_an_object_shifted_15_mm_after_the_plan_is_found_by_touch_and_lifted(real_time_loop):
     """The object moves 15 mm across its squeeze once the plan is made: a fingertip lands on
     it or closes on nothing, the pads tell, the palm is corrected (capture/status and the
     feedback say so) and the box is lifted."""
+    loop = real_time_loop
     from sim_bridge import bodies
     feedback = []
     loop.ready()
