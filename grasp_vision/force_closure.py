@@ -242,15 +242,14 @@ def _spans_three(terms: np.ndarray, mu: float | np.ndarray) -> np.ndarray:
     :func:`_spans`. The terms are of order one, so the tolerance is absolute.
     """
     _, _, rows, weights = _three_contact_layout()
-    half = np.arctan(np.asarray(mu, dtype=float))
+    shape = terms.shape[1:]
+    half = np.arctan(np.broadcast_to(np.asarray(mu, dtype=float), shape).reshape(-1))
     c, s = np.cos(half), np.sin(half)
-    scale = np.stack(np.broadcast_arrays(2 * c * c * s, 2 * c * s * s, c ** 3, c * c * s,
-                                         c * s * s, s ** 3))[weights]
-    dots = (rows @ (terms * (scale if scale.ndim > 1 else scale[:, None]))).reshape(
-        4, 15, *terms.shape[1:])
+    scale = np.stack([2 * c * c * s, 2 * c * s * s, c ** 3, c * c * s, c * s * s, s ** 3])
+    dots = (rows @ (terms.reshape(20, -1) * scale[weights])).reshape(4, 15, -1)
     above = (dots > _TOLERANCE).any(axis=0)
     below = (dots < -_TOLERANCE).any(axis=0)
-    return ~(above ^ below).any(axis=0) & (above | below).any(axis=0)
+    return (~(above ^ below).any(axis=0) & (above | below).any(axis=0)).reshape(shape)
 
 
 def positively_spans(vectors: np.ndarray) -> np.ndarray:

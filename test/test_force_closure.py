@@ -98,6 +98,8 @@ def test_three_contact_closed_form_agrees_with_the_reference(mu):
         assert (contacts.closes(frictions, index)
                 == is_force_closure(points[index], directions[index], frictions)).all()
     assert (closing == 0) if mu == 0.0 else (0 < closing < 4 * 1500)
+    grid = Contacts(points.reshape(30, 50, 3, 2), directions.reshape(30, 50, 3, 2))
+    assert (grid.closes(mu) == is_force_closure(points, directions, mu).reshape(30, 50)).all()
 
 
 def test_batched_evaluation_matches_single():
