@@ -184,49 +184,23 @@ L_SHAPE = {'name': 'ell', 'outer': [[-0.04, -0.03], [0.04, -0.03], [0.04, -0.005
            'thickness_m': 0.02, 'mass_kg': 0.05, 'friction': 0.6, 'pose': [0.0, 0.0, 0.3]}
 
 
-def closed_loop(nudge, pads: bool = True):
-    """The L-shaped plate through render, detector, plan and execution with the tactile pads
-    (``pads``; else by the efforts alone), moved by ``nudge`` (dx, dy m, dyaw rad) once
-    planned; returns (success, the message, its corrections (kind, text), the plate's rise
-    in m)."""
-    import dataclasses
+def closed_loop(nudge):
+    """The L-shaped plate through the benches' loop (``bench/lying_sweep.trial``: render,
+    detector, plan, execution with the tactile pads), moved by ``nudge`` (dx, dy m, dyaw
+    rad) once planned; returns (success, the message, its corrections (kind, text), the
+    plate's rise in m)."""
+    import importlib.util
 
-    from grasp_executor import direct, executor
-    from grasp_vision import detector
-    from grasp_vision.camera import PinholeCamera
     from grasp_vision.config import load_params_file
-    from sim_bridge.objects import spec_from_document
     root = pathlib.Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location('lying_sweep', root / 'bench' / 'lying_sweep.py')
+    sweep = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(sweep)
     config = load_params_file(str(root / 'config' / 'detector.yaml'))
-    spec = spec_from_document(L_SHAPE)
-    sim = world.SimWorld()
-    try:
-        body = sim.add_object(spec)
-        sim.step(0.3)
-        camera = world.overhead_camera()
-        image, _ = sim.render(camera)
-        found = detector.detect(image, PinholeCamera.from_k(camera.k), dataclasses.replace(
-            config, object_plane_depth_m=camera.position[2] - spec.thickness_m))
-        plan = direct.plan_direct(found.to_candidates(), camera.k, np.array(camera.position),
-                                  camera.optical_rotation(), MODEL, 0.6, spec.thickness_m)
-        assert plan is not None
-        hand = hand_sim.SimHand(sim, MODEL, (0.0, 0.4, 0.3),
-                                sim.bullet.getQuaternionFromEuler([np.pi, 0, 0]))
-        bodies.nudge(sim.bullet, sim.client, body, *nudge)
-        start = bodies.body_pose(sim.bullet, sim.client, body)[0][2]
-        robot = hand_sim.InProcessRobot(hand, tactile_pads=True)
-        corrections = []
-        touch = direct.barrett_touch(MODEL, robot.tactile, 0.6,
-                                     lambda kind, text: corrections.append((kind, text)))
-        ok, _, message = executor.execute(
-            robot, plan.phases, MODEL.proximal_joints,
-            palm_height=lambda angles, tip: direct.palm_height(MODEL, angles, tip,
-                                                                plan.configuration),
-            distal_joints=MODEL.distal_joints, touch=touch if pads else None)
-        rise = bodies.body_pose(sim.bullet, sim.client, body)[0][2] - start
-        return ok, message, corrections, rise
-    finally:
-        sim.close()
+    corrections = []
+    ok, message, rise, _ = sweep.trial(L_SHAPE, config, 0.6, None, nudge=nudge, tactile=True,
+                                       corrections=corrections)
+    return ok, message, corrections, rise
 
 
 def test_touch_finds_a_plate_moved_15_mm_and_turned_once_planned_and_lifts_it():
