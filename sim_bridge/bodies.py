@@ -1,10 +1,13 @@
 """PyBullet bodies for object specs (SPEC 5): compound convex prisms with true mass properties.
 
 PyBullet is imported by the caller and passed in (``bullet`` is the ``pybullet`` module), so
-this module imports without it. Each convex piece of the outline becomes a prism written as a
-small OBJ file (PyBullet takes the convex hull of each file) and all pieces form one compound
-collision shape: holes stay holes. Collision outlines are simplified to within
-:data:`SIMPLIFY_TOLERANCE_M`; the visual mesh and the mass properties use the exact outline.
+this module imports without it. Each convex piece of the outline becomes a prism, one object
+(``o``) of a single OBJ file; PyBullet takes the convex hull of each object of a collision
+mesh and makes them one compound shape: holes stay holes. (A compound built from an array of
+shapes, ``createCollisionShapeArray``, keeps only its first 16 and drops the rest without a
+word: a ring or a plate with round holes has 20 to 60 pieces.) Collision outlines are
+simplified to within :data:`SIMPLIFY_TOLERANCE_M`; the visual mesh and the mass properties use
+the exact outline.
 The visual mesh is an OBJ file too: PyBullet keeps in-memory (``vertices=``) visual shapes
 after ``resetSimulation``, about 65 kB each, but frees file meshes when its file cache is off.
 The body frame is the object's centroid, with the z axis along the extrusion; the inertia
@@ -42,16 +45,22 @@ def collision_outline(spec: ObjectSpec) -> tuple[np.ndarray, tuple[np.ndarray, .
     return (outer, holes) if valid else (spec.outer, spec.holes)
 
 
-def write_prism_obj(path: str, polygon: np.ndarray, thickness: float) -> None:
-    """A closed prism (OBJ) over a convex counter-clockwise polygon, z from -t/2 to t/2."""
-    count = len(polygon)
-    lines = [f'v {x:.9f} {y:.9f} {z:.9f}' for z in (-thickness / 2, thickness / 2)
-             for x, y in polygon]
-    lines.append('f ' + ' '.join(str(k + 1) for k in reversed(range(count))))
-    lines.append('f ' + ' '.join(str(count + k + 1) for k in range(count)))
-    for k in range(count):
-        j = (k + 1) % count
-        lines.append(f'f {k + 1} {j + 1} {count + j + 1} {count + k + 1}')
+def write_prisms_obj(path: str, polygons: list[np.ndarray], thickness: float) -> None:
+    """Closed prisms over convex counter-clockwise polygons, z from -t/2 to t/2, each its own
+    object (``o piece<k>``) of one OBJ file."""
+    lines: list[str] = []
+    first = 1  # OBJ vertex numbers run on across objects
+    for index, polygon in enumerate(polygons):
+        count = len(polygon)
+        lines.append(f'o piece{index}')
+        lines += [f'v {x:.9f} {y:.9f} {z:.9f}' for z in (-thickness / 2, thickness / 2)
+                  for x, y in polygon]
+        lines.append('f ' + ' '.join(str(first + k) for k in reversed(range(count))))
+        lines.append('f ' + ' '.join(str(first + count + k) for k in range(count)))
+        for k in range(count):
+            j = (k + 1) % count
+            lines.append(f'f {first + k} {first + j} {first + count + j} {first + count + k}')
+        first += 2 * count
     with open(path, 'w', encoding='utf-8') as stream:
         stream.write('\n'.join(lines) + '\n')
 
@@ -165,15 +174,11 @@ def create_object(bullet, client: int, spec: ObjectSpec, position: np.ndarray,
     orientation of the body to texture coordinates (V, 2).
     """
     props = spec.mass_properties()
-    files = []
-    for index, piece in enumerate(convex_pieces(*collision_outline(spec))):
-        path = os.path.join(folder, f'piece{index}.obj')
-        write_prism_obj(path, piece - props.centroid, spec.thickness_m)
-        files.append(path)
-    count = len(files)
-    collision = bullet.createCollisionShapeArray(
-        shapeTypes=[bullet.GEOM_MESH] * count, fileNames=files, meshScales=[[1, 1, 1]] * count,
-        physicsClientId=client)
+    collision_file = os.path.join(folder, 'collision.obj')
+    write_prisms_obj(collision_file, [piece - props.centroid for piece in
+                                      convex_pieces(*collision_outline(spec))], spec.thickness_m)
+    collision = bullet.createCollisionShape(bullet.GEOM_MESH, fileName=collision_file,
+                                            physicsClientId=client)
     vertices, normals, indices = extruded_mesh(spec.outer - props.centroid,
                                                tuple(h - props.centroid for h in spec.holes),
                                                spec.thickness_m)

@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from grasp_executor.outline import point_in_polygon
 from sim_bridge import bodies, objects
 
 bullet = pytest.importorskip('pybullet')
@@ -44,6 +45,29 @@ def test_a_ball_dropped_over_a_ring_falls_through_its_hole(world, tmp_path):
     step(world, 2.0)
     assert position(world, ball)[2] == pytest.approx(0.01, abs=0.002)  # on the table
     assert position(world, body)[2] == pytest.approx(0.01, abs=0.002)
+
+
+def test_every_piece_of_a_ring_collides_and_its_hole_does_not(world, tmp_path):
+    # A ring of 48 and 32 sides has far more than the 16 convex pieces a PyBullet compound of
+    # a shape array keeps: rays straight down hit the body exactly over its material.
+    outer, hole = circle(0.06, 48), circle(0.035, 32)
+    ring = objects.spec_from_document({'name': 'ring', 'outer': outer, 'holes': [hole],
+                                       'thickness_m': 0.02})
+    assert len(objects.convex_pieces(*bodies.collision_outline(ring))) > 16
+    body = bodies.create_object(bullet, world, ring, [0, 0, 0.01], [0, 0, 0, 1], str(tmp_path))
+    grid = np.arange(-0.065, 0.0651, 0.0025)
+    points = np.array([(x, y) for x in grid for y in grid])
+    hits = np.array([hit[0] == body for hit in bullet.rayTestBatch(
+        [[x, y, 0.1] for x, y in points], [[x, y, 0.001] for x, y in points],
+        physicsClientId=world)])
+    material = (point_in_polygon(points, np.array(outer))
+                & ~point_in_polygon(points, np.array(hole)))
+    # cells 2 mm or more from an edge (the collision outline is simplified to 0.5 mm and has
+    # a margin of 0.5 mm round it)
+    radius = np.hypot(points[:, 0], points[:, 1])
+    clear = (np.abs(radius - 0.06) > 0.002) & (np.abs(radius - 0.035) > 0.002)
+    assert material[clear].sum() > 300
+    np.testing.assert_array_equal(hits[clear], material[clear])
 
 
 def test_a_thin_l_shape_rests_flat_at_its_centroid(world, tmp_path):
