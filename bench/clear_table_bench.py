@@ -1,8 +1,8 @@
 """Clearing a table of several unseen objects, in one process, with the centroid baseline.
 
     .venv/bin/python bench/clear_table_bench.py [--objects 4] [--scenes 8] [--seed S]
-        [--split heldout|dev] [--sources detector,centroid] [--no-tactile] [--save DIR]
-        [--jsonl FILE]
+        [--split heldout|dev] [--sources detector,centroid] [--no-tactile] [--no-push]
+        [--save DIR] [--jsonl FILE]
 
 Each scene puts ``--objects`` lying objects of :func:`sim_bridge.population.population`
 (drawn at random across its families) on the table at once, laid out by
@@ -40,7 +40,7 @@ import numpy as np  # noqa: E402
 from lying_sweep import HOME, MODEL, ROOT, _save, shaken  # noqa: E402
 from population_bench import wilson  # noqa: E402
 
-from grasp_executor import baselines, direct, executor  # noqa: E402
+from grasp_executor import baselines, direct, executor, push  # noqa: E402
 from grasp_vision import detector  # noqa: E402
 from grasp_vision.camera import PinholeCamera  # noqa: E402
 from grasp_vision.config import load_params_file  # noqa: E402
@@ -59,10 +59,12 @@ def draw_scenes(split: str, count: int, per_scene: int, seed: int) -> list[list[
     return scenes.draw(pool, count, per_scene, np.random.default_rng(seed))
 
 
-def attempt(sim, rests, height, config, mu, source, tactile, save, tag, failed):
+def attempt(sim, rests, height, config, mu, source, tactile, save, tag, failed, pushes=True):
     """One pick on the scene as it is (``rests``: each body's resting position; ``height``:
     the configured object height; ``failed``: the centroids of objects whose picks failed,
-    appended to on failure): (outcome, message, picked body or None)."""
+    appended to on failure): (outcome, message, picked body or None). With ``pushes``,
+    the detector's planner pushes an object to make room when no grasp is reachable
+    (:mod:`grasp_executor.push`): outcome 'pushed'."""
     camera = world.overhead_camera()
     image, _ = sim.render(camera)
     found = detector.detect(image, PinholeCamera.from_k(camera.k), config)
@@ -81,6 +83,11 @@ def attempt(sim, rests, height, config, mu, source, tactile, save, tag, failed):
             source, *arguments, object_id=largest.id)
     if save:
         _save(save, tag, image, found, plan)
+    if plan is None and source == 'detector' and pushes:
+        planned = push.plan_push(*arguments, pickable=ids)
+        if planned is not None:
+            failed.clear()  # the table changes
+            return _pushed(sim, planned)
     if plan is None:
         return 'no plan', f'{len(found.objects)} objects, {len(found.grasps)} grasps', None
     centroid = centroids.get(plan.object_id)
@@ -88,6 +95,20 @@ def attempt(sim, rests, height, config, mu, source, tactile, save, tag, failed):
     if outcome[0] != 'picked' and centroid is not None:
         failed.append(centroid)
     return outcome
+
+
+def _pushed(sim, planned):
+    """A push played on a fresh hand: ('pushed', what it did, None)."""
+    hand = hand_sim.SimHand(sim, MODEL, HOME, sim.bullet.getQuaternionFromEuler([np.pi, 0, 0]))
+    try:
+        ok, phase, message = executor.execute(hand_sim.InProcessRobot(hand), planned.phases,
+                                              MODEL.proximal_joints,
+                                              distal_joints=MODEL.distal_joints)
+        return ('pushed' if ok else 'failed'), (
+            planned.describe() if ok else f'push: {phase}: {message}'), None
+    finally:
+        sim.bullet.removeBody(hand.body, physicsClientId=sim.client)
+        sim.step(0.5)
 
 
 def _played(sim, rests, mu, plan, tactile):
@@ -115,9 +136,9 @@ def _played(sim, rests, mu, plan, tactile):
         sim.step(0.5)  # whatever dropped settles
 
 
-def clear(documents, config, mu, source, tactile, save, label='') -> dict:
+def clear(documents, config, mu, source, tactile, save, label='', pushes=True) -> dict:
     """Pick until the table is empty, a pick finds no plan, or 2N attempts (``label``
-    begins the saved frames' names)."""
+    begins the saved frames' names; ``pushes`` as :func:`attempt`)."""
     sim = world.SimWorld()
     try:
         placed = {sim.add_object(spec_from_document(d)): d['name'] for d in documents}
@@ -132,11 +153,16 @@ def clear(documents, config, mu, source, tactile, save, label='') -> dict:
             outcome, message, body = attempt(sim, rests, thickness, config, mu, source,
                                              tactile, save,
                                              f'{label}{source}_{attempts}',
-                                             failed)
-            moved = [b for b in placed if b != body and np.hypot(*(
-                bodies.body_pose(sim.bullet, sim.client, b)[0][:2] - rests[b][:2]))
-                > DISTURBED_M]
+                                             failed, pushes)
+            shifts = {b: float(np.hypot(*(bodies.body_pose(sim.bullet, sim.client, b)[0][:2]
+                                          - rests[b][:2]))) for b in placed}
+            if outcome == 'pushed':  # the pushed object is the one it moved most, not a
+                body = max(shifts, key=shifts.get)  # neighbour; it stays on the table
+                message += f' ({placed[body]} moved {shifts[body] * 100:.1f} cm)'
+            moved = [b for b in placed if b != body and shifts[b] > DISTURBED_M]
             disturbed += len(moved)
+            if outcome == 'pushed':
+                body = None
             print(f"  {source:<9} attempt {attempts}: {outcome:<7} "
                   f"{placed[body] if body is not None else '':<22} {message}"
                   + (f'; disturbed {[placed[b] for b in moved]}' if moved else ''), flush=True)
@@ -164,6 +190,8 @@ def main() -> None:
     parser.add_argument('--sources', default='detector,centroid')
     parser.add_argument('--mu', type=float, default=0.6)
     parser.add_argument('--no-tactile', action='store_true')
+    parser.add_argument('--no-push', action='store_true',
+                        help='no pushes that make room (grasp_executor/push.py)')
     parser.add_argument('--save', default='', help='folder for annotated frames')
     parser.add_argument('--jsonl', default='', help='file for one JSON line per scene')
     arguments = parser.parse_args()
@@ -178,7 +206,7 @@ def main() -> None:
         for source in sources:
             row = {'scene': k, 'source': source, **clear(
                 documents, config, arguments.mu, source, not arguments.no_tactile,
-                arguments.save or None, f's{k}_')}
+                arguments.save or None, f's{k}_', not arguments.no_push)}
             rows.append(row)
             print(f"scene {k} {source:<9} cleared {row['cleared']}/{row['objects']} in "
                   f"{row['attempts']} attempts, {row['disturbed']} disturbed, stop: "

@@ -12,8 +12,10 @@ false or no reading is fresh). Serves the action ``~/execute_grasp``
 (``grasp_vision_interfaces/ExecuteGrasp``): a goal plans on the newest candidates (``rank``
 -1: the planner's choice; a rank >= 0: that triplet only; ``object_id``, or ``pick_nearest``
 with a point ``near`` in the camera's optical frame: that object only; the fingers keep
-clear of the other objects, :func:`grasp_executor.direct.plan_direct`) and runs the capture
-phase by phase, with feedback at each phase; publishes ``hand/joint_trajectory``, ``palm/target``
+clear of the other objects, :func:`grasp_executor.direct.plan_direct`; when no grasp of any
+object is reachable, a push that makes room, :mod:`grasp_executor.push`, after which the
+goal ends unsuccessful with strategy ``push``) and runs the capture phase by phase, with
+feedback at each phase; publishes ``hand/joint_trajectory``, ``palm/target``
 (world frame) and ``capture/status`` (``DiagnosticStatus``: phase, strategy and the checked
 conditions as key-values) at each phase transition. One goal runs at a time: a goal sent
 while one runs is rejected. A cancel stops the running phase at its next step, opens the
@@ -60,6 +62,7 @@ from grasp_executor import (
     executor,
     geometry,
     hands,
+    push,
     standing,
     tactile,
     tactile_msg,
@@ -269,6 +272,12 @@ class PlannerNode(GuardedNode):
                      'Robot time a goal waits for fresh candidates when the newest are stale '
                      '(a detector that lags on a loaded machine) before it fails (s).',
                      0.0, 60.0)
+        table.declare('push_to_make_room', True, ParameterDescriptor(
+            description='Barrett: when no grasp of any object is reachable (a goal that names '
+            'no object and no rank), push one object with a fingertip to where the planner '
+            'predicts a grasp of it becomes reachable (grasp_executor/push.py); the goal then '
+            "ends unsuccessful with strategy 'push', and the next goal plans on the next "
+            'candidates.'))
         table.declare('tactile_correction', True, ParameterDescriptor(
             description='Barrett: correct position errors by the tactile pads on the topic '
             'tactile (guarded descent, a re-grasp from the touches when a finger misses, '
@@ -541,6 +550,13 @@ class PlannerNode(GuardedNode):
             self.failed_picks.clear()
         elif self.pick_target is not None and message != 'cancelled':
             self.failed_picks.append((self.robot_time(), self.pick_target))
+        if ok and strategy == 'push':  # room made, nothing grasped: a new plan is next
+            self.failed_picks.clear()
+            self._status(DiagnosticStatus.OK, strategy, phase, 'done', {'push': chosen['push']})
+            feedback('retreat', 'push done; the hand goes clear')
+            self._retreat(robot, hand)
+            return False, strategy, phase, (f"push: {chosen['push']}; no grasp was reachable "
+                                            'before it: send the goal again on new candidates')
         if ok:
             self._status(DiagnosticStatus.OK, strategy, phase, 'done')
             return True, strategy, phase, f"{strategy}: done ({current['count']} phases)"
@@ -676,6 +692,12 @@ class PlannerNode(GuardedNode):
         else:
             plan = baselines.plan_baseline(source, candidates, self.camera_k, below,
                                            rotation, model, mu, *heights, object_id=object_id)
+        if plan is None and source == 'detector' and object_id is None and rank < 0 and \
+                self.get_parameter('push_to_make_room').value:
+            pushed = push.plan_push(candidates, self.camera_k, below, rotation, model, mu,
+                                    top, heights[1], pickable=pickable, stop=stop)
+            if pushed is not None:
+                return self._push_plan(pushed, table_z, rejected)
         if plan is None:
             count = len([g for g in candidates.grasps
                          if object_id is None or g.object_id == object_id])
@@ -713,6 +735,22 @@ class PlannerNode(GuardedNode):
         if rejected:
             chosen['rejected'] = direct.describe_rejections(rejected)
         return 'barrett', 'direct', run, chosen
+
+    def _push_plan(self, pushed: push.Push, table_z: float, rejected: Counter):
+        """(hand, strategy, run, chosen) of a push that makes room (:meth:`_plan_lying`)."""
+        model = self.barrett
+        phases = direct.raised(pushed.phases, table_z)
+
+        def run(robot, on_phase):
+            return executor.execute(robot, phases, model.proximal_joints,
+                                    executor.ExecutionSettings(), None, on_phase,
+                                    model.distal_joints)
+        return 'barrett', 'push', run, {
+            'object_id': pushed.object_id, 'push': pushed.describe(),
+            'push_length_m': round(pushed.length_m, 4),
+            'gap_before_m': round(pushed.gap_before_m, 4),
+            'gap_after_m': round(pushed.gap_after_m, 4), 'table_z_m': round(table_z, 4),
+            'rejected': direct.describe_rejections(rejected)}
 
     def _plan_standing(self, position, rotation, mu):
         units = self.units

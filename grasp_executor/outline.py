@@ -117,3 +117,28 @@ def mass_properties(outer: np.ndarray, holes: tuple[np.ndarray, ...], mass_kg: f
                         [-density * xy, density * x2 + thickness_term, 0.0],
                         [0.0, 0.0, density * (x2 + y2)]])
     return MassProperties(area, centroid, inertia)
+
+
+def outline_gap(a: np.ndarray, b: np.ndarray) -> float:
+    """The least distance (m) between two closed polygons' areas: 0 when they overlap (an
+    edge crosses, or one lies inside the other), else the least vertex-to-edge distance."""
+    if segments_cross(a, np.roll(a, -1, axis=0), b, np.roll(b, -1, axis=0)).any():
+        return 0.0
+    if point_in_polygon(a[:1], b)[0] or point_in_polygon(b[:1], a)[0]:
+        return 0.0
+    return min(point_to_edges(a, b), point_to_edges(b, a))
+
+
+def point_to_edges(points: np.ndarray, polygon: np.ndarray) -> float:
+    """The least distance (m) from any of the points (M, 2) to the polygon's edges."""
+    return float(edge_distances(points, polygon).min())
+
+
+def edge_distances(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """Each point's (M, 2) distance to the nearest edge of a closed polygon (N, 2): (M,)."""
+    start, edge = polygon, np.roll(polygon, -1, axis=0) - polygon
+    length = np.maximum((edge * edge).sum(axis=1), 1e-18)
+    offsets = points[:, None] - start[None]
+    along = np.clip((offsets * edge[None]).sum(axis=2) / length[None], 0.0, 1.0)
+    nearest = start[None] + along[..., None] * edge[None]
+    return np.linalg.norm(points[:, None] - nearest, axis=2).min(axis=1)

@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from grasp_executor.outline import mass_properties, point_in_polygon, segments_cross
+from grasp_executor.outline import mass_properties, outline_gap
 
 GAP_RANGE_M = (0.01, 0.05)
 AREA_M = (0.2, 0.15)  # x, y half-extents (m) where outlines may lie
@@ -34,25 +34,6 @@ def world_outline(document: dict, pose=None) -> np.ndarray:
     x, y, yaw = document.get('pose', (0.0, 0.0, 0.0)) if pose is None else pose
     c, s = math.cos(yaw), math.sin(yaw)
     return (outer - centroid) @ np.array([[c, s], [-s, c]]) + [x, y]
-
-
-def outline_gap(a: np.ndarray, b: np.ndarray) -> float:
-    """The least distance (m) between two closed polygons' areas: 0 when they overlap (an
-    edge crosses, or one lies inside the other), else the least vertex-to-edge distance."""
-    if segments_cross(a, np.roll(a, -1, axis=0), b, np.roll(b, -1, axis=0)).any():
-        return 0.0
-    if point_in_polygon(a[:1], b)[0] or point_in_polygon(b[:1], a)[0]:
-        return 0.0
-    return min(_point_to_edges(a, b), _point_to_edges(b, a))
-
-
-def _point_to_edges(points: np.ndarray, polygon: np.ndarray) -> float:
-    start, edge = polygon, np.roll(polygon, -1, axis=0) - polygon
-    length = np.maximum((edge * edge).sum(axis=1), 1e-18)
-    offsets = points[:, None] - start[None]
-    along = np.clip((offsets * edge[None]).sum(axis=2) / length[None], 0.0, 1.0)
-    nearest = start[None] + along[..., None] * edge[None]
-    return float(np.linalg.norm(points[:, None] - nearest, axis=2).min())
 
 
 def layout(documents: list[dict], rng: np.random.Generator,

@@ -524,7 +524,8 @@ class Trials:
             json.dump({'name': name, 'objects': documents}, stream)
         left = [d['name'] for d in documents]
         result = {'scene': name, 'objects': list(left), 'cleared': 0, 'attempts': 0,
-                  'picks': [], 'disturbed': 0, 'stop': 'cleared', 'time_s': 0.0, 'error': ''}
+                  'picks': [], 'disturbed': 0, 'pushes': 0, 'stop': 'cleared', 'time_s': 0.0,
+                  'error': ''}
         try:
             for node in NODES:
                 self.set_parameters(node, self.setup.get('overhead', {}).get(node, {}))
@@ -544,6 +545,7 @@ class Trials:
                     self._resume_camera()
                 result['picks'].append(pick)
                 result['disturbed'] += len(pick['disturbed'])
+                result['pushes'] += int('pushed' in pick)
                 if pick['stop']:
                     result['stop'] = pick['stop']
                     break
@@ -589,8 +591,12 @@ class Trials:
                     pick['error'] = (f"slip {pick['slip_m']:.3f} m in the shake, object "
                                      f'{lift:.3f} m above its rest')
         moved = np.hypot(*(client.object_positions()[:, :2] - rests[:, :2]).T)
+        pushed = None  # a push to make room moves its own object most: not a neighbour
+        if answer.strategy == 'push' and len(moved):
+            pushed = int(np.argmax(moved))
+            pick.update(pushed=left[pushed], pushed_m=round(float(moved[pushed]), 4))
         pick['disturbed'] = [left[k] for k in range(len(left)) if moved[k] > DISTURBED_M
-                             and not (pick['success'] and k == index)]
+                             and not (pick['success'] and k == index) and k != pushed]
         if pick['success']:
             taken = self.call(client.trigger('sim_bridge/take_object'), 10.0,
                               'sim_bridge/take_object')
@@ -871,6 +877,7 @@ def summarise_scenes(lines: list[dict]) -> dict:
             'attempts_per_object': round(sum(line['attempts'] for line in lines)
                                          / objects, 3) if objects else 0.0,
             'disturbed': sum(line['disturbed'] for line in lines),
+            'pushes': sum(line.get('pushes', 0) for line in lines),
             'stops': {stop: sum(line['stop'] == stop for line in lines)
                       for stop in sorted({line['stop'] for line in lines})},
             'median_time_s': statistics.median(line['time_s'] for line in lines)
@@ -879,7 +886,8 @@ def summarise_scenes(lines: list[dict]) -> dict:
 
 def _scene_text(line: dict) -> str:
     return (f"{line['scene']}: cleared {line['cleared']}/{len(line['objects'])} in "
-            f"{line['attempts']} attempts, {line['disturbed']} disturbed, stop "
+            f"{line['attempts']} attempts ({line.get('pushes', 0)} pushes), "
+            f"{line['disturbed']} disturbed, stop "
             f"{line['stop']}, {line['time_s']:.0f} s {line['error']}")
 
 

@@ -72,12 +72,12 @@ def test_scenes_are_distinct_objects_apart_and_the_same_for_a_seed(tmp_path):
 
 def test_the_scene_summary_counts_objects_attempts_and_stops():
     lines = [{'objects': ['a', 'b', 'c'], 'cleared': 3, 'attempts': 4, 'disturbed': 1,
-              'stop': 'cleared', 'time_s': 30.0},
+              'pushes': 1, 'stop': 'cleared', 'time_s': 30.0},
              {'objects': ['d', 'e'], 'cleared': 1, 'attempts': 2, 'disturbed': 0,
               'stop': 'no candidate', 'time_s': 10.0}]
     summary = trials.summarise_scenes(lines)
     assert summary == {'scenes': 2, 'objects': 5, 'cleared': 4, 'cleared_rate': 0.8,
-                       'attempts_per_object': 1.2, 'disturbed': 1,
+                       'attempts_per_object': 1.2, 'disturbed': 1, 'pushes': 1,
                        'stops': {'cleared': 1, 'no candidate': 1}, 'median_time_s': 20.0}
 
 
