@@ -16,8 +16,9 @@ backs off :data:`BACK_OFF_M` and rises.
 force passes through the part's centre of friction (for a uniform plate, its centroid) and
 lies inside the friction cone at the contact (Mason, *Mechanics of Robotic Manipulation*,
 ch. 10). So each candidate push of an object goes from a point of its outline straight
-towards its centroid, where that line lies within :data:`CONE_RAD` of the inward normal,
-and is predicted as a translation by its length (:data:`LENGTHS_M`). It is kept when:
+towards its centroid, where that line lies inside the friction cone (within atan mu, at
+most :data:`CONE_RAD`, of the inward normal), and is predicted as a translation by its
+length (:data:`LENGTHS_M`). It is kept when:
 
 - the tip's way down and along the push keeps clear of every other object by the tip radius
   and :data:`direct.NEIGHBOUR_CLEARANCE_M`, and starts clear of the object itself;
@@ -48,7 +49,7 @@ from grasp_vision.candidates import CandidateContact, CandidateContour, Candidat
 
 STANDOFF_M = 0.015  # the pushing tip comes down this far from the object's outline
 LENGTHS_M = (0.03, 0.05, 0.07)  # how far a push moves the object
-CONE_RAD = 0.3  # a push's line lies within this of the inward normal (mu 0.31 or more)
+CONE_RAD = 0.3  # a push's line lies at most this far from the inward normal (atan 0.31)
 SWEEP_GAP_M = 0.01  # the pushed object keeps this far from every neighbour on its way
 ENOUGH_GAP_M = 0.05  # gaps beyond this to the nearest neighbour rank alike
 SAMPLE_M = 0.003  # candidate contacts along the outline
@@ -96,11 +97,13 @@ def push_height(model: BarrettModel, top_m: float) -> float:
 
 
 def candidate_pushes(outlines: dict[int, list[np.ndarray]], object_id: int,
-                     centroid: np.ndarray, tip_radius: float, in_view=None
+                     centroid: np.ndarray, tip_radius: float, in_view=None,
+                     cone_rad: float = CONE_RAD
                      ) -> list[tuple[float, float, np.ndarray, np.ndarray]]:
     """The object's pushes that pass the checks of the module docstring, best first: each
     (gap after, length, contact (2,), direction (2,)); ``in_view(points)``, when given,
-    says whether a moved outline's points (N, 2) stay in the camera's view."""
+    says whether a moved outline's points (N, 2) stay in the camera's view; ``cone_rad``
+    the friction cone's half-angle."""
     rings = outlines[object_id]
     outer = np.asarray(rings[0], float)
     others = [np.asarray(r[0], float) for i, r in outlines.items() if i != object_id and r]
@@ -114,7 +117,7 @@ def candidate_pushes(outlines: dict[int, list[np.ndarray]], object_id: int,
         if distance < 1e-6:
             continue
         direction = toward / distance
-        if float(direction @ inward) < math.cos(CONE_RAD):
+        if float(direction @ inward) < math.cos(cone_rad):
             continue
         start = contact - (tip_radius + STANDOFF_M) * direction
         if material_distance(start[None], rings)[0] < tip_radius + 0.003:
@@ -268,8 +271,8 @@ def plan_push(candidates: Candidates, k, camera_position, camera_rotation,
         top = direct.object_top(candidates, object_id, object_height_m)
         in_view = _view_check(candidates, k, position, rotation, top)
         for gap, length, contact, direction in candidate_pushes(
-                outlines, object_id, centroids[object_id], radius, in_view
-                )[:PLANNED_PER_OBJECT]:
+                outlines, object_id, centroids[object_id], radius, in_view,
+                min(CONE_RAD, math.atan(mu)))[:PLANNED_PER_OBJECT]:
             ranked.append((gap, length, object_id, contact, direction, top))
     ranked.sort(key=lambda r: (-r[0], r[1]))
     for gap, length, object_id, contact, direction, top in ranked:

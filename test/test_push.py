@@ -80,6 +80,15 @@ def test_no_push_shoves_an_object_into_its_neighbour():
     assert all(gap > 0.015 for gap, *_ in pushes)
 
 
+def test_a_lower_friction_narrows_the_pushes_to_its_cone():
+    outlines = {k: [square((0.055 * (k - 1), 0.0))] for k in range(3)}
+    wide = push.candidate_pushes(outlines, 1, np.zeros(2), RADIUS)
+    narrow = push.candidate_pushes(outlines, 1, np.zeros(2), RADIUS, cone_rad=0.1)
+    assert 0 < len(narrow) < len(wide)
+    assert all(abs(direction[1]) >= math.cos(0.1) for *_, direction in narrow)
+    assert any(abs(direction[1]) < math.cos(0.1) for *_, direction in wide)
+
+
 def test_nothing_to_gain_on_an_open_table():
     outlines = {0: [square((0.0, 0.0))], 1: [square((0.2, 0.0))]}
     assert push.candidate_pushes(outlines, 0, np.zeros(2), RADIUS) == []
