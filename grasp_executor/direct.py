@@ -423,7 +423,7 @@ def finger_collision(model: BarrettModel, found: Configuration, rings: list[np.n
         back = np.linspace(PRESHAPE_CLEARANCE_M + radius, 1.1 * radius, 6)
         centres = point - sense * back[:, None] * directions[finger]
         samples = (centres[:, None] + ring[None]).reshape(-1, 2)
-        if _in_material(np.vstack([centres, samples]), rings).any():
+        if in_material(np.vstack([centres, samples]), rings).any():
             return 'collision with the object'
     if neighbours and preshape_clearances(model, found, neighbours) is None:
         return 'collision with a neighbour'
@@ -449,7 +449,7 @@ def preshape_clearances(model: BarrettModel, found: Configuration,
                              clearance + radius + NEIGHBOUR_LINK_M)
             centres = point - sense * back[:, None] * directions[finger]
             samples = np.vstack([centres, (centres[:, None] + circle[None]).reshape(-1, 2)])
-            if not any(_in_material(samples, rings).any() for rings in neighbours if rings):
+            if not any(in_material(samples, rings).any() for rings in neighbours if rings):
                 chosen.append(clearance)
                 break
         else:
@@ -457,7 +457,7 @@ def preshape_clearances(model: BarrettModel, found: Configuration,
     return tuple(chosen)
 
 
-def _in_material(points: np.ndarray, rings: list[np.ndarray]) -> np.ndarray:
+def in_material(points: np.ndarray, rings: list[np.ndarray]) -> np.ndarray:
     """Even-odd rule over all of an object's contours: inside the outer, outside the holes."""
     crossings = sum((point_in_polygon(points, ring).astype(int) for ring in rings),
                     np.zeros(len(points), int))

@@ -36,6 +36,18 @@ def pixels_to_plane(pixels: np.ndarray, k: np.ndarray, position: np.ndarray,
     return position + rays * (height / rays[:, 2])[:, None]
 
 
+def world_to_pixels(points: np.ndarray, k: np.ndarray, position: np.ndarray,
+                    rotation: np.ndarray) -> np.ndarray:
+    """Pixels (N, 2) of world points (N, 3), the inverse of :func:`pixels_to_plane`. Raises
+    ValueError for a point not in front of the camera."""
+    optical = (np.asarray(points, float).reshape(-1, 3) - position) @ np.asarray(rotation,
+                                                                                 float)
+    if not (optical[:, 2] > 0).all():
+        raise ValueError('a point is not in front of the camera')
+    image = optical @ np.asarray(k, float).T
+    return image[:, :2] / image[:, 2:3]
+
+
 def directions_to_plane(pixels: np.ndarray, directions: np.ndarray, k: np.ndarray,
                         position: np.ndarray, rotation: np.ndarray, plane_z: float,
                         step_px: float = 5.0) -> np.ndarray:
@@ -70,9 +82,8 @@ def silhouette_to_plane(pixels: np.ndarray, k: np.ndarray, position: np.ndarray,
         raise ValueError('the camera does not look side-on at the table')
     normal = horizontal / np.linalg.norm(horizontal)
     if face is not None:
-        pixel, optical_depth = face
-        ray = np.linalg.solve(np.asarray(k, float), np.array([*np.asarray(pixel, float), 1.0]))
-        depth = float(optical_depth * (rotation @ (ray / ray[2])) @ normal)
+        pixel, optical_depth = face  # the ray R K^-1 (u, v, 1) is 1 m deep along the axis
+        depth = float(optical_depth * _rays(pixel, k, rotation)[0] @ normal)
     else:
         lowest = pixels[np.argsort(pixels[:, 1])[-lowest_px:]]
         base = pixels_to_plane(lowest, k, position, rotation, 0.0)

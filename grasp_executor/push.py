@@ -42,7 +42,7 @@ import numpy as np
 from grasp_executor import direct
 from grasp_executor.capture import Phase
 from grasp_executor.configuration import tip_offsets
-from grasp_executor.geometry import directions_to_plane, pixels_to_plane
+from grasp_executor.geometry import directions_to_plane, pixels_to_plane, world_to_pixels
 from grasp_executor.hands import BarrettModel
 from grasp_executor.outline import edge_distances, outline_gap, signed_area
 from grasp_vision.candidates import CandidateContact, CandidateContour, Candidates
@@ -85,9 +85,17 @@ def material_distance(points: np.ndarray, rings: list[np.ndarray]) -> np.ndarray
     """Distance (M,) of points (M, 2) from an object's material (outer ring less holes),
     0 inside it."""
     points = np.asarray(points, float).reshape(-1, 2)
-    inside = direct._in_material(points, rings)
+    inside = direct.in_material(points, rings)
     distance = np.min([edge_distances(points, ring) for ring in rings], axis=0)
     return np.where(inside, 0.0, distance)
+
+
+def nearest_gap(outlines: dict[int, list[np.ndarray]], object_id: int) -> float:
+    """The gap (m) between an object's outer outline and its nearest neighbour's (inf with
+    none)."""
+    outer = np.asarray(outlines[object_id][0], float)
+    return min((outline_gap(outer, np.asarray(r[0], float)) for i, r in outlines.items()
+                if i != object_id and r), default=math.inf)
 
 
 def push_height(model: BarrettModel, top_m: float) -> float:
@@ -108,7 +116,7 @@ def candidate_pushes(outlines: dict[int, list[np.ndarray]], object_id: int,
     outer = np.asarray(rings[0], float)
     others = [np.asarray(r[0], float) for i, r in outlines.items() if i != object_id and r]
     other_rings = [r for i, r in outlines.items() if i != object_id and r]
-    before = min((outline_gap(outer, other) for other in others), default=math.inf)
+    before = nearest_gap(outlines, object_id)
     clear = tip_radius + direct.NEIGHBOUR_CLEARANCE_M
     found = []
     for contact, inward in _outline_samples(outer):
@@ -210,24 +218,24 @@ def moved_candidates(candidates: Candidates, object_id: int, shift: np.ndarray, 
     ``shift`` (world x, y, m) on its top plane ``top_m``, as the camera would see it."""
     k = np.asarray(k, float).reshape(3, 3)
 
+    def on_plane(pixels):
+        return pixels_to_plane(np.asarray(pixels, float).reshape(-1, 2), k, position,
+                               rotation, top_m)
+
     def moved(pixels):
-        world = pixels_to_plane(np.asarray(pixels, float).reshape(-1, 2), k, position,
-                                rotation, top_m)
+        world = on_plane(pixels)
         world[:, :2] += shift
-        camera = (world - position) @ rotation
-        image = camera @ k.T
-        return image[:, :2] / image[:, 2:3]
+        return world_to_pixels(world, k, position, rotation)
 
     def moved_direction(pixel, direction):
-        world = directions_to_plane(np.asarray(pixel, float)[None],
-                                    np.asarray(direction, float)[None], k, position,
-                                    rotation, top_m)[0]
-        here = moved(pixel)[0]
-        ahead = pixels_to_plane(here[None], k, position, rotation, top_m)[0]
-        ahead[:2] += 1e-3 * world[:2] / max(float(np.hypot(*world[:2])), 1e-12)
-        camera = (ahead - position) @ rotation
-        image = camera @ k.T
-        step = image[:2] / image[2] - here
+        way = directions_to_plane(np.asarray(pixel, float)[None],
+                                  np.asarray(direction, float)[None], k, position,
+                                  rotation, top_m)[0]
+        here = on_plane(pixel)[0]
+        here[:2] += shift
+        ahead = here + np.array([*(1e-3 * way), 0.0])
+        step = np.diff(world_to_pixels(np.stack([here, ahead]), k, position, rotation),
+                       axis=0)[0]
         return step / max(float(np.hypot(*step)), 1e-12)
 
     objects = []
@@ -281,9 +289,8 @@ def plan_push(candidates: Candidates, k, camera_position, camera_rotation,
         if direct.plan_direct(moved, k, position, rotation, model, mu, object_height_m,
                               approach_height_m, stop=stop, pickable={object_id}) is None:
             continue
-        others = [r[0] for i, r in outlines.items() if i != object_id and r]
-        before = min(outline_gap(np.asarray(outlines[object_id][0]), o) for o in others)
-        return Push(object_id, contact, direction, length, before, gap,
+        return Push(object_id, contact, direction, length, nearest_gap(outlines, object_id),
+                    gap,
                     push_phases(model, contact, direction, length, top, approach_height_m))
     return None
 
@@ -296,11 +303,10 @@ def _view_check(candidates: Candidates, k, position, rotation, top_m: float):
 
     def in_view(points):
         world = np.column_stack([points, np.full(len(points), top_m)])
-        camera = (world - position) @ rotation
-        if not (camera[:, 2] > 0).all():
+        try:
+            u, v = world_to_pixels(world, k, position, rotation).T
+        except ValueError:
             return False
-        image = camera @ k.T
-        u, v = image[:, 0] / image[:, 2], image[:, 1] / image[:, 2]
         return bool((u >= VIEW_MARGIN_PX).all() and (u <= candidates.width - VIEW_MARGIN_PX)
                     .all() and (v >= VIEW_MARGIN_PX).all()
                     and (v <= candidates.height - VIEW_MARGIN_PX).all())

@@ -475,14 +475,14 @@ def _top(pair, rig: StereoRig, table: tuple[Plane, float], u, v, disparity, rng
     refined = _refined_plane(pair, rig, u[top], v[top], disparity[top], rng)
     if refined is None:
         return None, None
-    top_plane, sigma = refined
-    centre = rig.points(np.array([u[top].mean()]), np.array([v[top].mean()]),
-                        np.array([1.0]))  # a ray's direction, scaled below
-    ray = centre[0] / centre[0][2]
-    depth = -top_plane.offset / float(top_plane.normal @ ray)
-    point = ray * depth
-    return (Height(float(plane.height(point[None])[0]), math.hypot(sigma, table_sigma),
-                   int(top.sum())), Face(top_plane, sigma, int(top.sum())))
+    face = Face(refined[0], refined[1], int(top.sum()))
+    centre = np.array([u[top].mean(), v[top].mean()])
+    depth = face.depth_at(rig.camera, centre)
+    if depth is None:
+        return None, None
+    point = rig.camera.back_project(centre, depth)
+    return (Height(float(plane.height(point)[0]), math.hypot(face.uncertainty_m, table_sigma),
+                   face.pixels), face)
 
 
 def _dominant_face(pair, rig: StereoRig, u, v, disparity, band_m: float, rng) -> Face | None:
