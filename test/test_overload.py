@@ -2,6 +2,9 @@
 
 It must keep working on the newest frame (the latency of its answers from the image stamp
 stays bounded, and does not grow), drop what it cannot process, and not grow its memory.
+Memory is sampled once a second after a warm-up. A leak grows it steadily, in both halves of
+the run; a buffer that grows once under load (a CI run saw one step of 10 MB, 7.8 %, then
+none; a 240 s run here has steps of at most 1 MB) grows it in one half only.
 The detector runs as its own process (``python -m grasp_vision.node``), as on a robot.
 """
 import os
@@ -27,7 +30,10 @@ from sim_bridge import trials  # noqa: E402
 
 RATE_HZ = 100.0
 DURATION_S = 60.0
-WARM_UP_S = 15.0  # memory is compared from here to the end
+WARM_UP_S = 15.0  # memory is sampled from here to the end
+MEMORY_PERIOD_S = 1.0
+HALF_GROWTH = 0.02  # a share of the resident memory after the warm-up
+MAX_GROWTH = 0.25  # the most it may grow in all, steps included
 LATENCY_BOUND_S = 0.5
 
 
@@ -100,12 +106,13 @@ def test_at_100_hz_the_detector_stays_on_the_newest_frame_and_its_memory_does_no
         assert publisher.image_pub.get_subscription_count() > 0, log.name
         publisher.start()
         started = time.monotonic()
-        memory = {}
+        memory = []  # resident kB, once a second from the warm-up
         while time.monotonic() - started < DURATION_S:
             executor.spin_once(timeout_sec=0.05)
-            if 'warm' not in memory and time.monotonic() - started > WARM_UP_S:
-                memory['warm'] = trials.memory_kb(detector.pid)['VmRSS']
-        memory['end'] = trials.memory_kb(detector.pid)['VmRSS']
+            elapsed = time.monotonic() - started
+            if elapsed > WARM_UP_S + MEMORY_PERIOD_S * len(memory):
+                memory.append(trials.memory_kb(detector.pid)['VmRSS'])
+        memory.append(trials.memory_kb(detector.pid)['VmRSS'])
         publisher.stop.set()
         publisher.join(timeout=5.0)
         deadline = time.monotonic() + 3.0
@@ -126,11 +133,13 @@ def test_at_100_hz_the_detector_stays_on_the_newest_frame_and_its_memory_does_no
     print(f'overload: {publisher.sent} frames sent, {processed[-1] if processed else 0} '
           f'processed; latency median / p95 / max '
           f'{" / ".join(f"{v * 1e3:.0f}" for v in np.percentile(latencies, [50, 95, 100]))} ms;'
-          f' resident {memory["warm"]} -> {memory["end"]} kB')
+          f' resident {memory[0]} -> {memory[len(memory) // 2]} -> {memory[-1]} kB')
     assert len(latencies) > 200 and processed, 'too few answers'
     assert processed[-1] < publisher.sent * 0.9  # it drops what it cannot process
     assert latencies.max() < LATENCY_BOUND_S, np.percentile(latencies, [50, 95, 100])
     first, last = (latencies[times < times[0] + 10.0],
                    latencies[times > times[-1] - 10.0])
     assert np.median(last) < np.median(first) + 0.05  # no backlog building up
-    assert memory['end'] < memory['warm'] * 1.05, memory
+    warm, middle, end = memory[0], memory[len(memory) // 2], memory[-1]
+    assert min(middle - warm, end - middle) < HALF_GROWTH * warm, memory  # no steady growth
+    assert end < warm * (1.0 + MAX_GROWTH), memory
