@@ -184,8 +184,9 @@ def build_contour(raw: np.ndarray, kind: str, segmentation: Segmentation, object
     _, first = smooth_closed(points, sigma_px, derivatives=1)
     speed = np.maximum(np.hypot(first[:, 0], first[:, 1]), 1e-9)[:, None]
     height, width = segmentation.blurred.shape[:2]
-    points = refine_subpixel(points, np.column_stack([-first[:, 1], first[:, 0]]) / speed,
-                             segmentation, object_index, _on_border(points, width, height))
+    if object_index not in segmentation.uncoloured:  # an outline found by height: no colour edge
+        points = refine_subpixel(points, np.column_stack([-first[:, 1], first[:, 0]]) / speed,
+                                 segmentation, object_index, _on_border(points, width, height))
     points, first, second = smooth_closed(resample_closed(points), sigma_px,
                                           position_sigma=POSITION_SIGMA_PX)
     normals, curvature = _normals_curvature(first, second)

@@ -292,46 +292,126 @@ def detect(image: np.ndarray, camera: PinholeCamera, config: DetectorConfig) -> 
 
 
 def detect_stereo(left: np.ndarray, right: np.ndarray, rig: stereo_ops.StereoRig,
-                  config: DetectorConfig, depth_range_m: tuple[float, float] = (0.3, 1.5)
-                  ) -> Detection:
+                  config: DetectorConfig, depth_range_m: tuple[float, float] = (0.3, 1.5),
+                  by_height: bool = True) -> Detection:
     """The detector on a rectified pair (the left image is the reference; both the same
-    size and encoding): the left image is segmented as :func:`detect` does, the segments'
-    masks go to :func:`grasp_vision.stereo.measure`, and a segment whose top is measured
-    lower than :data:`MIN_STANDING_M` above the table is no object (a stain, a shadow).
-    The metric sizes (finger, tolerance, span) use the median over the measured objects of
-    the depth along the optical axis at which the ray through each one's centroid meets its
-    top plane; with no object measured, the configured ``object_plane_depth_m`` (and no
-    heights). ``table`` and the objects' ``height`` hold what was measured; an object not
-    measured keeps ``height`` None, never a configured value."""
+    size and encoding). An object is what stands above the table:
+
+    1. :func:`grasp_vision.stereo.find_standing` finds the table over the whole view and
+       the top face of everything that stands on it by height alone (an object with the
+       table's own texture, a table filling a small part of the view).
+    2. The left image is segmented by colour as :func:`detect` does. A colour segment
+       whose overlap with a top found by height is :data:`SAME_OUTLINE_IOU` of their union
+       is that object, outlined by colour (sub-pixel); otherwise the top's own outline is
+       the object's. Other colour segments lying mostly on what stands there (its top, its
+       sides) are its pieces.
+    3. The colour segments left over that lie mostly on the table's plane are not objects
+       (a stain, a print, a shadow). Those judged off it go to
+       :func:`grasp_vision.stereo.measure`, and one whose top is lower than
+       :data:`MIN_STANDING_M` is no object either; those with nothing to judge them by (no
+       texture, or seen by one camera only) stay, unmeasured.
+
+    Where no table is found, or one turned more than :data:`MAX_TABLE_TILT_RAD` from the
+    view (a side view), every colour segment goes to ``measure``, which then takes each
+    one's dominant face; so it does with ``by_height`` False (colour alone, for comparison:
+    step 1 is left out). The metric sizes (finger, tolerance, span) use the median over the
+    measured objects of the depth along the optical axis at which the ray through each
+    one's centroid meets its top plane; with no object measured, the configured
+    ``object_plane_depth_m`` (and no heights). ``table`` and the objects' ``height`` hold
+    what was measured; an object not measured keeps ``height`` None, never a configured
+    value."""
     started = time.perf_counter()
+    grey_left, grey_right = _grey(left), _grey(right)
+    standing = (stereo_ops.find_standing(grey_left, grey_right, rig, depth_range_m,
+                                         config.min_object_area_px, MIN_STANDING_M)
+                if by_height else stereo_ops.Standing(None, (), (), ()))
+    measured = time.perf_counter()
     seg = _segment(left, config)
     segmented = time.perf_counter()
     height, width = left.shape[:2]
-    masks = [cv2.resize((seg.labels == k + 1).astype(np.uint8), (width, height),
-                        interpolation=cv2.INTER_NEAREST) > 0 for k in range(seg.count)]
-    geometry = stereo_ops.measure(_grey(left), _grey(right), rig, masks, depth_range_m)
-    stages = {'segmentation': (segmented - started) * 1e3,
-              'stereo': (time.perf_counter() - segmented) * 1e3}
-    keep, heights, depths = [], {}, []
-    for index, found in enumerate(geometry.heights):
-        if geometry.plane is not None and found is not None:
-            if found.height_m < MIN_STANDING_M:
-                continue
-            heights[index] = found
-            centre = np.argwhere(masks[index]).mean(axis=0)[::-1]  # (u, v)
-            depths.append(_top_depth(rig.camera, geometry.plane, found.height_m, centre))
-        keep.append(index)
+    labels = cv2.resize(seg.labels, (width, height), interpolation=cv2.INTER_NEAREST)
+    masks = [labels == k + 1 for k in range(seg.count)]
+    if standing.table is None or standing.table.tilt_rad > MAX_TABLE_TILT_RAD:
+        standing = stereo_ops.Standing(None, (), (), ())
+        items, tops, faces, leftover = [], [], [], list(range(seg.count))
+    else:
+        items, tops, faces, leftover = _by_height(labels, seg.count, standing)
+    geometry = stereo_ops.measure(grey_left, grey_right, rig, [masks[k] for k in leftover],
+                                  depth_range_m)
+    table = standing.table if standing.table is not None else geometry.plane
+    for index, found, face in zip(leftover, geometry.heights, geometry.faces, strict=True):
+        if geometry.plane is not None and found is not None and found.height_m < MIN_STANDING_M:
+            continue
+        items.append(index)
+        tops.append(found if geometry.plane is not None else None)
+        faces.append(face)
+    seg, kept = segmentation_ops.with_objects(seg, items)
+    stages = {'segmentation': (segmented - measured) * 1e3,
+              'stereo': (measured - started + time.perf_counter() - segmented) * 1e3}
+    heights, face_of, depths = {}, {}, []
+    for index, position in enumerate(kept):
+        if faces[position] is not None:
+            face_of[index] = faces[position]
+        if tops[position] is not None and table is not None:
+            heights[index] = tops[position]
+            centre = np.argwhere(seg.labels == index + 1).mean(axis=0)[::-1]  # (u, v), working
+            centre = (centre + 0.5) * seg.scale - 0.5
+            depths.append(_top_depth(rig.camera, table, tops[position].height_m, centre))
     depth = float(np.median(depths)) if depths else config.object_plane_depth_m
-    faces = {index: face for index, face in enumerate(geometry.faces) if face is not None}
-    detection = _detect_segmented((height, width), seg, keep, rig.camera, config, depth,
-                                  started, stages, heights, faces)
+    detection = _detect_segmented((height, width), seg, range(seg.count), rig.camera, config,
+                                  depth, started, stages, heights, face_of)
     for obj in detection.objects:
         at = None if obj.face is None else obj.face.depth_at(rig.camera, obj.centroid)
         obj.face_depth = None if at is None else (at, obj.face.uncertainty_m)
     if depths:
-        detection.table = geometry.plane
-    detection.disparity = geometry.disparity
+        detection.table = table
+    detection.disparity = (standing.disparity if standing.disparity is not None
+                           else geometry.disparity)
     return detection
+
+
+SAME_OUTLINE_IOU = 0.8  # a colour segment this close to a top found by height outlines it
+PIECE_SHARE = 0.5  # a colour segment this much on a top found by height is a piece of it
+MAX_TABLE_TILT_RAD = 0.8  # a table turned further from the view is seen side-on
+
+
+def _by_height(labels: np.ndarray, count: int, standing: stereo_ops.Standing
+               ) -> tuple[list, list, list, list[int]]:
+    """Steps 2 and 3 of :func:`detect_stereo`: the objects (a colour segment's index or a
+    top's mask), their heights and faces, and the colour segments left to ``measure``.
+    ``labels``: the colour segments (1-based) at full resolution."""
+    areas = np.bincount(labels.ravel(), minlength=count + 1)
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+    items, tops, faces, taken, leftover = [], [], [], set(), []
+    for top_mask, body, top, face in zip(standing.masks, standing.bodies, standing.heights,
+                                         standing.faces, strict=True):
+        overlap = np.bincount(labels[top_mask], minlength=count + 1)
+        union = areas + top_mask.sum() - overlap
+        iou = overlap[1:] / np.maximum(union[1:], 1)
+        best = int(np.argmax(iou)) if count else -1
+        same = best >= 0 and iou[best] >= SAME_OUTLINE_IOU and best not in taken
+        items.append(best if same else top_mask)
+        tops.append(top)
+        faces.append(face)
+        # the colour segments lying mostly on the object (its top, its sides) are its pieces
+        rows, cols = np.nonzero(body)
+        window = (slice(max(0, rows.min() - 2), rows.max() + 3),
+                  slice(max(0, cols.min() - 2), cols.max() + 3))
+        on = np.bincount(labels[window][cv2.dilate(body[window].astype(np.uint8), kernel) > 0],
+                         minlength=count + 1)
+        taken.update(int(k) for k in np.flatnonzero(on[1:] >= PIECE_SHARE * areas[1:]))
+    on_table = np.bincount(labels[standing.on_table], minlength=count + 1)
+    judged = np.bincount(labels[standing.judged], minlength=count + 1)
+    for k in range(count):
+        if k in taken or on_table[k + 1] >= PIECE_SHARE * areas[k + 1]:
+            continue  # a piece of an object, or on the table (a stain, a print, a shadow)
+        if judged[k + 1] >= PIECE_SHARE * areas[k + 1]:
+            leftover.append(k)  # off the table, but no top was found: measure it alone
+        else:  # nothing to judge it by (no texture, or seen by one camera only)
+            items.append(k)
+            tops.append(None)
+            faces.append(None)
+    return items, tops, faces, leftover
 
 
 def _grey(image: np.ndarray) -> np.ndarray:

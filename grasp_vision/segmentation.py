@@ -87,7 +87,9 @@ class Segmentation:
     full-resolution (H, W, C) image (input dtype) used for sub-pixel refinement;
     ``object_log_ratio`` holds each object's median log-ratio to the table,
     ``areas_px`` its full-resolution area and ``boxes`` (count, 4) its bounding box on the
-    working grid (x, y, width, height; int).
+    working grid (x, y, width, height; int). ``uncoloured`` holds the (0-based) objects found
+    otherwise than by colour (by height, :func:`with_objects`), whose outlines are not
+    refined on colour edges.
     """
 
     labels: np.ndarray
@@ -97,6 +99,7 @@ class Segmentation:
     object_log_ratio: list[np.ndarray]
     areas_px: list[float]
     boxes: np.ndarray
+    uncoloured: frozenset[int] = frozenset()
 
     @property
     def count(self) -> int:
@@ -510,3 +513,47 @@ def segment(image: np.ndarray, contrast_threshold: float, shadow_max_darkening: 
         areas.append(float(stats[old_id, cv2.CC_STAT_AREA] * area_scale))
     return Segmentation(labels, width / ww, blurred, table, object_log_ratio, areas,
                         stats[keep, :4].astype(int).reshape(-1, 4))
+
+
+def with_objects(segmentation: Segmentation, objects: list[int | np.ndarray]
+                 ) -> tuple[Segmentation, list[int]]:
+    """The segmentation of the same image whose objects are ``objects``, in order, and the
+    positions in ``objects`` of those it holds. An int is an object of ``segmentation``
+    (0-based), kept as it was labelled; an array is a full-resolution (H, W) bool mask found
+    otherwise (by height), taken onto the working grid where it covers at least half a
+    working pixel and no kept object is, and listed in ``uncoloured``; a mask left with no
+    working pixel is left out."""
+    height, width = segmentation.labels.shape
+    labels = np.zeros((height, width), np.int32)
+    kept = [position for position, item in enumerate(objects)
+            if isinstance(item, (int, np.integer))]
+    for position in kept:
+        labels[segmentation.labels == int(objects[position]) + 1] = position + 1
+    for position, item in enumerate(objects):
+        if not isinstance(item, (int, np.integer)):
+            cover = cv2.resize(np.asarray(item, np.float32), (width, height),
+                               interpolation=cv2.INTER_AREA)
+            pixels = (cover >= 0.5) & (labels == 0)
+            if pixels.any():
+                labels[pixels] = position + 1
+                kept.append(position)
+    kept.sort()
+    relabel = np.zeros(len(objects) + 1, np.int32)
+    relabel[np.array(kept, int) + 1] = np.arange(1, len(kept) + 1)
+    labels = relabel[labels]
+    channels = segmentation.blurred.shape[2]
+    log_ratios, areas, boxes, uncoloured = [], [], np.zeros((len(kept), 4), int), set()
+    for index, position in enumerate(kept):
+        rows, cols = np.nonzero(labels == index + 1)
+        boxes[index] = (cols.min(), rows.min(), cols.max() - cols.min() + 1,
+                        rows.max() - rows.min() + 1)
+        item = objects[position]
+        if isinstance(item, (int, np.integer)):
+            log_ratios.append(segmentation.object_log_ratio[int(item)])
+            areas.append(segmentation.areas_px[int(item)])
+        else:
+            log_ratios.append(np.zeros(channels))
+            areas.append(float(len(rows) * segmentation.scale ** 2))
+            uncoloured.add(index)
+    return (Segmentation(labels, segmentation.scale, segmentation.blurred, segmentation.table,
+                         log_ratios, areas, boxes, frozenset(uncoloured)), kept)

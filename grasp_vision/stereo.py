@@ -205,12 +205,16 @@ def match(left: np.ndarray, right: np.ndarray, max_disparity_px: int,
     start = max(0, u0 - min_disparity_px - count - margin)
     top, bottom = max(0, v0 - margin), min(height, v1 + margin)
     crops = [np.ascontiguousarray(image[top:bottom, start:u1 + margin]) for image in grey]
+    # OpenCV refuses crops narrower than the disparity range and the block: they are
+    # matched padded on the left, and the padding's columns dropped
+    pad = max(0, min_disparity_px + count + margin + 1 - crops[0].shape[1])
     matcher = cv2.StereoSGBM_create(
         minDisparity=min_disparity_px, numDisparities=count, blockSize=block_px,
         P1=8 * block_px * block_px, P2=32 * block_px * block_px, uniquenessRatio=10,
         speckleWindowSize=50, speckleRange=2, disp12MaxDiff=1,
         mode=cv2.STEREO_SGBM_MODE_SGBM)
-    raw = matcher.compute(crops[0], crops[1]).astype(np.float32) / SUBPIXEL
+    raw = matcher.compute(*(cv2.copyMakeBorder(crop, 0, 0, pad, 0, cv2.BORDER_CONSTANT)
+                            for crop in crops)).astype(np.float32)[:, pad:] / SUBPIXEL
     raw[raw < min_disparity_px] = np.nan  # OpenCV marks unmatched pixels below the range
     # the matcher's smoothness carries disparities into textureless areas (a plain wall):
     # where the left block's grey levels vary by less than MIN_TEXTURE_GREY, none is kept
@@ -385,6 +389,409 @@ def coarse_match(left: np.ndarray, right: np.ndarray, rig: StereoRig,
     cols = np.minimum(np.arange(width) // coarse, size[0] - 1)
     full[v0:v1, u0:u1] = coarse * reduced[np.ix_(rows[v0:v1], cols[u0:u1])]
     return full
+
+
+@dataclass(frozen=True)
+class StandingMap:
+    """Heights above the table over the whole frame, on a reduced grid
+    (:func:`standing_map`): the coarse view of what stands on the table."""
+
+    plane: Plane | None  # the table, None when no plane was found
+    heights: np.ndarray  # (H // coarse, W // coarse) m above the plane; NaN: not measured
+    disparity: np.ndarray  # the same grid: full-size disparities (px), NaN where unmatched
+    coarse: int  # full-size pixels per grid pixel, along each axis
+
+
+MATCH_COARSE = 4  # the matcher's images are reduced this many times
+STANDING_COARSE = 2  # ... and its disparities refined on a grid reduced this many times
+STANDING_BAND_M = 0.005
+LK_ROUNDS = 1
+STEP_SMOOTHING_PX = 5
+
+
+def standing_map(left: np.ndarray, right: np.ndarray, rig: StereoRig,
+                 depth_range_m: tuple[float, float] = (0.3, 1.5),
+                 band_m: float = STANDING_BAND_M, seed: int = 0) -> StandingMap:
+    """Every pixel's height above the table on a grid reduced :data:`STANDING_COARSE`
+    times: grid pixel (i, j) covers the full-size pixels ``k i`` to ``k i + k - 1`` (rows;
+    columns likewise) and stands for their centre.
+
+    The pair is matched whole (:func:`match`) reduced :data:`MATCH_COARSE` times (area
+    averaging), within the disparities of ``depth_range_m``. The matcher's disparities lock
+    to whole pixels of its images (steps of up to half a pixel on a tilted table, +-20 mm
+    at 0.6 m), so they are smoothed over :data:`STEP_SMOOTHING_PX` square and refined on
+    the grid, pixel by pixel, by :data:`LK_ROUNDS` Lucas-Kanade steps
+    (:func:`_local_steps`): 0.1 px at the 95th percentile on a table tilted 0.35 rad.
+    The table is the plane :func:`fit_plane` finds (band ``band_m``) among the matched
+    pixels (at most :data:`SCORED_POINTS` of them): the largest flat surface in view,
+    however little of the view it fills. Heights
+    are NaN where nothing was matched, and everywhere when no plane was found."""
+    height, width = left.shape[:2]
+    k, ratio = STANDING_COARSE, MATCH_COARSE // STANDING_COARSE
+    size = (max(1, width // k), max(1, height // k))
+    grid = [cv2.resize(image, size, interpolation=cv2.INTER_AREA) for image in (left, right)]
+    small = [cv2.resize(image, (size[0] // ratio, size[1] // ratio),
+                        interpolation=cv2.INTER_AREA) for image in grid]
+    near, far = depth_range_m
+    focal_baseline = rig.camera.fx * rig.baseline_m / MATCH_COARSE
+    matched = match(*small, int(math.ceil(focal_baseline / near)),
+                    max(0, int(math.floor(focal_baseline / far))))
+    disparity = np.full((size[1], size[0]), np.nan, np.float32)
+    rows, cols = matched.shape
+    disparity[:rows * ratio, :cols * ratio] = ratio * cv2.resize(
+        matched, (cols * ratio, rows * ratio), interpolation=cv2.INTER_NEAREST)
+    # the steps smoothed into ramps first: within one window, pixels a whole pixel apart
+    # would each pull the step their own way
+    valid = np.isfinite(disparity).astype(np.float32)
+    size = (STEP_SMOOTHING_PX, STEP_SMOOTHING_PX)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        ramps = cv2.blur(np.nan_to_num(disparity), size) / cv2.blur(valid, size)
+    disparity = _local_steps(_smoothed(*grid), np.where(valid > 0, ramps, np.nan), LK_ROUNDS)
+    heights = np.full(disparity.shape, np.nan, np.float32)
+    v, u = np.nonzero(np.isfinite(disparity))
+    centre = 0.5 * (k - 1)
+    points = rig.points(k * u + centre, k * v + centre, k * disparity[v, u])
+    rng = np.random.default_rng(seed)
+    (fitted,) = _sample(rng, SCORED_POINTS, points)
+    plane = fit_plane(fitted, band_m, rng)
+    if plane is not None:
+        heights[v, u] = plane.height(points)
+    return StandingMap(plane, heights, k * disparity, k)
+
+
+def _local_steps(pair, disparity: np.ndarray, rounds: int,
+                 window_px: int = 5) -> np.ndarray:
+    """Disparities (px of these images) refined pixel by pixel: each round warps the right
+    image of the smoothed ``pair`` (:func:`_smoothed`) by them and moves each by the
+    least-squares step over a ``window_px`` square, ``-sum(e g) / sum(g^2)`` with e the
+    grey difference and g the warped slope (clipped to one pixel). Pixels whose window has
+    too little texture (:data:`MIN_SLOPE_GREY`) become NaN."""
+    smooth_left, source, slope = pair
+    height, width = disparity.shape
+    u = np.arange(width, dtype=np.float32)[None]
+    v = np.ascontiguousarray(np.broadcast_to(np.arange(height, dtype=np.float32)[:, None],
+                                             (height, width)))
+    size = (window_px, window_px)
+    result = disparity.copy()
+    for _ in range(rounds):
+        map_u = u - np.nan_to_num(result, nan=0.0)
+        warped = cv2.remap(source, map_u, v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        gradient = cv2.remap(slope, map_u, v, cv2.INTER_LINEAR,
+                             borderMode=cv2.BORDER_REPLICATE)
+        difference = smooth_left - warped
+        energy = cv2.boxFilter(gradient * gradient, -1, size)
+        step = -cv2.boxFilter(difference * gradient, -1, size) / np.maximum(energy, 1e-6)
+        result = result + np.clip(step, -1.0, 1.0)
+        result[energy < MIN_SLOPE_GREY ** 2] = np.nan
+    return result
+
+
+MIN_MATCHED_SHARE = 0.1
+STANDING_PIXELS = 600  # at most this many pixels of a plane go into find_standing's fits
+
+
+def _sample(rng: np.random.Generator, count: int, *arrays: np.ndarray) -> tuple:
+    """The arrays (of one length) at the same ``count`` random indices, or whole when they
+    are no longer."""
+    if len(arrays[0]) <= count:
+        return arrays
+    pick = rng.choice(len(arrays[0]), count, replace=False)
+    return tuple(array[pick] for array in arrays)
+
+
+def plane_disparities(rig: StereoRig, plane: Plane, lift_m: float = 0.0) -> np.ndarray:
+    """Coefficients (a, b, c) of the disparity ``a + b u + c v`` (px) of the plane ``lift_m``
+    above ``plane``: a point p on it has ``n . p + offset - lift = 0``, and with
+    ``p = z ((u - cx) / fx, (v - cy) / fy, 1)`` its disparity ``fx B / z`` is affine in
+    (u, v)."""
+    cam = rig.camera
+    nx, ny, nz = plane.normal
+    scale = -cam.fx * rig.baseline_m / (plane.offset - lift_m)
+    return np.array([scale * (nz - nx * cam.cx / cam.fx - ny * cam.cy / cam.fy),
+                     scale * nx / cam.fx, scale * ny / cam.fy])
+
+
+PARALLAX_WINDOW_PX = 5
+MIN_SLOPE_GREY = 2.0  # least RMS slope (grey levels per px) of a window refined locally
+OFF_PLANE_PX = 0.3  # a residual disparity above this is off the plane (parallax)
+SIGNIFICANT = 2.0  # a window differs when its squared difference is this many times the noise
+
+
+@dataclass(frozen=True)
+class Parallax:
+    """Per pixel of a box, the window means of the squared grey difference between the
+    left image and the right one warped by a plane, and of the warped image's squared slope
+    along u (:func:`parallax`); NaN where the plane's match falls outside the image."""
+
+    difference: np.ndarray
+    energy: np.ndarray
+
+    def judged(self, noise: float) -> tuple[np.ndarray, np.ndarray]:
+        """The pixels on the plane and those off it, given the squared difference that
+        noise alone makes (``noise``, grey levels squared). A departure of delta px adds
+        ``delta^2`` times the energy to the difference: off where the excess over the noise
+        is more than :data:`OFF_PLANE_PX` squared times the energy and the difference
+        :data:`SIGNIFICANT` times the noise; on where the excess is less and the texture
+        is strong enough that such a departure would have shown above the noise. The rest
+        (a plain patch) is not judged."""
+        excess = self.difference - noise
+        limit = OFF_PLANE_PX ** 2 * self.energy
+        off = (excess > limit) & (self.difference > SIGNIFICANT * noise)
+        on = (excess <= limit) & (limit >= noise)
+        return on, off
+
+
+def parallax(pair, coefficients: np.ndarray, box: tuple[int, int, int, int] | None = None,
+             window_px: int = PARALLAX_WINDOW_PX) -> Parallax:
+    """Plane plus parallax over ``box`` (u0, v0, u1, v1; the whole image when None) against
+    a plane's disparities ``coefficients`` (:func:`plane_disparities`); ``pair`` is
+    :func:`_smoothed`'s.
+
+    The right image is warped onto the left by the plane (sampled at ``u - d(u, v)``, linear
+    interpolation), so that a pixel on the plane finds its own grey level there and a pixel
+    off it a neighbour's ``delta`` px away, ``delta`` its disparity's departure from the
+    plane's. To first order the difference is ``-delta`` times the warped image's slope
+    along u, so over a ``window_px`` square the mean squared difference is ``delta^2`` times
+    the mean squared slope plus the noise's (:meth:`Parallax.judged`), and large (the
+    texture's own contrast) once the departure passes a pixel."""
+    smooth_left, source, _ = pair
+    height, width = smooth_left.shape
+    u0, v0, u1, v1 = box if box is not None else (0, 0, width, height)
+    a, b, c = (float(value) for value in coefficients)
+    u = np.arange(u0, u1, dtype=np.float32)[None]
+    v = np.arange(v0, v1, dtype=np.float32)[:, None]
+    map_u = np.float32(1.0 - b) * u - np.float32(c) * v - np.float32(a)
+    map_v = np.ascontiguousarray(np.broadcast_to(v, map_u.shape))
+    warped = cv2.remap(source, map_u, map_v, cv2.INTER_LINEAR,
+                       borderMode=cv2.BORDER_REPLICATE)
+    slope = np.zeros_like(warped)
+    slope[:, 1:-1] = 0.5 * (warped[:, 2:] - warped[:, :-2])
+    difference = smooth_left[v0:v1, u0:u1] - warped
+    size = (window_px, window_px)
+    energy = cv2.blur(slope * slope, size)
+    difference = cv2.blur(difference * difference, size)
+    outside = (map_u < 0) | (map_u > width - 1)  # the plane's match is out of the image
+    difference[outside] = np.nan
+    return Parallax(difference, energy)
+
+
+@dataclass(frozen=True)
+class Standing:
+    """The objects that stand on the table, found by height alone (:func:`find_standing`)."""
+
+    table: Plane | None
+    masks: tuple[np.ndarray, ...]  # (H, W) bool per object: its top face in the left image
+    heights: tuple[Height, ...]
+    faces: tuple[Face, ...]
+    bodies: tuple[np.ndarray, ...] = ()  # (H, W) bool per object: all of it off the table
+    on_table: np.ndarray | None = None  # (H, W) bool: judged, and on the table's plane
+    judged: np.ndarray | None = None  # (H, W) bool: textured, and seen by both cameras
+    disparity: np.ndarray | None = None  # (H, W) px: the coarse map's, each pixel its cell's
+
+
+def find_standing(left: np.ndarray, right: np.ndarray, rig: StereoRig,
+                  depth_range_m: tuple[float, float] = (0.3, 1.5),
+                  min_area_px: float = 300.0, min_height_m: float = 0.003,
+                  band_m: float = 0.004, seed: int = 0) -> Standing:
+    """What stands above the table, whatever it looks like (an object with the table's own
+    texture, a table filling a small part of the view): grey 8-bit images of a rectified
+    pair.
+
+    1. The table: :func:`standing_map`'s plane, its inliers' disparities refined to
+       sub-pixel (:func:`refine_disparity_plane`). There is none (and nothing is found)
+       when less than :data:`MIN_MATCHED_SHARE` of the view was matched or the plane holds
+       less than :data:`MIN_TABLE_SHARE` of what was (a side view, a plain scene).
+    2. Off the table: the pixels whose :func:`parallax` against the table's disparities
+       exceeds :data:`OFF_PLANE_PX` and that the coarse map does not put below the table
+       (beyond its edge), opened 3 x 3; its connected parts of ``min_area_px`` or more,
+       except those cut by an edge of the area the map matched that is not the image's.
+    3. Each part's top: :func:`top_height` of its pixels' coarse heights, refined as in
+       :func:`measure`; parts lower than ``min_height_m`` are left out. Objects whose
+       sides meet make one part, so its tops are peeled off one by one (:func:`_peeled`).
+    4. Each top face: the part's pixels within :data:`OFF_PLANE_PX` of the top's own plane
+       by :func:`parallax` (a side face, the table beside it and the strip of table the
+       right camera does not see are off it), grown by half the parallax window, which its
+       edge pixels lose, and its largest connected piece.
+
+    Pixels without texture take no part: an object as plain as its surroundings is not
+    found here."""
+    empty = Standing(None, (), (), ())
+    coarse_map = standing_map(left, right, rig, depth_range_m, seed=seed)
+    matched = np.isfinite(coarse_map.disparity)
+    if (coarse_map.plane is None or matched.mean() < MIN_MATCHED_SHARE
+            or coarse_map.plane.inliers < MIN_TABLE_SHARE * min(SCORED_POINTS, matched.sum())):
+        return empty
+    rng = np.random.default_rng(seed)
+    height, width = left.shape[:2]
+    k = coarse_map.coarse
+    centre = k // 2
+    grid = coarse_map.heights
+
+    def full_size(values: np.ndarray) -> np.ndarray:  # each pixel its reduced pixel's value
+        rows, cols = values.shape
+        big = cv2.resize(values, (cols * k, rows * k), interpolation=cv2.INTER_NEAREST)
+        return cv2.copyMakeBorder(big, 0, height - rows * k, 0, width - cols * k,
+                                  cv2.BORDER_REPLICATE)
+
+    disparity_grid = coarse_map.disparity
+    rows, cols = _sample(rng, STANDING_PIXELS, *np.nonzero(np.abs(grid) < STANDING_BAND_M))
+    pair = _smoothed(left, right)
+    table = _refined_plane(pair, rig, k * cols + centre, k * rows + centre,
+                           disparity_grid[rows, cols], rng)
+    if table is None:
+        return empty
+    (r0, c0), (r1, c1) = np.argwhere(matched).min(axis=0), np.argwhere(matched).max(axis=0) + 1
+    seen = (int(k * c0), int(k * r0), min(width, int(k * c1)), min(height, int(k * r1)))
+    found = parallax(pair, plane_disparities(rig, table[0]), seen)
+    window = (slice(seen[1], seen[3]), slice(seen[0], seen[2]))  # judged where the map matched
+    # the noise: the median squared difference where the coarse map puts the table
+    level = full_size(grid)[window]
+    noise = max(float(np.nanmedian(found.difference[np.abs(level) < STANDING_BAND_M])), 1e-3)
+    on_table, off = (np.zeros((height, width), bool) for _ in range(2))
+    on_table[window], off[window] = found.judged(noise)
+    judged = on_table | off
+    off[window] &= ~(level < -STANDING_BAND_M)
+    small = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+    off = cv2.morphologyEx(off.astype(np.uint8), cv2.MORPH_OPEN, small)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(off, connectivity=8)
+    coarse_disparity = full_size(disparity_grid)
+    masks, heights, faces, bodies = [], [], [], []
+    for label in range(1, count):
+        x, y, w, h, area = stats[label]
+        if area < min_area_px or _cut(seen, (x, y, x + w, y + h), width, height):
+            continue
+        box = (max(0, x - PARALLAX_WINDOW_PX), max(0, y - PARALLAX_WINDOW_PX),
+               min(width, x + w + PARALLAX_WINDOW_PX), min(height, y + h + PARALLAX_WINDOW_PX))
+        window = (slice(box[1], box[3]), slice(box[0], box[2]))
+        part = labels[window] == label
+        found_here = _peeled(pair, rig, table, part, box, coarse_disparity[window],
+                             min_area_px, min_height_m, noise, rng)
+        for top_mask, body, top, face in zip(*found_here, strict=True):
+            mask = np.zeros((height, width), bool)
+            mask[window] = top_mask
+            masks.append(mask)
+            whole = np.zeros((height, width), bool)
+            whole[window] = body
+            bodies.append(whole)
+            heights.append(top)
+            faces.append(face)
+    return Standing(table[0], tuple(masks), tuple(heights), tuple(faces), tuple(bodies),
+                    on_table, judged, coarse_disparity)
+
+
+def _cut(seen: tuple[int, int, int, int], box: tuple[int, int, int, int], width: int,
+         height: int) -> bool:
+    """Whether ``box`` reaches an edge of the judged area ``seen`` that is not the image's
+    (beyond it, the columns the matcher cannot search): what lies there is not seen whole."""
+    reach = PARALLAX_WINDOW_PX
+    return ((seen[0] > 0 and box[0] <= seen[0] + reach)
+            or (seen[1] > 0 and box[1] <= seen[1] + reach)
+            or (seen[2] < width and box[2] >= seen[2] - reach)
+            or (seen[3] < height and box[3] >= seen[3] - reach))
+
+
+MAX_TOPS_PER_PART = 8
+MAX_PEELED_TILT_RAD = 0.35  # a top found after a part's first one is this near the table's
+
+
+def _peeled(pair, rig: StereoRig, table: tuple[Plane, float], part: np.ndarray,
+            box: tuple[int, int, int, int], coarse_disparity: np.ndarray, min_area_px: float,
+            min_height_m: float, noise: float, rng) -> tuple[list, list, list, list]:
+    """The tops in one part (a bool mask over ``box``) of what stands off the table: objects
+    whose sides meet (a tall object's side face seen across the gap to its neighbour) make
+    one part. Its first top (:func:`_standing_object`) is taken out with the pixels round
+    it, and the rest searched again, up to :data:`MAX_TOPS_PER_PART` times; a later top
+    must lie within :data:`MAX_PEELED_TILT_RAD` of the table's plane (what is left of a
+    side face is not a top). Each top's body is the part's pixels nearer to it than to
+    the others. Returns the tops' masks, bodies, heights and faces."""
+    tops, heights, faces = [], [], []
+    remaining = part
+    grow = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * PARALLAX_WINDOW_PX + 1,) * 2)
+    small = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+    while len(tops) < MAX_TOPS_PER_PART and remaining.sum() >= min_area_px:
+        standing = _standing_object(pair, rig, table, remaining, box, coarse_disparity,
+                                    min_area_px, noise, rng)
+        if standing is None:
+            break
+        top_mask, top, face = standing
+        tilt = math.acos(min(1.0, abs(float(face.plane.normal @ table[0].normal))))
+        if tops and tilt > MAX_PEELED_TILT_RAD:
+            break
+        if top.height_m >= min_height_m:
+            tops.append(top_mask)
+            heights.append(top)
+            faces.append(face)
+        taken = cv2.dilate(top_mask.astype(np.uint8), grow) > 0
+        remaining = cv2.morphologyEx((remaining & ~taken).astype(np.uint8), cv2.MORPH_OPEN,
+                                     small) > 0
+    if len(tops) < 2:
+        return tops, [part] * len(tops), heights, faces
+    distances = np.stack([cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, 3)
+                          for mask in tops])
+    nearest = np.argmin(distances, axis=0)
+    return tops, [part & (nearest == k) for k in range(len(tops))], heights, faces
+
+
+def _standing_object(pair, rig: StereoRig, table: tuple[Plane, float], part: np.ndarray,
+                     box: tuple[int, int, int, int], coarse_disparity: np.ndarray,
+                     min_area_px: float, noise: float, rng
+                     ) -> tuple[np.ndarray, Height, Face] | None:
+    """Steps 3 and 4 of :func:`find_standing` for one part (a bool mask over ``box``, with
+    the coarse map's disparities there): its top face's mask over the box, its
+    height and face; None when it has no top of ``min_area_px``. The first top (:func:`_top`
+    on the coarse disparities) may hold side pixels: it is refitted on the face it gives,
+    and the face taken again."""
+    pv, pu = _sample(rng, STANDING_PIXELS,
+                     *np.nonzero(part & np.isfinite(coarse_disparity)))
+    u0, v0 = box[0], box[1]
+    top, face = _top(pair, rig, table, pu + u0, pv + v0, coarse_disparity[pv, pu], rng)
+    if top is None:
+        return None
+    grow = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (PARALLAX_WINDOW_PX,) * 2)
+    region = cv2.dilate(part.astype(np.uint8), grow)
+    top_face = _top_face(pair, rig, face, box, region, noise)
+    if top_face is None or top_face.sum() < min_area_px:
+        return None
+    tv, tu = _sample(rng, STANDING_PIXELS, *np.nonzero(top_face))
+    tu, tv = tu + u0, tv + v0
+    initial = plane_disparities(rig, face.plane)
+    top, face = _top(pair, rig, table, tu, tv, initial[0] + initial[1] * tu + initial[2] * tv,
+                     rng)
+    if top is None:
+        return None
+    top_face = _top_face(pair, rig, face, box, region, noise)
+    if top_face is None or top_face.sum() < min_area_px:
+        return None
+    return top_face, top, face
+
+
+EDGE_SIGMA_PX = 2.5
+
+
+def _top_face(pair, rig: StereoRig, face: Face, box: tuple[int, int, int, int],
+              region: np.ndarray, noise: float) -> np.ndarray | None:
+    """The largest connected piece of ``region`` (a uint8 mask over ``box``) on ``face``'s
+    plane by :func:`parallax` (:meth:`Parallax.judged` with ``noise``), grown by half the
+    window its edge pixels lose and its outline smoothed (:data:`EDGE_SIGMA_PX`); a hole in
+    it that is mostly not judged off the plane (a plain patch of the face) is filled, one
+    that is (the table seen through the object) kept. None when no pixel is on the plane."""
+    on, off = parallax(pair, plane_disparities(rig, face.plane), box).judged(noise)
+    grow = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (PARALLAX_WINDOW_PX,) * 2)
+    on_top = cv2.dilate(on.astype(np.uint8), grow)
+    # the outline smoothed: a pixel's judgement is noisy, an edge is straight over a few
+    on_top = (cv2.GaussianBlur(on_top.astype(np.float32), (0, 0), EDGE_SIGMA_PX) >= 0.5
+              ).astype(np.uint8) & region
+    pieces, labels, stats, _ = cv2.connectedComponentsWithStats(on_top, connectivity=8)
+    if pieces < 2:
+        return None
+    top = labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    gaps, gap_labels = cv2.connectedComponents((~top).astype(np.uint8), connectivity=4)
+    outside = np.unique(np.concatenate([gap_labels[0], gap_labels[-1], gap_labels[:, 0],
+                                        gap_labels[:, -1]]))
+    judged_off = np.bincount(gap_labels.ravel(), weights=off.ravel(), minlength=gaps)
+    plain = judged_off < 0.5 * np.bincount(gap_labels.ravel(), minlength=gaps)
+    plain[outside] = False
+    return top | plain[gap_labels]
 
 
 REFINED_PIXELS = 2000  # at most this many pixels of a plane go into its refinement

@@ -8,7 +8,8 @@ along the left camera's optical x (rectified: the same orientation and intrinsic
 are sampled at their centres, one ray each, so disparities are exact up to the texture's
 interpolation. The texture is fixed to the surfaces: value noise of 2 mm cells,
 bilinearly interpolated, over (x, y) on the table and the tops and over (x + y, z) on the
-sides (so every face has texture along both of its directions).
+sides (so every face has texture along both of its directions); a box's ``shade`` scales its
+grey levels (1, the default: it looks like the table, and only its height tells it apart).
 """
 from __future__ import annotations
 
@@ -30,6 +31,7 @@ class Box:
     size: tuple[float, float]  # m, along its own x and y
     yaw: float  # rad
     top: float  # m, world height of its top face
+    shade: float = 1.0  # its texture's grey levels times this (1: the table's own look)
 
 
 @dataclass(frozen=True)
@@ -130,6 +132,8 @@ def render_pair(camera: PinholeCamera, baseline: float, rotation: np.ndarray,
         points, hits = ray_cast(camera, rotation, eye, table_height, boxes, width, height)
         tops = np.array([box.top for box in boxes] + [table_height])[hits]  # -1: the table
         clean = texture(points, np.abs(points[..., 2] - tops) < 1e-7, seed)
+        shades = np.array([box.shade for box in boxes] + [1.0])[hits]
+        clean = np.clip(clean * shades, 0, 255).astype(np.uint8)
         images.append(np.clip(clean + rng.normal(0.0, noise, clean.shape), 0, 255).astype(
             np.uint8) if noise > 0 else clean)
         labels.append(hits)

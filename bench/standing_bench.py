@@ -1,0 +1,184 @@
+"""Segmentation by height: the stereo detector on ray-cast pairs whose boxes wear the table's
+own texture, side by side with segmentation by colour alone, and the stereo stage's time.
+
+    .venv/bin/python bench/standing_bench.py [--pairs 40] [--thin 20] [--crowded 6]
+                                             [--seed 4242] [--repeats 3]
+
+Pairs from :func:`grasp_vision.synthetic_stereo.random_pair` (640x480, f 600 px, baseline
+6 cm, the camera tilted up to 0.35 rad, the table top 0-8 cm high, 1-3 boxes 3-10 cm wide
+near the view's centre; 2 grey levels of noise): ``--pairs`` with boxes 8-60 mm thick and
+``--thin`` 5-8 mm thick. Their tops and sides have the table's texture, so that only their
+height tells them apart. ``--crowded`` pairs of twenty 9 cm boxes 15-45 mm tall on a grid
+with 3 cm gaps (the table fills less than half of the view), the camera tilted up to 0.35
+rad, every other box darker or brighter (shade 0.4-1.6) or the table's own. Seed
+``--seed``; the tests and the development used seeds below 200.
+
+Each pair goes through :func:`grasp_vision.detector.detect_stereo` twice: as built (by
+height and colour) and ``by_height=False`` (colour segments measured, the code before), the
+two alternating ``--repeats`` times and the least time of each kept. Printed per set and
+mode: boxes found (an object whose centroid lies on the box's true top face and whose
+height is within 2 mm of the truth; Wilson 95 % interval), boxes with a published grasp,
+objects measured standing where there is no box, each published contact's distance to its
+box's true top outline (px: median, 95th percentile, largest, share within 2 px), and the
+``stereo`` stage's time (median and 95th percentile); for the boxes only their height shows
+(the first two sets) the colour mode is expected to find almost nothing. Results go to
+``out/standing_bench.json`` (in the working directory).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import statistics
+import sys
+
+import cv2
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from population_bench import wilson  # noqa: E402
+
+from grasp_vision import detector, synthetic_stereo  # noqa: E402
+from grasp_vision.camera import PinholeCamera  # noqa: E402
+from grasp_vision.config import DetectorConfig  # noqa: E402
+
+TOLERANCE_M = 0.002
+MODES = {'height and colour': True, 'colour alone': False}
+
+
+def crowded(rng: np.random.Generator) -> synthetic_stereo.StereoScene:
+    """A grid of twenty boxes covering most of the view (module docstring)."""
+    rotation, centre = synthetic_stereo.camera_pose(float(rng.uniform(0.0, 0.35)),
+                                                    float(rng.uniform(-math.pi, math.pi)),
+                                                    0.68)
+    boxes = []
+    for x in np.arange(-0.24, 0.25, 0.12):
+        for y in np.arange(-0.18, 0.19, 0.12):
+            boxes.append(synthetic_stereo.Box(
+                (float(x), float(y)), (0.09, 0.09), float(rng.uniform(-0.3, 0.3)),
+                float(rng.uniform(0.015, 0.045)),
+                float(rng.choice([1.0, rng.uniform(0.4, 0.7), rng.uniform(1.3, 1.6)]))))
+    return synthetic_stereo.render_pair(PinholeCamera(600.0, 600.0, 319.5, 239.5), 0.06,
+                                        rotation, centre, 0.0, tuple(boxes),
+                                        seed=int(rng.integers(0, 2 ** 31)), noise=2.0)
+
+
+def true_tops(scene) -> list[np.ndarray]:
+    points, label = synthetic_stereo.ray_cast(scene.rig.camera, scene.rotation, scene.centre,
+                                              scene.table_height, scene.boxes,
+                                              scene.left.shape[1], scene.left.shape[0])
+    return [(label == k) & (np.abs(points[..., 2] - box.top) < 1e-7)
+            for k, box in enumerate(scene.boxes)]
+
+
+def score(scene, detection) -> dict:
+    """Boxes found and grasped, objects where there is no box, contact distances (px)."""
+    tops = true_tops(scene)
+    edges = []
+    for top in tops:
+        found, _ = cv2.findContours(top.astype(np.uint8), cv2.RETR_EXTERNAL,
+                                    cv2.CHAIN_APPROX_NONE)
+        edges.append(np.vstack([c.reshape(-1, 2) for c in found]).astype(float) if found
+                     else np.zeros((0, 2)))
+    owner, extra = {}, 0
+    height, width = tops[0].shape if tops else (0, 0)
+    for obj in detection.objects:
+        u, v = (int(round(value)) for value in obj.centroid)
+        box = next((k for k, top in enumerate(tops)
+                    if 0 <= v < height and 0 <= u < width and top[v, u]), None)
+        if box is None:
+            extra += obj.height is not None
+            continue
+        true = scene.boxes[box].top - scene.table_height
+        if obj.height is not None and abs(obj.height.height_m - true) <= TOLERANCE_M:
+            owner[obj.object_id] = box
+    grasped, distances = set(), []
+    for grasp in detection.grasps:
+        box = owner.get(grasp.object_id)
+        if box is None:
+            continue
+        grasped.add(box)
+        distances.extend(float(np.hypot(*(edges[box] - contact.point).T).min())
+                         for contact in grasp.contacts if len(edges[box]))
+    seen = [k for k, top in enumerate(tops) if top.sum() >= 300 and not (
+        top[:2].any() or top[-2:].any() or top[:, :2].any() or top[:, -2:].any())]
+    return {'boxes': len(seen), 'found': len(set(owner.values()) & set(seen)),
+            'grasped': len(grasped & set(seen)), 'extra': extra, 'distances': distances}
+
+
+def run(sets: dict, repeats: int) -> dict:
+    config = DetectorConfig()
+    report = {}
+    for name, scenes in sets.items():
+        rows = {mode: {'boxes': 0, 'found': 0, 'grasped': 0, 'extra': 0, 'distances': [],
+                       'times': []} for mode in MODES}
+        for scene in scenes:
+            best = {mode: (math.inf, None) for mode in MODES}
+            for _ in range(repeats):
+                for mode, by_height in MODES.items():
+                    found = detector.detect_stereo(scene.left, scene.right, scene.rig, config,
+                                                   by_height=by_height)
+                    if found.timing_ms['stereo'] < best[mode][0]:
+                        best[mode] = (found.timing_ms['stereo'], found)
+            for mode, (time_ms, found) in best.items():
+                row = rows[mode]
+                scored = score(scene, found)
+                for key in ('boxes', 'found', 'grasped', 'extra'):
+                    row[key] += scored[key]
+                row['distances'] += scored['distances']
+                row['times'].append(time_ms)
+        report[name] = {}
+        for mode, row in rows.items():
+            distances = np.array(row['distances'])
+            report[name][mode] = {
+                'pairs': len(scenes), 'boxes': row['boxes'], 'found': row['found'],
+                'found_wilson95': wilson(row['found'], row['boxes']),
+                'grasped': row['grasped'], 'extra': row['extra'],
+                'contacts': len(distances),
+                'contact_px_median': float(np.median(distances)) if len(distances) else None,
+                'contact_px_p95': float(np.percentile(distances, 95)) if len(
+                    distances) else None,
+                'contact_px_max': float(distances.max()) if len(distances) else None,
+                'contacts_within_2px': float(np.mean(distances <= 2.0)) if len(
+                    distances) else None,
+                'stereo_ms_median': statistics.median(row['times']),
+                'stereo_ms_p95': float(np.percentile(row['times'], 95)),
+            }
+    return report
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--pairs', type=int, default=40)
+    parser.add_argument('--thin', type=int, default=20)
+    parser.add_argument('--crowded', type=int, default=6)
+    parser.add_argument('--seed', type=int, default=4242)
+    parser.add_argument('--repeats', type=int, default=3)
+    arguments = parser.parse_args()
+    rng = np.random.default_rng(arguments.seed)
+    sets = {'8-60 mm': [synthetic_stereo.random_pair(rng) for _ in range(arguments.pairs)],
+            '5-8 mm': [synthetic_stereo.random_pair(rng, thickness_range=(0.005, 0.008))
+                       for _ in range(arguments.thin)],
+            'crowded': [crowded(rng) for _ in range(arguments.crowded)]}
+    report = run(sets, arguments.repeats)
+    for name, modes in report.items():
+        for mode, row in modes.items():
+            low, high = row['found_wilson95']
+            contacts = ('no contacts' if not row['contacts'] else
+                        f"{row['contacts']} contacts at {row['contact_px_median']:.2f} px "
+                        f"median, {row['contact_px_p95']:.2f} p95, {row['contact_px_max']:.2f}"
+                        f" max, {row['contacts_within_2px']:.0%} within 2 px")
+            print(f"{name}, {mode}: {row['found']}/{row['boxes']} boxes found "
+                  f"([{low:.0%}, {high:.0%}]), {row['grasped']} grasped, {row['extra']} "
+                  f"standing where no box is; {contacts}; stereo {row['stereo_ms_median']:.1f}"
+                  f" ms median, {row['stereo_ms_p95']:.1f} p95")
+    os.makedirs('out', exist_ok=True)
+    with open(os.path.join('out', 'standing_bench.json'), 'w', encoding='utf-8') as stream:
+        json.dump({'arguments': vars(arguments), 'report': report}, stream, indent=1)
+
+
+if __name__ == '__main__':
+    main()
