@@ -113,6 +113,8 @@ def run(sets: dict, repeats: int) -> dict:
     config = DetectorConfig()
     report = {}
     for name, scenes in sets.items():
+        if not scenes:
+            continue
         rows = {mode: {'boxes': 0, 'found': 0, 'grasped': 0, 'extra': 0, 'distances': [],
                        'times': []} for mode in MODES}
         for scene in scenes:

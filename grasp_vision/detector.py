@@ -302,9 +302,11 @@ def detect_stereo(left: np.ndarray, right: np.ndarray, rig: stereo_ops.StereoRig
        table's own texture, a table filling a small part of the view).
     2. The left image is segmented by colour as :func:`detect` does. A colour segment
        whose overlap with a top found by height is :data:`SAME_OUTLINE_IOU` of their union
-       is that object, outlined by colour (sub-pixel); otherwise the top's own outline is
-       the object's. Other colour segments lying mostly on what stands there (its top, its
-       sides) are its pieces.
+       is that object, outlined by colour (sub-pixel), as is one that lies
+       :data:`ON_BODY_SHARE` on what stands there, with an area within
+       :data:`SAME_AREA_RATIO` of the top's and :data:`SAME_OVERLAP_SHARE` of the smaller
+       in both; otherwise the top's own outline is the object's. Other colour segments
+       lying mostly on what stands there (its top, its sides) are its pieces.
     3. The colour segments left over that lie mostly on the table's plane are not objects
        (a stain, a print, a shadow). Those judged off it go to
        :func:`grasp_vision.stereo.measure`, and one whose top is lower than
@@ -371,6 +373,12 @@ def detect_stereo(left: np.ndarray, right: np.ndarray, rig: stereo_ops.StereoRig
 
 
 SAME_OUTLINE_IOU = 0.8  # a colour segment this close to a top found by height outlines it
+# ... as does one lying this much on what stands there, of an area this near the top's and
+# overlapping it by this share of the smaller (the top's outline rounds sharp corners and
+# may spread by a pixel or two; a colour segment also holds the sides in view)
+ON_BODY_SHARE = 0.9
+SAME_AREA_RATIO = 0.6
+SAME_OVERLAP_SHARE = 0.85
 PIECE_SHARE = 0.5  # a colour segment this much on a top found by height is a piece of it
 MAX_TABLE_TILT_RAD = 0.8  # a table turned further from the view is seen side-on
 
@@ -385,20 +393,26 @@ def _by_height(labels: np.ndarray, count: int, standing: stereo_ops.Standing
     items, tops, faces, taken, leftover = [], [], [], set(), []
     for top_mask, body, top, face in zip(standing.masks, standing.bodies, standing.heights,
                                          standing.faces, strict=True):
+        top_area = int(top_mask.sum())
         overlap = np.bincount(labels[top_mask], minlength=count + 1)
-        union = areas + top_mask.sum() - overlap
+        union = areas + top_area - overlap
         iou = overlap[1:] / np.maximum(union[1:], 1)
+        # the colour segments lying mostly on the object (its top, its sides) are its pieces
+        rows, cols = np.flatnonzero(body.any(axis=1)), np.flatnonzero(body.any(axis=0))
+        window = (slice(max(0, rows[0] - 2), rows[-1] + 3),
+                  slice(max(0, cols[0] - 2), cols[-1] + 3))
+        on = np.bincount(labels[window][cv2.dilate(body[window].astype(np.uint8), kernel) > 0],
+                         minlength=count + 1)
         best = int(np.argmax(iou)) if count else -1
-        same = best >= 0 and iou[best] >= SAME_OUTLINE_IOU and best not in taken
+        smaller, larger = sorted((top_area, int(areas[best + 1]))) if count else (0, 1)
+        same = best >= 0 and best not in taken and (
+            iou[best] >= SAME_OUTLINE_IOU
+            or (overlap[best + 1] >= SAME_OVERLAP_SHARE * smaller
+                and smaller >= SAME_AREA_RATIO * larger
+                and on[best + 1] >= ON_BODY_SHARE * areas[best + 1]))
         items.append(best if same else top_mask)
         tops.append(top)
         faces.append(face)
-        # the colour segments lying mostly on the object (its top, its sides) are its pieces
-        rows, cols = np.nonzero(body)
-        window = (slice(max(0, rows.min() - 2), rows.max() + 3),
-                  slice(max(0, cols.min() - 2), cols.max() + 3))
-        on = np.bincount(labels[window][cv2.dilate(body[window].astype(np.uint8), kernel) > 0],
-                         minlength=count + 1)
         taken.update(int(k) for k in np.flatnonzero(on[1:] >= PIECE_SHARE * areas[1:]))
     on_table = np.bincount(labels[standing.on_table], minlength=count + 1)
     judged = np.bincount(labels[standing.judged], minlength=count + 1)

@@ -84,6 +84,7 @@ BAD_ROS_ARGUMENTS = (rclpy_implementation.RCLInvalidROSArgsError,
                      rclpy_implementation.UnknownROSArgsError)
 PARAMETER_TYPES = frozenset(kind.value for kind in Parameter.Type)  # codes rclpy can read
 INPUT_MODES = ('mono', 'stereo')
+STEREO_SEGMENTATIONS = ('height', 'colour')
 SIDES = ('left', 'right')
 PAIR_QUEUE = 4  # images kept per side while the other side's image of their stamp is awaited
 POINTS_STRIDE = 2  # points2 takes every this many pixels in each direction
@@ -240,6 +241,11 @@ class DetectorNode(GuardedNode):
         table.number('stereo_max_skew_s', 0.0,
                      'Largest stamp difference of a left and a right image taken as a pair '
                      '(s; 0: equal stamps only).', 0.0, 1.0)
+        table.declare('stereo_segmentation', 'height', ParameterDescriptor(
+            description='height: objects found by what stands above the table and by colour '
+            "(an object with the table's texture, a crowded table); colour: by colour alone, "
+            'each segment measured (faster; the table must fill most of the view).'),
+            choice_check('stereo_segmentation', STEREO_SEGMENTATIONS))
         self.mode = self.get_parameter('input_mode').value
         self.pairs = 0
         self.unmeasured = 0
@@ -393,7 +399,9 @@ class DetectorNode(GuardedNode):
             self.problems.report(error.key, f'stereo image rejected: {error}')
             return
         try:
-            result = detector.detect_stereo(pixels[0], pixels[1], rig, self.config)
+            by_height = self.get_parameter('stereo_segmentation').value == 'height'
+            result = detector.detect_stereo(pixels[0], pixels[1], rig, self.config,
+                                            by_height=by_height)
         except Exception as error:  # a bad pair must never take the node down
             self.problems.report(f'detector:{type(error).__name__}',
                                  f'detector failed on a pair: {type(error).__name__}: {error}')
@@ -503,6 +511,7 @@ in stereo, disparity and points2.
 parameters:
   input_mode (default mono, read-only): mono or stereo
   stereo_max_skew_s (default 0.0, range [0, 1]): largest stamp difference of a pair (s)
+  stereo_segmentation (default height): height (and colour) or colour alone
 """
 
 

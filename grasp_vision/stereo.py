@@ -162,7 +162,10 @@ def fit_plane(points: np.ndarray, threshold_m: float, rng: np.random.Generator,
     # support of every hypothesis, counted on at most SCORED_POINTS of the points
     scored = points if len(points) <= SCORED_POINTS else points[
         rng.choice(len(points), SCORED_POINTS, replace=False)]
-    support = (np.abs(scored @ normals.T + offsets) < threshold_m).sum(axis=0)
+    # in single precision (0.1 um at a metre), at a seventh of the double's time here
+    distances = scored.astype(np.float32) @ np.ascontiguousarray(normals.T, np.float32)
+    distances += offsets.astype(np.float32)
+    support = np.count_nonzero(np.abs(distances, out=distances) < threshold_m, axis=0)
     normal, offset = normals[support.argmax()], float(offsets[support.argmax()])
     inside = np.abs(points @ normal + offset) < threshold_m
     limit = threshold_m
@@ -298,13 +301,17 @@ def refine_disparity_plane(left: np.ndarray, right: np.ndarray, u: np.ndarray,
     return _refine(_smoothed(left, right), u, v, initial, iterations)
 
 
+SMOOTHING_RADIUS_PX = 2  # the pair is smoothed by a Gaussian of this radius (5 x 5)
+
+
 def _smoothed(left: np.ndarray, right: np.ndarray
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The smoothed grey pair of :func:`refine_disparity_plane` and the right one's slope
     along u."""
     grey = [np.asarray(image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY),
                        np.float32) for image in (left, right)]
-    smooth = [cv2.GaussianBlur(image, (5, 5), 0) for image in grey]
+    size = 2 * SMOOTHING_RADIUS_PX + 1
+    smooth = [cv2.GaussianBlur(image, (size, size), 0) for image in grey]
     slope = np.zeros_like(smooth[1])
     slope[:, 1:-1] = 0.5 * (smooth[1][:, 2:] - smooth[1][:, :-2])
     return smooth[0], smooth[1], slope
@@ -400,6 +407,7 @@ class StandingMap:
     heights: np.ndarray  # (H // coarse, W // coarse) m above the plane; NaN: not measured
     disparity: np.ndarray  # the same grid: full-size disparities (px), NaN where unmatched
     coarse: int  # full-size pixels per grid pixel, along each axis
+    pair: tuple | None = None  # the grid's pair, smoothed (:func:`_smoothed`)
 
 
 MATCH_COARSE = 4  # the matcher's images are reduced this many times
@@ -446,17 +454,35 @@ def standing_map(left: np.ndarray, right: np.ndarray, rig: StereoRig,
     size = (STEP_SMOOTHING_PX, STEP_SMOOTHING_PX)
     with np.errstate(invalid='ignore', divide='ignore'):
         ramps = cv2.blur(np.nan_to_num(disparity), size) / cv2.blur(valid, size)
-    disparity = _local_steps(_smoothed(*grid), np.where(valid > 0, ramps, np.nan), LK_ROUNDS)
+    grid_pair = _smoothed(*grid)
+    disparity = _local_steps(grid_pair, np.where(valid > 0, ramps, np.nan), LK_ROUNDS)
     heights = np.full(disparity.shape, np.nan, np.float32)
     v, u = np.nonzero(np.isfinite(disparity))
     centre = 0.5 * (k - 1)
-    points = rig.points(k * u + centre, k * v + centre, k * disparity[v, u])
     rng = np.random.default_rng(seed)
-    (fitted,) = _sample(rng, SCORED_POINTS, points)
-    plane = fit_plane(fitted, band_m, rng)
+    v, u = _sample(rng, SCORED_POINTS, v, u)
+    plane = fit_plane(rig.points(k * u + centre, k * v + centre, k * disparity[v, u]), band_m,
+                      rng)
     if plane is not None:
-        heights[v, u] = plane.height(points)
-    return StandingMap(plane, heights, k * disparity, k)
+        heights = _grid_heights(rig, plane, k * disparity, k)
+    return StandingMap(plane, heights, k * disparity, k, grid_pair)
+
+
+def _grid_heights(rig: StereoRig, plane: Plane, disparity: np.ndarray, k: int) -> np.ndarray:
+    """Heights (m) above ``plane`` of a grid's pixels (each standing for the centre of its
+    ``k`` x ``k`` full-size pixels) with full-size ``disparity``: a pixel's point is
+    ``z r`` with ``r = ((u - cx) / fx, (v - cy) / fy, 1)`` and ``z = fx B / d``, so its
+    height ``fx B (n . r) / d + offset`` needs one affine ``n . r`` per pixel."""
+    cam = rig.camera
+    rows, cols = disparity.shape
+    centre = 0.5 * (k - 1)
+    u = (k * np.arange(cols, dtype=np.float32) + centre - cam.cx) / cam.fx
+    v = (k * np.arange(rows, dtype=np.float32) + centre - cam.cy) / cam.fy
+    nx, ny, nz = (np.float32(value) for value in plane.normal)
+    along = (nx * u)[None] + (ny * v + nz)[:, None]
+    with np.errstate(invalid='ignore', divide='ignore'):
+        return (np.float32(cam.fx * rig.baseline_m) * along / disparity
+                + np.float32(plane.offset)).astype(np.float32)
 
 
 def _local_steps(pair, disparity: np.ndarray, rounds: int,
@@ -572,6 +598,12 @@ def parallax(pair, coefficients: np.ndarray, box: tuple[int, int, int, int] | No
     difference = cv2.blur(difference * difference, size)
     outside = (map_u < 0) | (map_u > width - 1)  # the plane's match is out of the image
     difference[outside] = np.nan
+    # nor is a pixel judged whose window's smoothing reached beyond the image's edge
+    edge = SMOOTHING_RADIUS_PX + window_px // 2
+    difference[:, :max(0, edge - u0)] = np.nan
+    difference[:max(0, edge - v0)] = np.nan
+    difference[:, max(0, width - edge - u0):] = np.nan
+    difference[max(0, height - edge - v0):] = np.nan
     return Parallax(difference, energy)
 
 
@@ -640,32 +672,41 @@ def find_standing(left: np.ndarray, right: np.ndarray, rig: StereoRig,
                            disparity_grid[rows, cols], rng)
     if table is None:
         return empty
-    (r0, c0), (r1, c1) = np.argwhere(matched).min(axis=0), np.argwhere(matched).max(axis=0) + 1
-    seen = (int(k * c0), int(k * r0), min(width, int(k * c1)), min(height, int(k * r1)))
-    found = parallax(pair, plane_disparities(rig, table[0]), seen)
-    window = (slice(seen[1], seen[3]), slice(seen[0], seen[2]))  # judged where the map matched
-    # the noise: the median squared difference where the coarse map puts the table
-    level = full_size(grid)[window]
-    noise = max(float(np.nanmedian(found.difference[np.abs(level) < STANDING_BAND_M])), 1e-3)
-    on_table, off = (np.zeros((height, width), bool) for _ in range(2))
+    lines, columns = np.flatnonzero(matched.any(1)), np.flatnonzero(matched.any(0))
+    grid_seen = (int(columns[0]), int(lines[0]), int(columns[-1]) + 1, int(lines[-1]) + 1)
+    seen = (k * grid_seen[0], k * grid_seen[1], min(width, k * grid_seen[2]),
+            min(height, k * grid_seen[3]))
+    # judged on the grid (its pixel j stands for full-size u = k j + (k - 1) / 2)
+    a, b, c = plane_disparities(rig, table[0])
+    middle = 0.5 * (k - 1)
+    found = parallax(coarse_map.pair, np.array([(a + (b + c) * middle) / k, b, c]), grid_seen)
+    window = (slice(grid_seen[1], grid_seen[3]), slice(grid_seen[0], grid_seen[2]))
+    # the noise: the median squared difference at the pixels sampled for the table's plane
+    at = found.difference[rows - grid_seen[1], cols - grid_seen[0]]
+    noise = max(float(np.nanmedian(at)) if np.isfinite(at).any() else 0.0, 1e-3)
+    on_table, off = (np.zeros(grid.shape, bool) for _ in range(2))
     on_table[window], off[window] = found.judged(noise)
     judged = on_table | off
-    off[window] &= ~(level < -STANDING_BAND_M)
+    with np.errstate(invalid='ignore'):
+        off &= ~(grid < -STANDING_BAND_M)
     small = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
     off = cv2.morphologyEx(off.astype(np.uint8), cv2.MORPH_OPEN, small)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(off, connectivity=8)
-    coarse_disparity = full_size(disparity_grid)
+    coarse_disparity, levels = full_size(disparity_grid), full_size(grid)
     masks, heights, faces, bodies = [], [], [], []
     for label in range(1, count):
-        x, y, w, h, area = stats[label]
+        x, y, w, h = (int(k * value) for value in stats[label][:4])
+        area = k * k * int(stats[label][4])
         if area < min_area_px or _cut(seen, (x, y, x + w, y + h), width, height):
             continue
         box = (max(0, x - PARALLAX_WINDOW_PX), max(0, y - PARALLAX_WINDOW_PX),
                min(width, x + w + PARALLAX_WINDOW_PX), min(height, y + h + PARALLAX_WINDOW_PX))
         window = (slice(box[1], box[3]), slice(box[0], box[2]))
-        part = labels[window] == label
+        cells = (np.minimum(np.arange(box[1], box[3]) // k, grid.shape[0] - 1),
+                 np.minimum(np.arange(box[0], box[2]) // k, grid.shape[1] - 1))
+        part = labels[np.ix_(*cells)] == label
         found_here = _peeled(pair, rig, table, part, box, coarse_disparity[window],
-                             min_area_px, min_height_m, noise, rng)
+                             levels[window], min_area_px, min_height_m, noise, rng)
         for top_mask, body, top, face in zip(*found_here, strict=True):
             mask = np.zeros((height, width), bool)
             mask[window] = top_mask
@@ -676,7 +717,8 @@ def find_standing(left: np.ndarray, right: np.ndarray, rig: StereoRig,
             heights.append(top)
             faces.append(face)
     return Standing(table[0], tuple(masks), tuple(heights), tuple(faces), tuple(bodies),
-                    on_table, judged, coarse_disparity)
+                    full_size(on_table.astype(np.uint8)) > 0,
+                    full_size(judged.astype(np.uint8)) > 0, coarse_disparity)
 
 
 def _cut(seen: tuple[int, int, int, int], box: tuple[int, int, int, int], width: int,
@@ -691,36 +733,43 @@ def _cut(seen: tuple[int, int, int, int], box: tuple[int, int, int, int], width:
 
 
 MAX_TOPS_PER_PART = 8
+FIRST_LOOK_STEPS = 3  # Gauss-Newton steps of a top's first plane, which is refitted
 MAX_PEELED_TILT_RAD = 0.35  # a top found after a part's first one is this near the table's
 
 
 def _peeled(pair, rig: StereoRig, table: tuple[Plane, float], part: np.ndarray,
-            box: tuple[int, int, int, int], coarse_disparity: np.ndarray, min_area_px: float,
-            min_height_m: float, noise: float, rng) -> tuple[list, list, list, list]:
+            box: tuple[int, int, int, int], coarse_disparity: np.ndarray, levels: np.ndarray,
+            min_area_px: float, min_height_m: float, noise: float, rng
+            ) -> tuple[list, list, list, list]:
     """The tops in one part (a bool mask over ``box``) of what stands off the table: objects
     whose sides meet (a tall object's side face seen across the gap to its neighbour) make
     one part. Its first top (:func:`_standing_object`) is taken out with the pixels round
     it, and the rest searched again, up to :data:`MAX_TOPS_PER_PART` times; a later top
     must lie within :data:`MAX_PEELED_TILT_RAD` of the table's plane (what is left of a
-    side face is not a top). Each top's body is the part's pixels nearer to it than to
-    the others. Returns the tops' masks, bodies, heights and faces."""
+    side face is not a top), and the search ends at a top lower than ``min_height_m``
+    (the table round the tops). Each top's body is the part's pixels nearer to it than to
+    the others. ``levels``: the coarse heights over the box; a rest whose 90th percentile
+    is below ``min_height_m`` is not searched. Returns the tops' masks, bodies, heights and
+    faces."""
     tops, heights, faces = [], [], []
     remaining = part
     grow = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * PARALLAX_WINDOW_PX + 1,) * 2)
     small = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
     while len(tops) < MAX_TOPS_PER_PART and remaining.sum() >= min_area_px:
+        rest = levels[remaining]
+        if not np.isfinite(rest).any() or np.nanpercentile(rest, 90) < min_height_m:
+            break  # all of it at the table's height (the table round the tops, glare)
         standing = _standing_object(pair, rig, table, remaining, box, coarse_disparity,
                                     min_area_px, noise, rng)
         if standing is None:
             break
         top_mask, top, face = standing
         tilt = math.acos(min(1.0, abs(float(face.plane.normal @ table[0].normal))))
-        if tops and tilt > MAX_PEELED_TILT_RAD:
-            break
-        if top.height_m >= min_height_m:
-            tops.append(top_mask)
-            heights.append(top)
-            faces.append(face)
+        if (tops and tilt > MAX_PEELED_TILT_RAD) or top.height_m < min_height_m:
+            break  # what is left is a side face, or the table round the tops
+        tops.append(top_mask)
+        heights.append(top)
+        faces.append(face)
         taken = cv2.dilate(top_mask.astype(np.uint8), grow) > 0
         remaining = cv2.morphologyEx((remaining & ~taken).astype(np.uint8), cv2.MORPH_OPEN,
                                      small) > 0
@@ -744,7 +793,8 @@ def _standing_object(pair, rig: StereoRig, table: tuple[Plane, float], part: np.
     pv, pu = _sample(rng, STANDING_PIXELS,
                      *np.nonzero(part & np.isfinite(coarse_disparity)))
     u0, v0 = box[0], box[1]
-    top, face = _top(pair, rig, table, pu + u0, pv + v0, coarse_disparity[pv, pu], rng)
+    top, face = _top(pair, rig, table, pu + u0, pv + v0, coarse_disparity[pv, pu], rng,
+                     FIRST_LOOK_STEPS, upper=True)
     if top is None:
         return None
     grow = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (PARALLAX_WINDOW_PX,) * 2)
@@ -867,19 +917,24 @@ def measure(left: np.ndarray, right: np.ndarray, rig: StereoRig, masks: list[np.
                     tuple(faces))
 
 
-def _top(pair, rig: StereoRig, table: tuple[Plane, float], u, v, disparity, rng
-         ) -> tuple[Height | None, Face | None]:
+def _top(pair, rig: StereoRig, table: tuple[Plane, float], u, v, disparity, rng,
+         iterations: int = 8, upper: bool = False) -> tuple[Height | None, Face | None]:
     """An object's top above the table from its pixels (u, v) with matcher disparities: the
-    :func:`top_height` band, refined; its height where the ray through the band's centroid
-    meets the refined top, the uncertainty combining the top's and the table's."""
+    :func:`top_height` band (of the pixels at or above their median height with ``upper``:
+    on a small tall object seen askew, its sides may be half of its pixels), refined (at
+    most ``iterations`` Gauss-Newton steps); its height where the ray through the band's
+    centroid meets the refined top, the uncertainty combining the top's and the table's."""
     plane, table_sigma = table
     heights = plane.height(rig.points(u, v, disparity))
-    rough_top = top_height(heights)
+    if upper and np.isfinite(heights).any():
+        rough_top = top_height(heights[heights >= np.nanmedian(heights)])
+    else:
+        rough_top = top_height(heights)
     if rough_top is None:
         return None, None
     band = max(3.0 * rough_top.uncertainty_m * math.sqrt(rough_top.pixels), 0.002)
     top = np.abs(heights - rough_top.height_m) < band
-    refined = _refined_plane(pair, rig, u[top], v[top], disparity[top], rng)
+    refined = _refined_plane(pair, rig, u[top], v[top], disparity[top], rng, iterations)
     if refined is None:
         return None, None
     face = Face(refined[0], refined[1], int(top.sum()))
@@ -906,7 +961,8 @@ def _dominant_face(pair, rig: StereoRig, u, v, disparity, band_m: float, rng) ->
     return None if refined is None else Face(refined[0], refined[1], int(on.sum()))
 
 
-def _refined_plane(pair, rig: StereoRig, u, v, disparity, rng) -> tuple[Plane, float] | None:
+def _refined_plane(pair, rig: StereoRig, u, v, disparity, rng, iterations: int = 8
+                   ) -> tuple[Plane, float] | None:
     """The plane through pixels (u, v) with matcher disparities, refined to sub-pixel, and
     the standard deviation of its depth at their centroid (m)."""
     if len(u) < 10:
@@ -916,7 +972,7 @@ def _refined_plane(pair, rig: StereoRig, u, v, disparity, rng) -> tuple[Plane, f
         u, v, disparity = u[pick], v[pick], disparity[pick]
     u, v = u.astype(float), v.astype(float)
     coefficients, covariance, kept = _refine(pair, u.astype(int), v.astype(int),
-                                             affine_fit(u, v, disparity), 8)
+                                             affine_fit(u, v, disparity), iterations)
     refined = coefficients[0] + coefficients[1] * (u - u.mean()) + coefficients[2] * (
         v - v.mean())
     through = _plane_through(rig.points(u[kept], v[kept], refined[kept])) if kept.sum() >= 3 \

@@ -52,3 +52,15 @@ def test_stereo_bench_measures_tables_and_thicknesses(tmp_path):
     assert report['8-60 mm']['time_ms_median'] > 0
     assert all(row['thickness_within_2mm'] == 1.0 for row in report.values())
     assert 'thickness within 2 mm 100%' in output
+
+
+def test_standing_bench_finds_boxes_only_their_height_shows(tmp_path):
+    output = run('standing_bench.py', '--pairs', '2', '--thin', '0', '--crowded', '0',
+                 '--repeats', '1', '--seed', '5', cwd=tmp_path)
+    report = json.loads((tmp_path / 'out' / 'standing_bench.json').read_text())['report']
+    assert set(report) == {'8-60 mm'}
+    by_height, by_colour = report['8-60 mm']['height and colour'], report['8-60 mm'][
+        'colour alone']
+    assert by_height['boxes'] >= 2 and by_height['found'] == by_height['boxes']
+    assert by_colour['found'] < by_height['found'] and by_height['stereo_ms_median'] > 0
+    assert '8-60 mm, height and colour:' in output and 'boxes found' in output

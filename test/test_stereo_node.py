@@ -144,6 +144,16 @@ def test_unpaired_stamps_are_reported_until_the_skew_allows_them(harness, scenes
     assert harness.problems()['unsynchronised'] >= 1
 
 
+def test_segmentation_by_colour_alone_is_a_parameter(harness, scenes):
+    refused = harness.node.set_parameters([Parameter('stereo_segmentation', value='depth')])[0]
+    assert not refused.successful and 'height' in refused.reason
+    assert harness.node.set_parameters([Parameter('stereo_segmentation', value='colour')])[
+        0].successful
+    harness.send(scenes['textured'], 1.0, 1.0)
+    assert harness.spin_until(lambda: harness.received['grasp_candidates'])
+    assert harness.received['grasp_candidates'][-1].objects
+
+
 @pytest.mark.parametrize('change, key', [
     ('right_size', 'stereo_mismatch'), ('zero_baseline', 'stereo_rig'),
     ('vertical_offset', 'stereo_rig')])
