@@ -635,15 +635,16 @@ def find_standing(left: np.ndarray, right: np.ndarray, rig: StereoRig,
        less than :data:`MIN_TABLE_SHARE` of what was (a side view, a plain scene).
     2. Off the table: the pixels whose :func:`parallax` against the table's disparities
        exceeds :data:`OFF_PLANE_PX` and that the coarse map does not put below the table
-       (beyond its edge), opened 3 x 3; its connected parts of ``min_area_px`` or more,
-       except those cut by an edge of the area the map matched that is not the image's.
+       (beyond its edge), opened 3 x 3; its connected parts of ``min_area_px`` or more.
     3. Each part's top: :func:`top_height` of its pixels' coarse heights, refined as in
        :func:`measure`; parts lower than ``min_height_m`` are left out. Objects whose
        sides meet make one part, so its tops are peeled off one by one (:func:`_peeled`).
     4. Each top face: the part's pixels within :data:`OFF_PLANE_PX` of the top's own plane
        by :func:`parallax` (a side face, the table beside it and the strip of table the
        right camera does not see are off it), grown by half the parallax window, which its
-       edge pixels lose, and its largest connected piece.
+       edge pixels lose, and its largest connected piece; a top that reaches an edge of
+       the area the map matched that is not the image's (beyond it, the columns the
+       matcher cannot search) is left out: it is not seen whole.
 
     Pixels without texture take no part: an object as plain as its surroundings is not
     found here."""
@@ -697,7 +698,7 @@ def find_standing(left: np.ndarray, right: np.ndarray, rig: StereoRig,
     for label in range(1, count):
         x, y, w, h = (int(k * value) for value in stats[label][:4])
         area = k * k * int(stats[label][4])
-        if area < min_area_px or _cut(seen, (x, y, x + w, y + h), width, height):
+        if area < min_area_px:
             continue
         box = (max(0, x - PARALLAX_WINDOW_PX), max(0, y - PARALLAX_WINDOW_PX),
                min(width, x + w + PARALLAX_WINDOW_PX), min(height, y + h + PARALLAX_WINDOW_PX))
@@ -708,6 +709,10 @@ def find_standing(left: np.ndarray, right: np.ndarray, rig: StereoRig,
         found_here = _peeled(pair, rig, table, part, box, coarse_disparity[window],
                              levels[window], min_area_px, min_height_m, noise, rng)
         for top_mask, body, top, face in zip(*found_here, strict=True):
+            across, down = np.flatnonzero(top_mask.any(0)), np.flatnonzero(top_mask.any(1))
+            if _cut(seen, (box[0] + across[0], box[1] + down[0], box[0] + across[-1] + 1,
+                           box[1] + down[-1] + 1), width, height):
+                continue  # it reaches where the matcher could not search: not seen whole
             mask = np.zeros((height, width), bool)
             mask[window] = top_mask
             masks.append(mask)
@@ -732,7 +737,7 @@ def _cut(seen: tuple[int, int, int, int], box: tuple[int, int, int, int], width:
             or (seen[3] < height and box[3] >= seen[3] - reach))
 
 
-MAX_TOPS_PER_PART = 8
+MAX_TOPS_PER_PART = 32
 FIRST_LOOK_STEPS = 3  # Gauss-Newton steps of a top's first plane, which is refitted
 MAX_PEELED_TILT_RAD = 0.35  # a top found after a part's first one is this near the table's
 

@@ -28,9 +28,10 @@ ROS_OWN = {'use_sim_time', 'start_type_description_service'}
 # Hostile and valid values of the parameters whose type alone does not bound them.
 BAD_TEXT = {'grasp_source': 'nearest', 'scene': 'top', 'hand': 'robotiq',
             'image_encoding': 'mono8', 'object': '/no/such/spec.json',
-            'hand_config': '/no/such/hand.yaml'}
+            'hand_config': '/no/such/hand.yaml', 'stereo_segmentation': 'depth'}
 GOOD_TEXT = {'grasp_source': 'centroid', 'scene': 'side', 'hand': 'none',
-             'image_encoding': 'bgr8', 'object': 'ring', 'hand_config': ''}
+             'image_encoding': 'bgr8', 'object': 'ring', 'hand_config': '',
+             'stereo_segmentation': 'colour'}
 NAN = float('nan')
 
 
