@@ -42,6 +42,7 @@ import sys
 import threading
 import time
 from collections import Counter
+from collections.abc import Callable
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
@@ -93,6 +94,8 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 PROBE_SLACK_M = 0.03  # the back-face probe may go this far in front of the seen front face
 MIN_STANDING_DEPTH_M = 0.003  # a measured front face and the probed back closer: an error
 PROBE_BUDGET_S = 30.0  # robot seconds a phase without waypoints (the probe) may take
+PADS_WAIT_S = 0.5  # robot seconds a goal waits for the pads' first fresh readings
+PADS_WAIT_STEP_S = 0.05
 
 
 class CaptureError(Exception):
@@ -411,12 +414,20 @@ class PlannerNode(GuardedNode):
                  if reading.stamp_s >= oldest and name not in self.stuck_pads}
         return fresh or None
 
-    def _check_pads(self) -> bool:
+    def _check_pads(self, wait: Callable[[float], None] | None = None) -> bool:
         """At a goal's start (the hand open in free space): whether fresh tactile readings
         of a pad that is not stuck are there; a pad that reads a touch now is stuck
-        (flooding) and left out of this capture. Each finding is logged once."""
+        (flooding) and left out of this capture. Each finding is logged once. With ``wait``
+        (robot seconds: the execution's), readings are awaited for up to
+        :data:`PADS_WAIT_S` of robot time: on a loaded machine the pads' messages may trail
+        the joint states by more than ``tactile_max_age_s``."""
         self.stuck_pads = set()
         readings = self.fresh_tactile()
+        waited = 0.0
+        while readings is None and wait is not None and waited < PADS_WAIT_S - 1e-9:
+            wait(PADS_WAIT_STEP_S)
+            waited += PADS_WAIT_STEP_S
+            readings = self.fresh_tactile()
         if readings is None:
             self.problems.report('tactile_silent', 'no fresh tactile readings: closing by '
                                  'the joint efforts alone')
@@ -712,7 +723,7 @@ class PlannerNode(GuardedNode):
 
         def run(robot, on_phase):
             touch = None
-            if self.get_parameter('tactile_correction').value and self._check_pads():
+            if self.get_parameter('tactile_correction').value and self._check_pads(robot.wait):
                 touch = direct.barrett_touch(model, robot.tactile, mu, robot.on_correction)
             return executor.execute(
                 robot, phases, model.proximal_joints, settings,
