@@ -332,14 +332,13 @@ def detect_stereo(left: np.ndarray, right: np.ndarray, rig: stereo_ops.StereoRig
     segmented = time.perf_counter()
     height, width = left.shape[:2]
     labels = cv2.resize(seg.labels, (width, height), interpolation=cv2.INTER_NEAREST)
-    masks = [labels == k + 1 for k in range(seg.count)]
     if standing.table is None or standing.table.tilt_rad > MAX_TABLE_TILT_RAD:
         standing = stereo_ops.Standing(None, (), (), ())
         items, tops, faces, leftover = [], [], [], list(range(seg.count))
     else:
         items, tops, faces, leftover = _by_height(labels, seg.count, standing)
-    geometry = stereo_ops.measure(grey_left, grey_right, rig, [masks[k] for k in leftover],
-                                  depth_range_m)
+    geometry = stereo_ops.measure(grey_left, grey_right, rig,
+                                  [labels == k + 1 for k in leftover], depth_range_m)
     table = standing.table if standing.table is not None else geometry.plane
     for index, found, face in zip(leftover, geometry.heights, geometry.faces, strict=True):
         if geometry.plane is not None and found is not None and found.height_m < MIN_STANDING_M:

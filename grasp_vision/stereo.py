@@ -624,7 +624,7 @@ class Standing:
 def find_standing(left: np.ndarray, right: np.ndarray, rig: StereoRig,
                   depth_range_m: tuple[float, float] = (0.3, 1.5),
                   min_area_px: float = 300.0, min_height_m: float = 0.003,
-                  band_m: float = 0.004, seed: int = 0) -> Standing:
+                  seed: int = 0) -> Standing:
     """What stands above the table, whatever it looks like (an object with the table's own
     texture, a table filling a small part of the view): grey 8-bit images of a rectified
     pair.
@@ -891,10 +891,7 @@ def measure(left: np.ndarray, right: np.ndarray, rig: StereoRig, masks: list[np.
     window = (slice(v0, v1), slice(u0, u1))  # every pixel matched lies in the box
     grown = cv2.dilate(union[window].astype(np.uint8), kernel) > 0
     v, u = np.nonzero(np.isfinite(disparity[window]) & ~grown)
-    u, v = u + u0, v + v0
-    if len(u) > REFINED_PIXELS:
-        pick = rng.choice(len(u), REFINED_PIXELS, replace=False)
-        u, v = u[pick], v[pick]
+    u, v = _sample(rng, REFINED_PIXELS, u + u0, v + v0)
     points = rig.points(u, v, disparity[v, u])
     rough = fit_plane(points, band_m, rng)
     pair = _smoothed(left, right)
@@ -906,10 +903,7 @@ def measure(left: np.ndarray, right: np.ndarray, rig: StereoRig, masks: list[np.
     for mask in masks:
         inner = (cv2.erode(np.asarray(mask, np.uint8)[window], kernel) > 0) & np.isfinite(
             disparity[window])
-        mv, mu = np.nonzero(inner)
-        if len(mu) > REFINED_PIXELS:
-            pick = rng.choice(len(mu), REFINED_PIXELS, replace=False)
-            mv, mu = mv[pick], mu[pick]
+        mv, mu = _sample(rng, REFINED_PIXELS, *np.nonzero(inner))
         mu, mv = mu + u0, mv + v0
         if table is None:  # no table (a side view, a table out of view): the face alone
             found.append(None)
@@ -972,9 +966,7 @@ def _refined_plane(pair, rig: StereoRig, u, v, disparity, rng, iterations: int =
     the standard deviation of its depth at their centroid (m)."""
     if len(u) < 10:
         return None
-    if len(u) > REFINED_PIXELS:
-        pick = rng.choice(len(u), REFINED_PIXELS, replace=False)
-        u, v, disparity = u[pick], v[pick], disparity[pick]
+    u, v, disparity = _sample(rng, REFINED_PIXELS, u, v, disparity)
     u, v = u.astype(float), v.astype(float)
     coefficients, covariance, kept = _refine(pair, u.astype(int), v.astype(int),
                                              affine_fit(u, v, disparity), iterations)
