@@ -2,7 +2,7 @@
 
     .venv/bin/python bench/detector_bench.py [--scenes 40] [--repeats 3] [--baseline 3]
                                              [--crowded 3] [--before DIR ...]
-                                             [--glibc-defaults]
+                                             [--plain-process]
 
 Two sets of frames: ``--scenes`` synthetic 640x480 scenes of one or two objects
 (:func:`grasp_vision.synthetic.random_scene`, seed ``--seed``), and crowded frames of many
@@ -22,10 +22,12 @@ the exact wrench test (no regions, culling or vectorisation); it runs on the fir
 compared with this checkout's (default parameters). Results go to
 ``out/detector_bench.json``.
 
-Each worker first sets the allocator as that version's detector node does
+Each worker first sets up its process as that version's detector node does: the allocator
 (:func:`grasp_vision.allocator.keep_heap_pages`: a frame's temporaries stay in the heap
-instead of being given back and faulted in again, about 900 page faults a frame);
-``--glibc-defaults`` leaves glibc's adaptive settings, as a plain Python process has them.
+instead of being given back and faulted in again, about 900 page faults a frame) and, in
+versions that have it, one BLAS thread (:func:`grasp_vision.threads.single_threaded_blas`);
+``--plain-process`` leaves glibc's adaptive settings and OpenBLAS's threads, as a plain
+Python process has them.
 """
 from __future__ import annotations
 
@@ -65,11 +67,20 @@ def naive_exhaustive(result, mu: float) -> tuple[int, int]:
     return tested, passed
 
 
-def worker(frames_path: str, node_allocator: bool) -> None:
+def as_the_node(root: str = HERE) -> None:
+    """Set up this process as the detector node of the version at ``root`` does (module
+    docstring; the other benches of the detector use it too)."""
+    from grasp_vision.allocator import keep_heap_pages
+    keep_heap_pages()
+    if os.path.exists(os.path.join(root, 'grasp_vision', 'threads.py')):
+        from grasp_vision.threads import single_threaded_blas
+        single_threaded_blas()
+
+
+def worker(frames_path: str, node_settings: bool) -> None:
     """Serve timing requests on stdin: ``index repeats parameters-json`` -> one JSON line."""
-    if node_allocator:
-        from grasp_vision.allocator import keep_heap_pages
-        keep_heap_pages()
+    if node_settings:
+        as_the_node(os.getcwd())
     from grasp_vision import detector
     from grasp_vision.camera import PinholeCamera
     from grasp_vision.config import DetectorConfig
@@ -92,11 +103,11 @@ def worker(frames_path: str, node_allocator: bool) -> None:
 
 
 class Worker:
-    def __init__(self, root: str, frames_path: str, node_allocator: bool) -> None:
+    def __init__(self, root: str, frames_path: str, node_settings: bool) -> None:
         environment = dict(os.environ, PYTHONPATH=root)
         self.process = subprocess.Popen(
             [sys.executable, os.path.abspath(__file__), '--worker', frames_path]
-            + ([] if node_allocator else ['--glibc-defaults']),
+            + ([] if node_settings else ['--plain-process']),
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=environment,
             cwd=root)
 
@@ -145,18 +156,18 @@ def main() -> None:
     parser.add_argument('--seed', type=int, default=2024)
     parser.add_argument('--before', nargs='+', default=[],
                         help='checkouts of earlier code to time beside')
-    parser.add_argument('--glibc-defaults', action='store_true',
-                        help="glibc's adaptive allocator, not the detector node's settings")
+    parser.add_argument('--plain-process', action='store_true',
+                        help="glibc's adaptive allocator and OpenBLAS's threads, not the "
+                             "detector node's settings")
     parser.add_argument('--worker', help=argparse.SUPPRESS)
     arguments = parser.parse_args()
     if arguments.worker:
-        worker(arguments.worker, not arguments.glibc_defaults)
+        worker(arguments.worker, not arguments.plain_process)
         return
     if arguments.baseline < 1:
         parser.error('--baseline needs at least one scene (the speed-up is taken on them)')
-    if not arguments.glibc_defaults:  # the baseline in this process, as the workers
-        from grasp_vision.allocator import keep_heap_pages
-        keep_heap_pages()
+    if not arguments.plain_process:  # the baseline in this process, as the workers
+        as_the_node(HERE)
     images, count = frames(arguments)
     os.makedirs('out', exist_ok=True)
     frames_path = os.path.abspath(os.path.join('out', 'detector_bench_frames.npz'))
@@ -164,7 +175,7 @@ def main() -> None:
     versions = {'this checkout': HERE}
     for before in arguments.before:
         versions[f'before ({os.path.basename(before.rstrip("/"))})'] = os.path.abspath(before)
-    workers = {label: Worker(root, frames_path, not arguments.glibc_defaults)
+    workers = {label: Worker(root, frames_path, not arguments.plain_process)
                for label, root in versions.items()}
     jobs = [(label, index, {}) for index in range(len(images)) for label in versions]
     jobs += [('this checkout', index, PHOTO_PARAMETERS) for index in range(count, len(images))]
@@ -173,11 +184,12 @@ def main() -> None:
     finally:
         for running in workers.values():
             running.close()
-    allocator = "glibc's defaults" if arguments.glibc_defaults else "the node's allocator"
+    process = ('a plain process' if arguments.plain_process
+               else "each version's node's process settings")
     summary = {'scenes': count, 'crowded_frames': len(images) - count,
-               'repeats': arguments.repeats, 'allocator': allocator, 'versions': {}}
+               'repeats': arguments.repeats, 'process': process, 'versions': {}}
     print(f'detector core, least of {arguments.repeats} interleaved runs per frame, '
-          f'{allocator}')
+          f'{process}')
     reference = None
     for label in versions:
         one = [best[(label, k, '{}')]['ms'] for k in range(count)]

@@ -39,6 +39,7 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from detector_bench import as_the_node  # noqa: E402
 from population_bench import wilson  # noqa: E402
 
 from grasp_vision import detector, synthetic_stereo  # noqa: E402
@@ -160,6 +161,7 @@ def main() -> None:
     parser.add_argument('--seed', type=int, default=4242)
     parser.add_argument('--repeats', type=int, default=3)
     arguments = parser.parse_args()
+    as_the_node()
     rng = np.random.default_rng(arguments.seed)
     sets = {'8-60 mm': [synthetic_stereo.random_pair(rng) for _ in range(arguments.pairs)],
             '5-8 mm': [synthetic_stereo.random_pair(rng, thickness_range=(0.005, 0.008))

@@ -25,6 +25,9 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from detector_bench import as_the_node  # noqa: E402
 
 from grasp_vision import stereo, synthetic_stereo  # noqa: E402
 
@@ -80,6 +83,7 @@ def main() -> None:
     parser.add_argument('--seed', type=int, default=31)
     parser.add_argument('--repeats', type=int, default=3)
     arguments = parser.parse_args()
+    as_the_node()
     report = run(arguments.pairs, arguments.thin, arguments.seed, arguments.repeats)
     for name, row in report.items():
         print(f"{name}: {row['pairs']} pairs, {row['boxes']} boxes ({row['unmeasured']} "

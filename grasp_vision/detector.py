@@ -390,17 +390,20 @@ def _by_height(labels: np.ndarray, count: int, standing: stereo_ops.Standing
     areas = np.bincount(labels.ravel(), minlength=count + 1)
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
     items, tops, faces, taken, leftover = [], [], [], set(), []
-    for top_mask, body, top, face in zip(standing.masks, standing.bodies, standing.heights,
-                                         standing.faces, strict=True):
-        top_area = int(top_mask.sum())
-        overlap = np.bincount(labels[top_mask], minlength=count + 1)
+    height, width = labels.shape
+    for top_mask, body, top, face, box in zip(standing.masks, standing.bodies,
+                                              standing.heights, standing.faces,
+                                              standing.boxes, strict=True):
+        # the object's mask and body lie in its box, grown by the dilation's reach
+        window = (slice(max(0, box[1] - 2), min(height, box[3] + 2)),
+                  slice(max(0, box[0] - 2), min(width, box[2] + 2)))
+        near, on_top = labels[window], top_mask[window]
+        top_area = int(np.count_nonzero(on_top))
+        overlap = np.bincount(near[on_top], minlength=count + 1)
         union = areas + top_area - overlap
         iou = overlap[1:] / np.maximum(union[1:], 1)
         # the colour segments lying mostly on the object (its top, its sides) are its pieces
-        rows, cols = np.flatnonzero(body.any(axis=1)), np.flatnonzero(body.any(axis=0))
-        window = (slice(max(0, rows[0] - 2), rows[-1] + 3),
-                  slice(max(0, cols[0] - 2), cols[-1] + 3))
-        on = np.bincount(labels[window][cv2.dilate(body[window].astype(np.uint8), kernel) > 0],
+        on = np.bincount(near[cv2.dilate(body[window].astype(np.uint8), kernel) > 0],
                          minlength=count + 1)
         best = int(np.argmax(iou)) if count else -1
         smaller, larger = sorted((top_area, int(areas[best + 1]))) if count else (0, 1)

@@ -73,6 +73,7 @@ from grasp_vision.config import (
     number_check,
 )
 from grasp_vision.problems import ProblemLog
+from grasp_vision.threads import single_threaded_blas
 from grasp_vision_interfaces.msg import GraspCandidates
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -624,6 +625,7 @@ def run_node(factory, argv: list[str], name: str, usage, refused=(), threads: in
 
 def main(args=None) -> None:
     keep_heap_pages()
+    single_threaded_blas()
     run_node(DetectorNode, sys.argv if args is None else args, 'detector', print_usage)
 
 

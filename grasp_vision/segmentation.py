@@ -515,6 +515,24 @@ def segment(image: np.ndarray, contrast_threshold: float, shadow_max_darkening: 
                         stats[keep, :4].astype(int).reshape(-1, 4))
 
 
+def _cover(mask: np.ndarray, size: tuple[int, int]) -> tuple[tuple[slice, slice], np.ndarray]:
+    """The share of each pixel of a working grid of ``size`` (rows, columns) that a
+    full-resolution bool ``mask`` covers (area averaging), over the window of the grid that
+    holds the mask's pixels (the whole grid when it is not a whole number of times
+    smaller)."""
+    rows, cols = size
+    scale = mask.shape[0] // rows
+    if scale < 1 or mask.shape != (rows * scale, cols * scale) or not mask.any():
+        return (slice(0, rows), slice(0, cols)), cv2.resize(
+            mask.astype(np.float32), (cols, rows), interpolation=cv2.INTER_AREA)
+    u, v, w, h = cv2.boundingRect(mask.view(np.uint8))
+    u0, v0 = u // scale, v // scale
+    u1, v1 = -(-(u + w) // scale), -(-(v + h) // scale)
+    crop = mask[v0 * scale:v1 * scale, u0 * scale:u1 * scale].astype(np.float32)
+    return (slice(v0, v1), slice(u0, u1)), cv2.resize(crop, (u1 - u0, v1 - v0),
+                                                      interpolation=cv2.INTER_AREA)
+
+
 def with_objects(segmentation: Segmentation, objects: list[int | np.ndarray]
                  ) -> tuple[Segmentation, list[int]]:
     """The segmentation of the same image whose objects are ``objects``, in order, and the
@@ -531,11 +549,10 @@ def with_objects(segmentation: Segmentation, objects: list[int | np.ndarray]
         labels[segmentation.labels == int(objects[position]) + 1] = position + 1
     for position, item in enumerate(objects):
         if not isinstance(item, (int, np.integer)):
-            cover = cv2.resize(np.asarray(item, np.float32), (width, height),
-                               interpolation=cv2.INTER_AREA)
-            pixels = (cover >= 0.5) & (labels == 0)
+            window, cover = _cover(np.asarray(item, bool), (height, width))
+            pixels = (cover >= 0.5) & (labels[window] == 0)
             if pixels.any():
-                labels[pixels] = position + 1
+                labels[window][pixels] = position + 1
                 kept.append(position)
     kept.sort()
     relabel = np.zeros(len(objects) + 1, np.int32)

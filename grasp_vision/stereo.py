@@ -274,13 +274,13 @@ def top_height(heights_m: np.ndarray, min_pixels: int = 20) -> Height | None:
     if len(values) < min_pixels:
         return None
     kept = values
-    median = float(np.median(kept))
-    sigma = max(1.4826 * float(np.median(np.abs(kept - median))), 1e-6)
+    median = _median(kept)
+    sigma = max(1.4826 * _median(np.abs(kept - median)), 1e-6)
     for _ in range(3):
         kept = values[np.abs(values - median) < 3.0 * sigma]
-        median = float(np.median(kept))
-        sigma = max(1.4826 * float(np.median(np.abs(kept - median))), 1e-6)
-    spread = 1.4826 * float(np.median(np.abs(kept - median)))
+        median = _median(kept)
+        sigma = max(1.4826 * _median(np.abs(kept - median)), 1e-6)
+    spread = 1.4826 * _median(np.abs(kept - median))
     return Height(median, 1.2533 * spread / math.sqrt(len(kept)), int(len(kept)))
 
 
@@ -317,6 +317,18 @@ def _smoothed(left: np.ndarray, right: np.ndarray
     return smooth[0], smooth[1], slope
 
 
+def _median(values: np.ndarray) -> float:
+    """``np.median`` of a non-empty 1-D float array (the same value), without its
+    per-call overhead (a tenth of a millisecond here, on the few hundred values of a
+    refinement step)."""
+    count = len(values)
+    middle = count // 2
+    if count % 2:
+        return float(np.partition(values, middle)[middle])
+    low, high = np.partition(values, (middle - 1, middle))[middle - 1:middle + 1]
+    return float((low + high) / 2.0)
+
+
 def _refine(pair, u, v, initial, iterations):
     smooth_left, source, slope = pair
     target = smooth_left[v, u].astype(float)
@@ -325,30 +337,36 @@ def _refine(pair, u, v, initial, iterations):
     design = np.column_stack([np.ones(len(u)), du, dv])
     coefficients = np.asarray(initial, dtype=float).copy()
     kept = np.ones(len(u), bool)
-    covariance = np.full((3, 3), np.inf)
+    last = None  # the normal matrix and mean squared residual of the last step taken
     for _ in range(iterations):
         x = u - design @ coefficients
         x0 = np.floor(x).astype(int)
         inside = (x0 >= 1) & (x0 < width - 2)
-        x0c = np.clip(x0, 0, width - 2)
+        x0c = np.minimum(np.maximum(x0, 0), width - 2)
         f = x - x0c
         value = source[v, x0c] * (1 - f) + source[v, x0c + 1] * f
         gradient = slope[v, x0c] * (1 - f) + slope[v, x0c + 1] * f
         residual = target - value
-        spread = 1.4826 * float(np.median(np.abs(residual[inside]))) if inside.any() else 0.0
+        spread = 1.4826 * _median(np.abs(residual[inside])) if inside.any() else 0.0
         kept = inside & (np.abs(residual) <= 3.0 * max(spread, 1e-3))
-        if kept.sum() < 10:
+        if np.count_nonzero(kept) < 10:
             break
         jacobian = gradient[kept, None] * design[kept]  # d(residual)/d(coefficients)
         normal = jacobian.T @ jacobian
         try:
             step = -np.linalg.solve(normal, jacobian.T @ residual[kept])
-            covariance = np.linalg.inv(normal) * float(np.mean(residual[kept] ** 2))
         except np.linalg.LinAlgError:
             break
+        last = normal, float(np.mean(residual[kept] ** 2))
         coefficients = coefficients + step
         if abs(step[0]) < 1e-4:
             break
+    covariance = np.full((3, 3), np.inf)
+    if last is not None:
+        try:
+            covariance = np.linalg.inv(last[0]) * last[1]
+        except np.linalg.LinAlgError:
+            pass
     return coefficients, covariance, kept
 
 
@@ -619,6 +637,8 @@ class Standing:
     on_table: np.ndarray | None = None  # (H, W) bool: judged, and on the table's plane
     judged: np.ndarray | None = None  # (H, W) bool: textured, and seen by both cameras
     disparity: np.ndarray | None = None  # (H, W) px: the coarse map's, each pixel its cell's
+    boxes: tuple[tuple[int, int, int, int], ...] = ()  # per object (u0, v0, u1, v1), end
+    # exclusive: the window its mask and body lie in
 
 
 def find_standing(left: np.ndarray, right: np.ndarray, rig: StereoRig,
@@ -694,7 +714,7 @@ def find_standing(left: np.ndarray, right: np.ndarray, rig: StereoRig,
     off = cv2.morphologyEx(off.astype(np.uint8), cv2.MORPH_OPEN, small)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(off, connectivity=8)
     coarse_disparity, levels = full_size(disparity_grid), full_size(grid)
-    masks, heights, faces, bodies = [], [], [], []
+    masks, heights, faces, bodies, windows = [], [], [], [], []
     for label in range(1, count):
         x, y, w, h = (int(k * value) for value in stats[label][:4])
         area = k * k * int(stats[label][4])
@@ -721,9 +741,10 @@ def find_standing(left: np.ndarray, right: np.ndarray, rig: StereoRig,
             bodies.append(whole)
             heights.append(top)
             faces.append(face)
+            windows.append(box)
     return Standing(table[0], tuple(masks), tuple(heights), tuple(faces), tuple(bodies),
                     full_size(on_table.astype(np.uint8)) > 0,
-                    full_size(judged.astype(np.uint8)) > 0, coarse_disparity)
+                    full_size(judged.astype(np.uint8)) > 0, coarse_disparity, tuple(windows))
 
 
 def _cut(seen: tuple[int, int, int, int], box: tuple[int, int, int, int], width: int,

@@ -23,7 +23,8 @@ def test_detector_bench_times_this_checkout_beside_another(tmp_path):
     assert earlier['same_documents'] == 2 + 2  # two scenes, the coins and one render
     assert summary['versions']['this checkout']['median_ms'] > 0
     assert 'same documents on 4/4 frames' in output and summary['baseline']['speedup_median'] > 1
-    assert summary['allocator'] == "the node's allocator" and "the node's allocator" in output
+    settings = "each version's node's process settings"
+    assert summary['process'] == settings and settings in output
 
 
 def test_photo_quality_judges_the_photograph_and_renders(tmp_path):
