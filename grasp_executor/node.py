@@ -78,6 +78,7 @@ from grasp_vision.config import choice_check
 from grasp_vision.conversions import stamp_seconds
 from grasp_vision.node import CheckedParameters, GuardedNode, problem_status, run_node
 from grasp_vision.problems import ProblemLog
+from grasp_vision.threads import single_threaded_blas
 from grasp_vision_interfaces.action import ExecuteGrasp
 from grasp_vision_interfaces.msg import GraspCandidates, TactileState
 
@@ -903,6 +904,7 @@ def print_usage() -> None:
 
 def main(args=None) -> None:
     map_large_blocks()
+    single_threaded_blas()
     run_node(PlannerNode, sys.argv if args is None else args, 'planner', print_usage,
              (ValueError,), threads=4)
 

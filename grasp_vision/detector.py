@@ -336,7 +336,7 @@ def detect_stereo(left: np.ndarray, right: np.ndarray, rig: stereo_ops.StereoRig
         standing = stereo_ops.Standing(None, (), (), ())
         items, tops, faces, leftover = [], [], [], list(range(seg.count))
     else:
-        items, tops, faces, leftover = _by_height(labels, seg.count, standing)
+        items, tops, faces, leftover = _by_height(labels, seg.labels, seg.count, standing)
     geometry = stereo_ops.measure(grey_left, grey_right, rig,
                                   [labels == k + 1 for k in leftover], depth_range_m)
     table = standing.table if standing.table is not None else geometry.plane
@@ -382,12 +382,31 @@ PIECE_SHARE = 0.5  # a colour segment this much on a top found by height is a pi
 MAX_TABLE_TILT_RAD = 0.8  # a table turned further from the view is seen side-on
 
 
-def _by_height(labels: np.ndarray, count: int, standing: stereo_ops.Standing
-               ) -> tuple[list, list, list, list[int]]:
+def _counts_on(labels: np.ndarray, working: np.ndarray, grid: np.ndarray, k: int,
+               count: int) -> np.ndarray:
+    """Full-size pixels of each label (0..count) of ``labels`` where the bool ``grid`` (of
+    ``k`` x ``k`` full-size pixels a cell, :func:`grasp_vision.stereo.full_size`) holds.
+    ``working``: the same labels on the segmentation's grid, which ``labels`` enlarges by
+    nearest neighbour; where the two grids coincide, counted there (the same counts)."""
+    rows, cols = grid.shape
+    if working.shape == grid.shape and labels.shape == (k * rows, k * cols):
+        return k * k * np.bincount(working[grid], minlength=count + 1)
+    return np.bincount(labels[stereo_ops.full_size(grid.astype(np.uint8), k, labels.shape) > 0],
+                       minlength=count + 1)
+
+
+def _by_height(labels: np.ndarray, working: np.ndarray, count: int,
+               standing: stereo_ops.Standing) -> tuple[list, list, list, list[int]]:
     """Steps 2 and 3 of :func:`detect_stereo`: the objects (a colour segment's index or a
     top's mask), their heights and faces, and the colour segments left to ``measure``.
-    ``labels``: the colour segments (1-based) at full resolution."""
-    areas = np.bincount(labels.ravel(), minlength=count + 1)
+    ``labels``: the colour segments (1-based) at full resolution, ``working`` the same on
+    the segmentation's grid (which ``labels`` enlarges by nearest neighbour)."""
+    rows, cols = working.shape
+    if labels.shape[0] % rows == 0 and labels.shape[0] // rows * cols == labels.shape[1]:
+        scale = labels.shape[0] // rows
+        areas = scale * scale * np.bincount(working.ravel(), minlength=count + 1)
+    else:
+        areas = np.bincount(labels.ravel(), minlength=count + 1)
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
     items, tops, faces, taken, leftover = [], [], [], set(), []
     height, width = labels.shape
@@ -416,8 +435,8 @@ def _by_height(labels: np.ndarray, count: int, standing: stereo_ops.Standing
         tops.append(top)
         faces.append(face)
         taken.update(int(k) for k in np.flatnonzero(on[1:] >= PIECE_SHARE * areas[1:]))
-    on_table = np.bincount(labels[standing.on_table], minlength=count + 1)
-    judged = np.bincount(labels[standing.judged], minlength=count + 1)
+    on_table = _counts_on(labels, working, standing.on_table, standing.coarse, count)
+    judged = _counts_on(labels, working, standing.judged, standing.coarse, count)
     for k in range(count):
         if k in taken or on_table[k + 1] >= PIECE_SHARE * areas[k + 1]:
             continue  # a piece of an object, or on the table (a stain, a print, a shadow)

@@ -428,10 +428,12 @@ class DetectorNode(GuardedNode):
                         result: detector.Detection) -> None:
         """``disparity`` and ``points2`` of the pair, each only while someone subscribes."""
         disparity = result.disparity
-        if disparity is None:
+        wanted = (self.disparity_pub.get_subscription_count() > 0,
+                  self.points_pub.get_subscription_count() > 0)
+        if disparity is None or not any(wanted):
             return
         valid = np.isfinite(disparity)
-        if self.disparity_pub.get_subscription_count() > 0:
+        if wanted[0]:
             image = Image(header=header, height=disparity.shape[0], width=disparity.shape[1],
                           encoding='32FC1', is_bigendian=0, step=disparity.shape[1] * 4)
             image.data = np.where(valid, disparity, -1.0).astype('<f4').tobytes()
@@ -445,7 +447,7 @@ class DetectorNode(GuardedNode):
                 valid_window=window, min_disparity=float(found.min()) if found.size else 0.0,
                 max_disparity=float(found.max()) if found.size else 0.0,
                 delta_d=1.0 / stereo_ops.SUBPIXEL))
-        if self.points_pub.get_subscription_count() > 0:
+        if wanted[1]:
             step = POINTS_STRIDE
             rows, cols = np.nonzero(valid[::step, ::step])
             rows, cols = rows * step, cols * step

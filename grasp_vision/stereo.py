@@ -121,10 +121,13 @@ def _plane_through(points: np.ndarray) -> tuple[np.ndarray, float] | None:
     """Least-squares plane of points (N >= 3, 3) as (normal towards the origin, offset), or
     None when they are collinear."""
     centre = points.mean(axis=0)
-    _, values, vectors = np.linalg.svd(points - centre, full_matrices=False)
-    if values[1] <= 1e-12 * max(values[0], 1e-300):
+    spread = points - centre
+    # the eigenvectors of the 3 x 3 scatter matrix (a tenth of the SVD's time on a few
+    # thousand points): the normal is the one of the least spread
+    values, vectors = np.linalg.eigh(spread.T @ spread)
+    if values[1] <= 1e-12 * max(values[2], 1e-300):
         return None
-    normal = vectors[2]
+    normal = vectors[:, 0]
     offset = -float(normal @ centre)
     if offset < 0.0:  # the origin (the camera) on the positive side
         normal, offset = -normal, -offset
@@ -163,9 +166,10 @@ def fit_plane(points: np.ndarray, threshold_m: float, rng: np.random.Generator,
     scored = points if len(points) <= SCORED_POINTS else points[
         rng.choice(len(points), SCORED_POINTS, replace=False)]
     # in single precision (0.1 um at a metre), at a seventh of the double's time here
-    distances = scored.astype(np.float32) @ np.ascontiguousarray(normals.T, np.float32)
-    distances += offsets.astype(np.float32)
-    support = np.count_nonzero(np.abs(distances, out=distances) < threshold_m, axis=0)
+    distances = normals.astype(np.float32) @ np.ascontiguousarray(scored.T, np.float32)
+    distances += offsets.astype(np.float32)[:, None]
+    close = np.abs(distances, out=distances) < threshold_m  # (hypothesis, point)
+    support = close.view(np.uint8).sum(axis=1, dtype=np.int32)
     normal, offset = normals[support.argmax()], float(offsets[support.argmax()])
     inside = np.abs(points @ normal + offset) < threshold_m
     limit = threshold_m
@@ -634,11 +638,24 @@ class Standing:
     heights: tuple[Height, ...]
     faces: tuple[Face, ...]
     bodies: tuple[np.ndarray, ...] = ()  # (H, W) bool per object: all of it off the table
-    on_table: np.ndarray | None = None  # (H, W) bool: judged, and on the table's plane
-    judged: np.ndarray | None = None  # (H, W) bool: textured, and seen by both cameras
+    # on the map's grid (H // coarse, W // coarse; see standing_map), bool: judged and on
+    # the table's plane; judged (textured, and seen by both cameras)
+    on_table: np.ndarray | None = None
+    judged: np.ndarray | None = None
     disparity: np.ndarray | None = None  # (H, W) px: the coarse map's, each pixel its cell's
     boxes: tuple[tuple[int, int, int, int], ...] = ()  # per object (u0, v0, u1, v1), end
     # exclusive: the window its mask and body lie in
+    coarse: int = 1  # full-size pixels per grid pixel of on_table and judged, along each axis
+
+
+def full_size(values: np.ndarray, k: int, shape: tuple[int, int]) -> np.ndarray:
+    """A grid's values (each grid pixel covering k x k full-size pixels from the top left,
+    see :func:`standing_map`) at each full-size pixel of an image of ``shape`` (rows,
+    columns); the rows and columns past the grid's last take its last's."""
+    rows, cols = values.shape
+    big = cv2.resize(values, (cols * k, rows * k), interpolation=cv2.INTER_NEAREST)
+    return cv2.copyMakeBorder(big, 0, shape[0] - rows * k, 0, shape[1] - cols * k,
+                              cv2.BORDER_REPLICATE)
 
 
 def find_standing(left: np.ndarray, right: np.ndarray, rig: StereoRig,
@@ -680,12 +697,6 @@ def find_standing(left: np.ndarray, right: np.ndarray, rig: StereoRig,
     centre = k // 2
     grid = coarse_map.heights
 
-    def full_size(values: np.ndarray) -> np.ndarray:  # each pixel its reduced pixel's value
-        rows, cols = values.shape
-        big = cv2.resize(values, (cols * k, rows * k), interpolation=cv2.INTER_NEAREST)
-        return cv2.copyMakeBorder(big, 0, height - rows * k, 0, width - cols * k,
-                                  cv2.BORDER_REPLICATE)
-
     disparity_grid = coarse_map.disparity
     rows, cols = _sample(rng, STANDING_PIXELS, *np.nonzero(np.abs(grid) < STANDING_BAND_M))
     pair = _smoothed(left, right)
@@ -713,7 +724,8 @@ def find_standing(left: np.ndarray, right: np.ndarray, rig: StereoRig,
     small = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
     off = cv2.morphologyEx(off.astype(np.uint8), cv2.MORPH_OPEN, small)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(off, connectivity=8)
-    coarse_disparity, levels = full_size(disparity_grid), full_size(grid)
+    coarse_disparity = full_size(disparity_grid, k, (height, width))
+    levels = full_size(grid, k, (height, width))
     masks, heights, faces, bodies, windows = [], [], [], [], []
     for label in range(1, count):
         x, y, w, h = (int(k * value) for value in stats[label][:4])
@@ -743,8 +755,7 @@ def find_standing(left: np.ndarray, right: np.ndarray, rig: StereoRig,
             faces.append(face)
             windows.append(box)
     return Standing(table[0], tuple(masks), tuple(heights), tuple(faces), tuple(bodies),
-                    full_size(on_table.astype(np.uint8)) > 0,
-                    full_size(judged.astype(np.uint8)) > 0, coarse_disparity, tuple(windows))
+                    on_table, judged, coarse_disparity, tuple(windows), k)
 
 
 def _cut(seen: tuple[int, int, int, int], box: tuple[int, int, int, int], width: int,
@@ -815,7 +826,8 @@ def _standing_object(pair, rig: StereoRig, table: tuple[Plane, float], part: np.
     the coarse map's disparities there): its top face's mask over the box, its
     height and face; None when it has no top of ``min_area_px``. The first top (:func:`_top`
     on the coarse disparities) may hold side pixels: it is refitted on the face it gives,
-    and the face taken again."""
+    and the face taken again where the refit moved the plane by more than
+    :data:`SAME_FACE_PX` over the box."""
     pv, pu = _sample(rng, STANDING_PIXELS,
                      *np.nonzero(part & np.isfinite(coarse_disparity)))
     u0, v0 = box[0], box[1]
@@ -835,13 +847,19 @@ def _standing_object(pair, rig: StereoRig, table: tuple[Plane, float], part: np.
                      rng)
     if top is None:
         return None
-    top_face = _top_face(pair, rig, face, box, region, noise)
-    if top_face is None or top_face.sum() < min_area_px:
-        return None
+    # the face taken again only where the refitted plane moved: within SAME_FACE_PX over the
+    # box, a dozen of its thousands of pixels change (dev renders)
+    u1, v1 = box[2] - 1, box[3] - 1
+    corners = np.array([[1.0, u, v] for u in (u0, u1) for v in (v0, v1)])
+    if np.abs(corners @ (plane_disparities(rig, face.plane) - initial)).max() > SAME_FACE_PX:
+        top_face = _top_face(pair, rig, face, box, region, noise)
+        if top_face is None or top_face.sum() < min_area_px:
+            return None
     return top_face, top, face
 
 
 EDGE_SIGMA_PX = 2.5
+SAME_FACE_PX = 0.1  # planes whose disparities differ by less over a box give the same face
 
 
 def _top_face(pair, rig: StereoRig, face: Face, box: tuple[int, int, int, int],

@@ -5,8 +5,10 @@ sub-pixel refinements, the force-closure batches), where OpenBLAS's worker threa
 nothing and cost a hand-over per product; and on a machine whose cores other work shares,
 a worker that is not running when a product starts delays the whole frame (seen here: 2-3
 ms of a 20 ms frame in the median, and most of the slow frames, with the other core busy).
-The detector node calls :func:`single_threaded_blas` once at start; the benches' workers do
-the same, so that they time what the node runs.
+The three nodes call :func:`single_threaded_blas` once at start (the planner's batched
+configuration search and the simulator's arrays are of the same sizes, and three processes
+each with a helper per core oversubscribe two cores); the detector benches' workers do the
+same, so that they time what the node runs.
 """
 from __future__ import annotations
 

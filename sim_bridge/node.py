@@ -60,6 +60,7 @@ from grasp_vision.conversions import rgb_to_image, stamp_seconds
 from grasp_vision.detector import document_stamp
 from grasp_vision.node import CheckedParameters, GuardedNode, problem_status, run_node
 from grasp_vision.problems import ProblemLog
+from grasp_vision.threads import single_threaded_blas
 from grasp_vision_interfaces.action import ExecuteGrasp
 from grasp_vision_interfaces.msg import GraspCandidates, TactileState
 from grasp_vision_interfaces.srv import NudgeObject
@@ -475,6 +476,7 @@ def print_usage() -> None:
 
 
 def main(args=None) -> None:
+    single_threaded_blas()
     run_node(SimBridgeNode, sys.argv if args is None else args, 'sim_bridge', print_usage,
              (ValueError,))
 
