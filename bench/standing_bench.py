@@ -3,6 +3,7 @@ own texture, side by side with segmentation by colour alone, and the stereo stag
 
     .venv/bin/python bench/standing_bench.py [--pairs 40] [--thin 20] [--crowded 6]
                                              [--seed 4242] [--repeats 3]
+                                             [--before DIR ...]
 
 Pairs from :func:`grasp_vision.synthetic_stereo.random_pair` (640x480, f 600 px, baseline
 6 cm, the camera tilted up to 0.35 rad, the table top 0-8 cm high, 1-3 boxes 3-10 cm wide
@@ -21,8 +22,10 @@ height is within 2 mm of the truth; Wilson 95 % interval), boxes with a publishe
 objects measured standing where there is no box, each published contact's distance to its
 box's true top outline (px: median, 95th percentile, largest, share within 2 px), and the
 ``stereo`` stage's time (median and 95th percentile); for the boxes only their height shows
-(the first two sets) the colour mode is expected to find almost nothing. Results go to
-``out/standing_bench.json`` (in the working directory).
+(the first two sets) the colour mode is expected to find almost nothing. ``--before DIR
+...``: earlier checkouts (``git worktree add DIR REV``), each in a worker process of its
+own set up as its detector node is, run by height on the same pairs within the same
+alternation. Results go to ``out/standing_bench.json`` (in the working directory).
 """
 from __future__ import annotations
 
@@ -31,18 +34,20 @@ import json
 import math
 import os
 import statistics
+import subprocess
 import sys
 
 import cv2
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
+if '--worker' not in sys.argv:  # a worker imports its checkout's package (PYTHONPATH)
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from detector_bench import as_the_node  # noqa: E402
 from population_bench import wilson  # noqa: E402
 
-from grasp_vision import detector, synthetic_stereo  # noqa: E402
+from grasp_vision import detector, stereo, synthetic_stereo  # noqa: E402
 from grasp_vision.camera import PinholeCamera  # noqa: E402
 from grasp_vision.config import DetectorConfig  # noqa: E402
 
@@ -75,8 +80,20 @@ def true_tops(scene) -> list[np.ndarray]:
             for k, box in enumerate(scene.boxes)]
 
 
-def score(scene, detection) -> dict:
-    """Boxes found and grasped, objects where there is no box, contact distances (px)."""
+def summary(detection) -> dict:
+    """What :func:`score` reads of a detection, as JSON: each object's id, centroid (px)
+    and height (m, or None), each grasp's object and contact points (px)."""
+    return {'objects': [[obj.object_id, *map(float, obj.centroid),
+                         None if obj.height is None else obj.height.height_m]
+                        for obj in detection.objects],
+            'grasps': [[grasp.object_id, [list(map(float, contact.point))
+                                          for contact in grasp.contacts]]
+                       for grasp in detection.grasps]}
+
+
+def score(scene, result: dict) -> dict:
+    """Boxes found and grasped, objects where there is no box, contact distances (px), of a
+    detection's :func:`summary`."""
     tops = true_tops(scene)
     edges = []
     for top in tops:
@@ -86,46 +103,92 @@ def score(scene, detection) -> dict:
                      else np.zeros((0, 2)))
     owner, extra = {}, 0
     height, width = tops[0].shape if tops else (0, 0)
-    for obj in detection.objects:
-        u, v = (int(round(value)) for value in obj.centroid)
+    for object_id, u, v, measured in result['objects']:
+        u, v = int(round(u)), int(round(v))
         box = next((k for k, top in enumerate(tops)
                     if 0 <= v < height and 0 <= u < width and top[v, u]), None)
         if box is None:
-            extra += obj.height is not None
+            extra += measured is not None
             continue
         true = scene.boxes[box].top - scene.table_height
-        if obj.height is not None and abs(obj.height.height_m - true) <= TOLERANCE_M:
-            owner[obj.object_id] = box
+        if measured is not None and abs(measured - true) <= TOLERANCE_M:
+            owner[object_id] = box
     grasped, distances = set(), []
-    for grasp in detection.grasps:
-        box = owner.get(grasp.object_id)
+    for object_id, contacts in result['grasps']:
+        box = owner.get(object_id)
         if box is None:
             continue
         grasped.add(box)
-        distances.extend(float(np.hypot(*(edges[box] - contact.point).T).min())
-                         for contact in grasp.contacts if len(edges[box]))
+        distances.extend(float(np.hypot(*(edges[box] - np.array(point)).T).min())
+                         for point in contacts if len(edges[box]))
     seen = [k for k, top in enumerate(tops) if top.sum() >= 300 and not (
         top[:2].any() or top[-2:].any() or top[:, :2].any() or top[:, -2:].any())]
     return {'boxes': len(seen), 'found': len(set(owner.values()) & set(seen)),
             'grasped': len(grasped & set(seen)), 'extra': extra, 'distances': distances}
 
 
-def run(sets: dict, repeats: int) -> dict:
-    config = DetectorConfig()
-    report = {}
+def timed(left, right, rig, by_height: bool = True) -> tuple[float, dict]:
+    """The ``stereo`` stage's time (ms) of one run of the detector on a pair, and the
+    detection's :func:`summary`."""
+    found = detector.detect_stereo(left, right, rig, DetectorConfig(), by_height=by_height)
+    return found.timing_ms['stereo'], summary(found)
+
+
+def worker(pairs_path: str) -> None:
+    """An earlier checkout's detector (this process's ``grasp_vision``) on the saved pairs:
+    ``index`` on stdin -> one JSON line (ms, summary) per run."""
+    as_the_node(os.getcwd())
+    pairs = np.load(pairs_path)
+    rig = stereo.StereoRig(PinholeCamera(*pairs['camera']), float(pairs['baseline']))
+    for line in sys.stdin:
+        index = int(line)
+        left, right = pairs[f'left{index}'], pairs[f'right{index}']
+        found = detector.detect_stereo(left, right, rig, DetectorConfig())
+        print(json.dumps([found.timing_ms['stereo'], summary(found)]), flush=True)
+
+
+class Earlier:
+    """A worker process running an earlier checkout (``root``) on the saved pairs."""
+
+    def __init__(self, root: str, pairs_path: str) -> None:
+        self.process = subprocess.Popen(
+            [sys.executable, os.path.abspath(__file__), '--worker', pairs_path],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, cwd=root,
+            env=dict(os.environ, PYTHONPATH=root))
+
+    def time(self, index: int) -> tuple[float, dict]:
+        self.process.stdin.write(f'{index}\n')
+        self.process.stdin.flush()
+        line = self.process.stdout.readline()
+        if not line:
+            raise RuntimeError("an earlier checkout's worker ended early")
+        return tuple(json.loads(line))
+
+    def close(self) -> None:
+        self.process.stdin.close()
+        self.process.wait(timeout=60)
+
+
+def run(sets: dict, repeats: int, earlier: dict) -> dict:
+    """Per set and mode (and earlier checkout), what :func:`score` counts and the times;
+    ``earlier``: label -> :class:`Earlier`, each pair indexed in set order."""
+    report, index = {}, 0
+    modes = dict(MODES)
+    modes.update(earlier)
     for name, scenes in sets.items():
         if not scenes:
             continue
         rows = {mode: {'boxes': 0, 'found': 0, 'grasped': 0, 'extra': 0, 'distances': [],
-                       'times': []} for mode in MODES}
+                       'times': []} for mode in modes}
         for scene in scenes:
-            best = {mode: (math.inf, None) for mode in MODES}
+            best = {mode: (math.inf, None) for mode in modes}
             for _ in range(repeats):
-                for mode, by_height in MODES.items():
-                    found = detector.detect_stereo(scene.left, scene.right, scene.rig, config,
-                                                   by_height=by_height)
-                    if found.timing_ms['stereo'] < best[mode][0]:
-                        best[mode] = (found.timing_ms['stereo'], found)
+                for mode, how in modes.items():
+                    time_ms, found = (timed(scene.left, scene.right, scene.rig, how)
+                                      if isinstance(how, bool) else how.time(index))
+                    if time_ms < best[mode][0]:
+                        best[mode] = (time_ms, found)
+            index += 1
             for mode, (time_ms, found) in best.items():
                 row = rows[mode]
                 scored = score(scene, found)
@@ -160,14 +223,35 @@ def main() -> None:
     parser.add_argument('--crowded', type=int, default=6)
     parser.add_argument('--seed', type=int, default=4242)
     parser.add_argument('--repeats', type=int, default=3)
+    parser.add_argument('--before', nargs='+', default=[],
+                        help='checkouts of earlier code to time beside (git worktree add)')
+    parser.add_argument('--worker', help=argparse.SUPPRESS)
     arguments = parser.parse_args()
+    if arguments.worker:
+        worker(arguments.worker)
+        return
     as_the_node()
     rng = np.random.default_rng(arguments.seed)
     sets = {'8-60 mm': [synthetic_stereo.random_pair(rng) for _ in range(arguments.pairs)],
             '5-8 mm': [synthetic_stereo.random_pair(rng, thickness_range=(0.005, 0.008))
                        for _ in range(arguments.thin)],
             'crowded': [crowded(rng) for _ in range(arguments.crowded)]}
-    report = run(sets, arguments.repeats)
+    os.makedirs('out', exist_ok=True)
+    pairs_path = os.path.abspath(os.path.join('out', 'standing_bench_pairs.npz'))
+    scenes = [scene for group in sets.values() for scene in group]
+    camera = scenes[0].rig.camera if scenes else PinholeCamera(600.0, 600.0, 319.5, 239.5)
+    np.savez(pairs_path, camera=[camera.fx, camera.fy, camera.cx, camera.cy],
+             baseline=scenes[0].rig.baseline_m if scenes else 0.06,
+             **{f'{side}{k}': getattr(scene, side) for k, scene in enumerate(scenes)
+                for side in ('left', 'right')})
+    earlier = {f'before ({os.path.basename(root.rstrip("/"))})': Earlier(os.path.abspath(root),
+                                                                          pairs_path)
+               for root in arguments.before}
+    try:
+        report = run(sets, arguments.repeats, earlier)
+    finally:
+        for process in earlier.values():
+            process.close()
     for name, modes in report.items():
         for mode, row in modes.items():
             low, high = row['found_wilson95']
@@ -179,7 +263,6 @@ def main() -> None:
                   f"([{low:.0%}, {high:.0%}]), {row['grasped']} grasped, {row['extra']} "
                   f"standing where no box is; {contacts}; stereo {row['stereo_ms_median']:.1f}"
                   f" ms median, {row['stereo_ms_p95']:.1f} p95")
-    os.makedirs('out', exist_ok=True)
     with open(os.path.join('out', 'standing_bench.json'), 'w', encoding='utf-8') as stream:
         json.dump({'arguments': vars(arguments), 'report': report}, stream, indent=1)
 

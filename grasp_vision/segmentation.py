@@ -542,11 +542,12 @@ def with_objects(segmentation: Segmentation, objects: list[int | np.ndarray]
     working pixel and no kept object is, and listed in ``uncoloured``; a mask left with no
     working pixel is left out."""
     height, width = segmentation.labels.shape
-    labels = np.zeros((height, width), np.int32)
     kept = [position for position, item in enumerate(objects)
             if isinstance(item, (int, np.integer))]
+    lookup = np.zeros(segmentation.count + 1, np.int32)  # old label -> position + 1
     for position in kept:
-        labels[segmentation.labels == int(objects[position]) + 1] = position + 1
+        lookup[int(objects[position]) + 1] = position + 1
+    labels = lookup[segmentation.labels]
     for position, item in enumerate(objects):
         if not isinstance(item, (int, np.integer)):
             window, cover = _cover(np.asarray(item, bool), (height, width))

@@ -333,23 +333,50 @@ def _median(values: np.ndarray) -> float:
     return float((low + high) / 2.0)
 
 
+def _solve3(matrix: np.ndarray, vector: np.ndarray) -> list[float]:
+    """``np.linalg.solve`` of a 3 x 3 system (Gaussian elimination with partial pivoting,
+    in Python floats: a tenth of numpy's per-call time); LinAlgError when it is singular."""
+    rows = [[float(a), float(b), float(c), float(d)]
+            for (a, b, c), d in zip(matrix.tolist(), vector.tolist(), strict=True)]
+    for column in range(3):
+        pivot = max(range(column, 3), key=lambda row: abs(rows[row][column]))
+        if rows[pivot][column] == 0.0:
+            raise np.linalg.LinAlgError('singular matrix')
+        rows[column], rows[pivot] = rows[pivot], rows[column]
+        head = rows[column]
+        for row in rows[column + 1:]:
+            factor = row[column] / head[column]
+            for k in range(column, 4):
+                row[k] -= factor * head[k]
+    solution = [0.0, 0.0, 0.0]
+    for row in (2, 1, 0):
+        known = sum(rows[row][k] * solution[k] for k in range(row + 1, 3))
+        solution[row] = (rows[row][3] - known) / rows[row][row]
+    return solution
+
+
 def _refine(pair, u, v, initial, iterations):
     smooth_left, source, slope = pair
     target = smooth_left[v, u].astype(float)
     width = source.shape[1]
+    # the right image and its slope read at flat indices (one gather each, not two)
+    source, slope, row = source.reshape(-1), slope.reshape(-1), v * width
     du, dv = u - u.mean(), v - v.mean()
     design = np.column_stack([np.ones(len(u)), du, dv])
-    coefficients = np.asarray(initial, dtype=float).copy()
+    c0, c1, c2 = (float(value) for value in initial)
     kept = np.ones(len(u), bool)
-    last = None  # the normal matrix and mean squared residual of the last step taken
+    last = None  # the normal matrix, residuals and their mask of the last step taken
     for _ in range(iterations):
-        x = u - design @ coefficients
+        x = u - c0 - c1 * du - c2 * dv
         x0 = np.floor(x).astype(int)
         inside = (x0 >= 1) & (x0 < width - 2)
         x0c = np.minimum(np.maximum(x0, 0), width - 2)
         f = x - x0c
-        value = source[v, x0c] * (1 - f) + source[v, x0c + 1] * f
-        gradient = slope[v, x0c] * (1 - f) + slope[v, x0c + 1] * f
+        at = row + x0c
+        left_value, right_value = source[at], source[at + 1]
+        value = left_value + f * (right_value - left_value)
+        left_slope, right_slope = slope[at], slope[at + 1]
+        gradient = left_slope + f * (right_slope - left_slope)
         residual = target - value
         spread = 1.4826 * _median(np.abs(residual[inside])) if inside.any() else 0.0
         kept = inside & (np.abs(residual) <= 3.0 * max(spread, 1e-3))
@@ -358,26 +385,32 @@ def _refine(pair, u, v, initial, iterations):
         jacobian = gradient[kept, None] * design[kept]  # d(residual)/d(coefficients)
         normal = jacobian.T @ jacobian
         try:
-            step = -np.linalg.solve(normal, jacobian.T @ residual[kept])
+            step = _solve3(normal, jacobian.T @ residual[kept])
         except np.linalg.LinAlgError:
             break
-        last = normal, float(np.mean(residual[kept] ** 2))
-        coefficients = coefficients + step
+        last = normal, residual, kept
+        c0, c1, c2 = c0 - step[0], c1 - step[1], c2 - step[2]
         if abs(step[0]) < 1e-4:
             break
     covariance = np.full((3, 3), np.inf)
     if last is not None:
+        normal, residual, mask = last
         try:
-            covariance = np.linalg.inv(last[0]) * last[1]
+            covariance = np.linalg.inv(normal) * float(np.mean(residual[mask] ** 2))
         except np.linalg.LinAlgError:
             pass
-    return coefficients, covariance, kept
+    return np.array([c0, c1, c2]), covariance, kept
 
 
 def affine_fit(u: np.ndarray, v: np.ndarray, disparity: np.ndarray) -> np.ndarray:
     """Least-squares ``d = c0 + c1 (u - mean u) + c2 (v - mean v)`` (see
-    :func:`refine_disparity_plane`)."""
+    :func:`refine_disparity_plane`), by its normal equations (the centred columns are
+    nearly orthogonal); by ``lstsq`` when they are singular (the pixels on one line)."""
     design = np.column_stack([np.ones(len(u)), u - u.mean(), v - v.mean()])
+    normal = design.T @ design
+    (suu, suv), (_, svv) = normal[1:, 1:].tolist()
+    if suu * svv - suv * suv > 1e-9 * suu * svv:
+        return np.array(_solve3(normal, design.T @ disparity))
     return np.linalg.lstsq(design, disparity, rcond=None)[0]
 
 
@@ -521,11 +554,11 @@ def _local_steps(pair, disparity: np.ndarray, rounds: int,
                                              (height, width)))
     size = (window_px, window_px)
     result = disparity.copy()
+    both = cv2.merge([source, slope])  # warped together: one remap, the same interpolation
     for _ in range(rounds):
         map_u = u - np.nan_to_num(result, nan=0.0)
-        warped = cv2.remap(source, map_u, v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        gradient = cv2.remap(slope, map_u, v, cv2.INTER_LINEAR,
-                             borderMode=cv2.BORDER_REPLICATE)
+        warped, gradient = cv2.split(cv2.remap(both, map_u, v, cv2.INTER_LINEAR,
+                                               borderMode=cv2.BORDER_REPLICATE))
         difference = smooth_left - warped
         energy = cv2.boxFilter(gradient * gradient, -1, size)
         step = -cv2.boxFilter(difference * gradient, -1, size) / np.maximum(energy, 1e-6)
@@ -770,7 +803,7 @@ def _cut(seen: tuple[int, int, int, int], box: tuple[int, int, int, int], width:
 
 
 MAX_TOPS_PER_PART = 32
-FIRST_LOOK_STEPS = 3  # Gauss-Newton steps of a top's first plane, which is refitted
+BAND_ON_FACE = 0.95  # a top's first band this much on the face it gives is not refitted
 MAX_PEELED_TILT_RAD = 0.35  # a top found after a part's first one is this near the table's
 
 
@@ -825,14 +858,14 @@ def _standing_object(pair, rig: StereoRig, table: tuple[Plane, float], part: np.
     """Steps 3 and 4 of :func:`find_standing` for one part (a bool mask over ``box``, with
     the coarse map's disparities there): its top face's mask over the box, its
     height and face; None when it has no top of ``min_area_px``. The first top (:func:`_top`
-    on the coarse disparities) may hold side pixels: it is refitted on the face it gives,
-    and the face taken again where the refit moved the plane by more than
-    :data:`SAME_FACE_PX` over the box."""
+    on the coarse disparities) may hold side pixels: unless :data:`BAND_ON_FACE` of its
+    band lies on the face it gives, it is refitted on that face, and the face taken again
+    where the refit moved the plane by more than :data:`SAME_FACE_PX` over the box."""
     pv, pu = _sample(rng, STANDING_PIXELS,
                      *np.nonzero(part & np.isfinite(coarse_disparity)))
     u0, v0 = box[0], box[1]
-    top, face = _top(pair, rig, table, pu + u0, pv + v0, coarse_disparity[pv, pu], rng,
-                     FIRST_LOOK_STEPS, upper=True)
+    top, face, band = _top_and_band(pair, rig, table, pu + u0, pv + v0,
+                                    coarse_disparity[pv, pu], rng, upper=True)
     if top is None:
         return None
     grow = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (PARALLAX_WINDOW_PX,) * 2)
@@ -840,6 +873,8 @@ def _standing_object(pair, rig: StereoRig, table: tuple[Plane, float], part: np.
     top_face = _top_face(pair, rig, face, box, region, noise)
     if top_face is None or top_face.sum() < min_area_px:
         return None
+    if np.mean(top_face[pv[band], pu[band]]) >= BAND_ON_FACE:
+        return top_face, top, face  # no side pixels in the first band: no refit
     tv, tu = _sample(rng, STANDING_PIXELS, *np.nonzero(top_face))
     tu, tv = tu + u0, tv + v0
     initial = plane_disparities(rig, face.plane)
@@ -962,27 +997,34 @@ def _top(pair, rig: StereoRig, table: tuple[Plane, float], u, v, disparity, rng,
     on a small tall object seen askew, its sides may be half of its pixels), refined (at
     most ``iterations`` Gauss-Newton steps); its height where the ray through the band's
     centroid meets the refined top, the uncertainty combining the top's and the table's."""
+    return _top_and_band(pair, rig, table, u, v, disparity, rng, iterations, upper)[:2]
+
+
+def _top_and_band(pair, rig: StereoRig, table: tuple[Plane, float], u, v, disparity, rng,
+                  iterations: int = 8, upper: bool = False
+                  ) -> tuple[Height | None, Face | None, np.ndarray | None]:
+    """:func:`_top`, and which of the pixels were in its band (a bool mask over them)."""
     plane, table_sigma = table
     heights = plane.height(rig.points(u, v, disparity))
     if upper and np.isfinite(heights).any():
-        rough_top = top_height(heights[heights >= np.nanmedian(heights)])
+        rough_top = top_height(heights[heights >= _median(heights[np.isfinite(heights)])])
     else:
         rough_top = top_height(heights)
     if rough_top is None:
-        return None, None
+        return None, None, None
     band = max(3.0 * rough_top.uncertainty_m * math.sqrt(rough_top.pixels), 0.002)
     top = np.abs(heights - rough_top.height_m) < band
     refined = _refined_plane(pair, rig, u[top], v[top], disparity[top], rng, iterations)
     if refined is None:
-        return None, None
+        return None, None, None
     face = Face(refined[0], refined[1], int(top.sum()))
     centre = np.array([u[top].mean(), v[top].mean()])
     depth = face.depth_at(rig.camera, centre)
     if depth is None:
-        return None, None
+        return None, None, None
     point = rig.camera.back_project(centre, depth)
     return (Height(float(plane.height(point)[0]), math.hypot(face.uncertainty_m, table_sigma),
-                   face.pixels), face)
+                   face.pixels), face, top)
 
 
 def _dominant_face(pair, rig: StereoRig, u, v, disparity, band_m: float, rng) -> Face | None:

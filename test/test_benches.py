@@ -56,12 +56,16 @@ def test_stereo_bench_measures_tables_and_thicknesses(tmp_path):
 
 
 def test_standing_bench_finds_boxes_only_their_height_shows(tmp_path):
+    """With this tree as the 'earlier' checkout too: its worker scores the same."""
     output = run('standing_bench.py', '--pairs', '2', '--thin', '0', '--crowded', '0',
-                 '--repeats', '1', '--seed', '5', cwd=tmp_path)
+                 '--repeats', '1', '--seed', '5', '--before', str(ROOT), cwd=tmp_path)
     report = json.loads((tmp_path / 'out' / 'standing_bench.json').read_text())['report']
     assert set(report) == {'8-60 mm'}
-    by_height, by_colour = report['8-60 mm']['height and colour'], report['8-60 mm'][
-        'colour alone']
+    rows = report['8-60 mm']
+    by_height, by_colour = rows['height and colour'], rows['colour alone']
     assert by_height['boxes'] >= 2 and by_height['found'] == by_height['boxes']
     assert by_colour['found'] < by_height['found'] and by_height['stereo_ms_median'] > 0
+    (earlier,) = [row for mode, row in rows.items() if mode.startswith('before (')]
+    assert {key: earlier[key] for key in ('found', 'grasped', 'contacts')} == {
+        key: by_height[key] for key in ('found', 'grasped', 'contacts')}
     assert '8-60 mm, height and colour:' in output and 'boxes found' in output
