@@ -548,6 +548,9 @@ def with_objects(segmentation: Segmentation, objects: list[int | np.ndarray]
     for position in kept:
         lookup[int(objects[position]) + 1] = position + 1
     labels = lookup[segmentation.labels]
+    # each kept object's box on the working grid and its pixels there: a colour object's
+    # are its segment's, a mask's those it was given
+    found = {position: (segmentation.boxes[int(objects[position])], None) for position in kept}
     for position, item in enumerate(objects):
         if not isinstance(item, (int, np.integer)):
             window, cover = _cover(np.asarray(item, bool), (height, width))
@@ -555,6 +558,9 @@ def with_objects(segmentation: Segmentation, objects: list[int | np.ndarray]
             if pixels.any():
                 labels[window][pixels] = position + 1
                 kept.append(position)
+                u, v, w, h = cv2.boundingRect(pixels.view(np.uint8))
+                found[position] = ((window[1].start + u, window[0].start + v, w, h),
+                                   int(np.count_nonzero(pixels)))
     kept.sort()
     relabel = np.zeros(len(objects) + 1, np.int32)
     relabel[np.array(kept, int) + 1] = np.arange(1, len(kept) + 1)
@@ -562,16 +568,14 @@ def with_objects(segmentation: Segmentation, objects: list[int | np.ndarray]
     channels = segmentation.blurred.shape[2]
     log_ratios, areas, boxes, uncoloured = [], [], np.zeros((len(kept), 4), int), set()
     for index, position in enumerate(kept):
-        rows, cols = np.nonzero(labels == index + 1)
-        boxes[index] = (cols.min(), rows.min(), cols.max() - cols.min() + 1,
-                        rows.max() - rows.min() + 1)
+        boxes[index], pixels = found[position]
         item = objects[position]
         if isinstance(item, (int, np.integer)):
             log_ratios.append(segmentation.object_log_ratio[int(item)])
             areas.append(segmentation.areas_px[int(item)])
         else:
             log_ratios.append(np.zeros(channels))
-            areas.append(float(len(rows) * segmentation.scale ** 2))
+            areas.append(float(pixels * segmentation.scale ** 2))
             uncoloured.add(index)
     return (Segmentation(labels, segmentation.scale, segmentation.blurred, segmentation.table,
                          log_ratios, areas, boxes, frozenset(uncoloured)), kept)

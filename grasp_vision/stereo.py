@@ -296,9 +296,10 @@ def refine_disparity_plane(left: np.ndarray, right: np.ndarray, u: np.ndarray,
     (c0, c1, c2) from ``initial`` minimises the squared grey differences between the left
     pixels (u, v) and the right image at (u - d, v) (linear interpolation, both images
     smoothed by a 5x5 Gaussian), each step leaving out the pixels whose difference is
-    beyond three robust standard deviations (occlusions, other surfaces). The semi-global
-    matcher's disparities lock towards whole and half pixels (0.2-0.25 px off on a
-    fronto-parallel textured plane, 2.5 mm of depth at 0.6 m); this does not.
+    beyond three robust standard deviations (occlusions, other surfaces), until a step
+    moves the mean disparity by less than :data:`CONVERGED_PX` (or ``iterations``). The
+    semi-global matcher's disparities lock towards whole and half pixels (0.2-0.25 px off
+    on a fronto-parallel textured plane, 2.5 mm of depth at 0.6 m); this does not.
 
     Returns the coefficients, their covariance (px^2, from the residuals) and the mask of
     the pixels kept in the last step."""
@@ -306,6 +307,9 @@ def refine_disparity_plane(left: np.ndarray, right: np.ndarray, u: np.ndarray,
 
 
 SMOOTHING_RADIUS_PX = 2  # the pair is smoothed by a Gaussian of this radius (5 x 5)
+# a refinement stops at a step this small: each step shrinks the next about tenfold here,
+# so the error left is near 1e-4 px (1 um of depth at 0.6 m)
+CONVERGED_PX = 1e-3
 
 
 def _smoothed(left: np.ndarray, right: np.ndarray
@@ -390,7 +394,7 @@ def _refine(pair, u, v, initial, iterations):
             break
         last = normal, residual, kept
         c0, c1, c2 = c0 - step[0], c1 - step[1], c2 - step[2]
-        if abs(step[0]) < 1e-4:
+        if abs(step[0]) < CONVERGED_PX:
             break
     covariance = np.full((3, 3), np.inf)
     if last is not None:
