@@ -45,7 +45,6 @@ if '--worker' not in sys.argv:  # a worker imports its checkout's package (PYTHO
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from detector_bench import as_the_node  # noqa: E402
-from population_bench import wilson  # noqa: E402
 
 from grasp_vision import detector, stereo, synthetic_stereo  # noqa: E402
 from grasp_vision.camera import PinholeCamera  # noqa: E402
@@ -138,6 +137,7 @@ def worker(pairs_path: str) -> None:
     """An earlier checkout's detector (this process's ``grasp_vision``) on the saved pairs:
     ``index`` on stdin -> one JSON line (ms, summary) per run."""
     as_the_node(os.getcwd())
+    print(json.dumps(os.path.dirname(os.path.abspath(detector.__file__))), flush=True)
     pairs = np.load(pairs_path)
     rig = stereo.StereoRig(PinholeCamera(*pairs['camera']), float(pairs['baseline']))
     for line in sys.stdin:
@@ -155,6 +155,9 @@ class Earlier:
             [sys.executable, os.path.abspath(__file__), '--worker', pairs_path],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, cwd=root,
             env=dict(os.environ, PYTHONPATH=root))
+        package = json.loads(self.process.stdout.readline() or 'null')
+        if package != os.path.join(root, 'grasp_vision'):
+            raise RuntimeError(f'the worker for {root} imported grasp_vision from {package}')
 
     def time(self, index: int) -> tuple[float, dict]:
         self.process.stdin.write(f'{index}\n')
@@ -172,6 +175,7 @@ class Earlier:
 def run(sets: dict, repeats: int, earlier: dict) -> dict:
     """Per set and mode (and earlier checkout), what :func:`score` counts and the times;
     ``earlier``: label -> :class:`Earlier`, each pair indexed in set order."""
+    from population_bench import wilson  # (imports this checkout's packages)
     report, index = {}, 0
     modes = dict(MODES)
     modes.update(earlier)
