@@ -159,3 +159,23 @@ def test_photograph_like_renders_of_24_small_objects():
         objects += len(shapes)
     assert on_outline / grasps >= 0.9 and valid / grasps >= 0.85
     assert held >= 0.75 * objects
+
+
+def test_a_masks_cover_on_the_working_grid_is_the_whole_frames_over_its_window():
+    """``_cover`` resizes only the window holding the mask: the same shares as resizing
+    the whole frame (area averaging by 2), and the whole frame when the sizes do not divide."""
+    rng = np.random.default_rng(8)
+    for _ in range(40):
+        mask = np.zeros((480, 640), bool)
+        top, left = rng.integers(0, 470), rng.integers(0, 630)
+        mask[top:top + rng.integers(1, 150), left:left + rng.integers(1, 150)] = True
+        mask &= rng.random(mask.shape) < 0.8
+        whole = cv2.resize(mask.astype(np.float32), (320, 240), interpolation=cv2.INTER_AREA)
+        window, cover = segmentation._cover(mask, (240, 320))
+        placed = np.zeros_like(whole)
+        placed[window] = cover
+        assert np.array_equal(placed, whole)
+    odd = np.zeros((481, 641), bool)
+    odd[100:120, 200:230] = True
+    window, cover = segmentation._cover(odd, (240, 320))
+    assert cover.shape == (240, 320) and window == (slice(0, 240), slice(0, 320))

@@ -185,6 +185,26 @@ def test_with_objects_keeps_colour_segments_and_adds_masks_where_free():
     assert ((result.labels == 1) == (seg.labels == 2)).all()
     assert ((result.labels == 3) == (seg.labels == 1)).all()
     assert result.uncoloured == frozenset({1}) and result.areas_px[1] == added.sum()
+    for index in range(result.count):  # each box bounds its object's pixels exactly
+        rows, cols = np.nonzero(result.labels == index + 1)
+        assert tuple(result.boxes[index]) == (cols.min(), rows.min(), np.ptp(cols) + 1,
+                                              np.ptp(rows) + 1)
+
+
+def test_counts_on_the_maps_grid_are_the_full_size_counts():
+    """``detector._counts_on``: labels counted where a grid mask holds, on the working grid
+    when the two grids coincide and at full size otherwise: the same counts as the masks
+    enlarged to full size (``stereo.full_size``)."""
+    rng = np.random.default_rng(2)
+    working = rng.integers(0, 5, (24, 32)).astype(np.int32)
+    grid = rng.random((24, 32)) < 0.4
+    labels = cv2.resize(working, (64, 48), interpolation=cv2.INTER_NEAREST)
+    full = stereo.full_size(grid.astype(np.uint8), 2, (48, 64)) > 0
+    expected = np.bincount(labels[full], minlength=5)
+    assert np.array_equal(detector._counts_on(labels, working, grid, 2, 4), expected)
+    # a segmentation grid other than the map's: counted at full size
+    other = cv2.resize(working, (16, 12), interpolation=cv2.INTER_NEAREST)
+    assert np.array_equal(detector._counts_on(labels, other, grid, 2, 4), expected)
 
 
 def test_a_box_at_the_images_left_edge_is_matched_without_an_error():

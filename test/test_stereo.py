@@ -242,3 +242,30 @@ def test_textureless_blocks_are_not_matched():
     assert np.isnan(disparity[50:70, 95:125]).all()
     assert np.isfinite(disparity[5:35, 60:190]).mean() > 0.9
     assert np.nanmedian(disparity[5:35, 60:190]) == pytest.approx(10.0, abs=0.5)
+
+
+def test_the_fast_median_and_solver_agree_with_numpy():
+    """``_median`` is ``np.median`` to the bit (odd and even counts, ties); ``_solve3`` is
+    ``np.linalg.solve`` to rounding and refuses a singular system; ``affine_fit`` on pixels
+    of one row (the normal equations singular) falls back to the least-norm solution."""
+    rng = np.random.default_rng(3)
+    for count in (1, 2, 3, 4, 7, 600, 601):
+        for values in (rng.normal(size=count), np.round(rng.normal(size=count), 1)):
+            assert stereo._median(values) == float(np.median(values))
+    for _ in range(200):
+        matrix = rng.normal(size=(3, 3))
+        matrix = matrix @ matrix.T + 0.1 * np.eye(3)
+        vector = rng.normal(size=3)
+        np.testing.assert_allclose(stereo._solve3(matrix, vector),
+                                   np.linalg.solve(matrix, vector), rtol=1e-9, atol=1e-12)
+    with pytest.raises(np.linalg.LinAlgError):
+        stereo._solve3(np.zeros((3, 3)), np.ones(3))
+    # d = 2 + u over one row: the v column is all zero
+    u, v = np.arange(20.0), np.full(20, 5.0)
+    np.testing.assert_allclose(stereo.affine_fit(u, v, 2.0 + u), [11.5, 1.0, 0.0], atol=1e-9)
+    # and a tilted plane over a grid is fitted exactly
+    u, v = np.meshgrid(np.arange(10.0), np.arange(8.0))
+    u, v = u.ravel(), v.ravel()
+    d = 30.0 + 0.2 * u - 0.1 * v
+    np.testing.assert_allclose(stereo.affine_fit(u, v, d),
+                               [30.0 + 0.2 * u.mean() - 0.1 * v.mean(), 0.2, -0.1], atol=1e-9)
