@@ -382,14 +382,22 @@ PIECE_SHARE = 0.5  # a colour segment this much on a top found by height is a pi
 MAX_TABLE_TILT_RAD = 0.8  # a table turned further from the view is seen side-on
 
 
+def _enlargement(labels: np.ndarray, working: np.ndarray) -> int | None:
+    """How many times the full-size ``labels`` enlarge the segmentation's ``working`` grid
+    along each axis, when a whole number of times (nearest neighbour: each working pixel
+    is that many squared full-size pixels); None otherwise."""
+    rows, cols = working.shape
+    scale = labels.shape[0] // rows
+    return scale if scale >= 1 and labels.shape == (scale * rows, scale * cols) else None
+
+
 def _counts_on(labels: np.ndarray, working: np.ndarray, grid: np.ndarray, k: int,
                count: int) -> np.ndarray:
     """Full-size pixels of each label (0..count) of ``labels`` where the bool ``grid`` (of
     ``k`` x ``k`` full-size pixels a cell, :func:`grasp_vision.stereo.full_size`) holds.
     ``working``: the same labels on the segmentation's grid, which ``labels`` enlarges by
     nearest neighbour; where the two grids coincide, counted there (the same counts)."""
-    rows, cols = grid.shape
-    if working.shape == grid.shape and labels.shape == (k * rows, k * cols):
+    if working.shape == grid.shape and _enlargement(labels, working) == k:
         return k * k * np.bincount(working[grid], minlength=count + 1)
     return np.bincount(labels[stereo_ops.full_size(grid.astype(np.uint8), k, labels.shape) > 0],
                        minlength=count + 1)
@@ -401,12 +409,9 @@ def _by_height(labels: np.ndarray, working: np.ndarray, count: int,
     top's mask), their heights and faces, and the colour segments left to ``measure``.
     ``labels``: the colour segments (1-based) at full resolution, ``working`` the same on
     the segmentation's grid (which ``labels`` enlarges by nearest neighbour)."""
-    rows, cols = working.shape
-    if labels.shape[0] % rows == 0 and labels.shape[0] // rows * cols == labels.shape[1]:
-        scale = labels.shape[0] // rows
-        areas = scale * scale * np.bincount(working.ravel(), minlength=count + 1)
-    else:
-        areas = np.bincount(labels.ravel(), minlength=count + 1)
+    scale = _enlargement(labels, working)
+    areas = (np.bincount(labels.ravel(), minlength=count + 1) if scale is None
+             else scale * scale * np.bincount(working.ravel(), minlength=count + 1))
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
     items, tops, faces, taken, leftover = [], [], [], set(), []
     height, width = labels.shape

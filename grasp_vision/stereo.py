@@ -762,7 +762,6 @@ def find_standing(left: np.ndarray, right: np.ndarray, rig: StereoRig,
     off = cv2.morphologyEx(off.astype(np.uint8), cv2.MORPH_OPEN, small)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(off, connectivity=8)
     coarse_disparity = full_size(disparity_grid, k, (height, width))
-    levels = full_size(grid, k, (height, width))
     masks, heights, faces, bodies, windows = [], [], [], [], []
     for label in range(1, count):
         x, y, w, h = (int(k * value) for value in stats[label][:4])
@@ -776,7 +775,7 @@ def find_standing(left: np.ndarray, right: np.ndarray, rig: StereoRig,
                  np.minimum(np.arange(box[0], box[2]) // k, grid.shape[1] - 1))
         part = labels[np.ix_(*cells)] == label
         found_here = _peeled(pair, rig, table, part, box, coarse_disparity[window],
-                             levels[window], min_area_px, min_height_m, noise, rng)
+                             grid[np.ix_(*cells)], min_area_px, min_height_m, noise, rng)
         for top_mask, body, top, face in zip(*found_here, strict=True):
             across, down = np.flatnonzero(top_mask.any(0)), np.flatnonzero(top_mask.any(1))
             if _cut(seen, (box[0] + across[0], box[1] + down[0], box[0] + across[-1] + 1,
