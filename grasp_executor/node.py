@@ -581,19 +581,21 @@ class PlannerNode(GuardedNode):
         return False, strategy, phase, f'{strategy} failed in {phase}: {message}'
 
     def _await_fresh_candidates(self, cancelled) -> None:
-        """Wait while the newest candidates are stale or no camera_info has come, until
+        """Wait while the newest candidates are stale or no camera_info or camera pose (the
+        topic's, or the parameter) has come, until
         ``candidates_wait_s`` of the robot's time has passed, joint_states stop
         (``joint_states_timeout_s`` of wall time), the robot's clock goes back, or
         ``cancelled()``; :meth:`_plan` then judges them. A detector on a loaded machine lags
         the robot's clock, and a goal sent just after fresh candidates were seen elsewhere
         may find this node's newest a little old (or, just after start-up, its camera_info
-        subscription not yet matched)."""
+        or camera_pose subscription not yet matched)."""
         max_age = self.get_parameter('candidates_max_age_s').value
         start = self.robot_time()
         until = start + self.get_parameter('candidates_wait_s').value
         stall_s = self.get_parameter('joint_states_timeout_s').value
         seen, changed = start, time.monotonic()
-        while self.robot_time() - self.candidates_stamp > max_age or self.camera_k is None:
+        while (self.robot_time() - self.candidates_stamp > max_age or self.camera_k is None
+               or (self.camera_pose is None and self._pose_parameter() is None)):
             now = self.robot_time()
             if now >= until or now < seen or cancelled() or self.context_shutdown():
                 return
