@@ -250,24 +250,64 @@ class _Fit:
 
 def _fit(unknowns, model, segments, normals, fingers, drops) -> _Fit:
     """The :class:`_Fit` of palm poses and spreads ``unknowns`` (B, 4) with the finger of
-    each contact ``fingers`` (B, 3)."""
-    starts, directions = _closing_lines(model, unknowns)
-    rows = np.arange(len(unknowns))[:, None]
-    starts, directions = starts[rows, fingers], directions[rows, fingers]
-    points, distance = _on_segments(starts, directions, segments)
-    reach = ((points - starts) * directions).sum(axis=-1)
-    cosine = np.clip((directions * normals).sum(axis=-1), -1.0, 1.0)
+    each contact ``fingers`` (B, 3).
+
+    The search's inner loop (:func:`_least_squares` calls it for every probe of every
+    step): computed on (B, 3) arrays of x and y components, the same arithmetic as
+    :func:`_closing_lines`, :func:`_on_segments` and :func:`_levelling_tilts` (the test
+    suite checks it against them), at a third of their numpy calls."""
+    yaw, spread = unknowns[:, 2:3], unknowns[:, 3]
+    c, s = np.cos(yaw), np.sin(yaw)
+    cs, ss = np.cos(spread), np.sin(spread)
+    # Each contact's closing direction in the palm frame: F1 (cos, -sin), F2 (cos, sin),
+    # F3 (-1, 0) of the spread.
+    first, third = fingers == 0, fingers == 2
+    dx = np.where(third, -1.0, cs[:, None])
+    dy = np.where(third, 0.0, np.where(first, -ss[:, None], ss[:, None]))
+    bases = np.asarray(model.finger_bases, float)
+    jx = bases[fingers, 0] - model.knuckle * dx
+    jy = bases[fingers, 1] - model.knuckle * dy
+    # Turned into the table: palm y flipped (the palm faces down), then rotated by the yaw.
+    sx = c * jx + s * jy + unknowns[:, 0:1]
+    sy = s * jx - c * jy + unknowns[:, 1:2]
+    ux, uy = c * dx + s * dy, s * dx - c * dy
+    # Where each line meets its segment (ends 0 and 1: signed distances from the line).
+    e0 = ux * (segments[:, 0, 1] - sy) - uy * (segments[:, 0, 0] - sx)
+    e1 = ux * (segments[:, 1, 1] - sy) - uy * (segments[:, 1, 0] - sx)
+    crossing = e0 * e1 <= 0.0
+    span = e0 - e1
+    a0, a1 = np.abs(e0), np.abs(e1)
+    t = np.where(crossing, e0 / np.where(np.abs(span) > 1e-12, span, 1.0),
+                 np.where(a0 <= a1, 0.0, 1.0))
+    px = segments[:, 0, 0] + t * (segments[:, 1, 0] - segments[:, 0, 0])
+    py = segments[:, 0, 1] + t * (segments[:, 1, 1] - segments[:, 0, 1])
+    distance = np.where(crossing, 0.0, np.minimum(a0, a1))
+    reach = (px - sx) * ux + (py - sy) * uy
+    nx, ny = normals[:, 0], normals[:, 1]
+    cosine = np.clip(ux * nx + uy * ny, -1.0, 1.0)
     senses = np.where(cosine >= 0.0, 1, -1)
     centre = reach - senses * model.link_width / 2
     heights = np.interp(centre, *drops)
-    tips = np.concatenate([starts + centre[..., None] * directions, -heights[..., None]],
-                          axis=-1)
-    tilt, slope = _levelling_tilts(tips)
-    axis = tilt / np.where(slope > 0.0, slope, 1.0)[:, None]  # unit, or zero when level
-    along = np.stack([(directions * axis[:, None]).sum(axis=-1),
-                      (normals * axis[:, None]).sum(axis=-1)], axis=-1)
-    return _Fit(points, distance, reach, senses, centre / (model.proximal + model.distal),
-                np.ptp(heights, axis=-1), slope, tilt, cosine, along)
+    # The plane through the tip centres (x, y, -height): its upward normal and tilt.
+    tx, ty = sx + centre * ux, sy + centre * uy
+    ax, ay, az = tx[:, 1] - tx[:, 0], ty[:, 1] - ty[:, 0], heights[:, 0] - heights[:, 1]
+    bx, by, bz = tx[:, 2] - tx[:, 0], ty[:, 2] - ty[:, 0], heights[:, 0] - heights[:, 2]
+    n0, n1, n2 = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    down = n2 < 0.0
+    n0, n1, n2 = np.where(down, -n0, n0), np.where(down, -n1, n1), np.where(down, -n2, n2)
+    sine = np.hypot(n0, n1)
+    level = sine < 1e-15
+    slope = np.where(sine + np.abs(n2) < 1e-15, math.pi / 2,
+                     np.where(level, 0.0, np.arctan2(sine, n2)))
+    scale = np.where(level, 0.0, slope / np.where(level, 1.0, sine))
+    tilt_x, tilt_y = n1 * scale, -n0 * scale
+    unit = np.where(slope > 0.0, slope, 1.0)
+    kx, ky = (tilt_x / unit)[:, None], (tilt_y / unit)[:, None]
+    along = np.stack([ux * kx + uy * ky, nx * kx + ny * ky], axis=-1)
+    return _Fit(np.stack([px, py], axis=-1), distance, reach, senses,
+                centre / (model.proximal + model.distal),
+                heights.max(axis=1) - heights.min(axis=1), slope,
+                np.column_stack([tilt_x, tilt_y]), cosine, along)
 
 
 def _residuals(unknowns, model, segments, normals, fingers, limit, drops, max_tip_spread,
@@ -304,20 +344,30 @@ def _least_squares(residuals: Callable[[np.ndarray, np.ndarray], np.ndarray],
     :data:`SOLVER_ITERATIONS`. Returns the end points."""
     x = np.clip(np.asarray(guesses, float), low, high)
     count, n = x.shape
-    r = residuals(x, np.arange(count))
+    identity = np.eye(n)
+
+    def linearised(points, rows):
+        """Residuals (k, m) at ``points`` (k, n) and their Jacobians (k, n, m), in one call:
+        each point with its n forward-difference probes."""
+        step = DIFFERENCE_STEP * np.maximum(1.0, np.abs(points))
+        probes = np.concatenate([points[:, None, :],
+                                 points[:, None, :] + identity[None] * step[:, :, None]],
+                                axis=1)
+        values = residuals(probes.reshape(-1, n), np.repeat(rows, n + 1))
+        values = values.reshape(len(rows), n + 1, -1)
+        return values[:, 0], (values[:, 1:] - values[:, :1]) / step[:, :, None]
+
+    # A step's point is evaluated with its probes: an accepted step's Jacobian is the next
+    # step's, and a refused one leaves the point and its Jacobian as they were.
+    r, jacobians = linearised(x, np.arange(count))
     cost = (r * r).sum(axis=1)
     damping = np.full(count, 1e-3)
     active = cost > 0.0
-    identity = np.eye(n)
     for _ in range(SOLVER_ITERATIONS):
         rows = np.flatnonzero(active)
         if not len(rows):
             break
-        xa, ra = x[rows], r[rows]
-        step = DIFFERENCE_STEP * np.maximum(1.0, np.abs(xa))
-        probes = xa[:, None, :] + identity[None] * step[:, :, None]
-        probed = residuals(probes.reshape(-1, n), np.repeat(rows, n))
-        jacobian = (probed.reshape(len(rows), n, -1) - ra[:, None, :]) / step[:, :, None]
+        xa, ra, jacobian = x[rows], r[rows], jacobians[rows]
         normal = jacobian @ jacobian.transpose(0, 2, 1)
         gradient = jacobian @ ra[:, :, None]
         diagonal = np.diagonal(normal, axis1=1, axis2=2)
@@ -331,7 +381,7 @@ def _least_squares(residuals: Callable[[np.ndarray, np.ndarray], np.ndarray],
         descent = -np.linalg.solve(damped, np.where(free, gradient[..., 0], 0.0)[..., None])
         trial = np.clip(xa + descent[..., 0], low, high)
         move = trial - xa
-        r_trial = residuals(trial, rows)
+        r_trial, j_trial = linearised(trial, rows)
         cost_trial = (r_trial * r_trial).sum(axis=1)
         # The reduction the linear model predicted for the (projected) move, against the
         # one that came: a step that delivers under a quarter of it raises the damping.
@@ -347,6 +397,7 @@ def _least_squares(residuals: Callable[[np.ndarray, np.ndarray], np.ndarray],
         accepted = rows[better]
         x[accepted], r[accepted], cost[accepted] = trial[better], r_trial[better], \
             cost_trial[better]
+        jacobians[accepted] = j_trial[better]
         damping[rows] *= np.where(~better, 4.0, np.where(ratio > 0.75, 1 / 3, np.where(
             ratio < 0.25, 2.0, 1.0)))
         active[rows[done]] = False

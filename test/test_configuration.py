@@ -170,6 +170,53 @@ def test_the_batched_closing_lines_and_tilts_match_one_at_a_time():
         assert angles[k] == pytest.approx(math.acos(normal[2] / np.linalg.norm(normal)))
 
 
+def test_the_search_fit_is_the_closing_lines_segments_and_tilts_composed():
+    """_fit (the search's inner loop, in x and y components) against the readable batch
+    functions it inlines: closing lines picked by finger, where they meet their segments,
+    the tip centres' plane and its levelling tilt. Random poses and spreads, every finger
+    assignment, segments that some lines cross and some miss, fingers flexing and
+    extending."""
+    rng = np.random.default_rng(11)
+    count = 60
+    unknowns = rng.uniform([-0.05, -0.05, -3.0, 0.0], [0.05, 0.05, 3.0, math.pi], (count, 4))
+    fingers = np.array([rng.permutation(3) for _ in range(count)])
+    segments = rng.uniform(-0.08, 0.08, (3, 2, 2))
+    segments[2, 1] = segments[2, 0]  # a point contact
+    normals = rng.normal(size=(3, 2))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    drops = configuration._drop_table(MODEL)
+    fit = configuration._fit(unknowns, MODEL, segments, normals, fingers, drops)
+
+    starts, directions = configuration._closing_lines(MODEL, unknowns)
+    rows = np.arange(count)[:, None]
+    starts, directions = starts[rows, fingers], directions[rows, fingers]
+    points, distance = configuration._on_segments(starts, directions, segments)
+    reach = ((points - starts) * directions).sum(axis=-1)
+    cosine = np.clip((directions * normals).sum(axis=-1), -1.0, 1.0)
+    senses = np.where(cosine >= 0.0, 1, -1)
+    centre = reach - senses * MODEL.link_width / 2
+    heights = np.interp(centre, *drops)
+    tips = np.concatenate([starts + centre[..., None] * directions, -heights[..., None]],
+                          axis=-1)
+    tilt, slope = configuration._levelling_tilts(tips)
+    axis = tilt / np.where(slope > 0.0, slope, 1.0)[:, None]
+    assert 0 < distance.astype(bool).sum() < distance.size  # some lines miss, some cross
+    assert 0 < (senses > 0).sum() < senses.size
+    np.testing.assert_allclose(fit.points, points, atol=1e-15)
+    np.testing.assert_allclose(fit.distance, distance, atol=1e-15)
+    np.testing.assert_allclose(fit.reach, reach, atol=1e-15)
+    np.testing.assert_array_equal(fit.senses, senses)
+    np.testing.assert_allclose(fit.tip, centre / (MODEL.proximal + MODEL.distal), atol=1e-15)
+    np.testing.assert_allclose(fit.tip_spread, np.ptp(heights, axis=-1), atol=1e-15)
+    np.testing.assert_allclose(fit.slope, slope, atol=1e-12)
+    np.testing.assert_allclose(fit.tilt, tilt, atol=1e-12)
+    np.testing.assert_allclose(fit.cosine, cosine, atol=1e-15)
+    np.testing.assert_allclose(fit.along[..., 0], (directions * axis[:, None]).sum(axis=-1),
+                               atol=1e-12)
+    np.testing.assert_allclose(fit.along[..., 1], (normals * axis[:, None]).sum(axis=-1),
+                               atol=1e-12)
+
+
 def test_a_tilt_across_a_finger_costs_its_friction_cone_and_one_along_it_nothing():
     """_Fit.pushes: three fingers pushing along their contacts' force directions, the hand
     tilted by 0.3 rad about world x. F1 closes along y (the tilt turns its push 0.3 rad out
