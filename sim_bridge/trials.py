@@ -284,7 +284,10 @@ class Trials:
         os.environ.update(self.env)
         self.processes: dict[str, subprocess.Popen] = {}
         self.logs = []
-        self.camera_paused = False
+        # The values this run has set on each node: a trial sets its scene's set-up on
+        # every node, and a value a node already holds is not sent again (each call waits
+        # for a node that may be busy rendering or stepping, 10-190 ms).
+        self.parameters: dict[str, dict] = {name: {} for name in NODES}
         sim = {**setup.get('sim_bridge', {}), 'seed': seed}
         if textures or stereo:
             sim.update(textures=True, stereo=stereo)
@@ -380,19 +383,33 @@ class Trials:
                     'sim_bridge', {}).get('real_time_factor', BRIDGE_RTF)})
 
     def _settle(self) -> None:
-        """Fast-forward a reset scene to :data:`FAST_LEAD_S` before :data:`SETTLE_S` (poses
-        of the old clock, later than that, may still be arriving)."""
+        """Fast-forward a reset scene (the camera paused) to :data:`FAST_LEAD_S` before
+        :data:`SETTLE_S` (poses of the old clock, later than that, may still be arriving),
+        and raise the camera once the clock reads :data:`SETTLE_S`: its first frame is of
+        the settled scene."""
         with self._fast():
             self.wait(lambda: SETTLE_S - FAST_LEAD_S <= (self.client.sim_time() or 0.0)
                       <= SETTLE_S + SETTLE_LATE_S, RESET_S,
                       'the simulation stopped after the reset')
+        self.wait(lambda: (self.client.sim_time() or 0.0) >= SETTLE_S, RESET_S,
+                  'the simulation stopped after the reset')
+        self._camera(True)
 
     def set_parameters(self, node: str, values: dict) -> None:
+        """Set ``values`` on ``node``, those it does not hold already from this run."""
+        held = self.parameters[node]
+        values = {name: value for name, value in values.items()
+                  if name not in held or held[name] != value}
         if not values:
             return
         answer = self.call(self.client.set_parameters(node, values), 10.0,
                            f'{node} set_parameters')
         refused = [r.reason for r in answer.results if not r.successful]
+        for (name, value), result in zip(values.items(), answer.results, strict=True):
+            if result.successful:
+                held[name] = value
+            else:
+                held.pop(name, None)
         if refused:
             raise ValueError(f'{node} refused parameters: {"; ".join(refused)}')
 
@@ -446,10 +463,7 @@ class Trials:
         try:
             if geometry is not None:
                 self.set_parameters('sim_bridge', geometry)
-            try:
-                self._trial(path, scene, result, recording, nudge)
-            finally:
-                self._resume_camera()
+            self._trial(path, scene, result, recording, nudge)
         except (TimeoutError, ValueError) as error:
             result['error'] = str(error)
         result['time_s'] = round(time.monotonic() - started, 1)
@@ -463,6 +477,7 @@ class Trials:
         for node in NODES:
             self.set_parameters(node, self.setup.get(scene, {}).get(node, {}))
         self.set_parameters('sim_bridge', {'object': os.path.abspath(path), 'scene': scene})
+        self._camera(False)
         reset = self.call(client.trigger('sim_bridge/reset'), RESET_S, 'sim_bridge/reset')
         if not reset.success:
             raise ValueError(f'reset refused: {reset.message}')
@@ -471,7 +486,7 @@ class Trials:
         self.wait(lambda: self._settled_documents(seen) >= FRESH_DOCUMENTS, CANDIDATES_S,
                   'no grasp candidates after the reset')
         rest = client.position('object_pose')
-        sample = self._pausing_camera(self._sampler(scene, recording))
+        sample = self._sampler(scene, recording)
         if nudge is not None:
             sample = self._nudger(nudge, result, sample)
         answer = self._execute(sample)
@@ -530,19 +545,18 @@ class Trials:
             for node in NODES:
                 self.set_parameters(node, self.setup.get('overhead', {}).get(node, {}))
             self.set_parameters('sim_bridge', {'object': path, 'scene': 'overhead'})
+            self._camera(False)
             reset = self.call(client.trigger('sim_bridge/reset'), RESET_S, 'sim_bridge/reset')
             if not reset.success:
                 raise ValueError(f'reset refused: {reset.message}')
             self._settle()
             while left and result['attempts'] < 2 * len(documents):
                 seen = client.counts.get('grasp_candidates', 0)
+                self._camera(True)
                 self.wait(lambda seen=seen: self._settled_documents(seen) >= FRESH_DOCUMENTS,
                           CANDIDATES_S, 'no grasp candidates')
                 result['attempts'] += 1
-                try:
-                    pick = self._pick(left)
-                finally:
-                    self._resume_camera()
+                pick = self._pick(left)
                 result['picks'].append(pick)
                 result['disturbed'] += len(pick['disturbed'])
                 result['pushes'] += int('pushed' in pick)
@@ -563,7 +577,7 @@ class Trials:
         """One attempt of :meth:`clear` on the objects ``left`` (the sim's order)."""
         client = self.client
         rests = client.object_positions()
-        sample = self._pausing_camera(lambda: None)
+        sample = lambda: None  # noqa: E731
         answer = self._execute(sample)
         pick = {'object': None, 'success': False, 'phase_reached': answer.phase,
                 'lift_height_m': 0.0, 'slip_m': None, 'disturbed': [], 'stop': '',
@@ -608,41 +622,29 @@ class Trials:
 
     def _execute(self, sample):
         """An ExecuteGrasp goal's result (``sample()`` called while it runs), sent again a
-        simulated second later while the planner has no candidates yet."""
+        simulated second later while the planner has no candidates yet. The camera is
+        paused while a goal runs: the planner plans from the candidates it holds when the
+        goal comes, so nothing in the trial needs a later frame, and rendering and
+        detecting them took CPU from the planner's search and the simulation."""
         client = self.client
         for _ in range(EXECUTE_RETRIES):
             client.statuses.clear()
+            self._camera(False)
             answer = self.call(client.execute_grasp(), EXECUTE_S, 'planner/execute_grasp',
                                sample)
             if NOT_YET not in answer.message:
                 break
+            self._camera(True)
             self.wait_sim(1.0)  # the planner has not matched the detector yet (discovery)
         return answer
 
-    def _pausing_camera(self, sample):
-        """``sample`` that also pauses the sim's camera once the planner says 'planned':
-        nothing in the trial needs a frame after the plan, and rendering and detecting
-        them took CPU from the simulation (:meth:`_resume_camera` sets its rate back)."""
-        client = self.client
-
-        def tick() -> None:
-            sample()
-            if self.camera_paused:
-                return
-            with client.lock:
-                planned = _planned(client.statuses)
-            if planned is not None:
-                self.set_parameters('sim_bridge', {'camera_rate_hz': 0.0})
-                self.camera_paused = True
-        return tick
-
-    def _resume_camera(self) -> None:
-        """The camera back at the set-up's rate (the sim's default if it names none)."""
+    def _camera(self, on: bool) -> None:
+        """The sim's camera at the set-up's rate (the sim's default if it names none), or
+        paused (raised after a pause in which a frame fell due, it takes one at its next
+        step)."""
         from sim_bridge.node import CAMERA_RATE_HZ
-        if self.camera_paused:
-            self.camera_paused = False
-            self.set_parameters('sim_bridge', {'camera_rate_hz': self.setup.get(
-                'sim_bridge', {}).get('camera_rate_hz', CAMERA_RATE_HZ)})
+        rate = self.setup.get('sim_bridge', {}).get('camera_rate_hz', CAMERA_RATE_HZ)
+        self.set_parameters('sim_bridge', {'camera_rate_hz': rate if on else 0.0})
 
     def _nudger(self, nudge, result: dict, sample):
         """``sample`` that also, once the planner says 'planned', nudges the object (the
