@@ -55,6 +55,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_service import ParameterService
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.subscription import Subscription
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField, RegionOfInterest
 from stereo_msgs.msg import DisparityImage
 from visualization_msgs.msg import MarkerArray
@@ -538,7 +539,14 @@ class HandOverExecutor(MultiThreadedExecutor):
     messages in 15 s, its spin thread took 95 % of a core and the other threads of the
     process (the simulator of the in-process tests, the capture) crawled. This executor
     waits, with the GIL released, until the task it handed over has started
-    (:data:`HANDOVER_WAIT_S` at most, so that shutdown is noticed)."""
+    (:data:`HANDOVER_WAIT_S` at most, so that shutdown is noticed).
+
+    A message callback runs on the spinning thread itself, as in rclpy's single-threaded
+    executor: the package's subscriptions only convert and keep their message (none waits
+    on anything), and handing each of them to a pool thread cost more than the callback
+    (the planner took about 700 messages a second in a trial at a real-time factor of 2.5:
+    clock, joint states, palm pose, tactile pads). Services, actions and timers still go to
+    the pool, where they may wait on those messages."""
 
     def __init__(self, num_threads: int | None = None, *, context=None) -> None:
         super().__init__(num_threads, context=context)
@@ -557,9 +565,15 @@ class HandOverExecutor(MultiThreadedExecutor):
 
     def _spin_once_impl(self, timeout_sec=None, wait_condition=lambda: False) -> None:
         try:
-            handler, _, _ = self.wait_for_ready_callbacks(timeout_sec, None, wait_condition)
+            handler, entity, _ = self.wait_for_ready_callbacks(timeout_sec, None,
+                                                               wait_condition)
         except (ExternalShutdownException, ShutdownException, TimeoutException,
                 ConditionReachedException):
+            return
+        if isinstance(entity, Subscription):
+            handler()
+            if handler.exception() is not None:
+                raise handler.exception()
             return
         started = self._queued.get(handler)
         if started is None:

@@ -18,7 +18,7 @@ from grasp_executor.hands import BarrettModel
 from grasp_executor.tactile import PadReading
 from sim_bridge import tactile
 from sim_bridge.hand_urdf import barrett_urdf
-from sim_bridge.trajectories import Trajectory
+from sim_bridge.trajectories import PalmPath, Trajectory
 from sim_bridge.world import TICK_S, SimWorld
 
 PALM_MAX_FORCE_N = 200.0
@@ -39,6 +39,9 @@ class ServoedHand:
     efforts: dict[str, float]
     trajectory: Trajectory | None = None
     on_step: Callable[[], None] | None = None  # called after every physics step (tactile)
+
+    def before_step(self) -> None:
+        """Anything a subclass commands at every physics step beside the joints."""
 
     def set_targets(self, targets: dict[str, float]) -> None:
         """Targets by joint name (rad or m), held from now on (the trajectory played, if any,
@@ -85,6 +88,7 @@ class ServoedHand:
             if self.trajectory is not None:
                 self.targets.update(self.trajectory.at(self.world.time_s))
                 self.set_effort_limits(self.trajectory.efforts_at(self.world.time_s))
+            self.before_step()
             self.apply()
             self.world.step(self.world.time_step)
             if self.on_step is not None:
@@ -117,6 +121,8 @@ class SimHand(ServoedHand):
             physicsClientId=client)
         bullet.changeConstraint(self.constraint, maxForce=PALM_MAX_FORCE_N,
                                 physicsClientId=client)
+        self.palm_target = (list(position), list(orientation))
+        self.palm_path: PalmPath | None = None
         self.targets = {name: 0.0 for name in model.spread_joints + model.proximal_joints}
         self.max_efforts = {name: model.max_effort['spread'] if name in model.spread_joints
                             else model.max_effort['proximal'] for name in self.targets}
@@ -131,6 +137,25 @@ class SimHand(ServoedHand):
         return limits
 
     def set_palm_target(self, position, orientation) -> None:
+        """Pull the palm towards this pose from now on (the palm path followed, if any,
+        is dropped)."""
+        self.palm_path = None
+        self._pull_palm(position, orientation)
+
+    def start_palm_path(self, positions, orientations, times) -> None:
+        """Follow a palm path (:class:`sim_bridge.trajectories.PalmPath`) from the palm's
+        target now, its target updated at every physics step; it replaces any path being
+        followed."""
+        self.palm_path = PalmPath(np.asarray(positions, float), np.asarray(orientations, float),
+                                  np.asarray(times, float), self.world.time_s,
+                                  *(np.array(v, float) for v in self.palm_target))
+
+    def before_step(self) -> None:
+        if self.palm_path is not None:
+            self._pull_palm(*self.palm_path.at(self.world.time_s))
+
+    def _pull_palm(self, position, orientation) -> None:
+        self.palm_target = (list(position), list(orientation))
         self.world.bullet.changeConstraint(
             self.constraint, list(position), jointChildFrameOrientation=list(orientation),
             maxForce=PALM_MAX_FORCE_N, physicsClientId=self.world.client)

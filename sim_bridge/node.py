@@ -23,10 +23,13 @@ overhead camera's ``camera_tilt_rad``/``camera_azimuth_rad`` set up the scene fo
 head. Subscribes
 ``hand/joint_trajectory`` (interpolated by ``time_from_start``; point efforts, when given,
 cap the joints' efforts; a trajectory naming unknown joints, with non-increasing times, NaN
-or targets beyond the limits is refused whole) and ``palm/target`` (in ``world``, within
-:data:`PALM_WORKSPACE_M`); commands stamped in the simulated future (sent before a reset) are
-refused. Bad input is refused whole, logged once per kind and counted in ``/diagnostics``
-(every simulated second).
+or targets beyond the limits is refused whole), ``palm/target`` (in ``world``, within
+:data:`PALM_WORKSPACE_M`) and ``palm/trajectory`` (``trajectory_msgs/MultiDOFJointTrajectory``
+of the one joint ``palm``: a timed path of palm poses in ``world``, followed from the palm's
+target when it comes, the target updated at every physics step, as an arm's Cartesian
+controller would; a later ``palm/target`` or path replaces it); commands stamped in the
+simulated future (sent before a reset) are refused. Bad input is refused whole, logged
+once per kind and counted in ``/diagnostics`` (every simulated second).
 """
 from __future__ import annotations
 
@@ -38,7 +41,7 @@ import threading
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PoseArray, PoseStamped
+from geometry_msgs.msg import PoseArray, PoseStamped, Quaternion, Transform
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from rcl_interfaces.srv import SetParameters
 from rclpy.action import ActionClient
@@ -50,7 +53,12 @@ from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import (
+    JointTrajectory,
+    JointTrajectoryPoint,
+    MultiDOFJointTrajectory,
+    MultiDOFJointTrajectoryPoint,
+)
 
 from grasp_executor import hands, tactile_msg
 from grasp_vision.candidates import stamp_text
@@ -73,6 +81,7 @@ CAMERA_RATE_HZ = 5.0  # camera_rate_hz's default
 SCENE_HANDS = {'overhead': 'barrett', 'side': 'finger_units'}
 PALM_WORKSPACE_M = ((-0.75, 0.75), (-0.75, 0.75), (0.0, 1.0))  # the arm's reach, world x y z
 DIAGNOSTICS_PERIOD_S = 1.0  # simulated seconds between /diagnostics messages
+PALM_JOINT = 'palm'  # the one joint a palm/trajectory names
 FUTURE_STAMP_S = 0.5  # commands stamped this far after the simulated time are refused
 NUDGE_MAX_M = 0.1  # the largest shift ~/nudge_object makes
 TAKE_MIN_RISE_M = 0.05  # ~/take_object takes an object at least this far up
@@ -130,6 +139,8 @@ class SimBridgeNode(GuardedNode):
         self.create_subscription(JointTrajectory, 'hand/joint_trajectory', self._on_trajectory,
                                  10)
         self.create_subscription(PoseStamped, 'palm/target', self._on_palm_target, 10)
+        self.create_subscription(MultiDOFJointTrajectory, 'palm/trajectory',
+                                 self._on_palm_trajectory, 10)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(NudgeObject, '~/nudge_object', self._on_nudge)
         self.create_service(Trigger, '~/take_object', self._on_take)
@@ -314,6 +325,34 @@ class SimBridgeNode(GuardedNode):
                          f'{p.z:.3f}) m is outside the workspace {PALM_WORKSPACE_M} m')
             return
         self.hand.set_palm_target(values[:3], values[3:])
+
+    def _on_palm_trajectory(self, message: MultiDOFJointTrajectory) -> None:
+        if not isinstance(self.hand, hand_sim.SimHand):
+            self._report('no_palm', "palm/trajectory ignored: the scene's hand has no palm")
+            return
+        if message.header.frame_id not in ('', WORLD_FRAME):
+            self._report('palm_frame', f'palm/trajectory refused: frame '
+                         f'{message.header.frame_id!r} is not {WORLD_FRAME!r}')
+            return
+        if list(message.joint_names) != [PALM_JOINT] or any(
+                len(point.transforms) != 1 for point in message.points):
+            self._report('palm_path:joints', f'palm/trajectory refused: it must name the one '
+                         f'joint {PALM_JOINT!r}, one transform per point')
+            return
+        if self._from_the_future('palm/trajectory', message.header.stamp):
+            return
+        transforms = [point.transforms[0] for point in message.points]
+        positions = [[t.translation.x, t.translation.y, t.translation.z] for t in transforms]
+        orientations = [[t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w]
+                        for t in transforms]
+        times = [stamp_seconds(point.time_from_start) for point in message.points]
+        refusal = trajectories.validate_palm_path(positions, orientations, times,
+                                                  PALM_WORKSPACE_M)
+        if refusal:
+            key, reason = refusal
+            self._report(f'palm_path:{key}', f'palm/trajectory refused: {reason}')
+            return
+        self.hand.start_palm_path(positions, orientations, times)
 
     def _from_the_future(self, topic: str, stamp) -> bool:
         """Whether a command is stamped after the simulated time by more than
@@ -529,6 +568,8 @@ class TrialsClient(Node):
         self.create_subscription(GraspCandidates, 'grasp_candidates', self._on_candidates, 10)
         self.create_subscription(DiagnosticStatus, 'capture/status', self._on_status, 50)
         self.palm_pub = self.create_publisher(PoseStamped, 'palm/target', 10)
+        self.palm_path_pub = self.create_publisher(MultiDOFJointTrajectory, 'palm/trajectory',
+                                                   10)
         self.trajectory_pub = self.create_publisher(JointTrajectory, 'hand/joint_trajectory', 10)
         self.triggers = {name: self.create_client(Trigger, name)
                          for name in ('sim_bridge/reset', 'sim_bridge/take_object')}
@@ -649,6 +690,26 @@ class TrialsClient(Node):
         pose.pose.position.y = base.pose.position.y + float(offset[1])
         pose.pose.position.z = base.pose.position.z + float(offset[2])
         self.palm_pub.publish(pose)
+
+    def publish_palm_path(self, base: PoseStamped, times: list[float],
+                          offsets: list[tuple[float, float, float]]) -> None:
+        """A palm path through ``base``'s pose moved by ``offsets[k]`` (m, world) at
+        ``times[k]`` (s from when the sim takes it, increasing)."""
+        message = MultiDOFJointTrajectory(header=Header(frame_id=WORLD_FRAME),
+                                          joint_names=[PALM_JOINT])
+        position = base.pose.position
+        for at, offset in zip(times, offsets, strict=True):
+            whole, nanoseconds = divmod(int(round(at * 1e9)), 1_000_000_000)
+            transform = Transform(rotation=Quaternion(
+                x=base.pose.orientation.x, y=base.pose.orientation.y,
+                z=base.pose.orientation.z, w=base.pose.orientation.w))
+            transform.translation.x = position.x + float(offset[0])
+            transform.translation.y = position.y + float(offset[1])
+            transform.translation.z = position.z + float(offset[2])
+            message.points.append(MultiDOFJointTrajectoryPoint(
+                transforms=[transform], time_from_start=Duration(sec=whole,
+                                                                 nanosec=nanoseconds)))
+        self.palm_path_pub.publish(message)
 
     def publish_home(self, joints: tuple[str, ...]) -> None:
         """The palm to :data:`HAND_HOME` (facing down, out of the camera's view) and

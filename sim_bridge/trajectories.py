@@ -76,3 +76,61 @@ def validate(names: list[str], positions: list[list[float]], times: list[float],
         if not np.isfinite(effort_array).all() or (effort_array <= 0).any():
             return 'efforts', 'trajectory efforts must be positive and finite'
     return None
+
+
+@dataclass(frozen=True)
+class PalmPath:
+    """A timed path of palm poses (an arm's Cartesian trajectory): positions (P, 3) in m and
+    unit quaternions (P, 4; x, y, z, w) at times (P,) in seconds from ``start_s``, strictly
+    increasing; from the palm's target when it started (``start_position``,
+    ``start_orientation``) to the first point, then between points, positions linear in time
+    and orientations normalised-linear (the shorter way); after the last point its pose is
+    held."""
+
+    positions: np.ndarray  # (P, 3)
+    orientations: np.ndarray  # (P, 4)
+    times: np.ndarray  # (P,)
+    start_s: float
+    start_position: np.ndarray  # (3,)
+    start_orientation: np.ndarray  # (4,)
+
+    def at(self, now_s: float) -> tuple[list[float], list[float]]:
+        """The palm target (position, quaternion) at simulated time ``now_s``."""
+        times = np.concatenate([[0.0], self.times])
+        positions = np.vstack([self.start_position, self.positions])
+        orientations = np.vstack([self.start_orientation, self.orientations])
+        elapsed = now_s - self.start_s
+        if elapsed >= times[-1]:
+            return positions[-1].tolist(), orientations[-1].tolist()
+        after = max(int(np.searchsorted(times, elapsed, side='right')), 1)
+        fraction = max(elapsed - times[after - 1], 0.0) / (times[after] - times[after - 1])
+        position = positions[after - 1] + fraction * (positions[after] - positions[after - 1])
+        first, second = orientations[after - 1], orientations[after]
+        if float(np.dot(first, second)) < 0.0:
+            second = -second
+        quaternion = first + fraction * (second - first)
+        return position.tolist(), (quaternion / np.linalg.norm(quaternion)).tolist()
+
+
+def validate_palm_path(positions: list[list[float]], orientations: list[list[float]],
+                       times: list[float],
+                       workspace: tuple[tuple[float, float], ...]) -> tuple[str, str] | None:
+    """Why a palm path cannot be followed, as (problem key, reason); None when it can.
+    Keys: ``no_points``, ``non_finite``, ``times``, ``quaternion``, ``workspace`` (each
+    position within ``workspace``'s (low, high) per axis, m)."""
+    if not times:
+        return 'no_points', 'palm path has no points'
+    position_array = np.asarray(positions, dtype=float).reshape(len(times), 3)
+    orientation_array = np.asarray(orientations, dtype=float).reshape(len(times), 4)
+    if not (np.isfinite(position_array).all() and np.isfinite(orientation_array).all()
+            and np.isfinite(times).all()):
+        return 'non_finite', 'palm path has NaN or infinite values'
+    if times[0] < 0 or np.any(np.diff(times) <= 0):
+        return 'times', 'time_from_start must be non-negative and strictly increasing'
+    if np.any(np.abs(np.linalg.norm(orientation_array, axis=1) - 1.0) > 1e-3):
+        return 'quaternion', 'palm path has a non-unit quaternion'
+    for axis, (low, high) in enumerate(workspace):
+        if position_array[:, axis].min() < low or position_array[:, axis].max() > high:
+            return 'workspace', (f'palm path leaves the workspace {workspace} m along '
+                                 f'{"xyz"[axis]}')
+    return None

@@ -98,7 +98,7 @@ SHAKE_AMPLITUDE_M = 0.02
 SHAKE_HZ = 2.0
 SHAKE_S = 2.0
 MAX_SLIP_M = 0.01
-SHAKE_STEP_S = 0.02  # waypoint spacing of the finger units' shake trajectory
+SHAKE_STEP_S = 0.02  # waypoint spacing of the shake's path (palm or finger units)
 SHAKE_LEAD_S = 0.001  # its first waypoint: the squeeze restated at once
 NODES = ('sim_bridge', 'detector', 'planner')
 REMAPS = {'detector': ['-r', 'image:=camera/image_raw', '-r', 'camera_info:=camera/camera_info'],
@@ -314,14 +314,17 @@ class Trials:
 
     def _start_client(self) -> None:
         import rclpy
+        from rclpy.executors import SingleThreadedExecutor
 
-        from grasp_vision.node import HandOverExecutor
         from sim_bridge.node import TrialsClient
         self.rclpy = rclpy
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.client = TrialsClient(context=self.context)
-        self.executor = HandOverExecutor(num_threads=2, context=self.context)
+        # One thread: the client's callbacks only keep messages (the trial logic polls
+        # them on the main thread), and each hand-over to a pool thread cost more than the
+        # callback.
+        self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.client)
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
         self.thread.start()
@@ -447,7 +450,7 @@ class Trials:
         result = {'object': spec.name, 'success': False, 'strategy': 'none',
                   'phase_reached': 'none', 'lift_height_m': 0.0, 'slip_m': None,
                   'time_s': 0.0, 'error': ''}
-        recording = Recording()
+        recording = Recording() if out else None
         self.client.executed = ({}, None, None)
         if geometry is not None and scene == 'side':  # the finger units' table stays at 0
             geometry = dict.fromkeys(geometry, 0.0)
@@ -467,11 +470,11 @@ class Trials:
         except (TimeoutError, ValueError) as error:
             result['error'] = str(error)
         result['time_s'] = round(time.monotonic() - started, 1)
-        if out:
+        if recording is not None:
             self._save(out, spec.name, scene, recording, result)
         return result
 
-    def _trial(self, path: str, scene: str, result: dict, recording: Recording,
+    def _trial(self, path: str, scene: str, result: dict, recording: Recording | None,
                nudge: tuple[float, float, float] | None = None) -> None:
         client = self.client
         for node in NODES:
@@ -486,7 +489,7 @@ class Trials:
         self.wait(lambda: self._settled_documents(seen) >= FRESH_DOCUMENTS, CANDIDATES_S,
                   'no grasp candidates after the reset')
         rest = client.position('object_pose')
-        sample = self._sampler(scene, recording)
+        sample = self._sampler(scene, recording)  # the plots' samples, with --out only
         if nudge is not None:
             sample = self._nudger(nudge, result, sample)
         answer = self._execute(sample)
@@ -723,8 +726,11 @@ class Trials:
         return barrett_tips(self.barrett, self.client.position('palm/pose'),
                             (q.x, q.y, q.z, q.w), joints)
 
-    def _sampler(self, scene: str, recording: Recording):
+    def _sampler(self, scene: str, recording: Recording | None):
+        """A poll's sample into ``recording`` (nothing without one)."""
         def sample():
+            if recording is None:
+                return
             now = self.client.sim_time()
             if now is None or (recording.times and now <= recording.times[-1]):
                 return
@@ -742,35 +748,36 @@ class Trials:
 
     def _shake(self, scene: str, sample, index: int | None = None) -> float:
         """Shake the grip up and down; the object's largest slip relative to it (m). The
-        palm follows a target per poll; the finger units get the whole shake as one
-        trajectory (each new one would start from the measured positions, easing the
-        squeeze)."""
+        whole shake goes to the sim as one path, for the palm (``palm/trajectory``) or the
+        finger units (``hand/joint_trajectory``; each new one would start from the measured
+        positions, easing the squeeze), so the sim follows it at every physics step
+        whatever the wall-clock load, and only the sim acts: it runs fast."""
         client = self.client
         base = client.latest.get('palm/target' if scene == 'overhead'
                                  else 'hand/joint_trajectory')
         if base is None:
             raise ValueError('no command of the planner to shake from')
-        if scene != 'overhead':
-            times = [SHAKE_LEAD_S + k * SHAKE_STEP_S
-                     for k in range(int(round(SHAKE_S / SHAKE_STEP_S)) + 1)]
+        times = [SHAKE_LEAD_S + k * SHAKE_STEP_S
+                 for k in range(int(round(SHAKE_S / SHAKE_STEP_S)) + 1)]
+        if scene == 'overhead':
+            client.publish_palm_path(base, times, [(0.0, 0.0, shake_offset(t - SHAKE_LEAD_S))
+                                                   for t in times])
+        else:
             z_joints = [unit[1] for unit in self.units.joints]
             client.publish_joints(base, times, [{n: shake_offset(t - SHAKE_LEAD_S)
                                                  for n in z_joints} for t in times])
         start = client.sim_time()
         objects, grips = [], []
-        while client.sim_time() - start < SHAKE_S:
-            self.check_nodes()
-            if scene == 'overhead':
-                client.publish_palm(base, (0.0, 0.0, shake_offset(client.sim_time() - start)))
-            pair = self._grip_sample(scene, index)
-            if pair is not None:
-                objects.append(pair[0])
-                grips.append(pair[1])
-            sample()
-            time.sleep(POLL_S)
-        if scene == 'overhead':
-            client.publish_palm(base, (0.0, 0.0, 0.0))
-        self.wait_sim(0.3, sample, fast=True)
+        with self._fast():
+            while client.sim_time() - start < SHAKE_S:
+                self.check_nodes()
+                pair = self._grip_sample(scene, index)
+                if pair is not None:
+                    objects.append(pair[0])
+                    grips.append(pair[1])
+                sample()
+                time.sleep(POLL_S)
+        self.wait_sim(0.3, sample, fast=True)  # the path ends where it began, and is held
         return slip(np.array(objects), np.array(grips))
 
     def _save(self, out: str, name: str, scene: str, recording: Recording,

@@ -10,14 +10,19 @@ rclpy = pytest.importorskip('rclpy')
 pytest.importorskip('pybullet')
 from builtin_interfaces.msg import Duration  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from geometry_msgs.msg import PoseArray, PoseStamped  # noqa: E402
+from geometry_msgs.msg import PoseArray, PoseStamped, Transform  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import CameraInfo, Image, JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E402
+from trajectory_msgs.msg import (  # noqa: E402
+    JointTrajectory,
+    JointTrajectoryPoint,
+    MultiDOFJointTrajectory,
+    MultiDOFJointTrajectoryPoint,
+)
 
 from grasp_vision import conversions, detector, stereo  # noqa: E402
 from grasp_vision.config import DetectorConfig  # noqa: E402
@@ -188,6 +193,26 @@ def test_a_urdf_pybullet_cannot_load_is_refused_at_reset_and_the_scene_stays(gra
     assert spin_until(future.done) and future.result().success
 
 
+def test_the_palm_follows_a_timed_path_through_its_points_and_holds_the_last(graph):
+    """palm/trajectory: up 4 cm in 0.5 s of sim time, back down by 1 s; the palm passes
+    near the top and ends held at the last point; a palm/target afterwards replaces it."""
+    node, helper, received, spin_until = graph
+    path_pub = helper.create_publisher(MultiDOFJointTrajectory, 'palm/trajectory', 10)
+    palm_pub = helper.create_publisher(PoseStamped, 'palm/target', 10)
+    assert spin_until(lambda: path_pub.get_subscription_count() > 0
+                      and palm_pub.get_subscription_count() > 0 and received['palm'])
+    palm_pub.publish(_palm(0.05, 0.35, 0.25))
+    assert spin_until(lambda: abs(received['palm'][-1].pose.position.z - 0.25) < 0.002)
+    count = len(received['palm'])
+    path_pub.publish(_palm_path([(0.5, (0.05, 0.35, 0.29)), (1.0, (0.05, 0.35, 0.26))]))
+    assert spin_until(lambda: len(received['palm']) > count and stamp_s(
+        received['palm'][-1]) > stamp_s(received['palm'][count]) + 1.5)
+    heights = [p.pose.position.z for p in received['palm'][count:]]
+    assert max(heights) == pytest.approx(0.29, abs=0.004)
+    assert heights[-1] == pytest.approx(0.26, abs=0.002)
+    assert not any(key.startswith('palm_path') for key in node.problems.counts)
+
+
 def test_hand_follows_trajectories_and_palm_targets_and_refuses_bad_ones(graph):
     node, helper, received, spin_until = graph
     trajectory_pub = helper.create_publisher(JointTrajectory, 'hand/joint_trajectory', 10)
@@ -294,6 +319,21 @@ def _palm(x, y, z, frame='world', w=0.0):
     return target
 
 
+def _palm_path(points, joints=('palm',), frame='world', w=0.0):
+    """A palm/trajectory of (seconds, (x, y, z)) points, the palm facing down (or turned
+    about z with quaternion w, as :func:`_palm`)."""
+    message = MultiDOFJointTrajectory(joint_names=list(joints))
+    message.header.frame_id = frame
+    for t, (x, y, z) in points:
+        transform = Transform()
+        transform.translation.x, transform.translation.y, transform.translation.z = x, y, z
+        transform.rotation.x, transform.rotation.w = (1.0, 0.0) if w == 0.0 else (0.0, w)
+        message.points.append(MultiDOFJointTrajectoryPoint(
+            transforms=[transform], time_from_start=Duration(
+                sec=int(t), nanosec=int(round((t - int(t)) * 1e9)))))
+    return message
+
+
 def _stamped(message, seconds: int):
     message.header.stamp.sec = seconds
     return message
@@ -305,8 +345,10 @@ def test_hostile_commands_are_refused_whole_and_counted_and_good_ones_still_work
     node, helper, received, spin_until = graph
     trajectory_pub = helper.create_publisher(JointTrajectory, 'hand/joint_trajectory', 10)
     palm_pub = helper.create_publisher(PoseStamped, 'palm/target', 10)
+    path_pub = helper.create_publisher(MultiDOFJointTrajectory, 'palm/trajectory', 10)
     assert spin_until(lambda: trajectory_pub.get_subscription_count() > 0
-                      and palm_pub.get_subscription_count() > 0 and received['palm'])
+                      and palm_pub.get_subscription_count() > 0
+                      and path_pub.get_subscription_count() > 0 and received['palm'])
     start = received['palm'][-1].pose.position
     nan = float('nan')
     hostile = [
@@ -325,6 +367,17 @@ def test_hostile_commands_are_refused_whole_and_counted_and_good_ones_still_work
         (palm_pub, _stamped(_palm(0.0, 0.3, 0.25), 9999), 'future_stamp'),
         (trajectory_pub, _stamped(_trajectory(['bh_j12_joint'], [(1.0, [0.9])]), 9999),
          'future_stamp'),
+        (path_pub, _palm_path([(0.5, (0.0, 0.3, 0.3))], joints=('wrist',)),
+         'palm_path:joints'),
+        (path_pub, _palm_path([]), 'palm_path:no_points'),
+        (path_pub, _palm_path([(0.5, (0.0, 0.3, 0.3)), (0.2, (0.0, 0.3, 0.25))]),
+         'palm_path:times'),
+        (path_pub, _palm_path([(0.5, (0.0, 0.3, 0.3))], w=0.5), 'palm_path:quaternion'),
+        (path_pub, _palm_path([(0.5, (0.0, 0.3, 0.3)), (1.0, (0.0, 0.3, 1.5))]),
+         'palm_path:workspace'),
+        (path_pub, _palm_path([(0.5, (nan, 0.3, 0.3))]), 'palm_path:non_finite'),
+        (path_pub, _palm_path([(0.5, (0.0, 0.3, 0.3))], frame='camera_optical_frame'),
+         'palm_frame'),
     ]
     for publisher, message, key in hostile:
         before = node.problems.counts.get(key, 0)
