@@ -304,15 +304,20 @@ class SimBridgeNode(GuardedNode):
         self.hand.start_trajectory(list(message.joint_names), positions, times,
                                    efforts if any(efforts) else None)
 
-    def _on_palm_target(self, message: PoseStamped) -> None:
+    def _palm_command(self, topic: str, header) -> bool:
+        """Whether a palm command on ``topic`` may be taken: the scene's hand has a palm,
+        the command is in ``world`` and not from the simulated future (else reported)."""
         if not isinstance(self.hand, hand_sim.SimHand):
-            self._report('no_palm', "palm/target ignored: the scene's hand has no palm")
-            return
-        if message.header.frame_id not in ('', WORLD_FRAME):
-            self._report('palm_frame', f'palm/target refused: frame {message.header.frame_id!r}'
-                         f' is not {WORLD_FRAME!r}')
-            return
-        if self._from_the_future('palm/target', message.header.stamp):
+            self._report('no_palm', f"{topic} ignored: the scene's hand has no palm")
+            return False
+        if header.frame_id not in ('', WORLD_FRAME):
+            self._report('palm_frame', f'{topic} refused: frame {header.frame_id!r} is not '
+                         f'{WORLD_FRAME!r}')
+            return False
+        return not self._from_the_future(topic, header.stamp)
+
+    def _on_palm_target(self, message: PoseStamped) -> None:
+        if not self._palm_command('palm/target', message.header):
             return
         p, q = message.pose.position, message.pose.orientation
         values = [p.x, p.y, p.z, q.x, q.y, q.z, q.w]
@@ -327,19 +332,12 @@ class SimBridgeNode(GuardedNode):
         self.hand.set_palm_target(values[:3], values[3:])
 
     def _on_palm_trajectory(self, message: MultiDOFJointTrajectory) -> None:
-        if not isinstance(self.hand, hand_sim.SimHand):
-            self._report('no_palm', "palm/trajectory ignored: the scene's hand has no palm")
-            return
-        if message.header.frame_id not in ('', WORLD_FRAME):
-            self._report('palm_frame', f'palm/trajectory refused: frame '
-                         f'{message.header.frame_id!r} is not {WORLD_FRAME!r}')
+        if not self._palm_command('palm/trajectory', message.header):
             return
         if list(message.joint_names) != [PALM_JOINT] or any(
                 len(point.transforms) != 1 for point in message.points):
             self._report('palm_path:joints', f'palm/trajectory refused: it must name the one '
                          f'joint {PALM_JOINT!r}, one transform per point')
-            return
-        if self._from_the_future('palm/trajectory', message.header.stamp):
             return
         transforms = [point.transforms[0] for point in message.points]
         positions = [[t.translation.x, t.translation.y, t.translation.z] for t in transforms]
