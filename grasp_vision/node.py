@@ -572,8 +572,10 @@ class HandOverExecutor(MultiThreadedExecutor):
             return
         if isinstance(entity, Subscription):
             handler()
-            if handler.exception() is not None:
-                raise handler.exception()
+            error = handler.exception()
+            if error is not None and not (isinstance(error, InvalidHandle)
+                                          and self._is_shutdown):
+                raise error  # (shutdown destroys the guard condition a handler triggers)
             return
         started = self._queued.get(handler)
         if started is None:
