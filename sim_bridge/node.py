@@ -41,7 +41,7 @@ import threading
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PoseArray, PoseStamped, Quaternion, Transform
+from geometry_msgs.msg import PoseArray, PoseStamped, Transform
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from rcl_interfaces.srv import SetParameters
 from rclpy.action import ActionClient
@@ -680,15 +680,6 @@ class TrialsClient(Node):
         state = self.latest.get('joint_states')
         return {} if state is None else dict(zip(state.name, state.position, strict=False))
 
-    def publish_palm(self, base: PoseStamped, offset) -> None:
-        """``base`` (a palm target) moved by ``offset`` (m, world)."""
-        pose = PoseStamped(header=Header(frame_id=WORLD_FRAME))
-        pose.pose.orientation = base.pose.orientation
-        pose.pose.position.x = base.pose.position.x + float(offset[0])
-        pose.pose.position.y = base.pose.position.y + float(offset[1])
-        pose.pose.position.z = base.pose.position.z + float(offset[2])
-        self.palm_pub.publish(pose)
-
     def publish_palm_path(self, base: PoseStamped, times: list[float],
                           offsets: list[tuple[float, float, float]]) -> None:
         """A palm path through ``base``'s pose moved by ``offsets[k]`` (m, world) at
@@ -698,9 +689,7 @@ class TrialsClient(Node):
         position = base.pose.position
         for at, offset in zip(times, offsets, strict=True):
             whole, nanoseconds = divmod(int(round(at * 1e9)), 1_000_000_000)
-            transform = Transform(rotation=Quaternion(
-                x=base.pose.orientation.x, y=base.pose.orientation.y,
-                z=base.pose.orientation.z, w=base.pose.orientation.w))
+            transform = Transform(rotation=base.pose.orientation)
             transform.translation.x = position.x + float(offset[0])
             transform.translation.y = position.y + float(offset[1])
             transform.translation.z = position.z + float(offset[2])

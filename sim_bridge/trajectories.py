@@ -9,6 +9,7 @@ while moving towards their point and after the last one.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -94,11 +95,17 @@ class PalmPath:
     start_position: np.ndarray  # (3,)
     start_orientation: np.ndarray  # (4,)
 
+    @cached_property
+    def _knots(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Times, positions and orientations with the start prepended (once: :meth:`at`
+        runs at every physics step)."""
+        return (np.concatenate([[0.0], self.times]),
+                np.vstack([self.start_position, self.positions]),
+                np.vstack([self.start_orientation, self.orientations]))
+
     def at(self, now_s: float) -> tuple[list[float], list[float]]:
         """The palm target (position, quaternion) at simulated time ``now_s``."""
-        times = np.concatenate([[0.0], self.times])
-        positions = np.vstack([self.start_position, self.positions])
-        orientations = np.vstack([self.start_orientation, self.orientations])
+        times, positions, orientations = self._knots
         elapsed = now_s - self.start_s
         if elapsed >= times[-1]:
             return positions[-1].tolist(), orientations[-1].tolist()

@@ -777,7 +777,7 @@ class Trials:
                     grips.append(pair[1])
                 sample()
                 time.sleep(POLL_S)
-        self.wait_sim(0.3, sample, fast=True)  # the path ends where it began, and is held
+            self.wait_sim(0.3, sample)  # the path ends where it began, and is held
         return slip(np.array(objects), np.array(grips))
 
     def _save(self, out: str, name: str, scene: str, recording: Recording,
