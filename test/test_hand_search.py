@@ -163,3 +163,43 @@ def test_the_plan_falls_back_to_the_hand_search_and_says_so():
     assert plan.tolerance_m in hand_search.TOLERANCES_M
     assert sum(rejected.values()) == 1
     assert direct.describe_rejections(rejected).startswith('1 ')
+
+
+def box_document(guarantee, tolerance_m):
+    """A 6 x 4 cm box seen from 0.58 m (500 px focal length) with one reachable squeeze
+    triplet of ``guarantee`` whose contacts tolerate ``tolerance_m``: two fingers on its
+    lower long face, one on the upper."""
+    scale = 500.0 / 0.58
+
+    def pixels(points):
+        return (np.asarray(points) * [1.0, -1.0] * scale + [320.0, 240.0]).tolist()
+    contacts = [{'point_px': p, 'direction': d, 'region_px': [p, p], 'tolerance_m': tolerance_m}
+                for p, d in zip(pixels([[-0.02, -0.02], [0.02, -0.02], [0.0, 0.02]]),
+                                ([0.0, -1.0], [0.0, -1.0], [0.0, 1.0]), strict=True)]
+    return {'objects': [{'id': 0, 'area_px': 1800.0, 'centroid_px': [320.0, 240.0],
+                         'contours': [{'kind': 'outer',
+                                       'points_px': pixels(rectangle(0.06, 0.04))}]}],
+            'grasps': [{'rank': 0, 'object_id': 0, 'kind': 'squeeze', 'score': 0.5,
+                        'mu_min': 0.1, 'guarantee': guarantee, 'contacts': contacts}]}
+
+
+def test_a_point_triplet_gives_way_to_a_hand_grasp_that_tolerates_more():
+    """Both are point-contact grasps labelled with the error each contact tolerates: the
+    detector's 2 mm triplet is planned only when the hand search has nothing larger, a
+    4 mm one or a region triplet always."""
+    k = np.array([[500.0, 0.0, 320.0], [0.0, 500.0, 240.0], [0.0, 0.0, 1.0]])
+    arguments = (k, np.array([0.0, 0.0, 0.6]), np.diag([1.0, -1.0, -1.0]), MODEL, 0.6, 0.02)
+    best = hand_search.search_hand_grasp(MODEL, [rectangle(0.06, 0.04)], 0.6)
+    assert best is not None and best.tolerance_m == max(hand_search.TOLERANCES_M)
+    plan = direct.plan_direct(Candidates.from_document(box_document('point', 0.002)),
+                              *arguments)
+    assert plan.source == 'hand search' and plan.rank == -1
+    assert plan.tolerance_m == max(hand_search.TOLERANCES_M)
+    for guarantee, tolerance in (('point', max(hand_search.TOLERANCES_M)), ('region', 0.0)):
+        plan = direct.plan_direct(Candidates.from_document(box_document(guarantee, tolerance)),
+                                  *arguments)
+        assert plan.source == 'detector' and plan.rank == 0, guarantee
+    # a goal that names the triplet keeps it
+    plan = direct.plan_direct(Candidates.from_document(box_document('point', 0.002)),
+                              *arguments, hand_search=False)
+    assert plan.source == 'detector'
