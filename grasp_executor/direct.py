@@ -213,11 +213,7 @@ def plan_direct(candidates: Candidates, k: np.ndarray, camera_position: np.ndarr
     When no triplet is reachable, the hand's own search (:mod:`grasp_executor.hand_search`)
     looks for a robust point-contact grasp on each object's contours, the largest object
     first: the plan's ``source`` is then 'hand search' and ``tolerance_m`` what it tolerates.
-    Both are point-contact guarantees: when the triplet found is of the detector's ``point``
-    tier, the hand search on its object is asked for a grasp whose contacts tolerate more
-    than the triplet's, and that grasp is planned where one exists (on dev objects, the
-    detector's 2 mm triplets gave way to 4 mm hand grasps). ``hand_search`` False leaves
-    both out (a goal that names one triplet). ``stop``, a
+    ``hand_search`` False leaves that out (a goal that names one triplet). ``stop``, a
     callable asked before every configuration solve, ends the planning with
     :class:`grasp_executor.configuration.SearchStoppedError` once it answers True.
 
@@ -244,16 +240,7 @@ def plan_direct(candidates: Candidates, k: np.ndarray, camera_position: np.ndarr
         return _hand_plan(candidates, model, mu, outlines, centroids, top_of,
                           approach_height_m, lift_m, stop, pickable) if hand_search else None
     rank, found = best
-    chosen = next(g for g in grasps if g.rank == rank)
-    grasped = chosen.object_id
-    if hand_search and chosen.guarantee == 'point':
-        # The hand's own point-contact search, where it tolerates more than the detector's
-        # point triplet: the larger tolerance (m per contact) is the stronger guarantee.
-        tolerant = _hand_plan(candidates, model, mu, outlines, centroids, top_of,
-                              approach_height_m, lift_m, stop, (grasped,),
-                              above_m=chosen.tolerance_m)
-        if tolerant is not None:
-            return tolerant
+    grasped = next(g.object_id for g in grasps if g.rank == rank)
     clearances = preshape_clearances(model, found, _neighbours(outlines, grasped))
     return DirectPlan(rank, found.points, found,
                       capture_phases(model, found, top_of(grasped), approach_height_m, lift_m,
@@ -272,11 +259,10 @@ def _top(obj: CandidateObject | None, default: float) -> float:
 
 
 def _hand_plan(candidates, model, mu, outlines, centroids, top_of, approach, lift, stop,
-               pickable=None, above_m: float = -math.inf) -> DirectPlan | None:
+               pickable=None) -> DirectPlan | None:
     """The hand search's plan for the largest of the :data:`HAND_SEARCH_OBJECTS` largest
     objects (by ``area_px``; of the ``pickable`` ones) it finds a grasp of, or None;
-    ``top_of``: an object's top height by its id; ``above_m``: only a grasp tolerating more
-    than this (m) is looked for."""
+    ``top_of``: an object's top height by its id."""
     areas = {obj.id: obj.area_px for obj in candidates.objects}
     ids = sorted((i for i in outlines if outlines[i] and (pickable is None or i in pickable)),
                  key=lambda i: -areas.get(i, 0.0))
@@ -286,7 +272,7 @@ def _hand_plan(candidates, model, mu, outlines, centroids, top_of, approach, lif
             model, rings, mu, centroids.get(object_id),
             veto=lambda c, rings=rings, others=others: finger_collision(model, c, rings,
                                                                        others),
-            max_tip_spread=LEVEL_TIP_SPREAD_M, stop=stop, above_m=above_m)
+            max_tip_spread=LEVEL_TIP_SPREAD_M, stop=stop)
         if grasp is not None:
             found = grasp.configuration
             clearances = preshape_clearances(model, found, others)

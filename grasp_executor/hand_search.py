@@ -149,17 +149,15 @@ def search_hand_grasp(model: BarrettModel, rings: list[np.ndarray], mu: float,
                       centroid: np.ndarray | None = None, veto=None,
                       max_tip_spread: float = np.inf,
                       normal_margin: float = NORMAL_MARGIN_RAD,
-                      stop=None, above_m: float = -math.inf) -> HandGrasp | None:
+                      stop=None) -> HandGrasp | None:
     """The best robust point-contact grasp of the object ``rings`` (module docstring) that
     the hand reaches, or None. ``centroid`` (2,) ranks grasps by how evenly the contacts
     share the weight; ``veto``, ``max_tip_spread`` and ``stop`` go to the configuration
-    search (:class:`grasp_executor.configuration.SearchStoppedError`). Only tolerances
-    of :data:`TOLERANCES_M` larger than ``above_m`` (m) are searched: a grasp that
-    tolerates no more than one already in hand is not looked for."""
+    search (:class:`grasp_executor.configuration.SearchStoppedError`)."""
     outline = resample(rings)
     outer = np.flatnonzero(outline.ring == 0)[::F3_EVERY]
     limit = math.atan(mu) - normal_margin
-    if len(outer) == 0 or limit <= 0 or above_m >= max(TOLERANCES_M):
+    if len(outer) == 0 or limit <= 0:
         return None
     length = model.proximal + model.distal
     radius = model.link_width / 2
@@ -180,7 +178,7 @@ def search_hand_grasp(model: BarrettModel, rings: list[np.ndarray], mu: float,
         return None
     pool = np.argsort(cone)[:ROBUST_POOL]
     palms, spreads, samples = palms[pool], spreads[pool], samples[pool]
-    for tolerance in (t for t in TOLERANCES_M if t > above_m):
+    for tolerance in TOLERANCES_M:
         steps = int(round(tolerance / SPACING_M))
         around = np.stack([outline.shifted(samples.ravel(), s).reshape(samples.shape)
                            for s in (-steps, 0, steps)], axis=-1)  # (P, 3, 3)
