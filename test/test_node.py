@@ -354,3 +354,43 @@ def test_a_publish_cut_off_by_ctrl_c_ends_the_node_normally():
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     assert 'Traceback' not in done.stderr
+
+
+TAKE_AFTER_SHUTDOWN = """
+import sys
+import rclpy
+from grasp_vision.node import run_node
+
+SHUT_DOWN = sys.argv[2] == 'shut'
+
+
+def factory():
+    node = rclpy.create_node('takes_after_shutdown')
+
+    def tick():
+        if SHUT_DOWN:
+            rclpy.try_shutdown()  # what rclpy's SIGINT handler does while a message is taken
+        raise RuntimeError("Unable to convert call argument '0' to Python object")
+
+    node.create_timer(0.05, tick)
+    return node
+
+
+run_node(factory, ['takes_after_shutdown'], 'takes_after_shutdown', print,
+         threads=int(sys.argv[1]))
+"""
+
+
+@pytest.mark.parametrize('threads', [1, 3])
+def test_a_take_cut_off_by_ctrl_c_ends_the_node_normally_and_only_then(threads):
+    """A take from a subscription that Ctrl-C destroyed fails in rclpy's argument conversion
+    (a RuntimeError, which once ended the planner with a traceback at shutdown): status 0 once
+    the context is shut down, the error and status 1 while it is valid."""
+    def run(mode):
+        return subprocess.run([sys.executable, '-c', TAKE_AFTER_SHUTDOWN, str(threads), mode],
+                              capture_output=True, text=True, timeout=60)
+    done = run('shut')
+    assert done.returncode == 0, done.stderr
+    assert 'Traceback' not in done.stderr
+    failed = run('valid')
+    assert failed.returncode == 1 and 'Unable to convert' in failed.stderr, failed.stderr
