@@ -586,7 +586,7 @@ class HandOverExecutor(MultiThreadedExecutor):
         for future in self._futures[:]:
             if future.done():
                 self._futures.remove(future)
-                error = future.exception()  # a callback's own error is raised here
+                error = future.exception()  # raise any exception of the callback
                 if error is not None and not self._late(error):
                     raise error
 

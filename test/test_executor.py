@@ -88,4 +88,3 @@ def test_a_take_that_fails_once_the_context_is_shut_down_ends_quietly():
     finally:
         executor.shutdown()
         node.destroy_node()
-        rclpy.try_shutdown(context=context)
