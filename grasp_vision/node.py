@@ -611,10 +611,8 @@ def run_node(factory, argv: list[str], name: str, usage, refused=(), threads: in
     while building the node (rclpy's invalid value or type, or an exception in ``refused``)
     end the process with the message and status 2. ``threads`` > 1 spins a multi-threaded
     executor (for nodes whose service callbacks wait on subscriptions). A callback that was
-    publishing, or a message being taken, when Ctrl-C (SIGINT) shut the context down ends the
-    node normally (status 0): rclpy's RCLError, or the RuntimeError of its argument
-    conversion for a destroyed subscription. Those errors while the context is still valid
-    propagate.
+    publishing when Ctrl-C (SIGINT) shut the context down ends the node normally (status 0);
+    rclpy's errors while the context is still valid propagate.
     """
     try:
         if {'-h', '--help'} & set(rclpy.utilities.remove_ros_args(argv)[1:]):
@@ -640,7 +638,7 @@ def run_node(factory, argv: list[str], name: str, usage, refused=(), threads: in
             rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except RuntimeError:  # rclpy's RCLError among them
+    except rclpy_implementation.RCLError:
         if rclpy.ok():
             raise
     finally:
