@@ -573,8 +573,9 @@ class HandOverExecutor(MultiThreadedExecutor):
         if isinstance(entity, Subscription):
             handler()
             error = handler.exception()
-            if error is not None and not self._late(error):
-                raise error
+            if error is not None and not (isinstance(error, InvalidHandle)
+                                          and self._is_shutdown):
+                raise error  # (shutdown destroys the guard condition a handler triggers)
             return
         started = self._queued.get(handler)
         if started is None:
@@ -586,18 +587,11 @@ class HandOverExecutor(MultiThreadedExecutor):
         for future in self._futures[:]:
             if future.done():
                 self._futures.remove(future)
-                error = future.exception()  # raise any exception of the callback
-                if error is not None and not self._late(error):
-                    raise error
-
-    def _late(self, error: BaseException) -> bool:
-        """Whether a handler's ``error`` is shutdown's, not the callback's: shutdown destroys
-        the guard condition a late handler triggers (InvalidHandle), and once Ctrl-C has shut
-        the context down a take from a subscription it destroyed fails in rclpy's argument
-        conversion (a RuntimeError; the planner died of one in a fresh clone's hostile-graph
-        test, after its last trial)."""
-        return (isinstance(error, InvalidHandle) and self._is_shutdown) \
-            or not self.context.ok()
+                try:
+                    future.result()  # raise any exception of the callback
+                except InvalidHandle:  # shutdown destroyed the guard a late handler triggers
+                    if not self._is_shutdown:
+                        raise
 
 
 HANDOVER_WAIT_S = 0.05

@@ -6,7 +6,6 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup  # noqa: E402
-from rclpy.task import Task  # noqa: E402
 from std_msgs.msg import Empty  # noqa: E402
 
 from grasp_vision.node import HandOverExecutor  # noqa: E402
@@ -65,26 +64,3 @@ def test_each_message_is_handed_to_the_pool_once_while_another_thread_computes()
     # A task handed over again only when no pool thread started it within HANDOVER_WAIT_S;
     # rclpy 7.1's MultiThreadedExecutor: 614 submissions for these 150 messages (measured).
     assert submitted <= 1.3 * MESSAGES, submitted
-
-
-def test_a_take_that_fails_once_the_context_is_shut_down_ends_quietly():
-    """A message handler's error propagates while the context is valid; after Ctrl-C shut the
-    context down, a take from a destroyed subscription fails in rclpy's argument conversion
-    (RuntimeError), and that is shutdown's, not the node's."""
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node('late_take_test', context=context)
-    subscription = node.create_subscription(Empty, 'ticks', lambda message: None, 1)
-    executor = HandOverExecutor(num_threads=2, context=context)
-
-    def take():
-        raise RuntimeError("Unable to convert call argument '0' to Python object")
-    executor.wait_for_ready_callbacks = lambda *args: (Task(take), subscription, node)
-    try:
-        with pytest.raises(RuntimeError, match='convert'):
-            executor.spin_once(0.1)
-        rclpy.try_shutdown(context=context)
-        executor.spin_once(0.1)
-    finally:
-        executor.shutdown()
-        node.destroy_node()
