@@ -19,6 +19,7 @@ counted and reported in the diagnostics.
 from __future__ import annotations
 
 import dataclasses
+import signal
 import sys
 import threading
 import time
@@ -55,6 +56,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_service import ParameterService
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.signals import SignalHandlerOptions, get_current_signal_handlers_options
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField, RegionOfInterest
 from stereo_msgs.msg import DisparityImage
@@ -597,6 +599,45 @@ class HandOverExecutor(MultiThreadedExecutor):
 HANDOVER_WAIT_S = 0.05
 
 
+class CtrlCShutsDown:
+    """SIGINT ends the node through rclpy's shutdown, not through an asynchronous
+    ``KeyboardInterrupt``.
+
+    rclpy's handler (installed by ``rclpy.init``) shuts the contexts down from a thread of its
+    own and then calls the handler that Python had before, whose default raises
+    ``KeyboardInterrupt`` at whatever line the main thread runs. A message callback runs on
+    the spinning thread (:class:`HandOverExecutor`), and inside rclpy's message take the
+    interrupt lands in pybind11's conversion of the message, which reports it as
+    ``RuntimeError: Unable to convert call argument '0'`` (the planner died of that at the end
+    of a test, 3 of 12 times in a node taking 3000-name joint states). This handler, installed
+    before ``rclpy.init`` so that rclpy calls it, lets the first SIGINT pass while rclpy's
+    handler is in place: the spin ends when the context is shut down. A second SIGINT, or one
+    while rclpy's handler is not installed (before ``rclpy.init``, after shutdown), raises
+    ``KeyboardInterrupt`` as Python's default does. Use as a context manager on the main
+    thread; elsewhere it does nothing (only the main thread receives signals)."""
+
+    def __init__(self) -> None:
+        self.interrupts = 0
+        self._previous = None
+
+    def __call__(self, signum, frame) -> None:
+        self.interrupts += 1
+        if self.interrupts == 1 and get_current_signal_handlers_options() in (
+                SignalHandlerOptions.ALL, SignalHandlerOptions.SIGINT):
+            return  # rclpy's handler shuts the context down; the spin ends there
+        raise KeyboardInterrupt
+
+    def __enter__(self) -> CtrlCShutsDown:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self)
+        return self
+
+    def __exit__(self, *_) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
+
+
 def run_node(factory, argv: list[str], name: str, usage, refused=(), threads: int = 1) -> None:
     """The Jazzy ``main()`` shape shared by the package's nodes.
 
@@ -606,8 +647,14 @@ def run_node(factory, argv: list[str], name: str, usage, refused=(), threads: in
     end the process with the message and status 2. ``threads`` > 1 spins a multi-threaded
     executor (for nodes whose service callbacks wait on subscriptions). A callback that was
     publishing when Ctrl-C (SIGINT) shut the context down ends the node normally (status 0);
-    rclpy's errors while the context is still valid propagate.
+    rclpy's errors while the context is still valid propagate. The first Ctrl-C shuts the
+    context down without an interrupt in the middle of a callback (:class:`CtrlCShutsDown`).
     """
+    with CtrlCShutsDown():
+        _run_node(factory, argv, name, usage, refused, threads)
+
+
+def _run_node(factory, argv, name, usage, refused, threads) -> None:
     try:
         if {'-h', '--help'} & set(rclpy.utilities.remove_ros_args(argv)[1:]):
             usage()
