@@ -1,5 +1,6 @@
 """Segmentation by height: the stereo detector on ray-cast pairs whose boxes wear the table's
-own texture, side by side with segmentation by colour alone, and the stereo stage's time.
+own texture, side by side with segmentation by colour alone, and the stereo and
+segmentation stages' times.
 
     .venv/bin/python bench/standing_bench.py [--pairs 40] [--thin 20] [--crowded 6]
                                              [--seed 4242] [--repeats 3]
@@ -21,8 +22,10 @@ mode: boxes found (an object whose centroid lies on the box's true top face and 
 height is within 2 mm of the truth; Wilson 95 % interval), boxes with a published grasp,
 objects measured standing where there is no box, each published contact's distance to its
 box's true top outline (px: median, 95th percentile, largest, share within 2 px), and the
-``stereo`` stage's time (median and 95th percentile); for the boxes only their height shows
-(the first two sets) the colour mode is expected to find almost nothing. ``--before DIR
+``stereo`` and ``segmentation`` stages' times (median and 95th percentile, each stage the least
+of its repeats; the detection scored is that of the least ``stereo`` time); for the boxes only
+their height shows (the first two sets) the colour mode is expected to find almost nothing.
+``--before DIR
 ...``: earlier checkouts (``git worktree add DIR REV``), each in a worker process of its
 own set up as its detector node is, run by height on the same pairs within the same
 alternation. Results go to ``out/standing_bench.json`` (in the working directory).
@@ -126,11 +129,18 @@ def score(scene, result: dict) -> dict:
             'grasped': len(grasped & set(seen)), 'extra': extra, 'distances': distances}
 
 
-def timed(left, right, rig, by_height: bool = True) -> tuple[float, dict]:
-    """The ``stereo`` stage's time (ms) of one run of the detector on a pair, and the
+def timed(left, right, rig, by_height: bool = True) -> tuple[dict, dict]:
+    """The :data:`STAGES` times (ms) of one run of the detector on a pair, and the
     detection's :func:`summary`."""
     found = detector.detect_stereo(left, right, rig, DetectorConfig(), by_height=by_height)
-    return found.timing_ms['stereo'], summary(found)
+    return stage_times(found), summary(found)
+
+
+STAGES = ('stereo', 'segmentation')  # timed stages, the first deciding which run is kept
+
+
+def stage_times(found) -> dict:
+    return {stage: found.timing_ms.get(stage, math.nan) for stage in STAGES}
 
 
 def worker(pairs_path: str) -> None:
@@ -144,7 +154,7 @@ def worker(pairs_path: str) -> None:
         index = int(line)
         left, right = pairs[f'left{index}'], pairs[f'right{index}']
         found = detector.detect_stereo(left, right, rig, DetectorConfig())
-        print(json.dumps([found.timing_ms['stereo'], summary(found)]), flush=True)
+        print(json.dumps([stage_times(found), summary(found)]), flush=True)
 
 
 class Earlier:
@@ -183,23 +193,26 @@ def run(sets: dict, repeats: int, earlier: dict) -> dict:
         if not scenes:
             continue
         rows = {mode: {'boxes': 0, 'found': 0, 'grasped': 0, 'extra': 0, 'distances': [],
-                       'times': []} for mode in modes}
+                       **{stage: [] for stage in STAGES}} for mode in modes}
         for scene in scenes:
-            best = {mode: (math.inf, None) for mode in modes}
+            best = {mode: ({stage: math.inf for stage in STAGES}, None) for mode in modes}
             for _ in range(repeats):
                 for mode, how in modes.items():
-                    time_ms, found = (timed(scene.left, scene.right, scene.rig, how)
-                                      if isinstance(how, bool) else how.time(index))
-                    if time_ms < best[mode][0]:
-                        best[mode] = (time_ms, found)
+                    times, found = (timed(scene.left, scene.right, scene.rig, how)
+                                    if isinstance(how, bool) else how.time(index))
+                    least = {stage: min(times[stage], best[mode][0][stage])
+                             for stage in STAGES}
+                    keep = times[STAGES[0]] < best[mode][0][STAGES[0]]
+                    best[mode] = (least, found if keep else best[mode][1])
             index += 1
-            for mode, (time_ms, found) in best.items():
+            for mode, (times, found) in best.items():
                 row = rows[mode]
                 scored = score(scene, found)
                 for key in ('boxes', 'found', 'grasped', 'extra'):
                     row[key] += scored[key]
                 row['distances'] += scored['distances']
-                row['times'].append(time_ms)
+                for stage in STAGES:
+                    row[stage].append(times[stage])
         report[name] = {}
         for mode, row in rows.items():
             distances = np.array(row['distances'])
@@ -214,8 +227,9 @@ def run(sets: dict, repeats: int, earlier: dict) -> dict:
                 'contact_px_max': float(distances.max()) if len(distances) else None,
                 'contacts_within_2px': float(np.mean(distances <= 2.0)) if len(
                     distances) else None,
-                'stereo_ms_median': statistics.median(row['times']),
-                'stereo_ms_p95': float(np.percentile(row['times'], 95)),
+                **{f'{stage}_ms_median': statistics.median(row[stage]) for stage in STAGES},
+                **{f'{stage}_ms_p95': float(np.percentile(row[stage], 95))
+                   for stage in STAGES},
             }
     return report
 
@@ -266,7 +280,8 @@ def main() -> None:
             print(f"{name}, {mode}: {row['found']}/{row['boxes']} boxes found "
                   f"([{low:.0%}, {high:.0%}]), {row['grasped']} grasped, {row['extra']} "
                   f"standing where no box is; {contacts}; stereo {row['stereo_ms_median']:.1f}"
-                  f" ms median, {row['stereo_ms_p95']:.1f} p95")
+                  f" ms median, {row['stereo_ms_p95']:.1f} p95; segmentation "
+                  f"{row['segmentation_ms_median']:.1f}, {row['segmentation_ms_p95']:.1f}")
     with open(os.path.join('out', 'standing_bench.json'), 'w', encoding='utf-8') as stream:
         json.dump({'arguments': vars(arguments), 'report': report}, stream, indent=1)
 

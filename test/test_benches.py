@@ -65,6 +65,7 @@ def test_standing_bench_finds_boxes_only_their_height_shows(tmp_path):
     by_height, by_colour = rows['height and colour'], rows['colour alone']
     assert by_height['boxes'] >= 2 and by_height['found'] == by_height['boxes']
     assert by_colour['found'] < by_height['found'] and by_height['stereo_ms_median'] > 0
+    assert by_height['segmentation_ms_median'] > 0
     (earlier,) = [row for mode, row in rows.items() if mode.startswith('before (')]
     assert {key: earlier[key] for key in ('found', 'grasped', 'contacts')} == {
         key: by_height[key] for key in ('found', 'grasped', 'contacts')}

@@ -74,6 +74,29 @@ def test_touching_objects_are_cut_at_a_dim_seam_only():
     assert np.array_equal(segmentation.split_touching(mask, distance, 100), mask)
 
 
+def test_specks_are_left_alone_and_a_chain_of_three_is_cut_round_by_round():
+    """A table's texture leaves hundreds of specks in a mask (720 on a stereo pair): they are
+    kept as they are, and two touching objects among them are still cut apart; three in a
+    row, joined by two dim seams, end in three parts."""
+    mask, distance = seam_scene(0.3 ** 2)
+    specks = np.zeros_like(mask, bool)
+    specks[::4, ::4] = True
+    specks &= cv2.dilate(mask, np.ones((5, 5), np.uint8)) == 0
+    speckled = mask | specks.astype(np.uint8)
+    cut = segmentation.split_touching(speckled, distance, 100)
+    assert specks.sum() > 300 and cut[specks].all()
+    assert cv2.connectedComponents(cut, connectivity=8)[0] - 1 == 2 + specks.sum()
+    chain = np.zeros((80, 230), np.uint8)
+    for centre in (40, 107, 174):
+        chain[disk(chain.shape, (centre, 40), 30)] = 1
+    distance = chain.astype(np.float32)
+    for left in (69, 136):
+        chain[39:42, left:left + 9] = 1
+        distance[39:42, left:left + 9] = 0.3 ** 2
+    cut = segmentation.split_touching(chain, distance, 100)
+    assert cv2.connectedComponents(cut, connectivity=8)[0] - 1 == 3
+
+
 def test_a_region_with_one_deepest_plateau_has_no_waist_and_growth_ties_take_the_larger():
     """A disk (one plateau of local maxima) is never cut, whatever its seam; in a 1 x 7
     strip grown from labels 1 and 2 at its ends the middle pixel is reached by both at
