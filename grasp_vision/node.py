@@ -610,12 +610,12 @@ class CtrlCShutsDown:
     interrupt lands in pybind11's conversion of the message, which reports it as
     ``RuntimeError: Unable to convert call argument '0'`` (the planner died of that at the end
     of a test; a node taking 3000-name joint states on 3 of 12 Ctrl-Cs, 5 of 10 at 20 000
-    names). This handler, installed
-    before ``rclpy.init`` so that rclpy calls it, lets the first SIGINT pass while rclpy's
-    handler is in place: the spin ends when the context is shut down. A second SIGINT, or one
-    while rclpy's handler is not installed (before ``rclpy.init``, after shutdown), raises
-    ``KeyboardInterrupt`` as Python's default does. Use as a context manager on the main
-    thread; elsewhere it does nothing (only the main thread receives signals)."""
+    names). This handler, installed before ``rclpy.init`` so that rclpy calls it, lets the
+    first SIGINT pass while rclpy's handler is in place: the spin ends when the context is
+    shut down. A second SIGINT, or one while rclpy's handler is not installed (before
+    ``rclpy.init``, after shutdown), raises ``KeyboardInterrupt`` as Python's default does.
+    Use as a context manager on the main thread; elsewhere it does nothing (only the main
+    thread receives signals)."""
 
     def __init__(self) -> None:
         self.interrupts = 0

@@ -395,14 +395,15 @@ def split_touching(mask: np.ndarray, distance: np.ndarray, min_area_px: float) -
     result = mask.copy()
     changed = None  # boxes (x0, y0, x1, y1) cut in the last round; None: look at everything
     for _ in range(_MAX_SPLIT_ROUNDS):  # a cluster of several objects: one cut per round
-        found, labels, stats, _ = cv2.connectedComponentsWithStats(result, connectivity=8)
+        _, labels, stats, _ = cv2.connectedComponentsWithStats(result, connectivity=8)
         # Only regions that could hold two objects, and after a round only those meeting a
         # box cut in it: a table's texture leaves hundreds of specks (720 on a stereo pair).
-        x, y, w, h, area = (stats[1:, column, None] for column in range(5))
-        looked_at = area[:, 0] >= 2 * min_area_px
+        looked_at = stats[1:, cv2.CC_STAT_AREA] >= 2 * min_area_px
         if changed is not None:
+            left, top, wide, tall = (stats[1:, column, None] for column in range(4))
             x0, y0, x1, y1 = np.array(changed).T
-            looked_at &= ((x < x1) & (x0 < x + w) & (y < y1) & (y0 < y + h)).any(axis=1)
+            looked_at &= ((left < x1) & (x0 < left + wide) & (top < y1)
+                          & (y0 < top + tall)).any(axis=1)
         cut_boxes = []
         for index in np.flatnonzero(looked_at) + 1:
             x, y, w, h = (int(v) for v in stats[index, :4])

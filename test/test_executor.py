@@ -89,8 +89,12 @@ def test_the_first_ctrl_c_is_left_to_rclpy_and_a_second_one_interrupts(monkeypat
 
 def test_off_the_main_thread_the_handler_is_left_alone():
     seen = []
-    worker = threading.Thread(target=lambda: seen.append(
-        CtrlCShutsDown().__enter__() and signal.getsignal(signal.SIGINT)))
+
+    def enter_elsewhere():
+        with CtrlCShutsDown():
+            seen.append(signal.getsignal(signal.SIGINT))
+
+    worker = threading.Thread(target=enter_elsewhere)
     worker.start()
     worker.join(timeout=10.0)
     assert seen and not isinstance(seen[0], CtrlCShutsDown)
