@@ -79,6 +79,14 @@ FAILED_NEAR_M = 0.02
 # lift; the smaller tilts that 1 mm asks for cost little of the cones (configuration._Fit).
 LEVEL_TIP_SPREAD_M = 0.001
 LOAD_WEIGHT = 1.0  # value lost per unit of the largest weight share beyond 1
+# Value lost per radian of palm tilt by a triplet below the region tier. A tilted palm
+# closes its fingers on planes that lean off the vertical, so they push the faces at
+# unequal heights and partly up or down; on a light, thin object that is a tipping moment
+# its weight cannot resist (a point triplet tilted 0.23 rad rolled a 30 g concave polygon
+# 0.7 rad in the squeeze, where one of the same object's at 0.12 rad held). Point-tier
+# triplets of one object are many and alike, and the most level of the reachable ones
+# holds more often; region-tier ones are left to their robustness (docs/design.md).
+PALM_TILT_WEIGHT = 2.0
 # Triplets are compared this many at a time in rank order; later ones are tried only when
 # none of the earlier batches is reachable (the ten best-scored squeezes of an 11-13 cm ring
 # or frame span 11.5-12 cm, beyond the hand; lower ranks hold reachable ones).
@@ -205,8 +213,9 @@ def plan_direct(candidates: Candidates, k: np.ndarray, camera_position: np.ndarr
     triplets of the first batch that has any (:func:`_batches`: :data:`PLAN_BATCH` ranks of
     one guarantee), the one with the best detector score plus :data:`MARGIN_WEIGHT` times
     its reachability margin, less :data:`LOAD_WEIGHT` times its largest weight share
-    (:func:`weight_shares`) beyond 1, is planned. The fingertip centres at contact lie
-    within :data:`LEVEL_TIP_SPREAD_M` of one height, the hand tilted where needed.
+    (:func:`weight_shares`) beyond 1 and, below the region tier, :data:`PALM_TILT_WEIGHT`
+    times the palm's tilt (rad), is planned. The fingertip centres at contact lie within
+    :data:`LEVEL_TIP_SPREAD_M` of one height, the hand tilted where needed.
     ``rejected``, when given, counts why each triplet tried and not reachable was rejected
     (:func:`describe_rejections`).
 
@@ -334,6 +343,8 @@ def _best_reachable(model, mu, grasps, k, camera_position, camera_rotation, top_
             rejected[why] += 1
             continue
         value = score + MARGIN_WEIGHT * found.margin
+        if grasp.guarantee != 'region':
+            value -= PALM_TILT_WEIGHT * float(np.hypot(*found.tilt))
         if centroid is not None:
             largest = float(np.abs(weight_shares(found.points, centroid)).max())
             value -= LOAD_WEIGHT * max(largest - 1.0, 0.0)

@@ -197,6 +197,47 @@ def _spread_out(grasp: dict, rank: int, factor: float = 4.0) -> dict:
     return {**grasp, 'rank': rank, 'score': 0.9 - 0.01 * rank, 'contacts': contacts}
 
 
+def _grasp_on(camera, top, palm, spread, reach, rank, score, guarantee):
+    """A candidates-document grasp of object 0 whose contacts are where the fingers of the
+    level configuration (``palm``, ``spread``, ``reach``) touch, regions 2 px either side,
+    each contact verified for 2 mm."""
+    starts, directions = configuration.closing_lines(MODEL, palm, spread)
+    points = starts + np.array(reach)[:, None] * directions
+    pixels = camera.project(np.column_stack([points, np.full(3, top)]))
+    ahead = camera.project(np.column_stack([points + 0.005 * directions, np.full(3, top)]))
+    image_directions = (ahead - pixels) / np.linalg.norm(ahead - pixels, axis=1, keepdims=True)
+    sideways = np.column_stack([-image_directions[:, 1], image_directions[:, 0]])
+    return {'rank': rank, 'score': score, 'object_id': 0, 'kind': 'squeeze', 'mu_min': 0.2,
+            'guarantee': guarantee, 'contacts': [
+                {'point_px': p.tolist(), 'direction': d.tolist(), 'tolerance_m': 0.002,
+                 'region_px': [(p - 2 * t).tolist(), (p + 2 * t).tolist()]}
+                for p, d, t in zip(pixels, image_directions, sideways, strict=True)]}
+
+
+@pytest.mark.parametrize('guarantee', ['point', 'reduced', 'region'])
+def test_below_the_region_tier_the_more_level_triplet_is_planned(guarantee, monkeypatch):
+    camera, top = world.overhead_camera(), 0.02
+    arguments = (camera.k, np.array(camera.position), camera.optical_rotation(), MODEL, 0.4,
+                 top)
+    # rank 0: unequal reaches, which only a tilted palm brings level; rank 1: even reaches,
+    # a level palm, the same reachability margin, a lower score
+    tilted = _grasp_on(camera, top, (0.0, 0.0, 0.0), 0.2, (0.03, 0.03, 0.07), 0, 0.9, guarantee)
+    level = _grasp_on(camera, top, (0.01, -0.02, 0.4), math.pi / 3, (0.06,) * 3, 1, 0.8,
+                      guarantee)
+    alone = [direct.plan_direct(typed({'grasps': [g]}), *arguments, hand_search=False)
+             for g in (tilted, level)]
+    assert math.hypot(*alone[0].configuration.tilt) > 0.1
+    assert alone[1].configuration.tilt == (0.0, 0.0)
+    assert alone[0].configuration.margin == pytest.approx(alone[1].configuration.margin,
+                                                          abs=1e-3)
+    both = typed({'grasps': [tilted, level]})
+    plan = direct.plan_direct(both, *arguments, hand_search=False)
+    # 0.1 of score against 2 x 0.1 rad of tilt: the level one below the region tier
+    assert plan.rank == (0 if guarantee == 'region' else 1)
+    monkeypatch.setattr(direct, 'PALM_TILT_WEIGHT', 0.0)
+    assert direct.plan_direct(both, *arguments, hand_search=False).rank == 0
+
+
 def test_later_ranks_are_planned_only_when_no_earlier_batch_is_reachable():
     camera, top = world.overhead_camera(), 0.02
     _, _, grasp = _known_grasp(camera, top)
