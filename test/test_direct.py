@@ -48,21 +48,28 @@ def typed(document: dict) -> Candidates:
                       tuple(grasp_from_document(g) for g in document['grasps']))
 
 
-def _known_grasp(camera, top):
-    """Contacts (3, 2) of a known reachable configuration and its candidates-document grasp
-    (rank 0, score 0.8, object 0) seen by ``camera`` on the plane ``top``."""
-    palm, spread, reach = (0.01, -0.02, 0.4), math.pi / 3, (0.06, 0.06, 0.06)
+def _grasp_on(camera, top, palm, spread, reach, half_px=10.0, tolerance_m=None, **fields):
+    """Contacts (3, 2) and closing directions (3, 2) of the level-palm configuration (``palm``,
+    ``spread``, ``reach``) and its candidates-document grasp (rank 0, score 0.8, object 0,
+    unless ``fields`` say otherwise) seen by ``camera`` on the plane ``top``: regions
+    ``half_px`` either side of each contact, each verified for ``tolerance_m`` if given."""
     starts, directions = configuration.closing_lines(MODEL, palm, spread)
     points = starts + np.array(reach)[:, None] * directions
     pixels = camera.project(np.column_stack([points, np.full(3, top)]))
     ahead = camera.project(np.column_stack([points + 0.005 * directions, np.full(3, top)]))
     image_directions = (ahead - pixels) / np.linalg.norm(ahead - pixels, axis=1, keepdims=True)
     sideways = np.column_stack([-image_directions[:, 1], image_directions[:, 0]])
-    return points, directions, {
-        'rank': 0, 'score': 0.8, 'object_id': 0, 'kind': 'squeeze', 'mu_min': 0.2, 'contacts': [
-        {'point_px': p.tolist(), 'direction': d.tolist(),
-         'region_px': [(p - 10 * t).tolist(), (p + 10 * t).tolist()]}
-        for p, d, t in zip(pixels, image_directions, sideways, strict=True)]}
+    verified = {} if tolerance_m is None else {'tolerance_m': tolerance_m}
+    contacts = [{'point_px': p.tolist(), 'direction': d.tolist(), **verified,
+                 'region_px': [(p - half_px * t).tolist(), (p + half_px * t).tolist()]}
+                for p, d, t in zip(pixels, image_directions, sideways, strict=True)]
+    return points, directions, {'rank': 0, 'score': 0.8, 'object_id': 0, 'kind': 'squeeze',
+                                'mu_min': 0.2, **fields, 'contacts': contacts}
+
+
+def _known_grasp(camera, top):
+    """:func:`_grasp_on` of a known reachable configuration."""
+    return _grasp_on(camera, top, (0.01, -0.02, 0.4), math.pi / 3, (0.06, 0.06, 0.06))
 
 
 def test_weight_shares_are_the_centroids_barycentric_coordinates():
@@ -197,23 +204,6 @@ def _spread_out(grasp: dict, rank: int, factor: float = 4.0) -> dict:
     return {**grasp, 'rank': rank, 'score': 0.9 - 0.01 * rank, 'contacts': contacts}
 
 
-def _grasp_on(camera, top, palm, spread, reach, rank, score, guarantee):
-    """A candidates-document grasp of object 0 whose contacts are where the fingers of the
-    level configuration (``palm``, ``spread``, ``reach``) touch, regions 2 px either side,
-    each contact verified for 2 mm."""
-    starts, directions = configuration.closing_lines(MODEL, palm, spread)
-    points = starts + np.array(reach)[:, None] * directions
-    pixels = camera.project(np.column_stack([points, np.full(3, top)]))
-    ahead = camera.project(np.column_stack([points + 0.005 * directions, np.full(3, top)]))
-    image_directions = (ahead - pixels) / np.linalg.norm(ahead - pixels, axis=1, keepdims=True)
-    sideways = np.column_stack([-image_directions[:, 1], image_directions[:, 0]])
-    return {'rank': rank, 'score': score, 'object_id': 0, 'kind': 'squeeze', 'mu_min': 0.2,
-            'guarantee': guarantee, 'contacts': [
-                {'point_px': p.tolist(), 'direction': d.tolist(), 'tolerance_m': 0.002,
-                 'region_px': [(p - 2 * t).tolist(), (p + 2 * t).tolist()]}
-                for p, d, t in zip(pixels, image_directions, sideways, strict=True)]}
-
-
 @pytest.mark.parametrize('guarantee', ['point', 'reduced', 'region'])
 def test_below_the_region_tier_the_more_level_triplet_is_planned(guarantee, monkeypatch):
     camera, top = world.overhead_camera(), 0.02
@@ -221,9 +211,10 @@ def test_below_the_region_tier_the_more_level_triplet_is_planned(guarantee, monk
                  top)
     # rank 0: unequal reaches, which only a tilted palm brings level; rank 1: even reaches,
     # a level palm, the same reachability margin, a lower score
-    tilted = _grasp_on(camera, top, (0.0, 0.0, 0.0), 0.2, (0.03, 0.03, 0.07), 0, 0.9, guarantee)
-    level = _grasp_on(camera, top, (0.01, -0.02, 0.4), math.pi / 3, (0.06,) * 3, 1, 0.8,
-                      guarantee)
+    tilted = _grasp_on(camera, top, (0.0, 0.0, 0.0), 0.2, (0.03, 0.03, 0.07), 2.0, 0.002,
+                       rank=0, score=0.9, guarantee=guarantee)[2]
+    level = _grasp_on(camera, top, (0.01, -0.02, 0.4), math.pi / 3, (0.06,) * 3, 2.0, 0.002,
+                      rank=1, score=0.8, guarantee=guarantee)[2]
     alone = [direct.plan_direct(typed({'grasps': [g]}), *arguments, hand_search=False)
              for g in (tilted, level)]
     assert math.hypot(*alone[0].configuration.tilt) > 0.1
