@@ -158,6 +158,11 @@ class Configuration:
     # level; zero when they fit within the allowed height spread with the palm level.
     tilt: tuple[float, float] = (0.0, 0.0)
 
+    @property
+    def tilt_rad(self) -> float:
+        """How far the hand is tilted off level: the angle of :attr:`tilt` (rad)."""
+        return math.hypot(*self.tilt)
+
 
 def closing_lines(model: BarrettModel, palm: tuple[float, float, float], spread: float
                   ) -> tuple[np.ndarray, np.ndarray]:

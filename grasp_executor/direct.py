@@ -344,7 +344,7 @@ def _best_reachable(model, mu, grasps, k, camera_position, camera_rotation, top_
             continue
         value = score + MARGIN_WEIGHT * found.margin
         if grasp.guarantee != 'region':
-            value -= PALM_TILT_WEIGHT * float(np.hypot(*found.tilt))
+            value -= PALM_TILT_WEIGHT * found.tilt_rad
         if centroid is not None:
             largest = float(np.abs(weight_shares(found.points, centroid)).max())
             value -= LOAD_WEIGHT * max(largest - 1.0, 0.0)

@@ -735,7 +735,7 @@ class PlannerNode(GuardedNode):
                 on_phase, model.distal_joints, touch)
 
         chosen = {'rank': plan.rank, 'source': plan.source, 'object_id': plan.object_id,
-                  'palm_tilt_rad': math.hypot(*plan.configuration.tilt),
+                  'palm_tilt_rad': plan.configuration.tilt_rad,
                   'table_z_m': round(table_z, 4),
                   'object_top_height_m': round(direct.object_top(candidates, plan.object_id,
                                                                  top), 4),
